@@ -1,0 +1,71 @@
+"""Sensor model: what the drive's transducers report, with seeded noise and quantisation."""
+from __future__ import annotations
+
+from dataclasses import astuple, dataclass, fields
+
+import numpy as np
+
+from .parameters import PlantParameters
+
+MEASUREMENT_UNITS = {
+    "angle": "rad", "speed": "rad/s", "pressure_a": "Pa", "pressure_b": "Pa",
+    "motor_torque": "N*m", "flow_a": "m^3/s", "flow_b": "m^3/s", "spool": "1",
+}
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """One sample of every sensor. Pressures gauge; flows positive for positive motion
+    (``flow_a`` into port A, ``flow_b`` out of port B); torque ``D_m (p_A - p_B)``."""
+
+    angle: float
+    speed: float
+    pressure_a: float
+    pressure_b: float
+    motor_torque: float
+    flow_a: float
+    flow_b: float
+    spool: float
+
+    @property
+    def load_pressure(self) -> float:
+        """p_L = p_A - p_B [Pa]."""
+        return self.pressure_a - self.pressure_b
+
+    def as_array(self) -> np.ndarray:
+        return np.array(astuple(self))
+
+    @staticmethod
+    def field_names() -> tuple[str, ...]:
+        return tuple(f.name for f in fields(Measurement))
+
+
+class SensorModel:
+    """Turns true signals into readings: additive Gaussian noise, then quantisation.
+
+    ``enabled=False`` reports the true values exactly (for tests and identification).
+    """
+
+    def __init__(self, params: PlantParameters, enabled: bool = True, seed: int = 0) -> None:
+        p = params
+        self.enabled = enabled
+        self._rng = np.random.default_rng(seed)
+        self._noise = np.array([p.angle_noise, p.speed_noise, p.pressure_noise, p.pressure_noise,
+                                p.flow_noise, p.flow_noise, p.spool_noise])
+        self._step = np.array([p.angle_resolution, p.speed_resolution, p.pressure_resolution,
+                               p.pressure_resolution, p.flow_resolution, p.flow_resolution,
+                               p.spool_resolution])
+        self._displacement = p.displacement
+
+    def read(self, angle: float, speed: float, pressure_a: float, pressure_b: float,
+             flow_a: float, flow_b: float, spool: float) -> Measurement:
+        true = np.array([angle, speed, pressure_a, pressure_b, flow_a, flow_b, spool])
+        if self.enabled:
+            noisy = true + self._noise * self._rng.standard_normal(true.size)
+            quantised = np.where(self._step > 0.0, np.round(noisy / np.where(self._step > 0.0, self._step, 1.0))
+                                 * self._step, noisy)
+        else:
+            quantised = true
+        q, w, pa, pb, qa, qb, s = (float(v) for v in quantised)
+        return Measurement(angle=q, speed=w, pressure_a=pa, pressure_b=pb,
+                           motor_torque=self._displacement * (pa - pb), flow_a=qa, flow_b=qb, spool=s)
