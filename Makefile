@@ -1,0 +1,38 @@
+# hydro: two commands set everything up on a fresh machine: `make demo` and `make test`.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PACKAGES := hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
+PKG_SOURCES := $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+TESTS := $(wildcard hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
+
+.PHONY: venv demo test build bench clean
+
+venv: $(STAMP)
+
+# Re-installs only when the pinned set or a package's metadata changed.
+$(STAMP): requirements.txt $(PKG_SOURCES)
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation \
+		$(foreach p,$(PACKAGES),-e $(p))
+	@# setup.cfg puts ROS executables in $(VENV)/lib/<pkg>/ (as ros2 run expects); put hydro on PATH
+	ln -sf ../lib/hydro_bringup/hydro $(VENV)/bin/hydro
+	@touch $(STAMP)
+
+demo: venv
+	$(VENV)/bin/hydro bilinearize --params keel_vo70
+
+test: venv
+	$(PY) -m pytest -q $(TESTS)
+
+build: venv
+	cd ros_ws && ../$(VENV)/bin/colcon build --base-paths src --event-handlers console_cohesion-
+
+bench: venv
+	$(PY) -m hydro_bringup.bench
+
+clean:
+	rm -rf $(VENV) ros_ws/build ros_ws/install ros_ws/log
+	find . -name __pycache__ -prune -exec rm -rf {} + ; find . -name '*.egg-info' -prune -exec rm -rf {} +

@@ -1,0 +1,37 @@
+"""Shared test set-up: an isolated DDS domain per test run and helpers that wait on events."""
+from __future__ import annotations
+
+import os
+import time
+
+import pytest
+
+# Every test run gets its own domain (unless one is given) and stays on this host.
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("HYDRO_TEST_DOMAIN_ID", str(100 + os.getpid() % 100))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
+
+
+def spin_until(node, predicate, timeout: float, what: str):
+    """Spin `node` until predicate() is truthy; fail naming `what` after `timeout` s."""
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        rclpy.spin_once(node, timeout_sec=0.05)
+    raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+
+
+@pytest.fixture(scope="session")
+def ros_node():
+    """One rclpy node for the test process, in the test run's domain."""
+    import rclpy
+
+    rclpy.init()
+    node = rclpy.create_node("hydro_test_probe")
+    yield node
+    node.destroy_node()
+    rclpy.shutdown()

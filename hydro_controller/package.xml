@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>hydro_controller</name>
+  <version>0.1.0</version>
+  <description>NEC controller, baselines and trajectory generator for the hydrostatic drive, with ROS 2 nodes.</description>
+  <maintainer email="dev@hydro.local">hydro developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>hydro_plant</exec_depend>
+  <exec_depend>hydro_observer</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,21 @@
+from setuptools import find_packages, setup
+
+package_name = "hydro_observer"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    package_data={package_name: ["config/*.yaml", "scenarios/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=False,
+    maintainer="hydro developers",
+    maintainer_email="dev@hydro.local",
+    description="Bilinear and NEC extended observers for the hydrostatic drive, with ROS 2 lifecycle nodes.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": []},
+)

@@ -1,0 +1,1 @@
+"""hydro_bringup: the hydro command line, launcher, recorder and replay."""

@@ -1,0 +1,53 @@
+"""The ``hydro`` command line: one entry point, a subcommand per task, ``--help`` on each."""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable
+
+from hydro_plant.parameters import ParameterError
+
+# subcommand name -> (module under hydro_bringup.commands, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "bilinearize": ("bilinearize", "print the bilinear model of a parameter set and its fit to the truth plant"),
+}
+
+
+class UserError(Exception):
+    """A problem with the user's input: printed as one line, exit code 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import importlib
+
+    parser = argparse.ArgumentParser(
+        prog="hydro", description="Simulate, control, record and replay the hydrostatic keel drive.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (module, helptext) in SUBCOMMANDS.items():
+        mod = importlib.import_module(f"hydro_bringup.commands.{module}")
+        p = sub.add_parser(name, help=helptext, description=mod.__doc__,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+        mod.add_arguments(p)
+        p.set_defaults(run=mod.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)
+    if run is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(run(args) or 0)
+    except (UserError, ParameterError) as exc:
+        print(f"hydro {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"hydro {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
