@@ -1,0 +1,150 @@
+"""The NEC extended observer (paper eq. 38-43) and the trajectory observer (eq. 42).
+
+Per axis ``M0 q_ddot = tau - n`` (eq. 24) with the lumped nonlinearity modelled as a
+constant, ``n = H1 w1, w1_dot = W1 w1, W1 = 0, H1 = 1`` (eq. 32-34). The extended state
+``z = [q, q_dot, n]`` obeys ``z_dot = A z + B tau`` (eq. 38), measured ``y = q`` (eq. 28)
+or ``y = [q, q_dot]``. The input ``tau`` is the *measured* motor torque
+``D_m (p_A - p_B)`` (the paper's observer data: speed, torque, valve flow), so n_hat
+holds whatever the real drive does that M0 q_ddot does not, and a saturated or slow
+torque loop cannot wind the estimate up.
+
+Gains: "quadratic optimal" (eq. 41: a Kalman/LQE design from the sensor noise and a
+random-walk intensity of n) or all poles at -observer_bandwidth.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from .estimate import DiscreteObserver, Estimate
+from .linear_design import lqe, observer_gain
+
+DESIGNS = ("lqe", "bandwidth")
+STATE_SCALE = np.array([1e-3, 1e-2, 1e4])     # rad, rad/s, N*m: conditions the Riccati equations
+
+
+@dataclass(frozen=True)
+class NECObserverConfig:
+    """Design of the NEC observer; every number SI."""
+
+    nominal_inertia: float                 # M0 [kg*m^2]
+    control_period: float = 1e-3           # [s]
+    design: str = "lqe"                    # lqe | bandwidth
+    observer_bandwidth: float = 25.0       # [rad/s]: all poles at -omega_o (bandwidth design)
+    measure_speed: bool = True             # y = [q, q_dot] instead of q alone
+    angle_noise: float = 2e-5              # [rad] std per sample (LQE measurement weight)
+    speed_noise: float = 5e-4              # [rad/s] std per sample
+    torque_noise: float = 70.0             # [N*m] std per sample of the measured torque
+    disturbance_intensity: float = 1e9     # [(N*m)^2/s] random-walk intensity of n (LQE): ~20 ms n_hat rise
+
+    def __post_init__(self) -> None:
+        if self.design not in DESIGNS:
+            raise ValueError(f"observer design must be one of {DESIGNS}, got {self.design!r}")
+        for name in ("nominal_inertia", "control_period", "observer_bandwidth", "angle_noise", "speed_noise",
+                     "torque_noise", "disturbance_intensity"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and value > 0 and np.isfinite(value)):
+                raise ValueError(f"observer parameter '{name}' must be a positive number, got {value!r}")
+
+
+def extended_model(nominal_inertia: float, measure_speed: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, B, C) of eq. 38-39 for z = [q, q_dot, n] and input tau."""
+    m0 = nominal_inertia
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0 / m0], [0.0, 0.0, 0.0]])
+    B = np.array([[0.0], [1.0 / m0], [0.0]])
+    C = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) if measure_speed else np.array([[1.0, 0.0, 0.0]])
+    return A, B, C
+
+
+class NECObserver:
+    """Discrete NEC observer: `update(measurement, valve_volts)` returns the estimate for that step."""
+
+    name = "nec"
+
+    def __init__(self, config: NECObserverConfig) -> None:
+        self.config = config
+        self.A, self.B, self.C = extended_model(config.nominal_inertia, config.measure_speed)
+        c, T = config, config.control_period
+        if c.design == "bandwidth":
+            self.L = observer_gain(self.A, self.C, [-c.observer_bandwidth] * 3)
+            self.core = DiscreteObserver.from_poles(self.A, self.C, T, [-c.observer_bandwidth] * 3)
+        else:
+            q = np.diag([0.0, (c.torque_noise / c.nominal_inertia) ** 2 * T, c.disturbance_intensity])
+            std = np.array([c.angle_noise, c.speed_noise][: self.C.shape[0]])
+            self.L = lqe(self.A, self.C, q, np.diag(std ** 2 * T), state_scale=STATE_SCALE)
+            self.core = DiscreteObserver.from_kalman(self.A, self.C, T, q, std, STATE_SCALE)
+        self.initialised = False
+        self._last_torque = 0.0
+
+    @property
+    def poles(self) -> np.ndarray:
+        """Poles of the implemented (discrete) error dynamics, as continuous-time equivalents [1/s]."""
+        return self.core.equivalent_poles
+
+    def disturbance_rise_time(self) -> float:
+        """Designed time for n_hat to reach 90 % of a step in n [s] (from the discrete error dynamics)."""
+        return self.core.rise_time_90(2)
+
+    def _outputs(self, angle: float, speed: float) -> np.ndarray:
+        return np.array([angle, speed]) if self.config.measure_speed else np.array([angle])
+
+    def reset(self, angle: float, speed: float, disturbance: float = 0.0) -> None:
+        """Start from a measurement with n_hat = 0: the observer must converge (paper Fig. 3)."""
+        self.core.set_state(np.array([angle, speed, disturbance]))
+        self.initialised = True
+
+    def update(self, angle: float, speed: float, motor_torque: float, valve_volts: float = 0.0) -> Estimate:
+        """One control period with the measurements of this step (the valve input is not needed).
+
+        The torque over the last period is taken as the mean of its two end samples.
+        """
+        if not self.initialised:
+            self.reset(angle, speed)
+        else:
+            self.core.predict(self.B[:, 0] * 0.5 * (self._last_torque + motor_torque))
+            self.core.correct(self._outputs(angle, speed))
+        self._last_torque = motor_torque
+        return self.estimate()
+
+    def estimate(self) -> Estimate:
+        q, w, n = self.core.x
+        return Estimate(angle=float(q), speed=float(w), disturbance=float(n))
+
+    def get_state(self) -> np.ndarray:
+        return self.core.get_state()
+
+    def set_state(self, x: np.ndarray) -> None:
+        self.core.set_state(x)
+        self.initialised = True
+
+    def handover(self, estimate: Estimate) -> None:
+        """Take over from another observer: start from its (q_hat, omega_hat, n_hat)."""
+        self.set_state(estimate.as_array())
+
+
+class TrajectoryObserver:
+    """Estimates q_d, q_dot_d, q_ddot_d from r = q_d (eq. 35-37, 42): w2 = [q_d, q_dot_d, q_ddot_d].
+
+    ``W2`` integrates (step + ramp + parabola, the paper's ``w`` taken as 1 in its units),
+    ``H2 = [1 0 0]``; gains put all three poles at -bandwidth.
+    """
+
+    W2 = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 0.0]])
+    H2 = np.array([[1.0, 0.0, 0.0]])
+
+    def __init__(self, bandwidth: float = 40.0, control_period: float = 1e-3) -> None:
+        if not bandwidth > 0:
+            raise ValueError(f"trajectory observer bandwidth must be > 0 rad/s, got {bandwidth}")
+        self.L = observer_gain(self.W2, self.H2, [-bandwidth] * 3)
+        self.core = DiscreteObserver.from_poles(self.W2, self.H2, control_period, [-bandwidth] * 3)
+        self.initialised = False
+
+    def update(self, reference: float) -> np.ndarray:
+        """One step with the reference sample r_k [rad]; returns [q_d, q_dot_d, q_ddot_d] estimates."""
+        if not self.initialised:
+            self.core.set_state(np.array([reference, 0.0, 0.0]))
+            self.initialised = True
+        else:
+            self.core.predict(np.zeros(3))
+            self.core.correct(np.array([reference]))
+        return self.core.get_state()
