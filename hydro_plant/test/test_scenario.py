@@ -1,0 +1,61 @@
+"""Scenario files: the documented keys load; unknown keys and bad values are refused by name."""
+import math
+
+import pytest
+import yaml
+
+from hydro_plant import scenario as S
+
+BASE = {"params": "keel_vo70", "duration": 8.0, "control_period": 0.001,
+        "trajectory": {"kind": "tack", "start_deg": 30, "end_deg": -30, "start_time": 0.5, "move_time": 6.0},
+        "truth": {"payload_factor": 1.3, "inertia_factor": 1.0, "friction_factor": 3.0, "stribeck": True,
+                  "hydro_damping_factor": 1.0},
+        "heel": {"mean_deg": 0.0, "amplitude_deg": 2.0, "period": 8.0},
+        "impacts": [{"time": 0.15, "torque": 40000.0, "duration": 0.05}],
+        "noise": {"enabled": True, "seed": 1}}
+
+
+def write(tmp_path, doc):
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_the_documented_example_loads_with_its_meaning(tmp_path):
+    sc = S.load(write(tmp_path, BASE))
+    assert sc.steps == 8000 and sc.control_period == 0.001
+    assert sc.truth.keel_mass == pytest.approx(1.3 * sc.nominal.keel_mass)
+    assert sc.truth.coulomb_friction_positive == pytest.approx(3 * sc.nominal.coulomb_friction_positive)
+    assert sc.heel == (0.0, pytest.approx(math.radians(2.0)), 8.0)
+    assert sc.impacts == [(0.15, 40000.0, 0.05, S.DEFAULT_IMPACT_RISE)]
+    assert sc.observer["design"] == "lqe" and sc.controller["reference"] == "generator"
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d.update(durations=3), "unknown key(s) 'durations'"),
+    (lambda d: d["truth"].update(payload=2), "unknown key(s) truth.payload"),
+    (lambda d: d["truth"].update(payload_factor=-1), "'truth.payload_factor' = -1 is out of range"),
+    (lambda d: d.pop("trajectory"), "missing key 'trajectory'"),
+    (lambda d: d["impacts"][0].pop("torque"), "impacts[0] needs 'torque'"),
+    (lambda d: d["impacts"][0].update(rise=0.04), "impacts[0].rise must be at most half the duration"),
+    (lambda d: d["noise"].update(enabled="yes"), "'noise.enabled' must be true or false"),
+    (lambda d: d.update(observer={"design": "psychic"}), "'observer.design' must be one of lqe, bandwidth"),
+    (lambda d: d.update(params="keel_vo99"), "no parameter set named 'keel_vo99'"),
+    (lambda d: d.update(control_period=0.5), "'control_period' = 0.5 is out of range"),
+])
+def test_bad_scenarios_are_refused_with_the_key_named(tmp_path, change, message):
+    doc = yaml.safe_load(yaml.safe_dump(BASE))
+    change(doc)
+    with pytest.raises(S.ScenarioError) as err:
+        S.load(write(tmp_path, doc))
+    assert message in str(err.value)
+
+
+def test_not_a_mapping_and_not_yaml(tmp_path):
+    p = tmp_path / "x.yaml"
+    p.write_text("- just\n- a list\n")
+    with pytest.raises(S.ScenarioError, match="must be a YAML mapping"):
+        S.load(p)
+    p.write_text("duration: [\n")
+    with pytest.raises(S.ScenarioError, match="not valid YAML"):
+        S.load(p)
