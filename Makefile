@@ -21,8 +21,12 @@ $(STAMP): requirements.txt $(PKG_SOURCES)
 	ln -sf ../lib/hydro_bringup/hydro $(VENV)/bin/hydro
 	@touch $(STAMP)
 
+# Until the node suite lands: the bilinear model and the paper's three experiments offline.
 demo: venv
 	$(VENV)/bin/hydro bilinearize --params keel_vo70
+	@mkdir -p results
+	for s in nominal mismatch impact; do \
+		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done
 
 test: venv
 	$(PY) -m pytest -q $(TESTS)

@@ -7,14 +7,13 @@ from typing import Callable
 
 from hydro_plant.parameters import ParameterError
 
+from .errors import UserError
+
 # subcommand name -> (module under hydro_bringup.commands, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bilinearize": ("bilinearize", "print the bilinear model of a parameter set and its fit to the truth plant"),
+    "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
 }
-
-
-class UserError(Exception):
-    """A problem with the user's input: printed as one line, exit code 2."""
 
 
 def build_parser() -> argparse.ArgumentParser:

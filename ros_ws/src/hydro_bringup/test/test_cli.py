@@ -35,3 +35,31 @@ def test_bilinearize_reports_the_fit_of_both_models(tmp_path, capsys):
     analytic = report["models"]["analytic"]
     assert analytic["nrmse"]["load_pressure"] < 0.10
     assert len(analytic["A"]) == 3 and analytic["N"][2][2] < 0.0    # flow gain falls with load pressure
+
+
+def test_sim_writes_the_documented_json_and_the_figure(tmp_path):
+    out_json, out_png = tmp_path / "run.json", tmp_path / "run.png"
+    assert main(["sim", "--scenario", "mismatch", "--controller", "all", "--duration", "3", "--json", str(out_json),
+                 "--plot", str(out_png)]) == 0
+    report = json.loads(out_json.read_text())
+    assert report["scenario"] == "mismatch" and report["duration_s"] == 3.0
+    assert set(report["controllers"]) == {"nec", "exact_linearization", "pd", "bls_quadratic"}
+    keys = {"rms_error_rad", "max_error_rad", "rms_position_error_m", "max_position_error_m",
+            "rms_disturbance_error_Nm", "observer_settle_time_s", "valve_saturation_fraction", "max_pressure_Pa",
+            "min_angle_rad", "max_angle_rad"}
+    for name, figures in report["controllers"].items():
+        assert keys <= set(figures), name
+    assert report["controllers"]["pd"]["rms_disturbance_error_Nm"] is None        # no observer: null
+    assert report["controllers"]["nec"]["rms_disturbance_error_Nm"] > 0
+    nec, el = report["controllers"]["nec"], report["controllers"]["exact_linearization"]
+    assert nec["rms_error_rad"] < el["rms_error_rad"]
+    assert out_png.stat().st_size > 10_000 and out_png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("params: keel_vo70\nduration: 2\ntrajectory: {kind: tack, start_deg: 30}\n")
+    out = hydro("sim", "--scenario", str(bad))
+    assert out.returncode == 2 and "needs 'end_deg'" in out.stderr and "Traceback" not in out.stderr
+    out = hydro("sim", "--scenario", "no_such")
+    assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, nominal" in out.stderr

@@ -26,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     from hydro_plant import bilinear, parameters
     from hydro_plant.excitation import run_open_loop, step_experiments, valve_doublets
 
-    from ..cli import UserError
+    from ..errors import UserError
 
     if not args.identification_duration >= 1.0:
         raise UserError("--identification-duration must be at least 1 s")

@@ -1,0 +1,55 @@
+"""Run the closed loop offline: truth plant, observer, controller and trajectory at the control period.
+
+Prints one row per controller and optionally writes the figures as JSON
+({"scenario", "duration_s", "controllers": {name: {...}}}) and the paper's Fig. 3-5 as
+a PNG. A scenario is a shipped name (nominal, mismatch, impact, demo) or a YAML path;
+see the README for the keys.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from hydro_controller.closed_loop import CONTROLLERS, OBSERVERS
+
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
+    p.add_argument("--controller", default="all", choices=[*CONTROLLERS, "all"],
+                   help="control law, or all of them (default all)")
+    p.add_argument("--observer", default="nec", choices=OBSERVERS, help="observer feeding NEC (default nec)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
+
+
+def run(args: argparse.Namespace) -> int:
+    from hydro_controller.closed_loop import CONTROLLERS, run as run_loop
+
+    from ..errors import UserError
+    from ..plots import format_table, plot_runs
+    from ..scenarios import resolve
+
+    if args.duration is not None and not args.duration > 0:
+        raise UserError("--duration must be > 0 s")
+    scenario = resolve(args.scenario)
+    try:
+        from hydro_controller.trajectory import make_trajectory
+
+        make_trajectory(scenario.trajectory)
+    except ValueError as exc:
+        raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
+    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
+    duration = args.duration or scenario.duration
+    print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms, "
+          f"observer {args.observer}")
+    print(format_table(runs))
+    if args.json:
+        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+                  "observer": args.observer, "controllers": {r.controller: r.metrics for r in runs}}
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=2)
+    if args.plot:
+        plot_runs(runs, args.plot, title=f"{scenario.name}: {scenario.description.strip()[:90]}")
+    return 0

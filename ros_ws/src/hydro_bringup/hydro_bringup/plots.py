@@ -1,0 +1,70 @@
+"""Figures of a run: the paper's Fig. 3-5 (tracking error per controller, n against n_hat)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
+    """Position error (eq. 59) of each controller, angle tracking, and true n against n_hat."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
+    ax_err, ax_q, ax_n = axes
+    for r in runs:
+        log = r.log
+        t = log["time"]
+        e = log["angle_ref"] - log["angle"]
+        arm = r.metrics.get("bulb_arm_m", 4.2)
+        ax_err.plot(t, 1e3 * 2 * arm * np.abs(np.sin(0.5 * e)), label=r.controller, lw=1)
+        ax_q.plot(t, np.degrees(log["angle"]), label=f"q ({r.controller})", lw=1)
+        if not np.all(np.isnan(log["disturbance_hat"])):
+            ax_n.plot(t, 1e-3 * log["disturbance_hat"], label=f"n_hat ({r.controller}, {r.observer} observer)", lw=1)
+    if runs:
+        log = runs[0].log
+        ax_q.plot(log["time"], np.degrees(log["angle_ref"]), "k--", label="q_d", lw=1)
+        ax_n.plot(log["time"], 1e-3 * log["disturbance_true"], "k", label="true n", lw=1.2, alpha=0.6)
+    ax_err.set_ylabel("bulb position error P_err [mm]")
+    ax_err.set_yscale("symlog", linthresh=1.0)
+    ax_q.set_ylabel("cant angle [deg]")
+    ax_n.set_ylabel("lumped nonlinearity n [kN m]")
+    ax_n.set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="best")
+    fig.suptitle(title or "hydro sim")
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def format_table(runs: list) -> str:
+    """The printed summary: one row per controller, units in the header."""
+    head = (f"{'controller':20s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} {'max P_err':>10s} "
+            f"{'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'max p':>7s} {'q range':>15s}")
+    units = (f"{'':20s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} {'[s]':>7s} "
+             f"{'[%]':>6s} {'[bar]':>7s} {'[deg]':>15s}")
+    rows = [head, units]
+    for r in runs:
+        m = r.metrics
+        n_err = "-" if m["rms_disturbance_error_Nm"] is None else f"{m['rms_disturbance_error_Nm'] / 1e3:.2f}"
+        settle = "-" if m["observer_settle_time_s"] is None else f"{m['observer_settle_time_s']:.3f}"
+        q_range = f"{math.degrees(m['min_angle_rad']):.1f}..{math.degrees(m['max_angle_rad']):.1f}"
+        rows.append(f"{r.controller:20s} {1e3 * m['rms_error_rad']:9.3f} {1e3 * m['max_error_rad']:9.3f} "
+                    f"{1e3 * m['rms_position_error_m']:10.2f} {1e3 * m['max_position_error_m']:10.2f} {n_err:>10s} "
+                    f"{settle:>7s} {100 * m['valve_saturation_fraction']:6.2f} {m['max_pressure_Pa'] / 1e5:7.1f} "
+                    f"{q_range:>15s}")
+    return "\n".join(rows)
