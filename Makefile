@@ -7,7 +7,7 @@ PACKAGES := hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
 PKG_SOURCES := $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
 TESTS := $(wildcard hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
 
-.PHONY: venv demo test build bench clean
+.PHONY: venv demo experiments test build bench clean
 
 venv: $(STAMP)
 
@@ -21,9 +21,14 @@ $(STAMP): requirements.txt $(PKG_SOURCES)
 	ln -sf ../lib/hydro_bringup/hydro $(VENV)/bin/hydro
 	@touch $(STAMP)
 
-# Until the node suite lands: the bilinear model and the paper's three experiments offline.
+# The main job: the node suite over DDS on the demo scenario (mismatch + wave slams), lockstep.
 demo: venv
-	$(VENV)/bin/hydro bilinearize --params keel_vo70
+	@mkdir -p bags/demo
+	$(VENV)/bin/hydro launch --scenario demo --json bags/demo/summary.json --plot bags/demo/figures.png \
+		--node-logs bags/demo/logs
+
+# The paper's three experiments offline, with figures (results/).
+experiments: venv
 	@mkdir -p results
 	for s in nominal mismatch impact; do \
 		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done

@@ -6,7 +6,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["config/*.yaml", "scenarios/*.yaml"]},
+    package_data={package_name: ["config/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -17,5 +17,5 @@ setup(
     maintainer_email="dev@hydro.local",
     description="Bilinear and NEC extended observers for the hydrostatic drive, with ROS 2 lifecycle nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["nec_observer = hydro_observer.observer_node:main_nec", "bilinear_observer = hydro_observer.observer_node:main_bilinear"]},
 )

@@ -23,6 +23,10 @@ VENV_BIN = Path(sys.executable).parent
 # (package, executable, node name it brings up); grows as the nodes land
 EXECUTABLES = [
     ("hydro_plant", "plant_node", "plant"),
+    ("hydro_observer", "bilinear_observer", "bilinear_observer"),
+    ("hydro_observer", "nec_observer", "nec_observer"),
+    ("hydro_controller", "nec_controller", "nec_controller"),
+    ("hydro_controller", "trajectory_node", "trajectory_node"),
 ]
 
 

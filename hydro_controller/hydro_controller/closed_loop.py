@@ -6,14 +6,13 @@ control law -> valve command u_k; the plant integrates [t_k, t_{k+1}] with u_k h
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from hydro_observer.bilinear_observer import BilinearObserver, BilinearObserverConfig
 from hydro_observer.estimate import Estimate
-from hydro_observer.nec_observer import NECObserver, NECObserverConfig, TrajectoryObserver
+from hydro_observer.factory import OBSERVERS, make_observer, observe
+from hydro_observer.nec_observer import TrajectoryObserver
 from hydro_plant import bilinear
 from hydro_plant.plant import HydrostaticDrive
 from hydro_plant.scenario import Scenario
@@ -25,45 +24,20 @@ from .torque_loop import TorqueCommand, TorqueLoop
 from .trajectory import Reference, make_trajectory
 
 CONTROLLERS = ("nec", "exact_linearization", "pd", "bls_quadratic")
-OBSERVERS = ("nec", "bilinear")
 LOG_FIELDS = ("time", "angle", "speed", "pressure_a", "pressure_b", "angle_ref", "speed_ref", "accel_ref",
               "angle_hat", "speed_hat", "disturbance_hat", "disturbance_true", "torque_demand", "motor_torque",
               "valve_volts", "saturated", "heel")
 
 
-def make_observer(kind: str, scenario: Scenario):
-    """The observer `kind` (nec | bilinear) designed from the nominal parameters and the scenario."""
-    p, o = scenario.nominal, scenario.observer
-    common = dict(control_period=scenario.control_period, design=o["design"],
-                  observer_bandwidth=o["observer_bandwidth"], measure_speed=o["measure_speed"],
-                  angle_noise=max(p.angle_noise, p.angle_resolution / math.sqrt(12)),
-                  speed_noise=max(p.speed_noise, p.speed_resolution / math.sqrt(12)),
-                  disturbance_intensity=o["disturbance_intensity"])
-    torque_noise = p.displacement * math.sqrt(2.0) * max(p.pressure_noise, 1.0)
-    if kind == "nec":
-        return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise, **common))
-    if kind == "bilinear":
-        return BilinearObserver(bilinear.analytic(p), BilinearObserverConfig(
-            inertia=p.inertia, displacement=p.displacement, torque_noise=torque_noise,
-            pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
-    raise ValueError(f"observer must be one of {', '.join(OBSERVERS)}, got {kind!r}")
-
-
-def observe(observer, m: Measurement, previous_volts: float) -> Estimate:
-    """Feed one measurement to either observer kind."""
-    if isinstance(observer, BilinearObserver):
-        return observer.update(m.angle, m.speed, m.load_pressure, previous_volts)
-    return observer.update(m.angle, m.speed, m.motor_torque, previous_volts)
-
-
 class ControlLaw:
     """One of `CONTROLLERS`, from the nominal parameters: `command(measurement, estimate, reference, heel)`."""
 
-    def __init__(self, name: str, scenario: Scenario) -> None:
+    def __init__(self, name: str, scenario: Scenario, **overrides) -> None:
+        """`overrides` replace entries of the scenario's controller section (controller_bandwidth, ...)."""
         if name not in CONTROLLERS:
             raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
         self.name = name
-        p, c = scenario.nominal, scenario.controller
+        p, c = scenario.nominal, {**scenario.controller, **overrides}
         self.omega_c = c["controller_bandwidth"]
         self.torque_loop = TorqueLoop(p, pressure_bandwidth=c["pressure_bandwidth"])
         self.params = p
@@ -99,20 +73,10 @@ class RunResult:
     metrics: dict = field(default_factory=dict)
 
 
-def initial_angle(scenario: Scenario, trajectory) -> float:
-    return scenario.initial_angle if scenario.initial_angle is not None else trajectory.sample(0.0).angle
-
-
-def make_plant(scenario: Scenario, start_angle: float) -> HydrostaticDrive:
-    return HydrostaticDrive(scenario.truth, control_period=scenario.control_period, initial_angle=start_angle,
-                            heel=scenario.heel, impacts=scenario.impacts, sensor_noise=scenario.noise,
-                            seed=scenario.seed)
-
-
 def run(scenario: Scenario, controller: str = "nec", observer: str = "nec", duration: float | None = None) -> RunResult:
     """Simulate one controller on a scenario; returns the per-step log and the metrics."""
     trajectory = make_trajectory(scenario.trajectory)
-    plant = make_plant(scenario, initial_angle(scenario, trajectory))
+    plant = HydrostaticDrive.for_scenario(scenario)
     law = ControlLaw(controller, scenario)
     obs = make_observer(observer, scenario) if law.needs_observer else None
     traj_obs = TrajectoryObserver(control_period=scenario.control_period) \
@@ -145,7 +109,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec", dura
 
 def settle_time(t: np.ndarray, error: np.ndarray, band: float, hold: float = 0.5) -> float | None:
     """First time after which |error| <= band for at least `hold` seconds; None if never."""
-    inside = np.abs(error) <= band
+    inside = np.abs(error) <= band          # a missing estimate (NaN) counts as outside
     dt = t[1] - t[0] if len(t) > 1 else 1.0
     need = max(1, int(round(hold / dt)))
     run_length = 0
@@ -167,14 +131,15 @@ def metrics(log: dict[str, np.ndarray], scenario: Scenario) -> dict:
     band = 0.05 * float(np.nanmax(np.abs(log["disturbance_true"])))
 
     def rms(v):
-        return float(np.sqrt(np.mean(v ** 2)))
+        """Over the steps that have the value (a realtime run over DDS may skip some)."""
+        return float(np.sqrt(np.nanmean(v ** 2)))
 
     return {
-        "rms_error_rad": rms(e), "max_error_rad": float(np.abs(e).max()),
-        "rms_position_error_m": rms(p_err), "max_position_error_m": float(p_err.max()),
+        "rms_error_rad": rms(e), "max_error_rad": float(np.nanmax(np.abs(e))),
+        "rms_position_error_m": rms(p_err), "max_position_error_m": float(np.nanmax(p_err)),
         "rms_disturbance_error_Nm": rms(n_err) if has_estimate else None,
         "observer_settle_time_s": settle_time(log["time"], n_err, band) if has_estimate else None,
         "valve_saturation_fraction": float(np.mean(np.abs(log["valve_volts"]) >= scenario.nominal.input_voltage_limit)),
-        "max_pressure_Pa": float(max(log["pressure_a"].max(), log["pressure_b"].max())),
-        "min_angle_rad": float(log["angle"].min()), "max_angle_rad": float(log["angle"].max()),
+        "max_pressure_Pa": float(max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"]))),
+        "min_angle_rad": float(np.nanmin(log["angle"])), "max_angle_rad": float(np.nanmax(log["angle"])),
     }

@@ -9,8 +9,9 @@ Measured on keel_vo70 with noise on (seed 1), 1 ms control, tack 30 -> -30 deg i
 import numpy as np
 import pytest
 
-from hydro_bringup.scenarios import resolve
-from hydro_controller.closed_loop import make_observer, run
+from hydro_plant.scenario import resolve
+from hydro_controller.closed_loop import run
+from hydro_observer.factory import make_observer
 
 
 @pytest.fixture(scope="module")

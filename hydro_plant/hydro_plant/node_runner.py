@@ -6,6 +6,7 @@ exit code 2, never a traceback.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 from typing import Callable
@@ -15,8 +16,34 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 
-def _raise_keyboard_interrupt(signum, frame):
-    raise KeyboardInterrupt
+_STOP = {"requested": False}
+
+
+def _request_stop(signum, frame) -> None:
+    _STOP["requested"] = True
+
+
+def _executor():
+    """rclpy's EventsExecutor where it exists (Jazzy, experimental; less overhead per callback,
+    which is what bounds the lockstep loop); the SingleThreadedExecutor otherwise or when
+    HYDRO_EXECUTOR=single."""
+    if os.environ.get("HYDRO_EXECUTOR", "events") == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor()
+        except ImportError:  # pragma: no cover - older rclpy
+            pass
+    return SingleThreadedExecutor()
+
+
+def _refuse_unknown_parameters(node: Node) -> None:
+    """rclpy ignores overrides (-p, --params-file) of undeclared parameters; a typo would go unnoticed."""
+    declared = set(node._parameters) | {"use_sim_time", "start_type_description_service"}
+    unknown = sorted(set(getattr(node, "_parameter_overrides", {})) - declared)
+    if unknown:
+        raise ValueError(f"unknown parameter(s) {', '.join(unknown)}; this node takes: "
+                         f"{', '.join(sorted(declared - {'use_sim_time', 'start_type_description_service'}))}")
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -27,16 +54,21 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         print((module.__doc__ if module is not None else None) or factory.__doc__ or "")
         print("Run with: ros2 run <package> <executable> --ros-args -p name:=value | --params-file FILE")
         return 0
-    # SIGINT and SIGTERM raise KeyboardInterrupt in the spinning thread; shutdown follows in order.
+    # SIGINT and SIGTERM only set a flag; the spin loop below sees it within 0.1 s and the
+    # node shuts down in order (never in the middle of a callback).
     rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _raise_keyboard_interrupt)
-    signal.signal(signal.SIGTERM, _raise_keyboard_interrupt)
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
     node = None
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
+        _refuse_unknown_parameters(node)
+        executor = _executor()
         executor.add_node(node)
-        executor.spin()
+        # spin_once in a Python loop: the EventsExecutor's spin() does not run timers here,
+        # and the loop lets the signal handlers above run between callbacks
+        while rclpy.ok() and not _STOP["requested"]:
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # parameter and file errors: one clear line, no traceback
@@ -44,7 +76,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         from rclpy.exceptions import ParameterException, InvalidParameterValueException
 
         if isinstance(exc, (ParameterError, ParameterException, InvalidParameterValueException, ValueError)):
-            name = getattr(factory, "__name__", "node")
+            name = os.path.basename(argv[0]) if argv else getattr(factory, "__name__", "node")
             print(f"{name}: refusing to start: {exc}", file=sys.stderr)
             rclpy.try_shutdown()
             return 2

@@ -39,6 +39,12 @@ class HydrostaticDrive:
         self.steps = 0
         self.state = self.hold_state(initial_angle)
 
+    @classmethod
+    def for_scenario(cls, scenario) -> "HydrostaticDrive":
+        """The truth plant of a `hydro_plant.scenario.Scenario` (offline and ROS runs build the same)."""
+        return cls(scenario.truth, control_period=scenario.control_period, initial_angle=scenario.start_angle,
+                   heel=scenario.heel, impacts=scenario.impacts, sensor_noise=scenario.noise, seed=scenario.seed)
+
     # --- construction helpers
     def hold_state(self, angle: float) -> np.ndarray:
         """The quasi-static state holding `angle` with the valve at null (pressures balanced)."""

@@ -1,184 +1,165 @@
 """ROS 2 adapter of the truth plant: measurements out, valve command in.
 
-Topics (relative names, so a namespace or remap moves them):
-  out  joint_states      sensor_msgs/JointState     q [rad], omega [rad/s], motor torque [N*m]
-  out  pressure_a        sensor_msgs/FluidPressure  chamber A, absolute [Pa] (gauge + atmospheric)
-  out  pressure_b        sensor_msgs/FluidPressure  chamber B, absolute [Pa]
-  out  valve_flow        geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool travel [1]
-  out  /clock            rosgraph_msgs/Clock        sim time (lockstep mode)
-  out  /diagnostics      diagnostic_msgs/DiagnosticArray, 1 Hz wall
-  in   valve_command     sensor_msgs/JointState     effort[0] = valve voltage [V]
+Topics (see hydro_plant.ros_interface and the README's interface table):
+  out  joint_states   sensor_msgs/JointState     q [rad], omega [rad/s], motor torque [N*m]
+  out  pressure_a/_b  sensor_msgs/FluidPressure  chamber pressures, absolute [Pa]
+  out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1]
+  out  heel           sensor_msgs/Imu            boat roll as orientation (the heel angle)
+  out  truth          sensor_msgs/JointState     keel_cant: true q, omega, n [N*m]; chamber_a/_b: true
+                                                 gauge pressure [Pa] as position (for evaluation)
+  out  /clock         rosgraph_msgs/Clock        sim time
+  out  /diagnostics   diagnostic_msgs/DiagnosticArray, 1 Hz wall
+  in   valve_command  sensor_msgs/JointState     effort[0] = valve voltage [V], stamped t_k
 
 Modes: ``lockstep`` advances one control period when the command stamped with the
-current sim time arrives (deterministic; republishes the last measurement every
-`resend_period` s of wall time while it waits); ``realtime`` steps on a wall timer
-with the newest command and counts late ones.
+current sim time arrives (deterministic; the last measurement is republished every
+`resend_period` s of wall time while it waits); ``realtime`` steps on a wall timer with
+the newest command (from the first command on, so the loop is connected), counts late
+ones (older than the latest measurement) and puts the valve to null when the newest
+command is older than `command_timeout`. Stepping stops
+at `duration` (the scenario's by default); the node then keeps publishing its final
+state on the resend timer until it is stopped.
 """
 from __future__ import annotations
 
 import math
 import sys
+import time
 
-import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import FluidPressure, Imu, JointState
 
-from . import parameters as plant_parameters
+from . import ros_interface as ri
 from .plant import HydrostaticDrive
-
-JOINT = "keel_cant"
-
-
-def _stamp(sim_time: float):
-    from builtin_interfaces.msg import Time
-
-    ns = int(round(sim_time * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def _seconds(stamp) -> float:
-    return stamp.sec + stamp.nanosec * 1e-9
+from .scenario import resolve
 
 
 class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__("plant")
-        self.declare_parameter("params", "keel_vo70", ParameterDescriptor(
-            description="shipped parameter set name or path to a parameter YAML", read_only=True))
-        self.declare_parameter("control_period", 0.001, ParameterDescriptor(
-            description="control period [s]", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=1e-4, to_value=0.05)]))
-        self.declare_parameter("mode", "lockstep", ParameterDescriptor(
-            description="lockstep | realtime", read_only=True))
-        self.declare_parameter("initial_angle", 0.0, ParameterDescriptor(
-            description="initial cant angle [rad]", read_only=True,
-            floating_point_range=[FloatingPointRange(from_value=-1.5, to_value=1.5)]))
-        self.declare_parameter("sensor_noise", True, ParameterDescriptor(
-            description="add seeded sensor noise and quantisation", read_only=True))
-        self.declare_parameter("seed", 1, ParameterDescriptor(description="sensor noise seed", read_only=True))
-        self.declare_parameter("command_timeout", 0.05, ParameterDescriptor(
-            description="realtime: valve to null when the newest command is older than this [s]",
-            floating_point_range=[FloatingPointRange(from_value=0.001, to_value=10.0)]))
-        self.declare_parameter("resend_period", 0.5, ParameterDescriptor(
-            description="lockstep: republish the waiting measurement after this much wall time [s]",
-            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=10.0)]))
+        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or scenario YAML path",
+                                  read_only=True)
+        self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
+        duration = ri.declare(self, "duration", 0.0, "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
+                              read_only=True)
+        self.command_timeout = ri.declare(self, "command_timeout", 0.05,
+                                          "realtime: valve to null when the newest command is older [s]", 1e-3, 10.0)
+        resend = ri.declare(self, "resend_period", 0.5,
+                            "lockstep: republish the waiting measurement after this wall time [s]", 0.01, 10.0,
+                            read_only=True)
+        if self.mode not in ("lockstep", "realtime"):
+            raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        mode = self.get_parameter("mode").value
-        if mode not in ("lockstep", "realtime"):
-            raise plant_parameters.ParameterError(f"parameter 'mode' must be lockstep or realtime, got {mode!r}")
-        self.mode = mode
-        params = plant_parameters.load(self.get_parameter("params").value)
-        self.plant = HydrostaticDrive(
-            params, control_period=self.get_parameter("control_period").value,
-            initial_angle=self.get_parameter("initial_angle").value,
-            sensor_noise=self.get_parameter("sensor_noise").value, seed=self.get_parameter("seed").value)
-        self.p_atm = params.atmospheric_pressure
+        self.scenario = resolve(scenario_ref)
+        self.plant = HydrostaticDrive.for_scenario(self.scenario)
+        self.period = self.plant.control_period
+        self.final_step = int(round((duration or self.scenario.duration) / self.period))
+        self.p_atm = self.scenario.truth.atmospheric_pressure
+        self.pressure_variance = self.scenario.truth.pressure_noise ** 2
+        self.nominal_inertia = self.scenario.nominal.inertia
 
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_joint = self.create_publisher(JointState, "joint_states", qos)
-        self.pub_pa = self.create_publisher(FluidPressure, "pressure_a", qos)
-        self.pub_pb = self.create_publisher(FluidPressure, "pressure_b", qos)
-        self.pub_flow = self.create_publisher(Vector3Stamped, "valve_flow", qos)
-        self.pub_clock = self.create_publisher(Clock, "/clock", qos)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_subscription(JointState, "valve_command", self._on_command, qos)
+        qos = ri.LOOP_QOS
+        self.pubs = {topic: self.create_publisher(kind, topic, qos) for topic, kind in (
+            (ri.JOINT_STATES, JointState), (ri.TRUTH, JointState), (ri.PRESSURE_A, FluidPressure),
+            (ri.PRESSURE_B, FluidPressure), (ri.VALVE_FLOW, Vector3Stamped), (ri.HEEL, Imu))}
+        self.pub_clock = self.create_publisher(Clock, ri.CLOCK, qos)
+        self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
+        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos)
 
         self.command = 0.0
+        self.command_step = -1                 # step the newest command was computed for
         self.command_wall = None
-        self.rejected = 0
-        self.late = 0
-        self._last_diag_steps = 0
+        self.rejected = self.late = self.timeouts = 0
+        self._diag_steps, self._diag_wall = 0, time.monotonic()
         self.measurement = self.plant.measure()       # sampled once per step, republished as is
         if self.mode == "realtime":
-            self.create_timer(self.plant.control_period, self._realtime_tick)
-        else:
-            self.create_timer(self.get_parameter("resend_period").value, self._publish_measurement)
+            self.create_timer(self.period, self._realtime_tick)
+        self.create_timer(resend, self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
-            f"plant '{params.name}' in {self.mode} mode, control period {self.plant.control_period * 1e3:g} ms, "
-            f"{self.plant.substeps} RK4 sub-steps")
-        self._publish_measurement()
+            f"scenario '{self.scenario.name}' ({self.scenario.truth.name}) in {self.mode} mode, "
+            f"{self.period * 1e3:g} ms period, {self.plant.substeps} RK4 sub-steps, "
+            f"{self.final_step * self.period:g} s")
+        self._publish()
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         for p in changes:
-            if p.name in ("command_timeout", "resend_period") and not (isinstance(p.value, float) and p.value > 0):
-                return SetParametersResult(successful=False, reason=f"{p.name} must be a positive number of seconds")
+            if p.name == "command_timeout":
+                if not (isinstance(p.value, float) and 1e-3 <= p.value <= 10.0):
+                    return SetParametersResult(successful=False, reason="command_timeout must be in [0.001, 10] s")
+                self.command_timeout = p.value
         return SetParametersResult(successful=True)
+
+    @property
+    def finished(self) -> bool:
+        return self.plant.steps >= self.final_step
 
     # --- input
     def _on_command(self, msg: JointState) -> None:
-        volts = msg.effort[0] if len(msg.effort) else float("nan")
+        volts = ri.command_volts(msg)
         if not math.isfinite(volts):
             self.rejected += 1
+            if self.rejected == 1 or self.rejected % 1000 == 0:
+                self.get_logger().warning(f"rejected {self.rejected} non-finite valve command(s)")
             return
-        self.command = volts
-        self.command_wall = self.get_clock().now()
-        if self.mode == "lockstep":
-            if abs(_seconds(msg.header.stamp) - self.plant.time) < 0.25 * self.plant.control_period:
-                self._step(volts)
+        step = ri.step_of_stamp(msg.header.stamp, self.period)
+        if step < self.command_step:
+            return                                  # older than one we already have
+        self.command, self.command_step, self.command_wall = volts, step, time.monotonic()
+        if self.mode == "lockstep" and step == self.plant.steps and not self.finished:
+            self._step(volts)
+
+    def _realtime_tick(self) -> None:
+        if self.finished or self.command_wall is None:
+            return                                  # realtime starts with the first command: the loop is up
+        volts = self.command
+        if self.command_wall is None or time.monotonic() - self.command_wall > self.command_timeout:
+            if self.command_wall is not None:
+                self.timeouts += 1
+            volts = 0.0                             # fail-safe: valve to null
+        elif self.command_step < self.plant.steps:
+            self.late += 1                          # not computed from the latest measurement
+        self._step(volts)
 
     def _step(self, volts: float) -> None:
         self.plant.step(volts)
         self.measurement = self.plant.measure()
-        self._publish_measurement()
-
-    def _realtime_tick(self) -> None:
-        volts = self.command
-        if self.command_wall is None or \
-                (self.get_clock().now() - self.command_wall).nanoseconds * 1e-9 > self.get_parameter(
-                    "command_timeout").value:
-            volts = 0.0
-            if self.command_wall is not None:
-                self.late += 1
-        self._step(volts)
+        self._publish()
 
     # --- output
-    def _publish_measurement(self) -> None:
-        m = self.measurement
-        stamp = _stamp(self.plant.time)
-        js = JointState()
-        js.header.stamp = stamp
-        js.name = [JOINT]
-        js.position, js.velocity, js.effort = [m.angle], [m.speed], [m.motor_torque]
-        self.pub_joint.publish(js)
-        for pub, value in ((self.pub_pa, m.pressure_a), (self.pub_pb, m.pressure_b)):
-            fp = FluidPressure()
-            fp.header.stamp = stamp
-            fp.fluid_pressure = value + self.p_atm
-            fp.variance = self.plant.params.pressure_noise ** 2
-            pub.publish(fp)
-        flow = Vector3Stamped()
-        flow.header.stamp = stamp
-        flow.vector.x, flow.vector.y, flow.vector.z = m.flow_a, m.flow_b, m.spool
-        self.pub_flow.publish(flow)
-        if self.mode == "lockstep":
-            self.pub_clock.publish(Clock(clock=stamp))
+    def _publish(self) -> None:
+        m, p = self.measurement, self.plant
+        stamp = ri.stamp_of_step(p.steps, self.period)
+        x = p.state
+        # what the loop waits for first (clock drives the trajectory node), the rest after
+        self.pub_clock.publish(Clock(clock=stamp))
+        self.pubs[ri.JOINT_STATES].publish(ri.joint_state(stamp, m.angle, m.speed, m.motor_torque))
+        self.pubs[ri.PRESSURE_A].publish(ri.fluid_pressure(stamp, m.pressure_a + self.p_atm, self.pressure_variance))
+        self.pubs[ri.PRESSURE_B].publish(ri.fluid_pressure(stamp, m.pressure_b + self.p_atm, self.pressure_variance))
+        self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.heel_angle()))
+        self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool))
+        self.pubs[ri.TRUTH].publish(ri.truth(stamp, x[0], x[1], p.disturbance_torque(self.nominal_inertia), x[2], x[3]))
 
     def _publish_diagnostics(self) -> None:
-        steps = self.plant.steps
-        rate = steps - self._last_diag_steps
-        self._last_diag_steps = steps
-        status = DiagnosticStatus(level=DiagnosticStatus.OK, name="hydro_plant: plant", hardware_id=JOINT,
-                                  message=f"{self.mode}, t = {self.plant.time:.3f} s")
-        status.values = [KeyValue(key=k, value=str(v)) for k, v in (
-            ("sim_time_s", f"{self.plant.time:.6f}"), ("steps", steps), ("step_rate_hz", rate),
-            ("late_commands", self.late), ("rejected_commands", self.rejected),
-            ("substeps", self.plant.substeps))]
-        arr = DiagnosticArray(status=[status])
-        arr.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(arr)
+        now = time.monotonic()
+        rate = (self.plant.steps - self._diag_steps) / max(now - self._diag_wall, 1e-9)
+        self._diag_steps, self._diag_wall = self.plant.steps, now
+        stale = self.command_wall is None or now - self.command_wall > max(self.command_timeout, 1.0)
+        level = ri.OK if not (self.rejected or self.timeouts) else ri.WARN
+        message = "finished" if self.finished else ("waiting for valve_command" if stale else self.mode)
+        self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
+            "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
+            "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejected,
+            "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode}))
 
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run hydro_plant plant_node``."""
-    from hydro_plant.node_runner import run_node
+    from .node_runner import run_node
 
     return run_node(PlantNode, args)
 

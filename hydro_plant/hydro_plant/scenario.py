@@ -35,6 +35,7 @@ from . import parameters
 from .parameters import ParameterError, PlantParameters
 
 DEFAULT_IMPACT_RISE = 0.005  # s
+SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
 
 SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
     # section: key -> (type, default, low, high)
@@ -80,6 +81,14 @@ class Scenario:
     @property
     def steps(self) -> int:
         return int(round(self.duration / self.control_period))
+
+    @property
+    def start_angle(self) -> float:
+        """Initial cant angle [rad]: `initial_angle_deg`, else where the trajectory starts."""
+        if self.initial_angle is not None:
+            return self.initial_angle
+        start = self.trajectory.get("offset_deg" if self.trajectory.get("kind") == "sine" else "start_deg", 0.0)
+        return math.radians(float(start)) if isinstance(start, (int, float)) else 0.0
 
 
 def _number(where: str, value: Any, kind: type, low: float, high: float) -> Any:
@@ -192,3 +201,19 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(f"{path}: {exc}") from None
     scenario.source = str(path)
     return scenario
+
+
+def available() -> list[str]:
+    """Names of the shipped scenarios."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+
+
+def resolve(name_or_path: str | Path) -> Scenario:
+    """Load a shipped scenario by name (``mismatch``) or any scenario file by path."""
+    path = Path(name_or_path)
+    if not path.exists() and not path.suffix:
+        path = SCENARIO_DIR / f"{name_or_path}.yaml"
+        if not path.exists():
+            raise ScenarioError(f"no scenario named {str(name_or_path)!r}; shipped: {', '.join(available())} "
+                                f"(or give a path)")
+    return load(path)

@@ -15,12 +15,12 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from hydro_plant import parameters
     from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.scenario import resolve
 
     ns = "/plant_node_test"
     proc = subprocess.Popen([sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}",
-                             "-p", "initial_angle:=0.2", "-p", "seed:=3"],
+                             "-p", "scenario:=impact"],
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -31,7 +31,7 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
         pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", qos)
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0.0 in received, 60.0,
                    "the plant node's first measurement and command subscription")
-        offline = HydrostaticDrive(parameters.load("keel_vo70"), initial_angle=0.2, seed=3)
+        offline = HydrostaticDrive.for_scenario(resolve("impact"))
         first = offline.measure()
         assert received[0.0].position[0] == first.angle
         volts = [2.0, 2.0, -1.0, 0.5, 0.0]

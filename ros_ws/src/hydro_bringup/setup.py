@@ -6,11 +6,12 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["config/*.yaml", "scenarios/*.yaml"]},
+    package_data={package_name: ["config/*.yaml"]},
     include_package_data=True,
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", ["hydro_bringup/config/hydro.yaml"]),
     ],
     install_requires=["setuptools"],
     zip_safe=False,

@@ -13,6 +13,7 @@ from .errors import UserError
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bilinearize": ("bilinearize", "print the bilinear model of a parameter set and its fit to the truth plant"),
     "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
+    "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
 }
 
 

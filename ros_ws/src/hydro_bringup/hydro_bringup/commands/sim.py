@@ -28,7 +28,7 @@ def run(args: argparse.Namespace) -> int:
 
     from ..errors import UserError
     from ..plots import format_table, plot_runs
-    from ..scenarios import resolve
+    from hydro_plant.scenario import resolve
 
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")

@@ -1,0 +1,78 @@
+"""ROS 2 node of the reference trajectory: `trajectory_node`.
+
+  in   /clock      rosgraph_msgs/Clock    the plant's sim time t_k
+  out  reference   trajectory_msgs/JointTrajectory  one point: q_d [rad], q_dot_d [rad/s],
+                   q_ddot_d [rad/s^2], header stamp t_k
+  out  /diagnostics
+
+The profile is the scenario's `trajectory` (or `trajectory_yaml`, a mapping in the
+scenario's form, e.g. ``"{kind: step, end_deg: 10}"``), built within the cant, speed
+and acceleration limits; one reference is published per sim-time step in both modes.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import yaml
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import JointTrajectory
+
+from hydro_plant import ros_interface as ri
+from hydro_plant.scenario import resolve
+
+from .trajectory import make_trajectory
+
+
+class TrajectoryNode(Node):
+    def __init__(self) -> None:
+        super().__init__("trajectory_node")
+        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
+        override = ri.declare(self, "trajectory_yaml", "", "trajectory mapping replacing the scenario's",
+                              read_only=True)
+        self.scenario = resolve(scenario_ref)
+        spec = self.scenario.trajectory
+        if override:
+            try:
+                spec = yaml.safe_load(override)
+            except yaml.YAMLError as exc:
+                raise ValueError(f"parameter 'trajectory_yaml' is not valid YAML: {exc}") from None
+            if not isinstance(spec, dict):
+                raise ValueError("parameter 'trajectory_yaml' must be a mapping such as {kind: step, end_deg: 10}")
+        self.trajectory = make_trajectory(spec)
+        for note in self.trajectory.adjusted:
+            self.get_logger().warning(f"trajectory adjusted: {note}")
+        self.period = self.scenario.control_period
+        self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
+        self.create_subscription(Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
+        self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
+        self.last_step = -1
+        self.published = 0
+        self.last_wall: float | None = None
+        self.create_timer(1.0, self._publish_diagnostics)
+
+    def _on_clock(self, msg: Clock) -> None:
+        step = ri.step_of_stamp(msg.clock, self.period)    # resends are answered too: a lost
+        self.last_step, self.last_wall = step, time.monotonic()   # reference would stall lockstep
+        r = self.trajectory.sample(step * self.period)
+        self.pub.publish(ri.reference(ri.stamp_of_step(step, self.period), r.angle, r.speed, r.acceleration))
+        self.published += 1
+
+    def _publish_diagnostics(self) -> None:
+        stale = self.last_wall is None or time.monotonic() - self.last_wall > 1.0
+        self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: trajectory_node", ri.WARN if stale else ri.OK,
+                                             self.trajectory.kind + (", no /clock" if stale else ""), {
+            "kind": self.trajectory.kind, "published": self.published, "last_step": self.last_step,
+            "clock_stale": stale, "adjusted": "; ".join(self.trajectory.adjusted) or "no"}))
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run hydro_controller trajectory_node``."""
+    from hydro_plant.node_runner import run_node
+
+    return run_node(TrajectoryNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""Build an observer of either kind from a scenario, and feed it one measurement.
+
+The offline closed loop and the observer nodes both use these, so a DDS run and
+`hydro sim` run the same observer with the same design.
+"""
+from __future__ import annotations
+
+import math
+
+from hydro_plant import bilinear
+from hydro_plant.scenario import Scenario
+
+from .bilinear_observer import BilinearObserver, BilinearObserverConfig
+from .estimate import Estimate
+from .nec_observer import NECObserver, NECObserverConfig
+
+OBSERVERS = ("nec", "bilinear")
+
+
+def make_observer(kind: str, scenario: Scenario, **overrides):
+    """The observer `kind` (nec | bilinear) from the nominal parameters and the scenario's observer
+    section; `overrides` replace entries of that section (design, observer_bandwidth, ...)."""
+    p = scenario.nominal
+    o = {**scenario.observer, **overrides}
+    common = dict(control_period=scenario.control_period, design=o["design"],
+                  observer_bandwidth=o["observer_bandwidth"], measure_speed=o["measure_speed"],
+                  angle_noise=max(p.angle_noise, p.angle_resolution / math.sqrt(12)),
+                  speed_noise=max(p.speed_noise, p.speed_resolution / math.sqrt(12)),
+                  disturbance_intensity=o["disturbance_intensity"])
+    torque_noise = p.displacement * math.sqrt(2.0) * max(p.pressure_noise, 1.0)
+    if kind == "nec":
+        return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise, **common))
+    if kind == "bilinear":
+        return BilinearObserver(bilinear.analytic(p), BilinearObserverConfig(
+            inertia=p.inertia, displacement=p.displacement, torque_noise=torque_noise,
+            pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
+    raise ValueError(f"observer must be one of {', '.join(OBSERVERS)}, got {kind!r}")
+
+
+def observe(observer, m, previous_volts: float) -> Estimate:
+    """Feed one measurement (anything with angle, speed, motor_torque, load_pressure) to either kind."""
+    if isinstance(observer, BilinearObserver):
+        return observer.update(m.angle, m.speed, m.load_pressure, previous_volts)
+    return observer.update(m.angle, m.speed, m.motor_torque, previous_volts)

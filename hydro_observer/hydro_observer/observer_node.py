@@ -1,0 +1,222 @@
+"""ROS 2 lifecycle nodes of the observers: `bilinear_observer` and `nec_observer`.
+
+Both take the plant's measurements (joint_states, pressure_a, pressure_b) and the valve
+command, and publish (q_hat, omega_hat, n_hat) on the one shared topic `estimate`
+(sensor_msgs/JointState: position q_hat [rad], velocity omega_hat [rad/s], effort n_hat
+[N*m]). Lifecycle: *inactive* (configured) the observer runs in shadow, estimating from
+every measurement without publishing, so it has converged when it is activated;
+*active* it publishes. ``autostart`` takes it to active, inactive (standby) or leaves
+it unconfigured at start.
+
+Lockstep: the estimate for t_k is computed once the measurements of t_k and the
+command of t_{k-1} are in. Realtime: on each measurement, with the newest command.
+Observer gains can be changed while running (design, observer_bandwidth,
+disturbance_intensity); the estimate carries over.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.lifecycle import Node as LifecycleNode
+from rclpy.lifecycle import State, TransitionCallbackReturn
+from sensor_msgs.msg import FluidPressure, JointState
+
+from hydro_plant import ros_interface as ri
+from hydro_plant.scenario import resolve
+
+from .factory import make_observer, observe
+
+TUNABLE = ("design", "observer_bandwidth", "disturbance_intensity")
+MEASUREMENT_TOPICS = [ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B]
+
+
+class ObserverNode(LifecycleNode):
+    kind = "nec"
+
+    def __init__(self) -> None:
+        super().__init__(f"{self.kind}_observer")
+        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
+        self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
+        self.autostart = ri.declare(self, "autostart", "active", "active | inactive | unconfigured", read_only=True)
+        for name, value, choices in (("mode", self.mode, ("lockstep", "realtime")),
+                                     ("autostart", self.autostart, ("active", "inactive", "unconfigured"))):
+            if value not in choices:
+                raise ValueError(f"parameter '{name}' must be one of {', '.join(choices)}, got {value!r}")
+        self.scenario = resolve(scenario_ref)
+        o = self.scenario.observer
+        ri.declare(self, "design", o["design"], "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)")
+        ri.declare(self, "observer_bandwidth", float(o["observer_bandwidth"]),
+                   "bandwidth design: pole location [rad/s]", 0.1, 1000.0)
+        ri.declare(self, "disturbance_intensity", float(o["disturbance_intensity"]),
+                   "lqe design: random-walk intensity of n [(N*m)^2/s]", 1.0, 1e16)
+        self.observer = self._build(self._tuning())
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.period = self.scenario.control_period
+        self.active = False
+        self.pub = None
+        self.subs: list = []
+        self.sync = None
+        self.commands: dict[int, float] = {}
+        self.waiting: dict[int, ri.MeasuredState] = {}
+        self.newest_command = 0.0
+        self.updates = self.rejected = 0
+        self.last_step = -1
+        self.last_message: JointState | None = None
+        self.last_input_wall: float | None = None
+        self._diag_updates, self._diag_wall = 0, time.monotonic()
+        self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
+        self.create_timer(1.0, self._publish_diagnostics)
+        if self.autostart != "unconfigured":
+            self.trigger_configure()
+            if self.autostart == "active":
+                self.trigger_activate()
+
+    # --- design
+    def _tuning(self) -> dict:
+        return {name: self.get_parameter(name).value for name in TUNABLE}
+
+    def _build(self, tuning: dict):
+        if tuning["design"] not in ("lqe", "bandwidth"):
+            raise ValueError(f"parameter 'design' must be lqe or bandwidth, got {tuning['design']!r}")
+        return make_observer(self.kind, self.scenario, **tuning)
+
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        tuning = self._tuning()
+        for p in changes:
+            if p.name in TUNABLE:
+                tuning[p.name] = p.value
+        if not any(p.name in TUNABLE for p in changes):
+            return SetParametersResult(successful=True)
+        try:
+            new = self._build(tuning)
+        except (ValueError, TypeError, ArithmeticError, KeyError) as exc:
+            return SetParametersResult(successful=False, reason=f"observer redesign failed: {exc}")
+        if self.observer.initialised:
+            new.set_state(self.observer.get_state())
+            if hasattr(self.observer, "_last_torque"):
+                new._last_torque = self.observer._last_torque
+            if hasattr(self.observer, "_last_y"):
+                new._last_y, new._last_load_pressure = self.observer._last_y, self.observer._last_load_pressure
+        self.observer = new
+        self.get_logger().info(f"observer redesigned: {tuning}; poles {self.observer.poles.round(1).tolist()} 1/s")
+        return SetParametersResult(successful=True)
+
+    # --- lifecycle
+    def on_configure(self, state: State) -> TransitionCallbackReturn:
+        self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
+        self.sync = ri.StampSync(MEASUREMENT_TOPICS, self.period, self._on_measurement, self._republish)
+        self.subs = [
+            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self.sync.add(ri.JOINT_STATES, m), ri.LOOP_QOS),
+            self.create_subscription(FluidPressure, ri.PRESSURE_A, lambda m: self.sync.add(ri.PRESSURE_A, m), ri.LOOP_QOS),
+            self.create_subscription(FluidPressure, ri.PRESSURE_B, lambda m: self.sync.add(ri.PRESSURE_B, m), ri.LOOP_QOS),
+            self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS),
+        ]
+        self.get_logger().info(f"{self.kind} observer configured ({self.get_parameter('design').value}); "
+                               f"shadowing until activated")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: State) -> TransitionCallbackReturn:
+        self.active = True
+        self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: State) -> TransitionCallbackReturn:
+        self.active = False
+        self.get_logger().info(f"{self.kind} observer inactive: shadowing")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: State) -> TransitionCallbackReturn:
+        for sub in self.subs:
+            self.destroy_subscription(sub)
+        self.subs = []
+        if self.pub is not None:
+            self.destroy_lifecycle_publisher(self.pub)
+            self.pub = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: State) -> TransitionCallbackReturn:
+        return self.on_cleanup(state)
+
+    # --- inputs
+    def _on_command(self, msg: JointState) -> None:
+        volts = ri.command_volts(msg)
+        if not math.isfinite(volts):
+            self.rejected += 1
+            return
+        step = ri.step_of_stamp(msg.header.stamp, self.period)
+        self.commands[step] = volts
+        self.newest_command = volts
+        if self.mode == "lockstep" and step + 1 in self.waiting:
+            self._update(self.waiting.pop(step + 1))
+
+    def _on_measurement(self, step: int, msgs: dict) -> None:
+        m = ri.measured_state(msgs[ri.JOINT_STATES], msgs[ri.PRESSURE_A], msgs[ri.PRESSURE_B], self.period)
+        self.last_input_wall = time.monotonic()
+        if not m.finite:
+            self.rejected += 1
+            return
+        if self.mode == "lockstep" and step > 0 and step - 1 not in self.commands and self.observer.initialised:
+            self.waiting[step] = m                  # the command of t_{k-1} is still on its way
+            return
+        self._update(m)
+
+    def _update(self, m: ri.MeasuredState) -> None:
+        if self.mode == "lockstep":
+            volts = self.commands.pop(m.step - 1, 0.0)
+            for old in [s for s in self.commands if s < m.step - 1]:
+                del self.commands[old]
+        else:
+            volts = self.newest_command
+        est = observe(self.observer, m, volts)
+        self.updates += 1
+        self.last_step = m.step
+        self.last_message = ri.joint_state(ri.stamp_of_step(m.step, self.period), est.angle, est.speed,
+                                           est.disturbance)
+        if self.active and self.pub is not None:
+            self.pub.publish(self.last_message)
+
+    def _republish(self, step: int) -> None:
+        if self.active and self.pub is not None and self.last_message is not None and step == self.last_step:
+            self.pub.publish(self.last_message)
+
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        rate = (self.updates - self._diag_updates) / max(now - self._diag_wall, 1e-9)
+        self._diag_updates, self._diag_wall = self.updates, now
+        stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
+        state = "active" if self.active else ("inactive" if self.sync is not None else "unconfigured")
+        self.pub_diag.publish(ri.diagnostics(self, f"hydro_observer: {self.get_name()}",
+                                             ri.WARN if (stale and self.sync) or self.rejected else ri.OK,
+                                             f"{state}{', inputs stale' if stale and self.sync else ''}", {
+            "kind": self.kind, "state": state, "active": self.active, "updates": self.updates,
+            "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step, "rejected_measurements": self.rejected,
+            "inputs_stale": stale, "design": self.get_parameter("design").value}))
+
+
+class NECObserverNode(ObserverNode):
+    kind = "nec"
+
+
+class BilinearObserverNode(ObserverNode):
+    kind = "bilinear"
+
+
+def main_nec(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run hydro_observer nec_observer``."""
+    from hydro_plant.node_runner import run_node
+
+    return run_node(NECObserverNode, args)
+
+
+def main_bilinear(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run hydro_observer bilinear_observer``."""
+    from hydro_plant.node_runner import run_node
+
+    return run_node(BilinearObserverNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main_nec())

@@ -1,0 +1,201 @@
+"""The suite's ROS interface in one place: topics, types, QoS, stamps, conversions, helpers.
+
+Every node of the suite uses these, so a topic's meaning and units are defined once.
+All topic names are relative (a namespace or remap moves them) except /clock and
+/diagnostics. Every message of control step k carries the sim time t_k = k T in its
+header stamp; nodes act on the stamp, never on arrival order (DESIGN.md §6).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Vector3Stamped
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import FluidPressure, Imu, JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+JOINT = "keel_cant"
+
+# topic -> (type, meaning); the README's interface table is this list
+JOINT_STATES = "joint_states"      # JointState: q [rad], omega [rad/s], motor torque [N*m]
+PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
+PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
+VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
+HEEL = "heel"                      # Imu: orientation = boat roll (heel) quaternion
+TRUTH = "truth"                    # JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
+VALVE_COMMAND = "valve_command"    # JointState: effort[0] = valve voltage [V]
+ESTIMATE = "estimate"              # JointState: q_hat, omega_hat, n_hat [N*m] (the active observer)
+REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q_ddot_d
+CLOCK = "/clock"
+DIAGNOSTICS = "/diagnostics"
+
+# Reliable, deep queues: lockstep never drops a step; realtime keeps the newest.
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def stamp_of_step(step: int, control_period: float) -> Time:
+    ns = step * int(round(control_period * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def step_of_stamp(stamp: Time, control_period: float) -> int:
+    """The control step k whose sim time t_k = k T the stamp carries."""
+    ns = stamp.sec * 1_000_000_000 + stamp.nanosec
+    return int(round(ns / (control_period * 1e9)))
+
+
+@dataclass(frozen=True)
+class MeasuredState:
+    """What the observers and controllers read from the plant's topics at one step."""
+
+    step: int
+    angle: float            # rad
+    speed: float            # rad/s
+    motor_torque: float     # N*m, D_m (p_A - p_B) as the transducers see it
+    load_pressure: float    # Pa, p_A - p_B
+
+    @property
+    def finite(self) -> bool:
+        return all(map(math.isfinite, (self.angle, self.speed, self.motor_torque, self.load_pressure)))
+
+
+def joint_state(stamp: Time, position: float, velocity: float, effort: float, name: str = JOINT) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = [name]
+    msg.position, msg.velocity, msg.effort = [float(position)], [float(velocity)], [float(effort)]
+    return msg
+
+
+def truth(stamp: Time, angle: float, speed: float, disturbance: float, pressure_a: float,
+          pressure_b: float) -> JointState:
+    """The plant's true state for evaluation: joint keel_cant (q, omega, n as effort) and the
+    chambers chamber_a, chamber_b with their gauge pressure [Pa] as position."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = [JOINT, "chamber_a", "chamber_b"]
+    nan = float("nan")
+    msg.position = [float(angle), float(pressure_a), float(pressure_b)]
+    msg.velocity = [float(speed), nan, nan]
+    msg.effort = [float(disturbance), nan, nan]
+    return msg
+
+
+def fluid_pressure(stamp: Time, absolute_pa: float, variance: float) -> FluidPressure:
+    msg = FluidPressure()
+    msg.header.stamp = stamp
+    msg.fluid_pressure, msg.variance = float(absolute_pa), float(variance)
+    return msg
+
+
+def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float) -> Vector3Stamped:
+    msg = Vector3Stamped()
+    msg.header.stamp = stamp
+    msg.vector.x, msg.vector.y, msg.vector.z = float(flow_a), float(flow_b), float(spool)
+    return msg
+
+
+def heel_imu(stamp: Time, heel: float) -> Imu:
+    """The boat's roll as an IMU orientation (rotation about x); other fields unknown (-1 covariance)."""
+    msg = Imu()
+    msg.header.stamp = stamp
+    msg.orientation.x, msg.orientation.w = math.sin(0.5 * heel), math.cos(0.5 * heel)
+    msg.angular_velocity_covariance[0] = -1.0
+    msg.linear_acceleration_covariance[0] = -1.0
+    return msg
+
+
+def heel_of(msg: Imu) -> float:
+    return 2.0 * math.atan2(msg.orientation.x, msg.orientation.w)
+
+
+def measured_state(js: JointState, pa: FluidPressure, pb: FluidPressure, control_period: float) -> MeasuredState:
+    return MeasuredState(step=step_of_stamp(js.header.stamp, control_period), angle=js.position[0],
+                         speed=js.velocity[0], motor_torque=js.effort[0],
+                         load_pressure=pa.fluid_pressure - pb.fluid_pressure)
+
+
+def command(stamp: Time, volts: float) -> JointState:
+    return joint_state(stamp, float("nan"), float("nan"), volts, name="keel_valve")
+
+
+def command_volts(msg: JointState) -> float:
+    """The valve voltage of a command message, NaN if it has none."""
+    return float(msg.effort[0]) if len(msg.effort) else float("nan")
+
+
+def reference(stamp: Time, angle: float, speed: float, acceleration: float) -> JointTrajectory:
+    msg = JointTrajectory()
+    msg.header.stamp = stamp
+    msg.joint_names = [JOINT]
+    point = JointTrajectoryPoint()
+    point.positions, point.velocities, point.accelerations = [float(angle)], [float(speed)], [float(acceleration)]
+    msg.points = [point]
+    return msg
+
+
+def reference_values(msg: JointTrajectory) -> tuple[float, float, float]:
+    p = msg.points[0]
+    return p.positions[0], p.velocities[0], p.accelerations[0]
+
+
+class StampSync:
+    """Collects messages of several topics by stamp; calls back once all topics of a step arrived.
+
+    Steps complete in any order; entries older than the last completed step are dropped
+    (`dropped` counts them), so memory stays bounded. A message for the step completed
+    last is a resend (the plant republishes while it waits, e.g. before every subscriber
+    matched): `on_repeat(step)` lets the node republish its own output for that step,
+    so the loop recovers from a message lost during discovery.
+    """
+
+    def __init__(self, topics: list[str], control_period: float, callback: Callable[[int, dict], None],
+                 on_repeat: Callable[[int], None] | None = None) -> None:
+        self.topics, self.period, self.callback, self.on_repeat = list(topics), control_period, callback, on_repeat
+        self.pending: dict[int, dict] = {}
+        self.last_completed = -1
+        self.dropped = 0
+
+    def add(self, topic: str, msg) -> None:
+        step = step_of_stamp(msg.header.stamp, self.period)
+        if step <= self.last_completed:
+            if step == self.last_completed and topic == self.topics[0] and self.on_repeat is not None:
+                self.on_repeat(step)
+            return
+        slot = self.pending.setdefault(step, {})
+        slot[topic] = msg
+        if len(slot) == len(self.topics):
+            del self.pending[step]
+            for old in [s for s in self.pending if s < step]:
+                del self.pending[old]
+                self.dropped += 1
+            self.last_completed = step
+            self.callback(step, slot)
+
+
+def declare(node, name: str, default, description: str, low: float | None = None, high: float | None = None,
+            read_only: bool = False):
+    """Declare a parameter with a descriptor (and range); returns its value."""
+    desc = ParameterDescriptor(description=description, read_only=read_only)
+    if low is not None and isinstance(default, float):
+        desc.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
+    elif low is not None and isinstance(default, int) and not isinstance(default, bool):
+        desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+    return node.declare_parameter(name, default, desc).value
+
+
+def diagnostics(node, name: str, level: int, message: str, values: dict) -> DiagnosticArray:
+    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id=JOINT)
+    status.values = [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+    arr = DiagnosticArray(status=[status])
+    arr.header.stamp = node.get_clock().now().to_msg()
+    return arr
+
+
+OK, WARN, ERROR, STALE = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE

@@ -1,0 +1,95 @@
+"""Start the node suite (each node its own OS process), run a scenario over DDS, stop it.
+
+The nodes are the executables `ros2 run` finds: plant_node, trajectory_node, the active
+observer, the other observer as shadow standby (unless --no-standby) and nec_controller.
+The launcher waits until every node is on the graph, runs to the end of the scenario,
+stops everything (SIGINT, then SIGTERM and SIGKILL after timeouts; also on Ctrl-C) and
+prints the same summary as `hydro sim` (--json in the same shape). It exits non-zero
+naming the node if one dies or the loop stalls.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from hydro_controller.closed_loop import CONTROLLERS
+    from hydro_observer.factory import OBSERVERS
+
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--observer", default="nec", choices=OBSERVERS, help="active observer (default nec)")
+    p.add_argument("--controller", default="nec", choices=CONTROLLERS, help="control law (default nec)")
+    p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
+                   help="lockstep: deterministic, equal to hydro sim; realtime: 1 kHz wall clock (default lockstep)")
+    p.add_argument("--no-standby", action="store_true", help="do not start the other observer as shadow standby")
+    p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
+    p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
+    p.add_argument("--log", metavar="OUT.npz", help="write the per-step log (truth, reference, estimate, command)")
+    p.add_argument("--node-logs", metavar="DIR", help="directory for each node's output (default: a temp dir)")
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from hydro_plant.scenario import resolve
+
+    from ..errors import UserError
+    from ..launcher import LaunchError
+    from ..plots import format_table, plot_runs
+    from ..suite import SuiteConfig, run_suite
+
+    if args.duration is not None and not args.duration > 0:
+        raise UserError("--duration must be > 0 s")
+    scenario = resolve(args.scenario)
+    cfg = SuiteConfig(scenario=scenario, observer=args.observer, controller=args.controller, mode=args.mode,
+                      duration=args.duration, standby=not args.no_standby, log_dir=args.node_logs)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    last_print = [0.0]
+
+    def progress(step: int, final: int) -> None:
+        now = time.monotonic()
+        if now - last_print[0] >= 2.0 and sys.stderr.isatty():
+            last_print[0] = now
+            print(f"\r  t = {step * scenario.control_period:7.3f} / {final * scenario.control_period:g} s",
+                  end="", file=sys.stderr, flush=True)
+
+    try:
+        result = run_suite(cfg, progress)
+    except LaunchError as exc:
+        print(f"hydro launch: error: {exc}", file=sys.stderr)
+        return 1
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    run, diag = result.run, result.plant_diagnostics
+    duration = args.duration or scenario.duration
+    late = diag.get("late_commands", "n/a")
+    print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms over DDS "
+          f"({args.mode}), observer {args.observer}, {result.wall_time_s:.1f} s wall "
+          f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}")
+    print(format_table([run]))
+    bad = {name: code for name, code in result.exit_codes.items() if code not in (0, None)}
+    if args.json:
+        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+                  "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
+                  "late_commands": int(late) if str(late).isdigit() else None,
+                  "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
+                  "node_exit_codes": result.exit_codes, "controllers": {run.controller: run.metrics}}
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=2)
+    if args.plot:
+        plot_runs([run], args.plot, title=f"{scenario.name} over DDS ({args.mode})")
+    if args.log:
+        np.savez(args.log, **run.log)
+    if bad:
+        print(f"hydro launch: error: node(s) did not exit cleanly: {bad} (logs in {result.log_dir})", file=sys.stderr)
+        return 1
+    return 0

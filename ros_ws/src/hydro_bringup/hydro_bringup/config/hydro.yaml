@@ -1,0 +1,31 @@
+# Parameters of every hydro node, for `--ros-args --params-file hydro.yaml`.
+# Values shown are the defaults; scenario-derived defaults (gains) come from the scenario file.
+/**:
+  ros__parameters:
+    scenario: nominal          # shipped scenario name or path
+    mode: lockstep             # lockstep | realtime
+plant:
+  ros__parameters:
+    duration: 0.0              # s; 0: the scenario's
+    command_timeout: 0.05      # s (realtime): valve to null when the newest command is older
+    resend_period: 0.5         # s (lockstep): republish the waiting measurement
+nec_observer:
+  ros__parameters:
+    autostart: active          # active | inactive | unconfigured
+    design: lqe                # lqe | bandwidth
+    observer_bandwidth: 25.0   # rad/s (bandwidth design)
+    disturbance_intensity: 1.0e+9   # (N m)^2/s (lqe design)
+bilinear_observer:
+  ros__parameters:
+    autostart: inactive
+    design: lqe
+    observer_bandwidth: 25.0
+    disturbance_intensity: 1.0e+9
+nec_controller:
+  ros__parameters:
+    law: nec                   # nec | exact_linearization | pd | bls_quadratic
+    controller_bandwidth: 6.0  # rad/s
+    pressure_bandwidth: 150.0  # rad/s
+trajectory_node:
+  ros__parameters:
+    trajectory_yaml: ""        # e.g. "{kind: step, end_deg: 10}"; empty: the scenario's

@@ -1,0 +1,111 @@
+"""Start the node suite as separate OS processes, watch it, and stop it cleanly.
+
+Each node runs as the executable `ros2 run` would start: found through the ament index
+(a sourced colcon workspace or ROS install) or, failing that, in this Python
+environment's ``<prefix>/lib/<pkg>/<exe>`` (where the venv's editable install puts it).
+Children run in their own session (Ctrl-C reaches only the launcher, which stops them
+in order: SIGINT, then SIGTERM and SIGKILL after timeouts) and get SIGTERM from the
+kernel if the launcher itself dies, so no process is left behind.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+PR_SET_PDEATHSIG = 1
+
+
+class LaunchError(RuntimeError):
+    """The suite could not start or a node failed; the message names the node."""
+
+
+def find_executable(package: str, executable: str) -> Path:
+    """Resolve `package executable` like ros2 run, with this environment's prefix as fallback."""
+    candidates: list[Path] = []
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+        try:
+            candidates.append(Path(get_package_prefix(package)) / "lib" / package / executable)
+        except (PackageNotFoundError, OSError):     # not indexed, or no AMENT_PREFIX_PATH at all
+            pass
+    except ImportError:  # pragma: no cover - ament_index_python ships with rclpy
+        pass
+    candidates.append(Path(sys.prefix) / "lib" / package / executable)
+    for path in candidates:
+        if path.is_file() and os.access(path, os.X_OK):
+            return path
+    raise LaunchError(f"executable '{executable}' of package '{package}' not found (looked in "
+                      f"{', '.join(str(c) for c in candidates)}); run `make venv` or build ros_ws and source it")
+
+
+def _die_with_parent() -> None:
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except OSError:  # pragma: no cover - not Linux
+        pass
+
+
+@dataclass
+class NodeProcess:
+    name: str                 # ROS node name, as it appears on the graph
+    package: str
+    executable: str
+    parameters: dict
+    log_dir: Path
+    popen: subprocess.Popen | None = None
+    log_path: Path | None = None
+    extra_args: list[str] = field(default_factory=list)
+
+    def argv(self) -> list[str]:
+        args = [str(find_executable(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
+        for key, value in self.parameters.items():
+            if isinstance(value, bool):
+                value = str(value).lower()
+            args += ["-p", f"{key}:={value}"]
+        return args + self.extra_args
+
+    def start(self, env: dict | None = None) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.log_path = self.log_dir / f"{self.name}.log"
+        log = open(self.log_path, "w")
+        self.popen = subprocess.Popen(self.argv(), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                      start_new_session=True, preexec_fn=_die_with_parent, env=env)
+        log.close()
+
+    def exited(self) -> int | None:
+        return None if self.popen is None else self.popen.poll()
+
+    def log_tail(self, lines: int = 8) -> str:
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
+        except (OSError, AttributeError):
+            return ""
+
+
+def stop_all(processes: list[NodeProcess], sigint_timeout: float = 5.0, sigterm_timeout: float = 3.0) -> dict:
+    """SIGINT every child, then SIGTERM, then SIGKILL whatever is still running; returns exit codes."""
+    running = [p for p in processes if p.popen is not None and p.popen.poll() is None]
+    for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
+                         (signal.SIGKILL, 5.0)):
+        for p in running:
+            try:
+                p.popen.send_signal(sig)
+            except ProcessLookupError:
+                pass
+        deadline = time.monotonic() + timeout
+        for p in running:
+            try:
+                p.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                pass
+        running = [p for p in running if p.popen.poll() is None]
+        if not running:
+            break
+    return {p.name: p.exited() for p in processes}

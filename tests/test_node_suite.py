@@ -1,0 +1,140 @@
+"""The node suite over real DDS, started by `hydro launch` as separate processes.
+
+(1) a lockstep run through topics equals `hydro sim` of the same scenario (|dq| <= 1e-9 rad);
+(2) a realtime run at 1 kHz completes and reports its late-command count;
+(3) Ctrl-C on the launcher leaves no process behind;
+(4) a node killed mid-run makes the launcher exit non-zero, naming the node.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import spin_until
+
+
+def hydro(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def descendants(pid: int) -> set[int]:
+    """Every live process whose parent chain leads to pid."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                parents[int(entry.name)] = int(fields[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    found, frontier = set(), {pid}
+    while frontier:
+        children = {p for p, parent in parents.items() if parent in frontier} - found
+        found |= children
+        frontier = children
+    return found
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        return state != "Z"
+    except OSError:
+        return False
+
+
+def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    log = tmp_path / "run.npz"
+    proc = hydro("launch", "--scenario", "mismatch", "--duration", "1.0", "--log", str(log),
+                 "--json", str(tmp_path / "run.json"))
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    dds = np.load(log)
+    offline = run(resolve("mismatch"), "nec", duration=1.0).log
+    assert not np.isnan(dds["angle"]).any() and len(dds["angle"]) == 1000
+    assert np.abs(dds["angle"] - offline["angle"]).max() <= 1e-9
+    assert np.abs(dds["valve_volts"] - offline["valve_volts"]).max() <= 1e-6
+    assert np.abs(dds["disturbance_hat"] - offline["disturbance_hat"]).max() <= 1e-3
+    report = json.loads((tmp_path / "run.json").read_text())
+    assert set(report["controllers"]["nec"]) >= {"rms_error_rad", "max_pressure_Pa", "observer_settle_time_s"}
+    assert all(code == 0 for code in report["node_exit_codes"].values())
+
+
+def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "1.0", "--mode", "realtime", "--no-standby",
+                 "--json", str(tmp_path / "rt.json"))
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    report = json.loads((tmp_path / "rt.json").read_text())
+    assert report["mode"] == "realtime"
+    assert isinstance(report["late_commands"], int) and report["late_commands"] >= 0
+    assert "late commands:" in out
+    # the keel stayed under control although commands came late
+    assert report["controllers"]["nec"]["max_error_rad"] < 0.05
+
+
+def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(ros_node):
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    seen: dict[str, dict] = {}
+    sub = ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: seen.update(
+        {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 50)
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "60")
+    try:
+        spin_until(ros_node, lambda: {"plant", "nec_controller", "nec_observer"} <= set(ros_node.get_node_names()),
+                   90.0, "the suite's nodes on the graph")
+        expected = {"hydro_plant: plant", "hydro_observer: nec_observer", "hydro_observer: bilinear_observer",
+                    "hydro_controller: nec_controller", "hydro_controller: trajectory_node"}
+        spin_until(ros_node, lambda: expected <= set(seen), 30.0, f"diagnostics from {expected - set(seen)}")
+        assert seen["hydro_observer: nec_observer"]["active"] == "True"
+        assert seen["hydro_observer: bilinear_observer"]["state"] == "inactive"      # the shadow standby
+        assert {"late_commands", "rejected_commands", "step_rate_hz"} <= set(seen["hydro_plant: plant"])
+        ros_node.destroy_subscription(sub)
+        children = descendants(proc.pid)
+        assert len(children) >= 5
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130, err
+        deadline = time.monotonic() + 10
+        while any(alive(p) for p in children) and time.monotonic() < deadline:
+            time.sleep(0.1)  # processes are reaped asynchronously by the kernel
+        assert not [p for p in children if alive(p)]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node):
+    from rosgraph_msgs.msg import Clock
+
+    from hydro_plant import ros_interface as ri
+
+    steps = []
+    sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: steps.append(m.clock.nanosec), ri.LOOP_QOS)
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "60")
+    try:
+        spin_until(ros_node, lambda: len(steps) > 50, 120.0, "the loop running")
+        controller = [p for p in descendants(proc.pid)
+                      if "nec_controller" in Path(f"/proc/{p}/cmdline").read_bytes().decode(errors="replace")]
+        assert len(controller) == 1
+        os.kill(controller[0], signal.SIGKILL)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == 1
+        assert "node 'nec_controller'" in err and "exited with code -9" in err
+        assert "Traceback" not in err
+    finally:
+        ros_node.destroy_subscription(sub)
+        if proc.poll() is None:
+            proc.kill()
