@@ -21,11 +21,14 @@ $(STAMP): requirements.txt $(PKG_SOURCES)
 	ln -sf ../lib/hydro_bringup/hydro $(VENV)/bin/hydro
 	@touch $(STAMP)
 
-# The main job: the node suite over DDS on the demo scenario (mismatch + wave slams), lockstep.
+# The main job: the node suite over DDS on the demo scenario (mismatch + wave slams), lockstep,
+# recorded to bags/demo/ (a rosbag2 bag), with the summary and figures next to it.
 demo: venv
-	@mkdir -p bags/demo
-	$(VENV)/bin/hydro launch --scenario demo --json bags/demo/summary.json --plot bags/demo/figures.png \
-		--node-logs bags/demo/logs
+	rm -rf bags/demo bags/demo_logs
+	$(VENV)/bin/hydro launch --scenario demo --record bags/demo --json bags/demo_summary.json \
+		--plot bags/demo_figures.png --node-logs bags/demo_logs
+	$(VENV)/bin/hydro bag info bags/demo
+	$(VENV)/bin/hydro plot bags/demo -o bags/demo_recording.png
 
 # The paper's three experiments offline, with figures (results/).
 experiments: venv

@@ -10,6 +10,7 @@ Topics (see hydro_plant.ros_interface and the README's interface table):
   out  /clock         rosgraph_msgs/Clock        sim time
   out  /diagnostics   diagnostic_msgs/DiagnosticArray, 1 Hz wall
   in   valve_command  sensor_msgs/JointState     effort[0] = valve voltage [V], stamped t_k
+  srv  ~/start        std_srvs/Trigger           with hold:=true, stepping begins only when called
 
 Modes: ``lockstep`` advances one control period when the command stamped with the
 current sim time arrives (deterministic; the last measurement is republished every
@@ -31,6 +32,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState
+from std_srvs.srv import Trigger
 
 from . import ros_interface as ri
 from .plant import HydrostaticDrive
@@ -50,6 +52,8 @@ class PlantNode(Node):
         resend = ri.declare(self, "resend_period", 0.5,
                             "lockstep: republish the waiting measurement after this wall time [s]", 0.01, 10.0,
                             read_only=True)
+        self.holding = ri.declare(self, "hold", False, "do not step until ~/start is called (e.g. by a recorder)",
+                                  read_only=True)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -69,6 +73,7 @@ class PlantNode(Node):
         self.pub_clock = self.create_publisher(Clock, ri.CLOCK, qos)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos)
+        self.create_service(Trigger, "~/start", self._on_start)
 
         self.command = 0.0
         self.command_step = -1                 # step the newest command was computed for
@@ -94,6 +99,14 @@ class PlantNode(Node):
                 self.command_timeout = p.value
         return SetParametersResult(successful=True)
 
+    def _on_start(self, request, response):
+        was = self.holding
+        self.holding = False
+        response.success, response.message = True, "started" if was else "already running"
+        if was and self.mode == "lockstep" and self.command_step == self.plant.steps and not self.finished:
+            self._step(self.command)                # the command for the held step is already in
+        return response
+
     @property
     def finished(self) -> bool:
         return self.plant.steps >= self.final_step
@@ -110,11 +123,11 @@ class PlantNode(Node):
         if step < self.command_step:
             return                                  # older than one we already have
         self.command, self.command_step, self.command_wall = volts, step, time.monotonic()
-        if self.mode == "lockstep" and step == self.plant.steps and not self.finished:
+        if self.mode == "lockstep" and step == self.plant.steps and not self.finished and not self.holding:
             self._step(volts)
 
     def _realtime_tick(self) -> None:
-        if self.finished or self.command_wall is None:
+        if self.finished or self.command_wall is None or self.holding:
             return                                  # realtime starts with the first command: the loop is up
         volts = self.command
         if self.command_wall is None or time.monotonic() - self.command_wall > self.command_timeout:
@@ -150,7 +163,8 @@ class PlantNode(Node):
         self._diag_steps, self._diag_wall = self.plant.steps, now
         stale = self.command_wall is None or now - self.command_wall > max(self.command_timeout, 1.0)
         level = ri.OK if not (self.rejected or self.timeouts) else ri.WARN
-        message = "finished" if self.finished else ("waiting for valve_command" if stale else self.mode)
+        message = "finished" if self.finished else ("holding for ~/start" if self.holding else (
+            "waiting for valve_command" if stale else self.mode))
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
             "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejected,

@@ -61,7 +61,82 @@ def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> di
             "note": f"{steps_per_s / 1000.0:.0f} simulated seconds per wall second"}
 
 
-BENCHMARKS: dict[str, Callable[[], dict]] = {"plant": plant_speed}
+def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 4000, 8000, 16000, 32000, 64000)) -> dict:
+    """The highest paced message rate the recorder takes with zero loss (JointState, one topic per
+    rate, publisher reliable keep-last 1000 like the suite's), against a bare rosbags write loop."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+    from pathlib import Path
+
+    import rclpy
+    import yaml
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from hydro_plant import ros_interface as ri
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    tmp = Path(tempfile.mkdtemp(prefix="hydro_bench_"))
+    msg = ri.joint_state(ri.stamp_of_step(1, 1e-3), 0.1, 0.2, 0.3)
+    data = serialize_message(msg)
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    start = time.perf_counter()
+    with Writer(tmp / "ref", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/bench", "sensor_msgs/msg/JointState", typestore=typestore)
+        for i in range(messages * 5):
+            w.write(conn, i, data)
+    reference = messages * 5 / (time.perf_counter() - start)
+
+    topics = [f"/bench_{r}" for r in rates]
+    rec = subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "record", "-o", str(tmp / "rec"), *topics,
+                            "--flush-period", "0.05"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init(args=["bench"])
+    node = rclpy.create_node("hydro_bench_publisher")
+
+    def recorded(topic: str) -> int:
+        try:
+            info = yaml.safe_load((tmp / "rec" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            return sum(e["message_count"] for e in info["topics_with_message_count"]
+                       if e["topic_metadata"]["name"] == topic)
+        except (OSError, TypeError, KeyError, yaml.YAMLError):
+            return 0
+
+    best, results = 0.0, []
+    try:
+        for rate, topic in zip(rates, topics):
+            pub = node.create_publisher(type(msg), topic, ri.LOOP_QOS)
+            deadline = time.monotonic() + 30
+            while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            t0 = time.perf_counter()
+            for i in range(messages):
+                while time.perf_counter() < t0 + i / rate:
+                    pass
+                pub.publish(msg)
+            achieved = messages / (time.perf_counter() - t0)
+            settle = time.monotonic() + 5.0
+            while recorded(topic) < messages and time.monotonic() < settle:
+                time.sleep(0.01)
+            got = recorded(topic)
+            results.append(f"{rate}/s: {got}/{messages}")
+            if got == messages:
+                best = max(best, achieved)
+            else:
+                break
+    finally:
+        rec.send_signal(2)
+        rec.wait(timeout=60)
+        node.destroy_node()
+        rclpy.shutdown()
+    return {"figure": "recorder: highest paced rate with zero loss (JointState)", "value": best, "unit": "msg/s",
+            "reference": reference, "reference_name": "bare rosbags MCAP write loop, same bytes",
+            "ratio": best / reference, "note": "; ".join(results)}
+
+
+BENCHMARKS: dict[str, Callable[[], dict]] = {"plant": plant_speed, "recorder": recorder_rate}
 
 
 def machine() -> str:
@@ -92,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
         r = BENCHMARKS[name]()
         rows.append(r)
         print(f"{r['figure']}: {r['value']:.4g} {r['unit']}; reference ({r['reference_name']}): "
-              f"{r['reference']:.4g} {r['unit']}; ratio {r['ratio']:.1f}x  [{r['note']}]", flush=True)
+              f"{r['reference']:.4g} {r['unit']}; ratio {r['ratio']:.3g}x  [{r['note']}]", flush=True)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# Benchmarks", "", f"Measured {datetime.date.today().isoformat()} on {machine()}.",
@@ -100,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
              "| figure | value | reference | ratio |", "| --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['figure']} | {r['value']:.4g} {r['unit']} ({r['note']}) | "
-                     f"{r['reference']:.4g} {r['unit']}: {r['reference_name']} | {r['ratio']:.1f}x |")
+                     f"{r['reference']:.4g} {r['unit']}: {r['reference_name']} | {r['ratio']:.3g}x |")
     out.write_text("\n".join(lines) + "\n")
     print(f"written to {out}")
     return 0

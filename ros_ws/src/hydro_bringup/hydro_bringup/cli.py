@@ -14,6 +14,11 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bilinearize": ("bilinearize", "print the bilinear model of a parameter set and its fit to the truth plant"),
     "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
     "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
+    "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
+    "bag": ("bag", "inspect (info) or repair (recover) a bag"),
+    "replay": ("replay", "republish a bag with its recorded timing and QoS"),
+    "evaluate": ("evaluate", "run an observer over a recorded run and compare it with the truth"),
+    "plot": ("plot", "plot a recorded run: tracking error, n and n_hat, pressures, valve"),
 }
 
 

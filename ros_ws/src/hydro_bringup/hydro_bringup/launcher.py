@@ -62,9 +62,11 @@ class NodeProcess:
     popen: subprocess.Popen | None = None
     log_path: Path | None = None
     extra_args: list[str] = field(default_factory=list)
+    cli_args: list[str] = field(default_factory=list)      # before --ros-args (e.g. the recorder's)
 
     def argv(self) -> list[str]:
-        args = [str(find_executable(self.package, self.executable)), "--ros-args", "-r", f"__node:={self.name}"]
+        args = [str(find_executable(self.package, self.executable)), *self.cli_args,
+                "--ros-args", "-r", f"__node:={self.name}"]
         for key, value in self.parameters.items():
             if isinstance(value, bool):
                 value = str(value).lower()

@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hydro_controller.closed_loop import LOG_FIELDS, RunResult, metrics
+from hydro_controller.closed_loop import RunResult, metrics
 from hydro_plant.scenario import Scenario
 
 from .launcher import LaunchError, NodeProcess, stop_all
+from .steplog import StepLog
 
 OBSERVER_NODES = {"nec": "nec_observer", "bilinear": "bilinear_observer"}
 
@@ -31,11 +32,13 @@ class SuiteConfig:
     log_dir: Path | None = None           # node logs (default: a temporary directory)
     startup_timeout: float = 60.0         # s to get every node on the graph
     stall_timeout: float = 30.0           # s without a new step before the run is declared stalled
+    record: Path | None = None            # bag directory: record every topic of the run
+    record_args: list = field(default_factory=list)   # extra recorder options (--max-bag-size ...)
     extra_nodes: list = field(default_factory=list)
 
 
 class Monitor:
-    """Collects truth, reference, estimate, command and heel by step; reads the plant's diagnostics."""
+    """Files the loop's messages into a StepLog as they arrive; reads the plant's diagnostics."""
 
     def __init__(self, node, period: float) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -44,30 +47,20 @@ class Monitor:
 
         from hydro_plant import ros_interface as ri
 
-        self.ri, self.period = ri, period
-        self.truth: dict[int, tuple] = {}
-        self.reference: dict[int, tuple] = {}
-        self.estimate: dict[int, tuple] = {}
-        self.command: dict[int, float] = {}
-        self.heel: dict[int, float] = {}
+        self.steps = StepLog(period)
         self.plant_diagnostics: dict[str, str] = {}
         self.last_progress = time.monotonic()
-        q = ri.LOOP_QOS
-        step = lambda m: ri.step_of_stamp(m.header.stamp, period)  # noqa: E731
-        node.create_subscription(JointState, ri.TRUTH, lambda m: self._on_truth(step(m), m), q)
-        node.create_subscription(JointTrajectory, ri.REFERENCE,
-                                 lambda m: self.reference.__setitem__(step(m), ri.reference_values(m)), q)
-        node.create_subscription(JointState, ri.ESTIMATE, lambda m: self.estimate.__setitem__(
-            step(m), (m.position[0], m.velocity[0], m.effort[0])), q)
-        node.create_subscription(JointState, ri.VALVE_COMMAND,
-                                 lambda m: self.command.__setitem__(step(m), ri.command_volts(m)), q)
-        node.create_subscription(Imu, ri.HEEL, lambda m: self.heel.__setitem__(step(m), ri.heel_of(m)), q)
+        for topic, kind in ((ri.TRUTH, JointState), (ri.REFERENCE, JointTrajectory), (ri.ESTIMATE, JointState),
+                            (ri.VALVE_COMMAND, JointState), (ri.HEEL, Imu)):
+            node.create_subscription(kind, topic, lambda m, t=topic: self._on(t, m), ri.LOOP_QOS)
         node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, self._on_diagnostics, 50)
 
-    def _on_truth(self, step: int, m) -> None:
-        if step not in self.truth:
+    def _on(self, topic: str, msg) -> None:
+        from hydro_plant import ros_interface as ri
+
+        if topic == ri.TRUTH and self.steps.step(msg) not in self.steps.truth:
             self.last_progress = time.monotonic()
-        self.truth[step] = (m.position[0], m.velocity[0], m.effort[0], m.position[1], m.position[2])
+        self.steps.add(topic, msg)
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -76,37 +69,38 @@ class Monitor:
 
     @property
     def last_step(self) -> int:
-        return max(self.truth) if self.truth else -1
+        return self.steps.last_truth_step
 
     def log(self, steps: int, scenario: Scenario) -> dict[str, np.ndarray]:
-        """The offline log's columns for steps 0..steps-1 (NaN where nothing arrived)."""
-        nan = float("nan")
-        rows = np.full((steps, len(LOG_FIELDS)), nan)
-        disp, limit = scenario.truth.displacement, scenario.nominal.input_voltage_limit
-        for k in range(steps):
-            q, w, n, pa, pb = self.truth.get(k, (nan,) * 5)
-            r = self.reference.get(k, (nan, nan, nan))
-            e = self.estimate.get(k, (nan, nan, nan))
-            u = self.command.get(k, nan)
-            rows[k] = (k * self.period, q, w, pa, pb, r[0], r[1], r[2], e[0], e[1], e[2], n, nan, disp * (pa - pb),
-                       u, float(abs(u) >= limit), self.heel.get(k, nan))
-        return {name: rows[:, i] for i, name in enumerate(LOG_FIELDS)}
+        return self.steps.log(steps, scenario)
 
     def missing_link(self, step: int, needs_estimate: bool) -> str:
         """Which node's output of `step` is missing (for a stall message)."""
-        if step not in self.reference:
+        s = self.steps
+        if step not in s.reference:
             return "trajectory_node (no reference)"
-        if needs_estimate and step not in self.estimate:
+        if needs_estimate and step not in s.estimate:
             return "the active observer (no estimate)"
-        if step not in self.command:
+        if step not in s.command:
             return "nec_controller (no valve_command)"
         return "plant (did not step after its command)"
 
 
+RECORDED_TOPICS = ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth", "/clock",
+                   "/valve_command", "/estimate", "/reference")
+
+
 def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[NodeProcess]:
     common = {"scenario": scenario_path, "mode": cfg.mode}
-    nodes = [NodeProcess("plant", "hydro_plant", "plant_node",
-                         {**common, "duration": float(cfg.duration or cfg.scenario.duration)}, log_dir),
+    nodes = []
+    if cfg.record:
+        nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
+            "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}",
+            f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}", f"hydro_controller={cfg.controller}",
+            *cfg.record_args]))
+    nodes += [NodeProcess("plant", "hydro_plant", "plant_node",
+                          {**common, "duration": float(cfg.duration or cfg.scenario.duration),
+                           "hold": bool(cfg.record)}, log_dir),
              NodeProcess("trajectory_node", "hydro_controller", "trajectory_node", {"scenario": scenario_path},
                          log_dir),
              NodeProcess(OBSERVER_NODES[cfg.observer], "hydro_observer", OBSERVER_NODES[cfg.observer],
@@ -140,7 +134,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     final_step = int(round((cfg.duration or scenario.duration) / scenario.control_period))
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
     context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    rclpy.init(args=["hydro_launch"], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("hydro_launch_monitor", context=context)
     executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
@@ -150,6 +144,8 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
         for p in processes:
             p.start()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
+        if cfg.record:
+            _start_when_recorded(node, executor, processes, Path(cfg.record), cfg.startup_timeout)
         monitor.last_progress = time.monotonic()
         while monitor.last_step < final_step:
             executor.spin_once(timeout_sec=0.05)
@@ -167,7 +163,9 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
             executor.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - started
     finally:
-        codes = stop_all(processes)
+        # the recorder last, once the others are quiet, with time to drain its queues
+        codes = stop_all([p for p in processes if p.name != "recorder"])
+        codes.update(stop_all([p for p in processes if p.name == "recorder"], sigint_timeout=30.0))
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown(context=context)
@@ -185,6 +183,46 @@ def _check_alive(processes: list[NodeProcess]) -> None:
             tail = p.log_tail()
             raise LaunchError(f"node '{p.name}' ({p.package} {p.executable}) exited with code {code} during the run"
                               + (f"; its last output:\n{tail}" if tail else ""))
+
+
+def _recorded_counts(bag_dir: Path) -> dict[str, int]:
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return {e["topic_metadata"]["name"]: int(e["message_count"]) for e in info["topics_with_message_count"]}
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return {}
+
+
+def _start_when_recorded(node, executor, processes: list[NodeProcess], bag_dir: Path, timeout: float) -> None:
+    """Hold the plant until the recorder has *received* a message on every topic of the loop
+    (while it holds, the plant's resends make every node republish step 0), then start it.
+    A subscription seen on the graph is not enough: the publisher may not have matched it yet."""
+    from std_srvs.srv import Trigger
+
+    deadline = time.monotonic() + timeout
+    while True:
+        _check_alive(processes)
+        counts = _recorded_counts(bag_dir)
+        missing = [t for t in RECORDED_TOPICS if counts.get(t, 0) < 1]
+        if not missing:
+            break
+        if time.monotonic() > deadline:
+            raise LaunchError(f"the recorder received nothing on {', '.join(missing)} within {timeout:g} s")
+        executor.spin_once(timeout_sec=0.1)
+    client = node.create_client(Trigger, "/plant/start")
+    while not client.service_is_ready():
+        _check_alive(processes)
+        if time.monotonic() > deadline:
+            raise LaunchError("the plant's ~/start service did not come up")
+        executor.spin_once(timeout_sec=0.1)
+    future = client.call_async(Trigger.Request())
+    while not future.done():
+        _check_alive(processes)
+        if time.monotonic() > deadline:
+            raise LaunchError("the plant did not answer ~/start")
+        executor.spin_once(timeout_sec=0.1)
 
 
 def _wait_for_graph(node, executor, processes: list[NodeProcess], timeout: float) -> None:

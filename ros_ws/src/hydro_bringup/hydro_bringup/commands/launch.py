@@ -14,6 +14,7 @@ import json
 import signal
 import sys
 import time
+from pathlib import Path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
                    help="lockstep: deterministic, equal to hydro sim; realtime: 1 kHz wall clock (default lockstep)")
     p.add_argument("--no-standby", action="store_true", help="do not start the other observer as shadow standby")
+    p.add_argument("--record", metavar="DIR", help="record every topic of the run to this bag directory")
+    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES", help="with --record: split size")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--log", metavar="OUT.npz", help="write the per-step log (truth, reference, estimate, command)")
@@ -50,8 +53,18 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
     scenario = resolve(args.scenario)
+    if args.record:
+        from ..bag.writer import BagError, prepare_directory
+
+        try:   # fail now, not after the suite started
+            prepare_directory(Path(args.record))
+            Path(args.record).rmdir()
+        except BagError as exc:
+            raise UserError(str(exc)) from None
     cfg = SuiteConfig(scenario=scenario, observer=args.observer, controller=args.controller, mode=args.mode,
-                      duration=args.duration, standby=not args.no_standby, log_dir=args.node_logs)
+                      duration=args.duration, standby=not args.no_standby, log_dir=args.node_logs,
+                      record=Path(args.record).resolve() if args.record else None,
+                      record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size else [])
     signal.signal(signal.SIGTERM, _raise_interrupt)
     last_print = [0.0]
 
@@ -89,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         plot_runs([run], args.plot, title=f"{scenario.name} over DDS ({args.mode})")
     if args.log:
         np.savez(args.log, **run.log)
+    if args.record:
+        print(f"recorded to {args.record}")
     if bad:
         print(f"hydro launch: error: node(s) did not exit cleanly: {bad} (logs in {result.log_dir})", file=sys.stderr)
         return 1

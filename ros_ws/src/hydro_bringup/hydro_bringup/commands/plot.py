@@ -1,0 +1,50 @@
+"""Plot a recorded run: tracking error, n against n_hat, chamber pressures and the valve command."""
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", metavar="BAG", help="a bag recorded by hydro launch --record")
+    p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="figure to write")
+    p.add_argument("--scenario", metavar="NAME_OR_PATH", help="scenario (default: the one the bag was recorded with)")
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from ..bag.series import load_run
+    from ..bag.writer import BagError
+    from ..errors import UserError
+    from ..plots import _pyplot
+
+    try:
+        bag, scenario, log = load_run(args.bag, args.scenario)
+    except BagError as exc:
+        raise UserError(str(exc)) from None
+    steps = log.last_truth_step
+    data = log.log(steps, scenario)
+    t = data["time"]
+    plt = _pyplot()
+    fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
+    ax[0].plot(t, 1e3 * (data["angle_ref"] - data["angle"]), lw=1)
+    ax[0].set_ylabel("tracking error q_d - q [mrad]")
+    ax[1].plot(t, 1e-3 * data["disturbance_true"], "k", lw=1.2, alpha=0.6, label="true n")
+    ax[1].plot(t, 1e-3 * data["disturbance_hat"], lw=1, label="n_hat (recorded estimate)")
+    ax[1].set_ylabel("n [kN m]")
+    ax[1].legend(fontsize=8)
+    ax[2].plot(t, 1e-5 * data["pressure_a"], lw=1, label="p_A")
+    ax[2].plot(t, 1e-5 * data["pressure_b"], lw=1, label="p_B")
+    ax[2].set_ylabel("chamber pressure [bar g]")
+    ax[2].legend(fontsize=8)
+    ax[3].plot(t, data["valve_volts"], lw=1)
+    ax[3].set_ylabel("valve command [V]")
+    ax[3].set_xlabel("sim time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+    fig.suptitle(f"{bag.path.name}: scenario {scenario.name}, {len(t)} steps")
+    fig.tight_layout()
+    fig.savefig(args.output, dpi=90)
+    plt.close(fig)
+    print(f"wrote {args.output} ({np.isfinite(data['angle']).sum()} steps)")
+    return 0

@@ -1,0 +1,62 @@
+"""Replay a bag: republish its messages with their recorded timing and QoS.
+
+Plays the suite's own bags and rosbag2's (split bags, older metadata versions, a bare
+.mcap without metadata.yaml). Topics whose type has no installed Python module are
+skipped with one warning each.
+"""
+from __future__ import annotations
+
+import argparse
+import signal
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("bag", metavar="BAG", help="bag directory or .mcap file")
+    p.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    p.add_argument("--loop", action="store_true", help="play again and again until stopped")
+    p.add_argument("--topics", nargs="*", default=[], metavar="T", help="only these topics")
+    p.add_argument("--exclude", nargs="*", default=[], metavar="T", help="not these topics")
+    p.add_argument("--start-offset", type=float, default=0.0, metavar="S", help="skip the first S seconds")
+    p.add_argument("--clock", nargs="?", const=40.0, type=float, metavar="HZ",
+                   help="publish /clock with the bag time (default 40 Hz)")
+    p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="publish FROM on TO")
+    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
+                   help="before playing, wait up to S seconds for every topic to have a subscriber")
+
+
+def run(args: argparse.Namespace) -> int:
+    import rclpy
+
+    from ..bag.reader import open_bag
+    from ..bag.writer import BagError
+    from ..errors import UserError
+    from ..player import parse_remaps, play
+
+    if args.clock is not None and not args.clock > 0:
+        raise UserError("--clock HZ must be > 0")
+    try:
+        bag = open_bag(args.bag)
+        remap = parse_remaps(args.remap)
+    except (BagError, ValueError) as exc:
+        raise UserError(str(exc)) from None
+    stop = {"requested": False}
+    signal.signal(signal.SIGINT, lambda *a: stop.__setitem__("requested", True))
+    signal.signal(signal.SIGTERM, lambda *a: stop.__setitem__("requested", True))
+    rclpy.init(args=["hydro_replay"], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("hydro_replay")
+    try:
+        report = play(node, bag, rate=args.rate, loop=args.loop, topics=args.topics, exclude=args.exclude,
+                      start_offset=args.start_offset, clock_hz=args.clock, remap=remap,
+                      wait_for_subscribers=args.wait_for_subscribers,
+                      spin=lambda t: rclpy.spin_once(node, timeout_sec=t), should_stop=lambda: stop["requested"])
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    total = sum(report.published.values())
+    print(f"replayed {total} messages on {len(report.published)} topics in {report.wall_time_s:.2f} s "
+          f"(rate {args.rate:g}{', ' + str(report.loops) + ' loops' if args.loop else ''})")
+    for topic, reason in report.skipped.items():
+        print(f"  skipped {topic}: {reason}")
+    return 0

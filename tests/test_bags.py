@@ -1,0 +1,295 @@
+"""Recording, inspecting, replaying and recovering rosbag2 bags (issue: MCAP, rosbag2, Foxglove).
+
+Tolerances stated here: replay timing (median |interval error| < 3 ms, 95th percentile
+< 8 ms, against 20 ms recorded spacing) on a 2-core machine that runs the recorder,
+the player and the listener at once.
+"""
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import spin_until
+
+REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "rosbag2_reference"
+
+
+def hydro(*args, timeout=240):
+    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def start_recorder(out: Path, *args) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "record", "-o", str(out), *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def recorded_count(bag: Path, topic: str) -> int:
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, TypeError, KeyError, yaml.YAMLError):
+        return 0
+    return sum(e["message_count"] for e in info["topics_with_message_count"] if e["topic_metadata"]["name"] == topic)
+
+
+def publish_series(ros_node, recorder_bag: Path, topic: str, n: int, period: float):
+    """Publish n JointState messages (position = index) every `period` s once the recorder receives."""
+    from sensor_msgs.msg import JointState
+
+    from hydro_plant import ros_interface as ri
+
+    pub = ros_node.create_publisher(JointState, topic, ri.LOOP_QOS)
+    spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 30.0, f"the recorder subscribing to {topic}")
+    start = time.monotonic()
+    for i in range(n):
+        while time.monotonic() < start + i * period:
+            pass
+        pub.publish(ri.joint_state(ri.stamp_of_step(i, 1e-3), float(i), 0.5 * i, -float(i)))
+    return pub
+
+
+@pytest.fixture(scope="module")
+def suite_bag(tmp_path_factory):
+    """A lockstep run of the suite, recorded by hydro launch --record."""
+    out = tmp_path_factory.mktemp("run") / "bag"
+    res = hydro("launch", "--scenario", "impact", "--duration", "0.5", "--record", str(out),
+                "--log", str(out.parent / "log.npz"))
+    assert res.returncode == 0, res.stderr
+    return out
+
+
+def test_recorded_run_has_rosbag2_structure(suite_bag):
+    from mcap.reader import make_reader
+
+    meta = yaml.safe_load((suite_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    reference = yaml.safe_load((REFERENCE / "cdr_test" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["ros_distro"] == "jazzy"
+    assert set(reference) <= set(meta)                        # every key rosbag2 writes, and more
+    assert meta["relative_file_paths"] == ["bag_0.mcap"]
+    assert meta["custom_data"]["hydro_scenario"].endswith("impact.yaml")
+    topics = {e["topic_metadata"]["name"]: e for e in meta["topics_with_message_count"]}
+    js = topics["/joint_states"]["topic_metadata"]
+    assert js["type"] == "sensor_msgs/msg/JointState" and js["serialization_format"] == "cdr"
+    assert js["type_description_hash"].startswith("RIHS01_")
+    qos = yaml.safe_load(js["offered_qos_profiles"])
+    # discovery carries reliability and durability, not the history depth (rmw reports 0, as rosbag2 records)
+    assert qos[0]["reliability"] == "reliable" and qos[0]["durability"] == "volatile"
+    with open(suite_bag / "bag_0.mcap", "rb") as fh:
+        reader = make_reader(fh)
+        assert reader.get_header().profile == "ros2"
+        summary = reader.get_summary()
+        assert summary.statistics.message_count == meta["message_count"]
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+        for c in summary.channels.values():
+            assert set(c.metadata) == {"offered_qos_profiles", "topic_type_hash"}
+        joint = next(s for s in summary.schemas.values() if s.name == "sensor_msgs/msg/JointState")
+        assert b"MSG: std_msgs/Header" in joint.data and b"MSG: builtin_interfaces/Time" in joint.data
+        records = list(reader.iter_metadata())
+        assert [m.name for m in records] == ["rosbag2"]
+        assert "topics_with_message_count" in yaml.safe_load(records[0].metadata["serialized_metadata"])
+
+
+def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    via_rosbags = []
+    with Reader(suite_bag) as reader:
+        for conn, t, raw in reader.messages():
+            if conn.topic == "/joint_states":
+                m = typestore.deserialize_cdr(raw, conn.msgtype)
+                via_rosbags.append((m.header.stamp.sec, m.header.stamp.nanosec, m.position[0], m.velocity[0], m.effort[0]))
+    via_mcap = []
+    with open(suite_bag / "bag_0.mcap", "rb") as fh:
+        for _, channel, _, m in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                topics=["/joint_states"]):
+            via_mcap.append((m.header.stamp.sec, m.header.stamp.nanosec, m.position[0], m.velocity[0], m.effort[0]))
+    assert len(via_rosbags) >= 500
+    assert via_rosbags == via_mcap                       # bit-identical values, same order
+    # and they are the values of the run: the recorded truth equals the launcher's own log
+    log = np.load(suite_bag.parent / "log.npz")
+    truth = {}
+    with Reader(suite_bag) as reader:
+        for conn, t, raw in reader.messages():
+            if conn.topic == "/truth":
+                m = typestore.deserialize_cdr(raw, conn.msgtype)
+                truth[round((m.header.stamp.sec * 1e9 + m.header.stamp.nanosec) / 1e6)] = m.position[0]
+    assert all(truth[k] == log["angle"][k] for k in range(len(log["angle"])))
+
+
+def test_recorded_counts_equal_what_was_published(ros_node, tmp_path):
+    bag = tmp_path / "counted"
+    rec = start_recorder(bag, "/hydro_count_a", "/hydro_count_b")
+    try:
+        publish_series(ros_node, bag, "/hydro_count_a", 300, 0.002)
+        publish_series(ros_node, bag, "/hydro_count_b", 150, 0.002)
+        spin_until(ros_node, lambda: recorded_count(bag, "/hydro_count_a") == 300 and
+                   recorded_count(bag, "/hydro_count_b") == 150, 30.0, "the recorder flushing all messages")
+    finally:
+        rec.send_signal(signal.SIGINT)
+        out, err = rec.communicate(timeout=30)
+    assert rec.returncode == 0, err
+    info = hydro("bag", "info", str(bag)).stdout
+    assert "Topic: /hydro_count_a | Type: sensor_msgs/msg/JointState | Count: 300 | Serialization Format: cdr" in info
+    assert "Count: 150" in info
+
+
+@pytest.mark.parametrize("rate", [1.0, 2.0])
+def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
+    from sensor_msgs.msg import JointState
+
+    from hydro_plant import ros_interface as ri
+
+    bag = tmp_path / "timed"
+    rec = start_recorder(bag, "/hydro_timed")
+    try:
+        pub = publish_series(ros_node, bag, "/hydro_timed", 60, 0.02)
+        spin_until(ros_node, lambda: recorded_count(bag, "/hydro_timed") == 60, 30.0, "the recording")
+        ros_node.destroy_publisher(pub)
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=30)
+    got: list[tuple[float, float]] = []
+    sub = ros_node.create_subscription(JointState, "/hydro_timed_replayed",
+                                       lambda m: got.append((time.monotonic(), m.position[0])), ri.LOOP_QOS)
+    player = subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "replay", str(bag), "--rate", str(rate),
+                               "--remap", "/hydro_timed:=/hydro_timed_replayed", "--wait-for-subscribers", "20"],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        try:
+            spin_until(ros_node, lambda: len(got) == 60, 60.0, "all replayed messages")
+        except AssertionError:
+            player.kill()
+            out, err = player.communicate(timeout=30)
+            raise AssertionError(f"got {len(got)} of 60; player said: {out} {err}") from None
+        out, err = player.communicate(timeout=30)
+    finally:
+        ros_node.destroy_subscription(sub)
+        if player.poll() is None:
+            player.kill()
+    assert player.returncode == 0, err
+    assert [v for _, v in got] == [float(i) for i in range(60)]
+    intervals = np.diff([t for t, _ in got])
+    error = np.abs(intervals - 0.02 / rate)
+    assert np.median(error) < 3e-3 and np.percentile(error, 95) < 8e-3
+
+
+@pytest.mark.parametrize("name, played, skipped", [("wbag", 6074, 0), ("cdr_test", 0, 2),
+                                                   ("test_bag_for_seek", 0, 1),
+                                                   ("cdr_test/cdr_test_0.mcap", 0, 2)])
+def test_every_reference_bag_plays(name, played, skipped):
+    res = hydro("replay", str(REFERENCE / name), "--rate", "1000")
+    assert res.returncode == 0, res.stderr
+    assert f"replayed {played} messages" in res.stdout
+    assert res.stdout.count("skipped") == skipped and "Traceback" not in res.stderr
+
+
+def test_bag_info_reads_every_reference_bag():
+    split = hydro("bag", "info", str(REFERENCE / "wbag")).stdout
+    assert "wbag_4.mcap" in split and "Messages:          6074" in split
+    assert "Topic: AAA | Type: std_msgs/msg/String | Count: 804 | Serialization Format: cdr" in split
+    old = hydro("bag", "info", str(REFERENCE / "test_bag_for_seek")).stdout
+    assert "Metadata version:  6" in old and "Type: test_msgs/BasicTypes | Count: 5" in old
+    bare = hydro("bag", "info", str(REFERENCE / "cdr_test" / "cdr_test_0.mcap")).stdout
+    assert "Count: 3" in bare and "Count: 4" in bare and "Duration:          0.151137181s" in bare
+
+
+def test_sigkill_of_the_recorder_loses_nothing_older_than_a_flush(ros_node, tmp_path):
+    bag = tmp_path / "killed"
+    rec = start_recorder(bag, "/hydro_crash", "--flush-period", "0.25")
+    try:
+        publish_series(ros_node, bag, "/hydro_crash", 400, 0.002)
+        # the promise: what was received before the last flush survives; await that flush
+        spin_until(ros_node, lambda: recorded_count(bag, "/hydro_crash") == 400, 30.0, "a flush of all 400")
+        rec.send_signal(signal.SIGKILL)
+        rec.communicate(timeout=30)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    info = hydro("bag", "info", str(bag))
+    assert info.returncode == 0 and "Traceback" not in info.stderr
+    assert "Damaged:" in info.stdout and "400 messages readable" in info.stdout
+    res = hydro("bag", "recover", str(bag))
+    assert res.returncode == 0 and "recovered 400 messages" in res.stdout
+    after = hydro("bag", "info", str(bag)).stdout
+    assert "Damaged" not in after and "Count: 400" in after
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:                           # a second reader agrees
+        assert sum(1 for _ in reader.messages()) == 400
+
+
+def test_split_bags_are_written_and_read_as_one(ros_node, tmp_path):
+    bag = tmp_path / "split"
+    rec = start_recorder(bag, "/hydro_split", "--max-bag-size", "4096", "--flush-period", "0.05")
+    try:
+        publish_series(ros_node, bag, "/hydro_split", 400, 0.002)
+        spin_until(ros_node, lambda: recorded_count(bag, "/hydro_split") == 400, 30.0, "the recording")
+    finally:
+        rec.send_signal(signal.SIGINT)
+        rec.communicate(timeout=30)
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(meta["relative_file_paths"]) >= 2
+    assert sum(f["message_count"] for f in meta["files"]) == 400
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        values = [raw for _, _, raw in reader.messages()]
+    assert len(values) == 400
+
+
+def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
+    out = hydro("evaluate", str(suite_bag), "--observer", "nec", "--json", str(tmp_path / "e.json"))
+    assert out.returncode == 0, out.stderr
+    report = json.loads((tmp_path / "e.json").read_text())
+    # the same observer offline reproduces what the run's observer published
+    assert report["new"]["rms_disturbance_error_Nm"] == pytest.approx(report["recorded"]["rms_disturbance_error_Nm"],
+                                                                      rel=1e-9)
+    other = hydro("evaluate", str(suite_bag), "--observer", "bilinear")
+    assert other.returncode == 0 and "bilinear observer (offline)" in other.stdout
+    png = tmp_path / "run.png"
+    assert hydro("plot", str(suite_bag), "-o", str(png)).returncode == 0
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["record", "-a", "-o", "/proc/hydro_cannot_write"], "cannot record into"),
+    (["bag", "info", "/no/such/bag"], "does not exist"),
+    (["replay", str(Path(__file__))], "is not a bag"),
+    (["evaluate", str(REFERENCE / "wbag")], "does not say which scenario"),
+])
+def test_bad_bag_inputs_are_clear_errors(args, message, tmp_path):
+    res = hydro(*args)
+    assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr
+
+
+def test_a_recorded_suite_run_holds_every_step_of_every_loop_topic(suite_bag):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    steps: dict[str, set[int]] = {}
+    with Reader(suite_bag) as reader:
+        for conn, t, raw in reader.messages():
+            msg = typestore.deserialize_cdr(raw, conn.msgtype)
+            stamp = getattr(msg, "header", None) or getattr(msg, "clock", None)
+            stamp = stamp.stamp if hasattr(stamp, "stamp") else stamp
+            if stamp is not None and hasattr(stamp, "nanosec"):
+                steps.setdefault(conn.topic, set()).add(round((stamp.sec * 1e9 + stamp.nanosec) / 1e6))
+    final = 500                                          # 0.5 s at 1 ms
+    for topic in ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth", "/clock",
+                  "/reference", "/estimate"):
+        assert steps[topic] >= set(range(final + 1)), topic
+    assert steps["/valve_command"] >= set(range(final)), "/valve_command"
