@@ -1,22 +1,32 @@
 """ROS 2 node of the control laws: `nec_controller` (parameter `law`: nec,
-exact_linearization, pd, bls_quadratic).
+exact_linearization, pd, bls_quadratic), and the supervisor of the observers.
 
   in   joint_states, pressure_a, pressure_b   the plant's measurements of t_k
   in   reference     trajectory_msgs/JointTrajectory   q_d, q_dot_d, q_ddot_d of t_k
-  in   estimate      sensor_msgs/JointState   (q_hat, omega_hat, n_hat) of t_k (law nec)
+  in   estimate      sensor_msgs/JointState   (q_hat, omega_hat, n_hat) of t_k; only the
+                     estimates of the selected observer (header.frame_id) are used
   in   heel          sensor_msgs/Imu          the boat's heel (law exact_linearization)
   out  valve_command sensor_msgs/JointState   effort[0] = valve voltage [V], stamped t_k
-  out  /diagnostics
+  out  /diagnostics  includes active_observer, failovers, safe_state
 
-Lockstep: the command for t_k is computed once every input of t_k is in. Realtime: on
-each measurement, with the newest reference and estimate. Gains can be changed while
-running (controller_bandwidth, pressure_bandwidth).
+Observer swap: set parameter `active_observer` (``hydro swap-observer TARGET``) and, with
+`swap_at` >= 0, the sim time [s] at which to switch; otherwise it switches at the next
+step. `swap_schedule` ("t:node;t:node") plans swaps in advance. The switch happens at a
+step boundary: the target is activated (it has been shadowing, and republishes its
+latest estimate on activation), the previous one deactivated.
+Failover: if the selected observer's estimate of a step is missing
+`estimate_timeout_periods` control periods (wall time in lockstep, at least 0.5 s;
+sim time in realtime) after everything else of that step, a standby (another node
+offering `estimate`) is activated; with none, the valve goes to null (hold) and
+/diagnostics says so until an observer is available again.
 """
 from __future__ import annotations
 
 import sys
 import time
 
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from sensor_msgs.msg import FluidPressure, Imu, JointState
@@ -30,6 +40,23 @@ from .closed_loop import CONTROLLERS, ControlLaw
 from .trajectory import Reference
 
 TUNABLE = ("controller_bandwidth", "pressure_bandwidth")
+MIN_FAILOVER_WALL = 0.5       # s: lockstep failover never fires faster than this (wall time; a
+                              # Python node on a loaded 2-core machine can stall for a quarter second)
+ACTIVATION_GRACE = 2.0        # s: a just-activated observer gets this long before another failover
+
+
+def parse_schedule(text: str) -> list[tuple[float, str]]:
+    """'t:node;t:node' -> [(t, node), ...] sorted by time; raises ValueError naming the bad item."""
+    out = []
+    for item in filter(None, (part.strip() for part in text.split(";"))):
+        try:
+            t, name = item.split(":", 1)
+            out.append((float(t), name.strip()))
+        except ValueError:
+            raise ValueError(f"swap_schedule item {item!r} is not 'time:node'") from None
+        if not out[-1][1] or out[-1][0] < 0:
+            raise ValueError(f"swap_schedule item {item!r} needs a time >= 0 and a node name")
+    return sorted(out)
 
 
 class ControllerNode(Node):
@@ -49,10 +76,17 @@ class ControllerNode(Node):
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
         ri.declare(self, "pressure_bandwidth", float(c["pressure_bandwidth"]),
                    "inner load-pressure loop bandwidth [rad/s]", 1.0, 2000.0)
+        self.active_observer = ri.declare(self, "active_observer", "nec_observer",
+                                          "node whose estimates are used; set it to swap observers")
+        ri.declare(self, "swap_at", -1.0, "sim time [s] of a swap set through active_observer; <0: next step",
+                   -1.0, 1e6)
+        schedule = ri.declare(self, "swap_schedule", "", "planned swaps 't:node;t:node' [s]", read_only=True)
+        self.timeout_periods = ri.declare(self, "estimate_timeout_periods", 50,
+                                          "failover when the estimate is this many control periods late", 1, 100000)
         self.law = ControlLaw(self.law_name, self.scenario, **self._tuning())
-        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.period = self.scenario.control_period
-        self.p_atm = self.scenario.nominal.atmospheric_pressure
+        self.schedule = [(int(round(t / self.period)), name) for t, name in parse_schedule(schedule)]
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         inputs = [(ri.JOINT_STATES, JointState), (ri.PRESSURE_A, FluidPressure), (ri.PRESSURE_B, FluidPressure),
                   (ri.REFERENCE, JointTrajectory)]
@@ -66,46 +100,201 @@ class ControllerNode(Node):
         self.last_command: JointState | None = None
         self.last_inputs: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
+        self.latest_estimate_step = -1
         qos = ri.LOOP_QOS
         for topic, kind in inputs:
             self.create_subscription(kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, qos)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
-        self.commands = self.saturated = self.missing = 0
+        self.lifecycle_clients: dict[str, object] = {}
+        self.commands = self.saturated = self.missing = self.safe_commands = 0
+        self.failovers: list[str] = []
+        self.swaps_done: list[str] = []
+        self.safe_state = False
+        self.waiting_since: float | None = None
+        self.active_seen = False               # the selected observer has delivered since the switch
+        self.switch_wall = time.monotonic()
+        self.switches = 0
         self.last_input_wall: float | None = None
+        self.last_step = -1
         self._diag_commands, self._diag_wall = 0, time.monotonic()
         self.create_timer(1.0, self._publish_diagnostics)
-        self.get_logger().info(f"law {self.law_name} in {self.mode} mode, scenario '{self.scenario.name}'")
+        if self.law.needs_observer:
+            self.create_timer(0.01, self._watch_estimate)
+        self.get_logger().info(f"law {self.law_name} in {self.mode} mode, scenario '{self.scenario.name}', "
+                               f"observer '{self.active_observer}'")
 
+    # --- parameters
     def _tuning(self) -> dict:
         return {name: self.get_parameter(name).value for name in TUNABLE}
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
-        tuning = self._tuning()
-        touched = False
+        tuning, touched = self._tuning(), False
+        swap_target, swap_at = None, self.get_parameter("swap_at").value
         for p in changes:
             if p.name in TUNABLE:
                 tuning[p.name], touched = p.value, True
-        if not touched:
-            return SetParametersResult(successful=True)
-        try:
-            self.law = ControlLaw(self.law_name, self.scenario, **tuning)
-        except (ValueError, TypeError, ArithmeticError) as exc:
-            return SetParametersResult(successful=False, reason=f"controller redesign failed: {exc}")
-        self.get_logger().info(f"controller redesigned: {tuning}")
+            elif p.name == "active_observer":
+                swap_target = p.value
+            elif p.name == "swap_at":
+                swap_at = p.value
+        if swap_target is not None and swap_target != self.active_observer:
+            offering = self._observers_on_graph()
+            if swap_target not in offering:
+                return SetParametersResult(successful=False, reason=(
+                    f"no observer node '{swap_target}' offers '{ri.ESTIMATE}'; on the graph: "
+                    f"{', '.join(sorted(offering)) or 'none'}"))
+            step = int(round(swap_at / self.period)) if swap_at >= 0 else self.last_step + 1
+            if step <= self.last_step:
+                return SetParametersResult(successful=False, reason=f"swap_at {swap_at:g} s is already past "
+                                                                    f"(sim time {self.last_step * self.period:g} s)")
+            self.schedule = sorted(self.schedule + [(step, swap_target)])
+            self.get_logger().info(f"swap to '{swap_target}' planned at step {step} "
+                                   f"(t = {step * self.period:.3f} s)")
+        if touched:
+            try:
+                self.law = ControlLaw(self.law_name, self.scenario, **tuning)
+            except (ValueError, TypeError, ArithmeticError) as exc:
+                return SetParametersResult(successful=False, reason=f"controller redesign failed: {exc}")
+            self.get_logger().info(f"controller redesigned: {tuning}")
         return SetParametersResult(successful=True)
 
+    # --- observer supervision
+    def _observers_on_graph(self) -> set[str]:
+        return {i.node_name for i in self.get_publishers_info_by_topic(self._resolved(ri.ESTIMATE))}
+
+    def _resolved(self, topic: str) -> str:
+        ns = self.get_namespace().rstrip("/")
+        return topic if topic.startswith("/") else f"{ns}/{topic}"
+
+    def _change_state(self, node_name: str, transition: int) -> None:
+        client = self.lifecycle_clients.get(node_name)
+        if client is None:
+            ns = self.get_namespace().rstrip("/")
+            client = self.create_client(ChangeState, f"{ns}/{node_name}/change_state")
+            self.lifecycle_clients[node_name] = client
+        if client.service_is_ready() or client.wait_for_service(timeout_sec=0.2):
+            client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+        else:
+            self.get_logger().warning(f"lifecycle service of '{node_name}' is not available")
+
+    def _switch_to(self, name: str, step: int, reason: str) -> None:
+        old = self.active_observer
+        if name == old:
+            return
+        self._change_state(name, Transition.TRANSITION_ACTIVATE)
+        if old and old in self._observers_on_graph():
+            self._change_state(old, Transition.TRANSITION_DEACTIVATE)
+        self.active_observer = name
+        self.safe_state = False
+        self.waiting_since = None
+        self.active_seen = False
+        self.switch_wall = time.monotonic()
+        self.switches += 1
+        event = f"step {step} (t = {step * self.period:.3f} s): {old or 'none'} -> {name} ({reason})"
+        (self.failovers if reason.startswith("failover") else self.swaps_done).append(event)
+        self.get_logger().warning(f"observer {event}")
+        # an estimate of this step from the new observer may already be waiting in `latest`
+        msg = self.latest.get(("estimate", name))
+        if msg is not None and self.mode == "lockstep":
+            self.sync.add(ri.ESTIMATE, msg)
+
+    def _apply_schedule(self, step: int) -> None:
+        while self.schedule and self.schedule[0][0] <= step:
+            s, name = self.schedule.pop(0)
+            self._switch_to(name, max(s, step), "scheduled swap")
+
+    def _watch_estimate(self) -> None:
+        """Failover: the selected observer's estimate is late while everything else is in.
+
+        Armed only once the selected observer has delivered (an observer that never starts
+        is a start-up failure, which the launcher reports), and not within the activation
+        grace after a switch."""
+        if not self.active_seen and time.monotonic() - self.switch_wall < ACTIVATION_GRACE:
+            return
+        if not self.active_seen and not self.switches:
+            return
+        if self.mode == "lockstep":
+            waiting = [s for s, slot in self.sync.pending.items()
+                       if ri.ESTIMATE not in slot and len(slot) == len(self.sync.topics) - 1]
+            if not waiting:
+                self.waiting_since = None
+                return
+            now = time.monotonic()
+            if self.waiting_since is None:
+                self.waiting_since = now
+                return
+            if now - self.waiting_since < max(self.timeout_periods * self.period, MIN_FAILOVER_WALL):
+                return
+            step = min(waiting)
+        else:
+            m = self.latest.get(ri.JOINT_STATES)
+            if m is None:
+                return
+            step = ri.step_of_stamp(m.header.stamp, self.period)
+            if step - self.latest_estimate_step <= self.timeout_periods:
+                return
+        self._fail_over(step)
+
+    def _fail_over(self, step: int) -> None:
+        standby = sorted(self._observers_on_graph() - {self.active_observer})
+        if standby:
+            self._switch_to(standby[0], step, f"failover: no estimate from '{self.active_observer}'")
+            return
+        if not self.safe_state:
+            self.safe_state = True
+            self.get_logger().error(f"no observer publishes '{ri.ESTIMATE}': safe state, valve to null "
+                                    f"(hold) from step {step}")
+        if self.mode == "lockstep":
+            pending = self.sync.pending.pop(step, None)
+            if pending is not None and step > self.sync.last_completed:
+                self.sync.last_completed = step
+                self._publish_command(step, 0.0, safe=True)
+        self.waiting_since = None
+
+    # --- inputs
     def _on_message(self, topic: str, msg) -> None:
+        step = ri.step_of_stamp(msg.header.stamp, self.period)
+        self._apply_schedule(step)
+        if topic == ri.ESTIMATE:
+            source = msg.header.frame_id
+            self.latest[("estimate", source)] = msg
+            if source != self.active_observer:
+                return                                   # a shadow or a just-deactivated observer
+            self.active_seen = True
+            self.latest_estimate_step = max(self.latest_estimate_step, step)
+            if self.safe_state:
+                self.safe_state = False
         self.latest[topic] = msg
         if topic in self.sync.topics:
+            if self.safe_state and self.mode == "lockstep" and topic != ri.ESTIMATE:
+                self._safe_step_if_complete(topic, msg)
+                return
             self.sync.add(topic, msg)
+
+    def _safe_step_if_complete(self, topic: str, msg) -> None:
+        """In the safe state, a step needs everything but the estimate: hold with the valve at null."""
+        step = ri.step_of_stamp(msg.header.stamp, self.period)
+        if step <= self.sync.last_completed:
+            self._republish(step)
+            return
+        slot = self.sync.pending.setdefault(step, {})
+        slot[topic] = msg
+        if all(t in slot for t in self.sync.topics if t != ri.ESTIMATE):
+            del self.sync.pending[step]
+            self.sync.last_completed = step
+            self._publish_command(step, 0.0, safe=True)
 
     def _on_inputs(self, step: int, msgs: dict) -> None:
         self.last_input_wall = time.monotonic()
         self.last_inputs = (step, msgs)
+        self.waiting_since = None
         get = msgs.get if self.mode == "lockstep" else (lambda t: msgs.get(t, self.latest.get(t)))
         m = ri.measured_state(msgs[ri.JOINT_STATES], msgs[ri.PRESSURE_A], msgs[ri.PRESSURE_B], self.period)
         ref_msg, est_msg, heel_msg = get(ri.REFERENCE), get(ri.ESTIMATE), get(ri.HEEL)
+        if self.law.needs_observer and self.safe_state:
+            self._publish_command(step, 0.0, safe=True)
+            return
         if ref_msg is None or (self.law.needs_observer and est_msg is None):
             self.missing += 1
             return
@@ -113,9 +302,14 @@ class ControllerNode(Node):
         est = Estimate(est_msg.position[0], est_msg.velocity[0], est_msg.effort[0]) if est_msg is not None else None
         heel = ri.heel_of(heel_msg) if heel_msg is not None else 0.0
         cmd = self.law.command(m, est, ref, heel)
-        self.commands += 1
         self.saturated += int(cmd.saturated)
-        self.last_command = ri.command(ri.stamp_of_step(step, self.period), cmd.volts)
+        self._publish_command(step, cmd.volts)
+
+    def _publish_command(self, step: int, volts: float, safe: bool = False) -> None:
+        self.commands += 1
+        self.safe_commands += int(safe)
+        self.last_step = max(self.last_step, step)
+        self.last_command = ri.command(ri.stamp_of_step(step, self.period), volts)
         self.pub.publish(self.last_command)
 
     def _republish(self, step: int) -> None:
@@ -126,14 +320,31 @@ class ControllerNode(Node):
         elif self.mode == "realtime" and self.last_inputs is not None and self.last_inputs[0] == step:
             self._on_inputs(*self.last_inputs)
 
+    def _supervise(self) -> None:
+        """1 Hz: know every observer's lifecycle service in advance; leave the safe state for any
+        observer that appears."""
+        observers = self._observers_on_graph() if self.law.needs_observer else set()
+        ns = self.get_namespace().rstrip("/")
+        for name in observers - set(self.lifecycle_clients):
+            self.lifecycle_clients[name] = self.create_client(ChangeState, f"{ns}/{name}/change_state")
+        standby = sorted(observers - {self.active_observer})
+        if self.safe_state and standby:
+            self._switch_to(standby[0], self.last_step + 1, "failover: an observer is available again")
+
     def _publish_diagnostics(self) -> None:
+        self._supervise()
         now = time.monotonic()
         rate = (self.commands - self._diag_commands) / max(now - self._diag_wall, 1e-9)
         self._diag_commands, self._diag_wall = self.commands, now
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
-        self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: nec_controller", ri.WARN if stale else ri.OK,
-                                             f"{self.law_name}{', inputs stale' if stale else ''}", {
-            "law": self.law_name, "commands": self.commands, "command_rate_hz": f"{rate:.1f}",
+        level = ri.ERROR if self.safe_state else (ri.WARN if stale or self.failovers else ri.OK)
+        message = ("SAFE STATE: no observer, valve at null" if self.safe_state else
+                   f"{self.law_name}, observer {self.active_observer}" + (", inputs stale" if stale else ""))
+        self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: nec_controller", level, message, {
+            "law": self.law_name, "active_observer": self.active_observer, "safe_state": self.safe_state,
+            "failovers": len(self.failovers), "last_failover": self.failovers[-1] if self.failovers else "",
+            "swaps": len(self.swaps_done), "last_swap": self.swaps_done[-1] if self.swaps_done else "",
+            "commands": self.commands, "command_rate_hz": f"{rate:.1f}", "safe_commands": self.safe_commands,
             "saturated_commands": self.saturated, "missing_inputs": self.missing, "inputs_stale": stale,
             "pending_steps": len(self.sync.pending)}))
 

@@ -8,6 +8,10 @@ every measurement without publishing, so it has converged when it is activated;
 *active* it publishes. ``autostart`` takes it to active, inactive (standby) or leaves
 it unconfigured at start.
 
+Each estimate names its observer in header.frame_id. On activation the node republishes
+its latest estimate (so the step in progress is not left without one) and, with
+``handover:=true``, starts from the previously active observer's estimate.
+
 Lockstep: the estimate for t_k is computed once the measurements of t_k and the
 command of t_{k-1} are in. Realtime: on each measurement, with the newest command.
 Observer gains can be changed while running (design, observer_bandwidth,
@@ -27,6 +31,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import resolve
 
+from .estimate import Estimate
 from .factory import make_observer, observe
 
 TUNABLE = ("design", "observer_bandwidth", "disturbance_intensity")
@@ -52,6 +57,7 @@ class ObserverNode(LifecycleNode):
                    "bandwidth design: pole location [rad/s]", 0.1, 1000.0)
         ri.declare(self, "disturbance_intensity", float(o["disturbance_intensity"]),
                    "lqe design: random-walk intensity of n [(N*m)^2/s]", 1.0, 1e16)
+        ri.declare(self, "handover", False, "on activation, start from the previously active observer's estimate")
         self.observer = self._build(self._tuning())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.period = self.scenario.control_period
@@ -65,6 +71,8 @@ class ObserverNode(LifecycleNode):
         self.updates = self.rejected = 0
         self.last_step = -1
         self.last_message: JointState | None = None
+        self.last_load_pressure = 0.0
+        self.foreign_estimates: dict[int, tuple] = {}
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
@@ -113,15 +121,30 @@ class ObserverNode(LifecycleNode):
             self.create_subscription(FluidPressure, ri.PRESSURE_A, lambda m: self.sync.add(ri.PRESSURE_A, m), ri.LOOP_QOS),
             self.create_subscription(FluidPressure, ri.PRESSURE_B, lambda m: self.sync.add(ri.PRESSURE_B, m), ri.LOOP_QOS),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS),
+            self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
         self.get_logger().info(f"{self.kind} observer configured ({self.get_parameter('design').value}); "
                                f"shadowing until activated")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
+        result = super().on_activate(state)
         self.active = True
-        self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'")
-        return super().on_activate(state)
+        handed = ""
+        foreign = self.foreign_estimates.get(self.last_step)
+        if self.get_parameter("handover").value and foreign is not None and self.last_message is not None:
+            est = Estimate(*foreign)
+            if self.kind == "bilinear":
+                self.observer.handover(est, self.last_load_pressure)
+            else:
+                self.observer.handover(est)
+            self.last_message = ri.estimate(self.last_message.header.stamp, est.angle, est.speed, est.disturbance,
+                                            self.get_name())
+            handed = f", state handed over at step {self.last_step}"
+        self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'{handed}")
+        if self.last_message is not None and self.pub is not None:
+            self.pub.publish(self.last_message)      # the step in progress must not go without an estimate
+        return result
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
@@ -141,6 +164,14 @@ class ObserverNode(LifecycleNode):
         return self.on_cleanup(state)
 
     # --- inputs
+    def _on_estimate(self, msg: JointState) -> None:
+        """Remember the other observers' estimates (for a state handover on activation)."""
+        if msg.header.frame_id != self.get_name():
+            step = ri.step_of_stamp(msg.header.stamp, self.period)
+            self.foreign_estimates[step] = (msg.position[0], msg.velocity[0], msg.effort[0])
+            for old in [s for s in self.foreign_estimates if s < step - 10]:
+                del self.foreign_estimates[old]
+
     def _on_command(self, msg: JointState) -> None:
         volts = ri.command_volts(msg)
         if not math.isfinite(volts):
@@ -173,8 +204,9 @@ class ObserverNode(LifecycleNode):
         est = observe(self.observer, m, volts)
         self.updates += 1
         self.last_step = m.step
-        self.last_message = ri.joint_state(ri.stamp_of_step(m.step, self.period), est.angle, est.speed,
-                                           est.disturbance)
+        self.last_message = ri.estimate(ri.stamp_of_step(m.step, self.period), est.angle, est.speed,
+                                        est.disturbance, self.get_name())
+        self.last_load_pressure = m.load_pressure
         if self.active and self.pub is not None:
             self.pub.publish(self.last_message)
 

@@ -29,7 +29,7 @@ VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spo
 HEEL = "heel"                      # Imu: orientation = boat roll (heel) quaternion
 TRUTH = "truth"                    # JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
 VALVE_COMMAND = "valve_command"    # JointState: effort[0] = valve voltage [V]
-ESTIMATE = "estimate"              # JointState: q_hat, omega_hat, n_hat [N*m] (the active observer)
+ESTIMATE = "estimate"              # JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
 REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q_ddot_d
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
@@ -119,6 +119,14 @@ def measured_state(js: JointState, pa: FluidPressure, pb: FluidPressure, control
     return MeasuredState(step=step_of_stamp(js.header.stamp, control_period), angle=js.position[0],
                          speed=js.velocity[0], motor_torque=js.effort[0],
                          load_pressure=pa.fluid_pressure - pb.fluid_pressure)
+
+
+def estimate(stamp: Time, angle: float, speed: float, disturbance: float, source: str) -> JointState:
+    """The observer output: q_hat, omega_hat, n_hat; header.frame_id names the observer node that
+    computed it, so the controller (and a bag) can tell which observer was active when."""
+    msg = joint_state(stamp, angle, speed, disturbance)
+    msg.header.frame_id = source
+    return msg
 
 
 def command(stamp: Time, volts: float) -> JointState:

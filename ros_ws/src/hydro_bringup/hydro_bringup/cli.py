@@ -16,6 +16,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
     "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
     "bag": ("bag", "inspect (info) or repair (recover) a bag"),
+    "swap-observer": ("swap_observer", "switch the active observer of a running loop"),
     "replay": ("replay", "republish a bag with its recorded timing and QoS"),
     "evaluate": ("evaluate", "run an observer over a recorded run and compare it with the truth"),
     "plot": ("plot", "plot a recorded run: tracking error, n and n_hat, pressures, valve"),

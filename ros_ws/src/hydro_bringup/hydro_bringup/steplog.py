@@ -25,6 +25,7 @@ class StepLog:
         self.command: dict[int, float] = {}
         self.heel: dict[int, float] = {}
         self.measured: dict[int, dict] = {}
+        self.estimate_sources: dict[int, set[str]] = {}     # step -> observers that published one
 
     def step(self, msg) -> int:
         return ri.step_of_stamp(msg.header.stamp, self.period)
@@ -38,6 +39,7 @@ class StepLog:
             self.reference[k] = ri.reference_values(msg)
         elif topic == ri.ESTIMATE:
             self.estimate[k] = (msg.position[0], msg.velocity[0], msg.effort[0])
+            self.estimate_sources.setdefault(k, set()).add(msg.header.frame_id)
         elif topic == ri.VALVE_COMMAND:
             self.command[k] = ri.command_volts(msg)
         elif topic == ri.HEEL:

@@ -5,6 +5,7 @@ log as the offline `hydro sim`, so `hydro launch` prints the same figures.
 """
 from __future__ import annotations
 
+import struct
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -32,13 +33,22 @@ class SuiteConfig:
     log_dir: Path | None = None           # node logs (default: a temporary directory)
     startup_timeout: float = 60.0         # s to get every node on the graph
     stall_timeout: float = 30.0           # s without a new step before the run is declared stalled
+    swaps: list = field(default_factory=list)    # [(sim time s, observer node), ...] planned swaps
     record: Path | None = None            # bag directory: record every topic of the run
     record_args: list = field(default_factory=list)   # extra recorder options (--max-bag-size ...)
     extra_nodes: list = field(default_factory=list)
 
 
+def stamp_step_of_cdr(data: bytes, period: float) -> int:
+    """The step of a serialized message that starts with std_msgs/Header (CDR: 4-byte
+    encapsulation, then stamp.sec int32 and stamp.nanosec uint32, little endian)."""
+    sec, nanosec = struct.unpack_from("<iI", data, 4)
+    return int(round((sec * 1_000_000_000 + nanosec) / (period * 1e9)))
+
+
 class Monitor:
-    """Files the loop's messages into a StepLog as they arrive; reads the plant's diagnostics."""
+    """Collects the loop's messages raw (no decoding on the hot path, so it keeps up with the
+    loop), files them by step, and decodes them into a StepLog at the end; reads diagnostics."""
 
     def __init__(self, node, period: float) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -47,41 +57,63 @@ class Monitor:
 
         from hydro_plant import ros_interface as ri
 
-        self.steps = StepLog(period)
+        self.period = period
+        self.kinds = {ri.TRUTH: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState,
+                      ri.VALVE_COMMAND: JointState, ri.HEEL: Imu}
+        self.raw: list[tuple[str, bytes]] = []
+        self.seen_topics: set[str] = set()
+        self.last_step = -1
         self.plant_diagnostics: dict[str, str] = {}
+        self.controller_diagnostics: dict[str, str] = {}
         self.last_progress = time.monotonic()
-        for topic, kind in ((ri.TRUTH, JointState), (ri.REFERENCE, JointTrajectory), (ri.ESTIMATE, JointState),
-                            (ri.VALVE_COMMAND, JointState), (ri.HEEL, Imu)):
-            node.create_subscription(kind, topic, lambda m, t=topic: self._on(t, m), ri.LOOP_QOS)
+        self._steps: StepLog | None = None
+        for topic, kind in self.kinds.items():
+            node.create_subscription(kind, topic, lambda data, t=topic: self._on(t, data), ri.LOOP_QOS, raw=True)
         node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, self._on_diagnostics, 50)
 
-    def _on(self, topic: str, msg) -> None:
+    def _on(self, topic: str, data: bytes) -> None:
         from hydro_plant import ros_interface as ri
 
-        if topic == ri.TRUTH and self.steps.step(msg) not in self.steps.truth:
-            self.last_progress = time.monotonic()
-        self.steps.add(topic, msg)
+        self.raw.append((topic, data))
+        self.seen_topics.add(topic)
+        if topic == ri.TRUTH:
+            k = stamp_step_of_cdr(data, self.period)
+            if k > self.last_step:
+                self.last_step = k
+                self.last_progress = time.monotonic()
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
             if status.name == "hydro_plant: plant":
                 self.plant_diagnostics = {kv.key: kv.value for kv in status.values}
+            elif status.name == "hydro_controller: nec_controller":
+                self.controller_diagnostics = {kv.key: kv.value for kv in status.values}
 
     @property
-    def last_step(self) -> int:
-        return self.steps.last_truth_step
+    def steps(self) -> StepLog:
+        """Everything received, decoded (once, after the run)."""
+        if self._steps is None:
+            from rclpy.serialization import deserialize_message
+
+            log = StepLog(self.period)
+            for topic, data in self.raw:
+                log.add(topic, deserialize_message(data, self.kinds[topic]))
+            self._steps = log
+        return self._steps
 
     def log(self, steps: int, scenario: Scenario) -> dict[str, np.ndarray]:
         return self.steps.log(steps, scenario)
 
     def missing_link(self, step: int, needs_estimate: bool) -> str:
         """Which node's output of `step` is missing (for a stall message)."""
-        s = self.steps
-        if step not in s.reference:
+        from hydro_plant import ros_interface as ri
+
+        have = {t for t, data in self.raw[-2000:] if stamp_step_of_cdr(data, self.period) == step}
+        if ri.REFERENCE not in have:
             return "trajectory_node (no reference)"
-        if needs_estimate and step not in s.estimate:
+        if needs_estimate and ri.ESTIMATE not in have:
             return "the active observer (no estimate)"
-        if step not in s.command:
+        if ri.VALVE_COMMAND not in have:
             return "nec_controller (no valve_command)"
         return "plant (did not step after its command)"
 
@@ -100,7 +132,7 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
             *cfg.record_args]))
     nodes += [NodeProcess("plant", "hydro_plant", "plant_node",
                           {**common, "duration": float(cfg.duration or cfg.scenario.duration),
-                           "hold": bool(cfg.record)}, log_dir),
+                           "hold": True}, log_dir),
              NodeProcess("trajectory_node", "hydro_controller", "trajectory_node", {"scenario": scenario_path},
                          log_dir),
              NodeProcess(OBSERVER_NODES[cfg.observer], "hydro_observer", OBSERVER_NODES[cfg.observer],
@@ -109,8 +141,10 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         other = "bilinear" if cfg.observer == "nec" else "nec"
         nodes.append(NodeProcess(OBSERVER_NODES[other], "hydro_observer", OBSERVER_NODES[other],
                                  {**common, "autostart": "inactive"}, log_dir))
-    nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller",
-                             {**common, "law": cfg.controller}, log_dir))
+    controller = {**common, "law": cfg.controller, "active_observer": OBSERVER_NODES[cfg.observer]}
+    if cfg.swaps:
+        controller["swap_schedule"] = ";".join(f"{t:g}:{name}" for t, name in cfg.swaps)
+    nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller", controller, log_dir))
     return nodes + list(cfg.extra_nodes)
 
 
@@ -121,6 +155,9 @@ class SuiteResult:
     plant_diagnostics: dict
     exit_codes: dict
     log_dir: Path
+    controller_diagnostics: dict = field(default_factory=dict)
+    observer_exits: dict = field(default_factory=dict)        # observers that died during the run
+    estimate_sources: dict = field(default_factory=dict)      # step -> observers that published
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
@@ -136,20 +173,26 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     context = rclpy.Context()
     rclpy.init(args=["hydro_launch"], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("hydro_launch_monitor", context=context)
-    executor = rclpy.executors.SingleThreadedExecutor(context=context)
+    try:
+        from rclpy.experimental import EventsExecutor
+
+        executor = EventsExecutor(context=context)
+    except ImportError:  # pragma: no cover - older rclpy
+        executor = rclpy.executors.SingleThreadedExecutor(context=context)
     executor.add_node(node)
     monitor = Monitor(node, scenario.control_period)
+    observer_exits: dict[str, int] = {}
     started = time.monotonic()
     try:
         for p in processes:
             p.start()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
-        if cfg.record:
-            _start_when_recorded(node, executor, processes, Path(cfg.record), cfg.startup_timeout)
+        _start_when_ready(node, executor, processes, monitor, Path(cfg.record) if cfg.record else None,
+                          cfg.startup_timeout)
         monitor.last_progress = time.monotonic()
         while monitor.last_step < final_step:
             executor.spin_once(timeout_sec=0.05)
-            _check_alive(processes)
+            _check_alive(processes, observer_exits)
             if time.monotonic() - monitor.last_progress > cfg.stall_timeout:
                 k = monitor.last_step
                 raise LaunchError(f"the loop stalled at step {k} (t = {k * scenario.control_period:.3f} s): "
@@ -173,12 +216,19 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     run = RunResult(scenario=scenario.name, controller=cfg.controller,
                     observer=cfg.observer if cfg.controller == "nec" else None, log=log, metrics=metrics(log, scenario))
     return SuiteResult(run=run, wall_time_s=wall, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
-                       log_dir=log_dir)
+                       log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
+                       observer_exits=observer_exits, estimate_sources=monitor.steps.estimate_sources)
 
 
-def _check_alive(processes: list[NodeProcess]) -> None:
+def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) -> None:
+    """Raise naming a node that exited. Observers are tolerated (recorded in `tolerated`): the
+    controller fails over to a standby or holds the keel in its safe state."""
     for p in processes:
         code = p.exited()
+        if code is not None and p.package == "hydro_observer" and tolerated is not None:
+            if p.name not in tolerated:
+                tolerated[p.name] = code
+            continue
         if code is not None:
             tail = p.log_tail()
             raise LaunchError(f"node '{p.name}' ({p.package} {p.executable}) exited with code {code} during the run"
@@ -195,21 +245,25 @@ def _recorded_counts(bag_dir: Path) -> dict[str, int]:
         return {}
 
 
-def _start_when_recorded(node, executor, processes: list[NodeProcess], bag_dir: Path, timeout: float) -> None:
-    """Hold the plant until the recorder has *received* a message on every topic of the loop
-    (while it holds, the plant's resends make every node republish step 0), then start it.
-    A subscription seen on the graph is not enough: the publisher may not have matched it yet."""
+def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Monitor, bag_dir: Path | None,
+                      timeout: float) -> None:
+    """Hold the plant until the monitor (and the recorder, when recording) has *received* a
+    message on every topic it takes (while it holds, the plant's resends make every node
+    republish step 0), then start it. A subscription seen on the graph is not enough: the
+    publisher may not have matched it yet, and lockstep publishes every later step once."""
     from std_srvs.srv import Trigger
 
     deadline = time.monotonic() + timeout
     while True:
         _check_alive(processes)
-        counts = _recorded_counts(bag_dir)
-        missing = [t for t in RECORDED_TOPICS if counts.get(t, 0) < 1]
+        missing = [f"monitor: {t}" for t in monitor.kinds if t not in monitor.seen_topics]
+        if bag_dir is not None:
+            counts = _recorded_counts(bag_dir)
+            missing += [f"recorder: {t}" for t in RECORDED_TOPICS if counts.get(t, 0) < 1]
         if not missing:
             break
         if time.monotonic() > deadline:
-            raise LaunchError(f"the recorder received nothing on {', '.join(missing)} within {timeout:g} s")
+            raise LaunchError(f"nothing arrived on {', '.join(missing)} within {timeout:g} s")
         executor.spin_once(timeout_sec=0.1)
     client = node.create_client(Trigger, "/plant/start")
     while not client.service_is_ready():

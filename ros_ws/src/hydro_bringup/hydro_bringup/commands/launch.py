@@ -28,6 +28,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
                    help="lockstep: deterministic, equal to hydro sim; realtime: 1 kHz wall clock (default lockstep)")
     p.add_argument("--no-standby", action="store_true", help="do not start the other observer as shadow standby")
+    p.add_argument("--swap", nargs="*", default=[], metavar="T:NODE",
+                   help="swap the active observer to NODE at sim time T [s] (repeatable)")
     p.add_argument("--record", metavar="DIR", help="record every topic of the run to this bag directory")
     p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES", help="with --record: split size")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
@@ -61,7 +63,14 @@ def run(args: argparse.Namespace) -> int:
             Path(args.record).rmdir()
         except BagError as exc:
             raise UserError(str(exc)) from None
-    cfg = SuiteConfig(scenario=scenario, observer=args.observer, controller=args.controller, mode=args.mode,
+    swaps = []
+    for item in args.swap:
+        try:
+            t, node = item.split(":", 1)
+            swaps.append((float(t), node))
+        except ValueError:
+            raise UserError(f"--swap takes T:NODE (e.g. 3.0:bilinear_observer), got {item!r}") from None
+    cfg = SuiteConfig(scenario=scenario, observer=args.observer, controller=args.controller, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=args.node_logs,
                       record=Path(args.record).resolve() if args.record else None,
                       record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size else [])
@@ -89,13 +98,28 @@ def run(args: argparse.Namespace) -> int:
           f"({args.mode}), observer {args.observer}, {result.wall_time_s:.1f} s wall "
           f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}")
     print(format_table([run]))
-    bad = {name: code for name, code in result.exit_codes.items() if code not in (0, None)}
+    ctl = result.controller_diagnostics
+    steps = len(run.log["time"])
+    uncovered = [k for k in range(steps) if k not in result.estimate_sources] if args.controller == "nec" else []
+    if ctl.get("swaps", "0") != "0" or ctl.get("failovers", "0") != "0" or result.observer_exits:
+        print(f"observer: {ctl.get('swaps', 0)} swap(s), last {ctl.get('last_swap') or '-'}; "
+              f"{ctl.get('failovers', 0)} failover(s), last {ctl.get('last_failover') or '-'}; "
+              f"active at the end: {ctl.get('active_observer', '?')}; steps without an estimate: {len(uncovered)}")
+    for name, code in result.observer_exits.items():
+        print(f"warning: observer '{name}' exited with code {code} during the run; the controller "
+              f"{'failed over' if ctl.get('failovers', '0') != '0' else 'held the keel (safe state)'}")
+    bad = {name: code for name, code in result.exit_codes.items()
+           if code not in (0, None) and name not in result.observer_exits}
     if args.json:
         report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
                   "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
                   "late_commands": int(late) if str(late).isdigit() else None,
                   "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
-                  "node_exit_codes": result.exit_codes, "controllers": {run.controller: run.metrics}}
+                  "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
+                  "observer_swaps": int(ctl.get("swaps", 0)), "observer_failovers": int(ctl.get("failovers", 0)),
+                  "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
+                  "active_observer_at_end": ctl.get("active_observer"), "steps_without_estimate": len(uncovered),
+                  "controllers": {run.controller: run.metrics}}
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=2)
     if args.plot:

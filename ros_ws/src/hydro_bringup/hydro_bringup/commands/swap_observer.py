@@ -1,0 +1,54 @@
+"""Switch the active observer of a running loop.
+
+Sets the controller's parameters `swap_at` (with --at) and `active_observer` through its
+standard set_parameters service; the controller activates TARGET (a lifecycle observer
+node that has been shadowing as standby) and deactivates the previous one at a step
+boundary: the next step, or the step of sim time --at. Any observer node offering the
+`estimate` topic can be the target, e.g. one started while the loop runs:
+  ros2 run hydro_observer nec_observer --ros-args -r __node:=nec_fast -p autostart:=inactive \\
+      -p design:=bandwidth -p observer_bandwidth:=40.0 -p scenario:=demo
+"""
+from __future__ import annotations
+
+import argparse
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("target", metavar="TARGET", help="observer node to activate (e.g. bilinear_observer)")
+    p.add_argument("--at", type=float, metavar="S", help="sim time of the switch [s] (default: the next step)")
+    p.add_argument("--controller", default="/nec_controller", metavar="NODE", help="controller node (default /nec_controller)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="wait this long for the controller")
+
+
+def run(args: argparse.Namespace) -> int:
+    import time
+
+    import rclpy
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    from ..errors import UserError
+
+    rclpy.init(args=["hydro_swap_observer"])
+    node = rclpy.create_node("hydro_swap_observer")
+    try:
+        client = node.create_client(SetParameters, f"{args.controller.rstrip('/')}/set_parameters")
+        if not client.wait_for_service(timeout_sec=args.timeout):
+            raise UserError(f"no controller {args.controller} answers within {args.timeout:g} s")
+        params = [Parameter("swap_at", value=float(args.at) if args.at is not None else -1.0),
+                  Parameter("active_observer", value=args.target)]
+        future = client.call_async(SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
+        deadline = time.monotonic() + args.timeout
+        while not future.done() and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        if not future.done():
+            raise UserError(f"{args.controller} did not answer")
+        for result in future.result().results:
+            if not result.successful:
+                raise UserError(f"swap refused: {result.reason}")
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    when = f"at t = {args.at:g} s" if args.at is not None else "at the next step"
+    print(f"{args.controller}: active observer -> {args.target} {when}")
+    return 0

@@ -1,0 +1,222 @@
+"""Swapping the observer of a running loop: bumpless, at a step boundary, with failover.
+
+The bound for a swap: replacing observer A's estimate by B's changes the NEC torque by
+du = -K1 dq - K2 dw + dn (K1 = M0 wc^2, K2 = 2 M0 wc), and the closed loop from a torque
+to the tracking error is a critically damped double pole whose impulse response is
+non-negative, so its peak-to-peak gain is its DC gain 1/(M0 wc^2):
+    |e_swap - e_noswap| <= sup over the swapped interval of |dq| + (2/wc)|dw| + |dn|/(M0 wc^2),
+with dq, dw, dn the difference of the two observers' estimates on the same measurements
+(computed here offline, independently of the nodes). A margin of 1.5 covers the two runs'
+trajectories drifting apart after the first swap.
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import spin_until
+
+SWAP_ON, SWAP_OFF, DURATION = 1.5, 3.0, 4.0
+
+
+def hydro(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def finish(proc, timeout=300):
+    out, err = proc.communicate(timeout=timeout)
+    assert proc.returncode == 0, err
+    return out, err
+
+
+def swap_bound(scenario_name: str) -> float:
+    """sup over [SWAP_ON, SWAP_OFF] of the torque-equivalent difference of the two observers."""
+    from hydro_controller.closed_loop import ControlLaw
+    from hydro_controller.trajectory import make_trajectory
+    from hydro_observer.factory import make_observer, observe
+    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.scenario import resolve
+
+    sc = resolve(scenario_name)
+    plant, law = HydrostaticDrive.for_scenario(sc), ControlLaw("nec", sc)
+    traj = make_trajectory(sc.trajectory)
+    a, b = make_observer("bilinear", sc), make_observer("nec", sc)
+    wc, m0 = sc.controller["controller_bandwidth"], sc.nominal.inertia
+    volts, worst = 0.0, 0.0
+    for k in range(int(round(SWAP_OFF / sc.control_period))):
+        m = plant.measure()
+        ea, eb = observe(a, m, volts), observe(b, m, volts)
+        if k * sc.control_period >= SWAP_ON:
+            d = (abs(ea.angle - eb.angle) + 2 / wc * abs(ea.speed - eb.speed)
+                 + abs(ea.disturbance - eb.disturbance) / (m0 * wc * wc))
+            worst = max(worst, d)
+        volts = law.command(m, ea, traj.sample(plant.time), plant.heel_angle()).volts
+        plant.step(volts)
+    return worst
+
+
+def test_swapping_bilinear_to_nec_and_back_mid_tack_is_bumpless(tmp_path):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    common = ["launch", "--scenario", "nominal", "--observer", "bilinear", "--duration", str(DURATION)]
+    swapped = hydro(*common, "--swap", f"{SWAP_ON}:nec_observer", f"{SWAP_OFF}:bilinear_observer",
+                    "--log", str(tmp_path / "swap.npz"), "--json", str(tmp_path / "swap.json"),
+                    "--record", str(tmp_path / "bag"))
+    finish(swapped)
+    plain = hydro(*common, "--log", str(tmp_path / "plain.npz"))
+    finish(plain)
+    report = json.loads((tmp_path / "swap.json").read_text())
+    assert report["observer_swaps"] == 2 and report["observer_failovers"] == 0
+    assert report["steps_without_estimate"] == 0                  # no control period without an estimate
+    a, b = np.load(tmp_path / "swap.npz"), np.load(tmp_path / "plain.npz")
+    assert not np.isnan(a["valve_volts"]).any()
+    diff = np.abs((a["angle_ref"] - a["angle"]) - (b["angle_ref"] - b["angle"]))
+    bound = swap_bound("nominal")
+    assert diff.max() <= 1.5 * bound, (diff.max(), bound)        # measured 0.10 mrad against ~0.2-0.3 mrad
+    # which observer was active when is in the bag: header.frame_id of the estimates
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    sources: dict[int, set[str]] = {}
+    with Reader(tmp_path / "bag") as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic == "/estimate":
+                m = typestore.deserialize_cdr(raw, conn.msgtype)
+                k = round((m.header.stamp.sec * 1e9 + m.header.stamp.nanosec) / 1e6)
+                sources.setdefault(k, set()).add(m.header.frame_id)
+    k_on, k_off = int(SWAP_ON * 1000), int(SWAP_OFF * 1000)
+    assert sources[k_on - 100] == {"bilinear_observer"}
+    assert "nec_observer" in sources[k_on + 5] and sources[k_on + 100] == {"nec_observer"}
+    assert sources[k_off + 100] == {"bilinear_observer"}
+
+
+def test_sigkill_of_the_active_observer_fails_over_and_the_run_finishes(ros_node, tmp_path):
+    from rosgraph_msgs.msg import Clock
+
+    from hydro_plant import ros_interface as ri
+
+    clock = []
+    sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
+                                       ri.LOOP_QOS)
+    proc = hydro("launch", "--scenario", "impact", "--duration", "2.5", "--json", str(tmp_path / "f.json"),
+                 "--log", str(tmp_path / "f.npz"))
+    try:
+        spin_until(ros_node, lambda: clock and clock[-1] > 600, 120.0, "the loop past 0.6 s")
+        victims = [p for p in descendants(proc.pid) if executable(p).endswith("/nec_observer")]
+        assert len(victims) == 1
+        os.kill(victims[0], signal.SIGKILL)
+        out, err = finish(proc)
+    finally:
+        ros_node.destroy_subscription(sub)
+        if proc.poll() is None:
+            proc.kill()
+    report = json.loads((tmp_path / "f.json").read_text())
+    # one failover is the rule; a second (and back) can follow a stall of the loaded machine
+    assert report["observer_failovers"] >= 1 and report["active_observer_at_end"] == "bilinear_observer"
+    assert report["observer_exits"] == {"nec_observer": -9}
+    assert report["steps_without_estimate"] == 0          # failover within K periods: here, within the step
+    assert "warning: observer 'nec_observer' exited" in out
+    log = np.load(tmp_path / "f.npz")
+    assert not np.isnan(log["valve_volts"]).any() and len(log["angle"]) == 2500
+    assert report["controllers"]["nec"]["max_error_rad"] < 5e-3
+
+
+def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    from hydro_plant import ros_interface as ri
+
+    clock, diag = [], {}
+    subs = [ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
+                                         ri.LOOP_QOS),
+            ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diag.update(
+                {s.name: (s.level, s.message) for s in m.status}), 50)]
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "2.0", "--no-standby",
+                 "--log", str(tmp_path / "s.npz"))
+    try:
+        spin_until(ros_node, lambda: clock and clock[-1] > 300, 120.0, "the loop past 0.3 s")
+        victim = [p for p in descendants(proc.pid) if executable(p).endswith("/nec_observer")]
+        os.kill(victim[0], signal.SIGKILL)
+        spin_until(ros_node, lambda: "SAFE STATE" in diag.get("hydro_controller: nec_controller", (0, ""))[1],
+                   60.0, "the controller reporting its safe state")
+        assert ord(diag["hydro_controller: nec_controller"][0]) == 2      # DiagnosticStatus.ERROR
+        finish(proc)
+    finally:
+        for s in subs:
+            ros_node.destroy_subscription(s)
+        if proc.poll() is None:
+            proc.kill()
+    log = np.load(tmp_path / "s.npz")
+    volts = log["valve_volts"]
+    assert not np.isnan(volts).any()
+    assert np.all(volts[-500:] == 0.0)                      # valve at null: hold
+    q = log["angle"]
+    assert abs(q[-1] - q[-500]) < 1e-3                      # the keel holds (leakage drift only)
+
+
+def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_node, tmp_path):
+    from rosgraph_msgs.msg import Clock
+
+    from hydro_plant import ros_interface as ri
+
+    clock = []
+    sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
+                                       ri.LOOP_QOS)
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "10.0", "--no-standby",
+                 "--json", str(tmp_path / "j.json"))
+    late = None
+    late_log = open(tmp_path / "nec_fast.log", "w")
+    try:
+        spin_until(ros_node, lambda: clock and clock[-1] > 200, 120.0, "the loop running")
+        late = subprocess.Popen([sys.executable, "-c", "import sys; from hydro_observer.observer_node import "
+                                 "main_nec; sys.exit(main_nec())", "--ros-args", "-r", "__node:=nec_fast",
+                                 "-p", "autostart:=inactive", "-p", "design:=bandwidth",
+                                 "-p", "observer_bandwidth:=40.0"], stdout=late_log, stderr=subprocess.STDOUT)
+        spin_until(ros_node, lambda: "nec_fast" in ros_node.get_node_names(), 60.0, "the late observer")
+        at = 8.0                                         # well ahead of where the loop is now
+        assert clock[-1] < 6000
+        swap = subprocess.run([sys.executable, "-m", "hydro_bringup.cli", "swap-observer", "nec_fast", "--at", str(at)],
+                              capture_output=True, text=True, timeout=60)
+        assert swap.returncode == 0, swap.stderr
+        assert f"active observer -> nec_fast at t = {at:g} s" in swap.stdout
+        bad = subprocess.run([sys.executable, "-m", "hydro_bringup.cli", "swap-observer", "no_such_observer"],
+                             capture_output=True, text=True, timeout=60)
+        assert bad.returncode == 2 and "no observer node 'no_such_observer'" in bad.stderr
+        finish(proc)
+    finally:
+        ros_node.destroy_subscription(sub)
+        for p in (proc, late):
+            if p is not None and p.poll() is None:
+                p.send_signal(signal.SIGINT)
+                p.communicate(timeout=30)
+        late_log.close()
+    report = json.loads((tmp_path / "j.json").read_text())
+    assert report["observer_swaps"] == 1 and "nec_observer -> nec_fast" in report["last_swap"]
+    assert f"step {int(round(at * 1000))} " in report["last_swap"]      # at the step boundary asked for
+    assert report["steps_without_estimate"] == 0 and report["active_observer_at_end"] == "nec_fast"
+
+
+def executable(pid: int) -> str:
+    """The program a process runs: its first argument, or the script a python interpreter runs."""
+    try:
+        args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return ""
+    first = args[0].decode(errors="replace")
+    if "python" in Path(first).name and len(args) > 1:
+        return args[1].decode(errors="replace")
+    return first
+
+
+def descendants(pid: int) -> set[int]:
+    from test_node_suite import descendants as walk
+
+    return walk(pid)
