@@ -7,6 +7,7 @@ the player and the listener at once.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -19,7 +20,13 @@ import yaml
 
 from conftest import spin_until
 
-REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "rosbag2_reference"
+# rosbag2's own bags: ../shared/rosbag2_reference beside the repository (as in CI), or $HYDRO_SHARED
+REFERENCE = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents[2] / "shared")) / "rosbag2_reference"
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _reference_bags_present():
+    assert REFERENCE.is_dir(), f"the reference bags are missing: expected {REFERENCE} (set HYDRO_SHARED)"
 
 
 def hydro(*args, timeout=240):
