@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hydro_observer.estimate import Estimate
-from hydro_observer.factory import OBSERVERS, make_observer, observe
+from hydro_observer.factory import make_observer, observe
 from hydro_observer.nec_observer import TrajectoryObserver
 from hydro_plant import bilinear
 from hydro_plant.plant import HydrostaticDrive

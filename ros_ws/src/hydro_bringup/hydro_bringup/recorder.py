@@ -37,7 +37,6 @@ class Recorder:
 
     def __init__(self, node, writer, topics: list[str] | None, exclude: list[str] | None = None,
                  flush_period: float = 0.25, discovery_period: float = 0.2) -> None:
-        from hydro_plant import ros_interface as ri  # noqa: F401  (the node is the suite's)
 
         self.node, self.writer = node, writer
         self.wanted = None if not topics else {self._absolute(t) for t in topics}

@@ -12,7 +12,8 @@ import json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from hydro_controller.closed_loop import CONTROLLERS, OBSERVERS
+    from hydro_controller.closed_loop import CONTROLLERS
+    from hydro_observer.factory import OBSERVERS
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
     p.add_argument("--controller", default="all", choices=[*CONTROLLERS, "all"],
