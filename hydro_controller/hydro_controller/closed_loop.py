@@ -29,6 +29,11 @@ LOG_FIELDS = ("time", "angle", "speed", "pressure_a", "pressure_b", "angle_ref",
               "valve_volts", "saturated", "heel")
 
 
+def log_row(**fields: float) -> tuple:
+    """One row of the per-step log, in LOG_FIELDS order, from named values (every field required)."""
+    return tuple(fields[name] for name in LOG_FIELDS)
+
+
 class ControlLaw:
     """One of `CONTROLLERS`, from the nominal parameters: `command(measurement, estimate, reference, heel)`."""
 
@@ -96,10 +101,13 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec", dura
         cmd = law.command(m, est, ref, heel)
         volts = cmd.volts
         x = plant.state
-        log[k] = (t, x[0], x[1], x[2], x[3], ref.angle, ref.speed, ref.acceleration,
-                  est.angle if est else np.nan, est.speed if est else np.nan, est.disturbance if est else np.nan,
-                  plant.disturbance_torque(m0), cmd.torque_demand, scenario.truth.displacement * (x[2] - x[3]),
-                  volts, float(cmd.saturated), heel)
+        log[k] = log_row(
+            time=t, angle=x[0], speed=x[1], pressure_a=x[2], pressure_b=x[3], angle_ref=ref.angle,
+            speed_ref=ref.speed, accel_ref=ref.acceleration, angle_hat=est.angle if est else np.nan,
+            speed_hat=est.speed if est else np.nan, disturbance_hat=est.disturbance if est else np.nan,
+            disturbance_true=plant.disturbance_torque(m0), torque_demand=cmd.torque_demand,
+            motor_torque=scenario.truth.displacement * (x[2] - x[3]), valve_volts=volts,
+            saturated=float(cmd.saturated), heel=heel)
         plant.step(volts)
     columns = {name: log[:, i] for i, name in enumerate(LOG_FIELDS)}
     result = RunResult(scenario=scenario.name, controller=controller, observer=observer if obs else None, log=columns)

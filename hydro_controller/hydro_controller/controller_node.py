@@ -167,12 +167,17 @@ class ControllerNode(Node):
         ns = self.get_namespace().rstrip("/")
         return topic if topic.startswith("/") else f"{ns}/{topic}"
 
-    def _change_state(self, node_name: str, transition: int) -> None:
+    def _lifecycle_client(self, node_name: str):
+        """The client of an observer's lifecycle change_state service (created once)."""
         client = self.lifecycle_clients.get(node_name)
         if client is None:
             ns = self.get_namespace().rstrip("/")
             client = self.create_client(ChangeState, f"{ns}/{node_name}/change_state")
             self.lifecycle_clients[node_name] = client
+        return client
+
+    def _change_state(self, node_name: str, transition: int) -> None:
+        client = self._lifecycle_client(node_name)
         if client.service_is_ready() or client.wait_for_service(timeout_sec=0.2):
             client.call_async(ChangeState.Request(transition=Transition(id=transition)))
         else:
@@ -324,9 +329,8 @@ class ControllerNode(Node):
         """1 Hz: know every observer's lifecycle service in advance; leave the safe state for any
         observer that appears."""
         observers = self._observers_on_graph() if self.law.needs_observer else set()
-        ns = self.get_namespace().rstrip("/")
-        for name in observers - set(self.lifecycle_clients):
-            self.lifecycle_clients[name] = self.create_client(ChangeState, f"{ns}/{name}/change_state")
+        for name in observers:
+            self._lifecycle_client(name)
         standby = sorted(observers - {self.active_observer})
         if self.safe_state and standby:
             self._switch_to(standby[0], self.last_step + 1, "failover: an observer is available again")

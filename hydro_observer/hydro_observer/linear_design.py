@@ -122,14 +122,3 @@ def solve_regulator_equations(A_cl: np.ndarray, B: np.ndarray, W: np.ndarray, E:
     K_w = sol[n * q:].reshape((m, q), order="F")
     return X, K_w
 
-
-def rise_time_90(F: np.ndarray, G: np.ndarray, H: np.ndarray, horizon: float, dt: float = 1e-4) -> float:
-    """First time the step response H x of x_dot = F x + G (unit step) reaches 90 % of its final value."""
-    Phi, Gamma = discretize(F, G, dt)
-    x = np.zeros(F.shape[0])
-    final = float(-(H @ np.linalg.solve(F, G)).ravel()[0])
-    for k in range(int(horizon / dt) + 1):
-        if abs(float((H @ x).ravel()[0])) >= 0.9 * abs(final):
-            return k * dt
-        x = Phi @ x + Gamma.ravel()
-    return float("inf")

@@ -71,12 +71,13 @@ def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 40
     from pathlib import Path
 
     import rclpy
-    import yaml
     from rclpy.serialization import serialize_message
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
     from hydro_plant import ros_interface as ri
+
+    from .bag.writer import recorded_counts
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     tmp = Path(tempfile.mkdtemp(prefix="hydro_bench_"))
@@ -97,12 +98,7 @@ def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 40
     node = rclpy.create_node("hydro_bench_publisher")
 
     def recorded(topic: str) -> int:
-        try:
-            info = yaml.safe_load((tmp / "rec" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-            return sum(e["message_count"] for e in info["topics_with_message_count"]
-                       if e["topic_metadata"]["name"] == topic)
-        except (OSError, TypeError, KeyError, yaml.YAMLError):
-            return 0
+        return recorded_counts(tmp / "rec").get(topic, 0)
 
     best, results = 0.0, []
     try:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hydro_controller.closed_loop import LOG_FIELDS
+from hydro_controller.closed_loop import LOG_FIELDS, log_row
 from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import Scenario
 
@@ -62,8 +62,11 @@ class StepLog:
             r = self.reference.get(k, (nan, nan, nan))
             e = self.estimate.get(k, (nan, nan, nan))
             u = self.command.get(k, nan)
-            rows[k] = (k * self.period, q, w, pa, pb, r[0], r[1], r[2], e[0], e[1], e[2], n, nan, disp * (pa - pb),
-                       u, float(abs(u) >= limit), self.heel.get(k, nan))
+            rows[k] = log_row(
+                time=k * self.period, angle=q, speed=w, pressure_a=pa, pressure_b=pb, angle_ref=r[0],
+                speed_ref=r[1], accel_ref=r[2], angle_hat=e[0], speed_hat=e[1], disturbance_hat=e[2],
+                disturbance_true=n, torque_demand=nan, motor_torque=disp * (pa - pb), valve_volts=u,
+                saturated=float(abs(u) >= limit), heel=self.heel.get(k, nan))
         return {name: rows[:, i] for i, name in enumerate(LOG_FIELDS)}
 
     def measurements(self) -> list[ri.MeasuredState]:

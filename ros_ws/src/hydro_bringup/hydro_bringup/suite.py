@@ -16,6 +16,7 @@ import numpy as np
 from hydro_controller.closed_loop import RunResult, metrics
 from hydro_plant.scenario import Scenario
 
+from .bag.writer import recorded_counts
 from .launcher import LaunchError, NodeProcess, stop_all
 from .steplog import StepLog
 
@@ -235,16 +236,6 @@ def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) ->
                               + (f"; its last output:\n{tail}" if tail else ""))
 
 
-def _recorded_counts(bag_dir: Path) -> dict[str, int]:
-    import yaml
-
-    try:
-        info = yaml.safe_load((bag_dir / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-        return {e["topic_metadata"]["name"]: int(e["message_count"]) for e in info["topics_with_message_count"]}
-    except (OSError, yaml.YAMLError, KeyError, TypeError):
-        return {}
-
-
 def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Monitor, bag_dir: Path | None,
                       timeout: float) -> None:
     """Hold the plant until the monitor (and the recorder, when recording) has *received* a
@@ -258,7 +249,7 @@ def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Mon
         _check_alive(processes)
         missing = [f"monitor: {t}" for t in monitor.kinds if t not in monitor.seen_topics]
         if bag_dir is not None:
-            counts = _recorded_counts(bag_dir)
+            counts = recorded_counts(bag_dir)
             missing += [f"recorder: {t}" for t in RECORDED_TOPICS if counts.get(t, 0) < 1]
         if not missing:
             break

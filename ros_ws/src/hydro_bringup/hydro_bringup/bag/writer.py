@@ -200,5 +200,15 @@ def write_metadata(directory: Path, document: dict) -> None:
     os.replace(tmp, directory / "metadata.yaml")
 
 
+def recorded_counts(directory: Path) -> dict[str, int]:
+    """Messages per topic that a bag's metadata.yaml reports so far ({} while it cannot be read);
+    a recording rewrites it at every flush, so this follows a recording in progress."""
+    try:
+        info = yaml.safe_load((Path(directory) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return {e["topic_metadata"]["name"]: int(e["message_count"]) for e in info["topics_with_message_count"]}
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return {}
+
+
 def iso(ns: int) -> str:
     return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.timezone.utc).isoformat(timespec="milliseconds")
