@@ -19,9 +19,21 @@ Failover: if the selected observer's estimate of a step is missing
 sim time in realtime) after everything else of that step, a standby (another node
 offering `estimate`) is activated; with none, the valve goes to null (hold) and
 /diagnostics says so until an observer is available again.
+
+Bad input: a step whose measurement, reference or estimate holds NaN or inf (or a
+missing field) is rejected (counted, logged once per burst) and answered with the valve
+at null, so the lockstep loop goes on and nothing unfinite reaches the valve.
+Stale measurements (realtime): when no measurement has arrived for
+`measurement_timeout` s of wall time, the controller enters a safe state, commands the
+valve to null every 10 ms and says so on /diagnostics, until measurements return. (In
+lockstep the plant paces time; a silent plant is the launcher's stall report.)
+Saturation: the torque demand is limited to 0.9 D_m (p_S - p_T) and the valve to
++/-10 V; no law has an integrator, and the observers take the *measured* torque, so
+nothing winds up while saturated.
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -83,6 +95,9 @@ class ControllerNode(Node):
         schedule = ri.declare(self, "swap_schedule", "", "planned swaps 't:node;t:node' [s]", read_only=True)
         self.timeout_periods = ri.declare(self, "estimate_timeout_periods", 50,
                                           "failover when the estimate is this many control periods late", 1, 100000)
+        self.measurement_timeout = ri.declare(self, "measurement_timeout", 0.1,
+                                              "realtime: safe state (valve to null) when no measurement "
+                                              "arrived for this wall time [s]", 1e-3, 60.0)
         self.law = ControlLaw(self.law_name, self.scenario, **self._tuning())
         self.period = self.scenario.control_period
         self.schedule = [(int(round(t / self.period)), name) for t, name in parse_schedule(schedule)]
@@ -108,6 +123,10 @@ class ControllerNode(Node):
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.lifecycle_clients: dict[str, object] = {}
         self.commands = self.saturated = self.missing = self.safe_commands = 0
+        self.rejections = ri.BurstLog(self.get_logger(), "rejected control inputs (valve to null)")
+        self.stale = False                       # realtime: measurements stale, safe state
+        self.last_measurement_wall: float | None = None
+        self.last_measurement_step = -1
         self.failovers: list[str] = []
         self.swaps_done: list[str] = []
         self.safe_state = False
@@ -121,6 +140,8 @@ class ControllerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         if self.law.needs_observer:
             self.create_timer(0.01, self._watch_estimate)
+        if self.mode == "realtime":
+            self.create_timer(0.01, self._watch_measurements)
         self.get_logger().info(f"law {self.law_name} in {self.mode} mode, scenario '{self.scenario.name}', "
                                f"observer '{self.active_observer}'")
 
@@ -138,6 +159,8 @@ class ControllerNode(Node):
                 swap_target = p.value
             elif p.name == "swap_at":
                 swap_at = p.value
+            elif p.name == "measurement_timeout":
+                self.measurement_timeout = p.value
         if swap_target is not None and swap_target != self.active_observer:
             offering = self._observers_on_graph()
             if swap_target not in offering:
@@ -241,6 +264,20 @@ class ControllerNode(Node):
                 return
         self._fail_over(step)
 
+    def _watch_measurements(self) -> None:
+        """Realtime: no measurement for `measurement_timeout` s: safe state, valve to null."""
+        if self.last_measurement_wall is None:
+            return                                   # the loop has not started
+        age = time.monotonic() - self.last_measurement_wall
+        if age <= self.measurement_timeout:
+            return
+        if not self.stale:
+            self.stale = True
+            self.get_logger().error(f"no measurement for {age:.3f} s (measurement_timeout "
+                                    f"{self.measurement_timeout:g} s): safe state, valve to null")
+        step = self.last_measurement_step + int(age / self.period)
+        self._publish_command(max(step, self.last_step + 1), 0.0, safe=True)
+
     def _fail_over(self, step: int) -> None:
         standby = sorted(self._observers_on_graph() - {self.active_observer})
         if standby:
@@ -261,6 +298,12 @@ class ControllerNode(Node):
     def _on_message(self, topic: str, msg) -> None:
         step = ri.step_of_stamp(msg.header.stamp, self.period)
         self._apply_schedule(step)
+        if topic == ri.JOINT_STATES and step > self.last_measurement_step:     # a new one, not a resend
+            self.last_measurement_wall = time.monotonic()
+            self.last_measurement_step = step
+            if self.stale:
+                self.stale = False
+                self.get_logger().warning(f"measurements are back at step {step}: leaving the safe state")
         if topic == ri.ESTIMATE:
             source = msg.header.frame_id
             self.latest[("estimate", source)] = msg
@@ -304,8 +347,17 @@ class ControllerNode(Node):
             self.missing += 1
             return
         ref = Reference(*ri.reference_values(ref_msg))
-        est = Estimate(est_msg.position[0], est_msg.velocity[0], est_msg.effort[0]) if est_msg is not None else None
+        est = Estimate(ri.first(est_msg.position), ri.first(est_msg.velocity), ri.first(est_msg.effort)) \
+            if est_msg is not None else None
         heel = ri.heel_of(heel_msg) if heel_msg is not None else 0.0
+        values = (m.angle, m.speed, m.motor_torque, m.load_pressure, ref.angle, ref.speed, ref.acceleration, heel,
+                  *((est.angle, est.speed, est.disturbance) if est is not None else ()))
+        if not all(map(math.isfinite, values)):
+            self.rejections.reject(f"step {step}: measurement {m.finite and 'ok' or 'not finite'}, "
+                                   f"reference {ref}, estimate {est}")
+            self._publish_command(step, 0.0, safe=True)
+            return
+        self.rejections.accept()
         cmd = self.law.command(m, est, ref, heel)
         self.saturated += int(cmd.saturated)
         self._publish_command(step, cmd.volts)
@@ -341,11 +393,15 @@ class ControllerNode(Node):
         rate = (self.commands - self._diag_commands) / max(now - self._diag_wall, 1e-9)
         self._diag_commands, self._diag_wall = self.commands, now
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
-        level = ri.ERROR if self.safe_state else (ri.WARN if stale or self.failovers else ri.OK)
+        level = ri.ERROR if self.safe_state or self.stale else (
+            ri.WARN if stale or self.failovers or self.rejections.in_burst else ri.OK)
         message = ("SAFE STATE: no observer, valve at null" if self.safe_state else
+                   "SAFE STATE: measurements stale, valve at null" if self.stale else
                    f"{self.law_name}, observer {self.active_observer}" + (", inputs stale" if stale else ""))
         self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: nec_controller", level, message, {
-            "law": self.law_name, "active_observer": self.active_observer, "safe_state": self.safe_state,
+            "law": self.law_name, "active_observer": self.active_observer,
+            "safe_state": self.safe_state or self.stale, "measurements_stale": self.stale,
+            "rejected_inputs": self.rejections.total,
             "failovers": len(self.failovers), "last_failover": self.failovers[-1] if self.failovers else "",
             "swaps": len(self.swaps_done), "last_swap": self.swaps_done[-1] if self.swaps_done else "",
             "commands": self.commands, "command_rate_hz": f"{rate:.1f}", "safe_commands": self.safe_commands,

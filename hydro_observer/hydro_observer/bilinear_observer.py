@@ -140,6 +140,13 @@ class BilinearObserver:
         self._last_y = y
         return self.estimate()
 
+    def coast(self, valve_volts: float) -> Estimate:
+        """One control period without a measurement (it was rejected): the model's prediction
+        with the last measurement in the bilinear term, no correction."""
+        if self.initialised and self._last_y is not None:
+            self.core.predict(self.input_rate(self._last_y, valve_volts))
+        return self.estimate()
+
     def estimate(self) -> Estimate:
         """(q_hat, omega_hat, n_hat) with n_hat = D_m p_L - J omega_dot_hat (the NEC definition)."""
         x = self.core.x

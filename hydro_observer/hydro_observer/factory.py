@@ -38,7 +38,10 @@ def make_observer(kind: str, scenario: Scenario, **overrides):
 
 
 def observe(observer, m, previous_volts: float) -> Estimate:
-    """Feed one measurement (anything with angle, speed, motor_torque, load_pressure) to either kind."""
+    """Feed one measurement (anything with angle, speed, motor_torque, load_pressure) to either kind;
+    a measurement that is not finite is not used: the observer coasts on its model for the step."""
+    if not all(map(math.isfinite, (m.angle, m.speed, m.motor_torque, m.load_pressure))):
+        return observer.coast(previous_volts)
     if isinstance(observer, BilinearObserver):
         return observer.update(m.angle, m.speed, m.load_pressure, previous_volts)
     return observer.update(m.angle, m.speed, m.motor_torque, previous_volts)

@@ -106,6 +106,13 @@ class NECObserver:
         self._last_torque = motor_torque
         return self.estimate()
 
+    def coast(self, valve_volts: float = 0.0) -> Estimate:
+        """One control period without a measurement (it was rejected): the model's prediction
+        with the last measured torque held, no correction."""
+        if self.initialised:
+            self.core.predict(self.B[:, 0] * self._last_torque)
+        return self.estimate()
+
     def estimate(self) -> Estimate:
         q, w, n = self.core.x
         return Estimate(angle=float(q), speed=float(w), disturbance=float(n))

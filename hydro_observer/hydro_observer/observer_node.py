@@ -14,6 +14,9 @@ its latest estimate (so the step in progress is not left without one) and, with
 
 Lockstep: the estimate for t_k is computed once the measurements of t_k and the
 command of t_{k-1} are in. Realtime: on each measurement, with the newest command.
+A measurement that is NaN or inf is rejected (counted, logged once per burst): for that
+step the observer coasts on its model and still publishes, so the loop goes on; a
+command that is not finite is rejected and the newest valid one used.
 Observer gains can be changed while running (design, observer_bandwidth,
 disturbance_intensity); the estimate carries over.
 """
@@ -68,7 +71,9 @@ class ObserverNode(LifecycleNode):
         self.commands: dict[int, float] = {}
         self.waiting: dict[int, ri.MeasuredState] = {}
         self.newest_command = 0.0
-        self.updates = self.rejected = 0
+        self.updates = 0
+        self.rejections = ri.BurstLog(self.get_logger(), "rejected measurements")
+        self.command_rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.last_step = -1
         self.last_message: JointState | None = None
         self.last_load_pressure = 0.0
@@ -174,10 +179,12 @@ class ObserverNode(LifecycleNode):
 
     def _on_command(self, msg: JointState) -> None:
         volts = ri.command_volts(msg)
-        if not math.isfinite(volts):
-            self.rejected += 1
-            return
         step = ri.step_of_stamp(msg.header.stamp, self.period)
+        if not math.isfinite(volts):
+            self.command_rejections.reject(f"{volts!r} V at step {step}")
+            volts = self.newest_command             # the loop must not wait for it: use the newest valid
+        else:
+            self.command_rejections.accept()
         self.commands[step] = volts
         self.newest_command = volts
         if self.mode == "lockstep" and step + 1 in self.waiting:
@@ -187,8 +194,11 @@ class ObserverNode(LifecycleNode):
         m = ri.measured_state(msgs[ri.JOINT_STATES], msgs[ri.PRESSURE_A], msgs[ri.PRESSURE_B], self.period)
         self.last_input_wall = time.monotonic()
         if not m.finite:
-            self.rejected += 1
-            return
+            self.rejections.reject(f"non-finite value at step {step}; coasting on the model")
+            if not self.observer.initialised:
+                return                              # nothing to coast from yet
+        else:
+            self.rejections.accept()
         if self.mode == "lockstep" and step > 0 and step - 1 not in self.commands and self.observer.initialised:
             self.waiting[step] = m                  # the command of t_{k-1} is still on its way
             return
@@ -206,7 +216,8 @@ class ObserverNode(LifecycleNode):
         self.last_step = m.step
         self.last_message = ri.estimate(ri.stamp_of_step(m.step, self.period), est.angle, est.speed,
                                         est.disturbance, self.get_name())
-        self.last_load_pressure = m.load_pressure
+        if m.finite:
+            self.last_load_pressure = m.load_pressure
         if self.active and self.pub is not None:
             self.pub.publish(self.last_message)
 
@@ -221,10 +232,11 @@ class ObserverNode(LifecycleNode):
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
         state = "active" if self.active else ("inactive" if self.sync is not None else "unconfigured")
         self.pub_diag.publish(ri.diagnostics(self, f"hydro_observer: {self.get_name()}",
-                                             ri.WARN if (stale and self.sync) or self.rejected else ri.OK,
+                                             ri.WARN if (stale and self.sync) or self.rejections.in_burst else ri.OK,
                                              f"{state}{', inputs stale' if stale and self.sync else ''}", {
             "kind": self.kind, "state": state, "active": self.active, "updates": self.updates,
-            "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step, "rejected_measurements": self.rejected,
+            "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step, "rejected_measurements": self.rejections.total,
+            "rejected_commands": self.command_rejections.total,
             "inputs_stale": stale, "design": self.get_parameter("design").value}))
 
 

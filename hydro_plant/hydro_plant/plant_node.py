@@ -15,11 +15,18 @@ Topics (see hydro_plant.ros_interface and the README's interface table):
 Modes: ``lockstep`` advances one control period when the command stamped with the
 current sim time arrives (deterministic; the last measurement is republished every
 `resend_period` s of wall time while it waits); ``realtime`` steps on a wall timer with
-the newest command (from the first command on, so the loop is connected), counts late
-ones (older than the latest measurement) and puts the valve to null when the newest
-command is older than `command_timeout`. Stepping stops
-at `duration` (the scenario's by default); the node then keeps publishing its final
-state on the resend timer until it is stopped.
+the newest command (from the first command on, so the loop is connected) and counts
+late ones (older than the latest measurement). Stepping stops at `duration` (the
+scenario's by default); the node then keeps publishing its final state on the resend
+timer until it is stopped.
+
+Fail-safe: a command that is NaN, inf or beyond the valve's input limit (+/-10 V for
+the keel) is rejected (counted, logged once per burst), never integrated. A step
+without a valid command of its own (lockstep: none arrived within `command_wait` s of
+wall time, or the one that arrived was rejected; armed from the first valid command on) runs on the newest valid command
+while that is younger than `command_timeout` (lockstep: sim time; realtime: wall time),
+else with the valve at null; each such null step is a command timeout, reported on
+/diagnostics. Relief valves and end stops are physics of the plant and always act.
 """
 from __future__ import annotations
 
@@ -48,7 +55,10 @@ class PlantNode(Node):
         duration = ri.declare(self, "duration", 0.0, "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
                               read_only=True)
         self.command_timeout = ri.declare(self, "command_timeout", 0.05,
-                                          "realtime: valve to null when the newest command is older [s]", 1e-3, 10.0)
+                                          "valve to null when the newest valid command is older [s] "
+                                          "(lockstep: sim time, realtime: wall time)", 1e-3, 10.0)
+        self.command_wait = ri.declare(self, "command_wait", 1.0,
+                                       "lockstep: step without a command after this wall time [s]", 1e-3, 60.0)
         resend = ri.declare(self, "resend_period", 0.5,
                             "lockstep: republish the waiting measurement after this wall time [s]", 0.01, 10.0,
                             read_only=True)
@@ -76,13 +86,19 @@ class PlantNode(Node):
         self.create_service(Trigger, "~/start", self._on_start)
 
         self.command = 0.0
-        self.command_step = -1                 # step the newest command was computed for
+        self.command_step = -1                 # step the newest valid command was computed for
         self.command_wall = None
-        self.rejected = self.late = self.timeouts = 0
+        self.volt_limit = self.scenario.truth.input_voltage_limit
+        self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
+        self.timeout_log = ri.BurstLog(self.get_logger(), "command timeouts (valve at null)")
+        self.late = self.timeouts = self.missing = 0
+        self.published_wall = time.monotonic()       # when the current step's measurement went out
         self._diag_steps, self._diag_wall = 0, time.monotonic()
         self.measurement = self.plant.measure()       # sampled once per step, republished as is
         if self.mode == "realtime":
             self.create_timer(self.period, self._realtime_tick)
+        else:
+            self.create_timer(min(max(self.command_wait / 4, 0.002), 0.05), self._watch_command)
         self.create_timer(resend, self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
@@ -94,14 +110,15 @@ class PlantNode(Node):
     def _on_set_parameters(self, changes) -> SetParametersResult:
         for p in changes:
             if p.name == "command_timeout":
-                if not (isinstance(p.value, float) and 1e-3 <= p.value <= 10.0):
-                    return SetParametersResult(successful=False, reason="command_timeout must be in [0.001, 10] s")
-                self.command_timeout = p.value
+                self.command_timeout = p.value          # the descriptor's range is enforced by rclpy
+            elif p.name == "command_wait":
+                self.command_wait = p.value
         return SetParametersResult(successful=True)
 
     def _on_start(self, request, response):
         was = self.holding
         self.holding = False
+        self.published_wall = time.monotonic()
         response.success, response.message = True, "started" if was else "already running"
         if was and self.mode == "lockstep" and self.command_step == self.plant.steps and not self.finished:
             self._step(self.command)                # the command for the held step is already in
@@ -114,33 +131,60 @@ class PlantNode(Node):
     # --- input
     def _on_command(self, msg: JointState) -> None:
         volts = ri.command_volts(msg)
-        if not math.isfinite(volts):
-            self.rejected += 1
-            if self.rejected == 1 or self.rejected % 1000 == 0:
-                self.get_logger().warning(f"rejected {self.rejected} non-finite valve command(s)")
-            return
         step = ri.step_of_stamp(msg.header.stamp, self.period)
+        if not math.isfinite(volts) or abs(volts) > self.volt_limit:
+            self.rejections.reject(f"{volts!r} V at step {step} (must be finite and within "
+                                   f"+/-{self.volt_limit:g} V)")
+            if self.mode == "lockstep" and step == self.plant.steps and self._may_step():
+                self._step_without_command()        # it will not come: fail safe now, do not wait
+            return
+        self.rejections.accept()
         if step < self.command_step:
             return                                  # older than one we already have
         self.command, self.command_step, self.command_wall = volts, step, time.monotonic()
-        if self.mode == "lockstep" and step == self.plant.steps and not self.finished and not self.holding:
+        if self.mode == "lockstep" and step == self.plant.steps and self._may_step():
+            self.timeout_log.accept()
             self._step(volts)
+
+    def _may_step(self) -> bool:
+        return not self.finished and not self.holding
+
+    def _watch_command(self) -> None:
+        """Lockstep: the command of the current step is `command_wait` s overdue: step without it.
+        Armed from the first valid command on (before it, nothing is connected yet)."""
+        if self.command_step >= 0 and self._may_step() and time.monotonic() - self.published_wall > self.command_wait:
+            self._step_without_command()
+
+    def _step_without_command(self) -> None:
+        """A step with no valid command of its own: the newest valid one while it is younger than
+        `command_timeout` (sim time), else the valve at null."""
+        self.missing += 1
+        age = (self.plant.steps - self.command_step) * self.period
+        if self.command_step >= 0 and age <= self.command_timeout:
+            self._step(self.command)
+            return
+        self.timeouts += 1
+        self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step {self.plant.steps}")
+        self._step(0.0)
 
     def _realtime_tick(self) -> None:
         if self.finished or self.command_wall is None or self.holding:
             return                                  # realtime starts with the first command: the loop is up
         volts = self.command
-        if self.command_wall is None or time.monotonic() - self.command_wall > self.command_timeout:
-            if self.command_wall is not None:
-                self.timeouts += 1
+        if time.monotonic() - self.command_wall > self.command_timeout:
+            self.timeouts += 1
+            self.timeout_log.reject(f"newest command {time.monotonic() - self.command_wall:.3f} s old")
             volts = 0.0                             # fail-safe: valve to null
-        elif self.command_step < self.plant.steps:
-            self.late += 1                          # not computed from the latest measurement
+        else:
+            self.timeout_log.accept()
+            if self.command_step < self.plant.steps:
+                self.late += 1                      # not computed from the latest measurement
         self._step(volts)
 
     def _step(self, volts: float) -> None:
         self.plant.step(volts)
         self.measurement = self.plant.measure()
+        self.published_wall = time.monotonic()
         self._publish()
 
     # --- output
@@ -162,12 +206,15 @@ class PlantNode(Node):
         rate = (self.plant.steps - self._diag_steps) / max(now - self._diag_wall, 1e-9)
         self._diag_steps, self._diag_wall = self.plant.steps, now
         stale = self.command_wall is None or now - self.command_wall > max(self.command_timeout, 1.0)
-        level = ri.OK if not (self.rejected or self.timeouts) else ri.WARN
+        level = ri.OK if not (self.rejections.total or self.timeouts) else ri.WARN
         message = "finished" if self.finished else ("holding for ~/start" if self.holding else (
             "waiting for valve_command" if stale else self.mode))
+        if self.timeout_log.in_burst and not self.finished:
+            level, message = ri.ERROR, f"COMMAND TIMEOUT: valve at null for {self.timeout_log.in_burst} steps"
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
-            "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejected,
+            "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejections.total,
+            "steps_without_command": self.missing,
             "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode}))
 
 

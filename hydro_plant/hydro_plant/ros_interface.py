@@ -115,9 +115,15 @@ def heel_of(msg: Imu) -> float:
     return 2.0 * math.atan2(msg.orientation.x, msg.orientation.w)
 
 
+def first(values) -> float:
+    """The first entry of a message's array field, NaN when it is empty (a malformed message is
+    rejected as not finite, never an exception in a callback)."""
+    return float(values[0]) if len(values) else float("nan")
+
+
 def measured_state(js: JointState, pa: FluidPressure, pb: FluidPressure, control_period: float) -> MeasuredState:
-    return MeasuredState(step=step_of_stamp(js.header.stamp, control_period), angle=js.position[0],
-                         speed=js.velocity[0], motor_torque=js.effort[0],
+    return MeasuredState(step=step_of_stamp(js.header.stamp, control_period), angle=first(js.position),
+                         speed=first(js.velocity), motor_torque=first(js.effort),
                          load_pressure=pa.fluid_pressure - pb.fluid_pressure)
 
 
@@ -135,7 +141,7 @@ def command(stamp: Time, volts: float) -> JointState:
 
 def command_volts(msg: JointState) -> float:
     """The valve voltage of a command message, NaN if it has none."""
-    return float(msg.effort[0]) if len(msg.effort) else float("nan")
+    return first(msg.effort)
 
 
 def reference(stamp: Time, angle: float, speed: float, acceleration: float) -> JointTrajectory:
@@ -149,8 +155,11 @@ def reference(stamp: Time, angle: float, speed: float, acceleration: float) -> J
 
 
 def reference_values(msg: JointTrajectory) -> tuple[float, float, float]:
+    """q_d, q_dot_d, q_ddot_d of the first point (NaN where missing)."""
+    if not msg.points:
+        return float("nan"), float("nan"), float("nan")
     p = msg.points[0]
-    return p.positions[0], p.velocities[0], p.accelerations[0]
+    return first(p.positions), first(p.velocities), first(p.accelerations)
 
 
 class StampSync:
@@ -185,6 +194,27 @@ class StampSync:
                 self.dropped += 1
             self.last_completed = step
             self.callback(step, slot)
+
+
+class BurstLog:
+    """Counts rejected inputs and logs once per burst: at the first rejection of a burst, and
+    when the burst ends (the next accepted input), with how many it held."""
+
+    def __init__(self, logger, what: str) -> None:
+        self.logger, self.what = logger, what
+        self.total = 0
+        self.in_burst = 0
+
+    def reject(self, reason: str) -> None:
+        self.total += 1
+        self.in_burst += 1
+        if self.in_burst == 1:
+            self.logger.warning(f"{self.what}: {reason} (logged once per burst)")
+
+    def accept(self) -> None:
+        if self.in_burst:
+            self.logger.warning(f"burst of {self.in_burst} {self.what} ended ({self.total} in all)")
+            self.in_burst = 0
 
 
 def declare(node, name: str, default, description: str, low: float | None = None, high: float | None = None,

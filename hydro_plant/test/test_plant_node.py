@@ -51,3 +51,68 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0, out
+
+
+def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node):
+    """NaN and out-of-range commands are never integrated; a step without a valid command of
+    its own holds the newest valid one while it is younger than command_timeout, then the
+    valve goes to null. The applied voltages are checked against the offline plant."""
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState
+
+    from hydro_plant import ros_interface as ri
+    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.scenario import resolve
+
+    ns = "/plant_fault_test"
+    proc = subprocess.Popen([sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}",
+                             "-p", "scenario:=impact", "-p", "command_wait:=0.05", "-p", "command_timeout:=0.0025"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        received, diag = {}, []
+        subs = [ros_node.create_subscription(
+                    JointState, f"{ns}/joint_states",
+                    lambda m: received.setdefault(ri.step_of_stamp(m.header.stamp, 1e-3), m), ri.LOOP_QOS),
+                ros_node.create_subscription(
+                    DiagnosticArray, "/diagnostics",
+                    lambda m: diag.extend({kv.key: kv.value for kv in s.values} for s in m.status
+                                          if s.name == "hydro_plant: plant" and s.hardware_id), 10)]
+        pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", ri.LOOP_QOS)
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0 in received, 60.0,
+                   "the plant node's first measurement and command subscription")
+
+        def send(step, volts):
+            cmd = JointState(name=["keel_valve"], effort=[volts])
+            cmd.header.stamp = Time(sec=0, nanosec=step * 1_000_000)
+            pub.publish(cmd)
+
+        send(0, 2.0)                          # valid
+        spin_until(ros_node, lambda: 1 in received, 20.0, "step 1")
+        send(1, float("nan"))                 # rejected: steps at once on the held 2 V (1 ms old)
+        spin_until(ros_node, lambda: 2 in received, 20.0, "step 2 after a NaN command")
+        send(2, 50.0)                         # beyond +/-10 V: rejected, held 2 V (2 ms old)
+        spin_until(ros_node, lambda: 3 in received, 20.0, "step 3 after an out-of-range command")
+        send(3, float("inf"))                 # rejected; 3 ms > command_timeout: valve to null
+        spin_until(ros_node, lambda: 4 in received, 20.0, "step 4 after an inf command")
+        # nothing for step 4: after command_wait the plant steps on its own, valve at null
+        spin_until(ros_node, lambda: 5 in received, 20.0, "step 5 without any command")
+        offline = HydrostaticDrive.for_scenario(resolve("impact"))
+        offline.measure()                     # the node samples step 0 once too (seeded noise)
+        for k, volts in enumerate([2.0, 2.0, 2.0, 0.0, 0.0]):
+            offline.step(volts)
+            m, got = offline.measure(), received[k + 1]
+            assert (got.position[0], got.velocity[0], got.effort[0]) == (m.angle, m.speed, m.motor_torque), k
+        # and it goes on so (a dead controller leaves the valve at null) until told otherwise
+        spin_until(ros_node, lambda: diag and int(diag[-1]["steps"]) >= 6, 10.0, "diagnostics after step 6")
+        d = {k: int(v) for k, v in diag[-1].items() if v.isdigit()}
+        assert d["rejected_commands"] == 3
+        assert d["steps_without_command"] == d["steps"] - 1 and d["command_timeouts"] == d["steps"] - 3
+        for s in subs:
+            ros_node.destroy_subscription(s)
+        ros_node.destroy_publisher(pub)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 0, out
+    assert out.count("rejected valve commands:") == 1          # one burst, logged once

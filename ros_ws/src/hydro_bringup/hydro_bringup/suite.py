@@ -38,6 +38,8 @@ class SuiteConfig:
     record: Path | None = None            # bag directory: record every topic of the run
     record_args: list = field(default_factory=list)   # extra recorder options (--max-bag-size ...)
     extra_nodes: list = field(default_factory=list)
+    faults: list = field(default_factory=list)        # [hydro_bringup.faults.Fault, ...] to inject
+    command_wait: float | None = None     # s: the plant's lockstep command_wait (None: its default)
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
@@ -123,17 +125,38 @@ RECORDED_TOPICS = ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow",
                    "/valve_command", "/estimate", "/reference")
 
 
+def command_faults(cfg: SuiteConfig) -> list:
+    from .faults import COMMAND_FAULTS
+
+    return [f for f in cfg.faults if f.kind in COMMAND_FAULTS]
+
+
+def recorded_topics(cfg: SuiteConfig) -> tuple[str, ...]:
+    """The topics the recorder must have received before the plant starts."""
+    from .fault_injector import INJECTED
+
+    return RECORDED_TOPICS + ((f"/{INJECTED}",) if command_faults(cfg) else ())
+
+
 def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[NodeProcess]:
     common = {"scenario": scenario_path, "mode": cfg.mode}
+    plant = {**common, "duration": float(cfg.duration or cfg.scenario.duration), "hold": True}
+    if cfg.command_wait is not None:
+        plant["command_wait"] = float(cfg.command_wait)
+    plant_args = []
     nodes = []
+    if command_faults(cfg):
+        from .fault_injector import INJECTED
+
+        nodes.append(NodeProcess("fault_injector", "hydro_bringup", "fault_injector", {
+            "scenario": scenario_path, "faults": ";".join(map(str, command_faults(cfg)))}, log_dir))
+        plant_args = ["-r", f"valve_command:={INJECTED}"]
     if cfg.record:
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
             "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}",
             f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}", f"hydro_controller={cfg.controller}",
             *cfg.record_args]))
-    nodes += [NodeProcess("plant", "hydro_plant", "plant_node",
-                          {**common, "duration": float(cfg.duration or cfg.scenario.duration),
-                           "hold": True}, log_dir),
+    nodes += [NodeProcess("plant", "hydro_plant", "plant_node", plant, log_dir, extra_args=plant_args),
              NodeProcess("trajectory_node", "hydro_controller", "trajectory_node", {"scenario": scenario_path},
                          log_dir),
              NodeProcess(OBSERVER_NODES[cfg.observer], "hydro_observer", OBSERVER_NODES[cfg.observer],
@@ -171,6 +194,11 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     log_dir = Path(cfg.log_dir) if cfg.log_dir else Path(tempfile.mkdtemp(prefix="hydro_launch_"))
     final_step = int(round((cfg.duration or scenario.duration) / scenario.control_period))
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
+    kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults if f.kind == "kill")
+    unknown = sorted({name for _, name in kills} - {p.name for p in processes})
+    if unknown:
+        raise LaunchError(f"cannot kill {', '.join(unknown)}: not a node of this run "
+                          f"({', '.join(p.name for p in processes)})")
     context = rclpy.Context()
     rclpy.init(args=["hydro_launch"], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("hydro_launch_monitor", context=context)
@@ -189,10 +217,13 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
             p.start()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
         _start_when_ready(node, executor, processes, monitor, Path(cfg.record) if cfg.record else None,
-                          cfg.startup_timeout)
+                          cfg.startup_timeout, recorded_topics(cfg))
         monitor.last_progress = time.monotonic()
         while monitor.last_step < final_step:
             executor.spin_once(timeout_sec=0.05)
+            while kills and monitor.last_step >= kills[0][0]:
+                victim = kills.pop(0)[1]
+                _kill([p for p in processes if p.name == victim])
             _check_alive(processes, observer_exits)
             if time.monotonic() - monitor.last_progress > cfg.stall_timeout:
                 k = monitor.last_step
@@ -221,6 +252,14 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                        observer_exits=observer_exits, estimate_sources=monitor.steps.estimate_sources)
 
 
+def _kill(processes: list[NodeProcess]) -> None:
+    """Fault injection: SIGKILL, no chance to clean up."""
+    for p in processes:
+        if p.popen is not None and p.popen.poll() is None:
+            p.popen.kill()
+            p.popen.wait(timeout=10)
+
+
 def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) -> None:
     """Raise naming a node that exited. Observers are tolerated (recorded in `tolerated`): the
     controller fails over to a standby or holds the keel in its safe state."""
@@ -237,7 +276,7 @@ def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) ->
 
 
 def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Monitor, bag_dir: Path | None,
-                      timeout: float) -> None:
+                      timeout: float, topics: tuple[str, ...] = RECORDED_TOPICS) -> None:
     """Hold the plant until the monitor (and the recorder, when recording) has *received* a
     message on every topic it takes (while it holds, the plant's resends make every node
     republish step 0), then start it. A subscription seen on the graph is not enough: the
@@ -250,7 +289,7 @@ def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Mon
         missing = [f"monitor: {t}" for t in monitor.kinds if t not in monitor.seen_topics]
         if bag_dir is not None:
             counts = recorded_counts(bag_dir)
-            missing += [f"recorder: {t}" for t in RECORDED_TOPICS if counts.get(t, 0) < 1]
+            missing += [f"recorder: {t}" for t in topics if counts.get(t, 0) < 1]
         if not missing:
             break
         if time.monotonic() > deadline:

@@ -35,6 +35,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--log", metavar="OUT.npz", help="write the per-step log (truth, reference, estimate, command)")
+    p.add_argument("--inject", nargs="*", default=[], metavar="FAULT",
+                   help="inject faults (repeatable): nan|inf|overrange|dropout:START:DURATION corrupt or drop the "
+                        "valve command on its way to the plant (through a fault_injector node); kill:START:NODE "
+                        "sends NODE SIGKILL; times in sim seconds, e.g. nan:1.0:0.05 dropout:2.0:0.2 "
+                        "kill:3.0:nec_observer")
+    p.add_argument("--command-wait", type=float, metavar="S",
+                   help="lockstep: the plant steps without a command after this wall time [s] (default 1.0; "
+                        "0.02 when a dropout is injected)")
     p.add_argument("--node-logs", metavar="DIR", help="directory for each node's output (default: a temp dir)")
 
 
@@ -70,7 +78,18 @@ def run(args: argparse.Namespace) -> int:
             swaps.append((float(t), node))
         except ValueError:
             raise UserError(f"--swap takes T:NODE (e.g. 3.0:bilinear_observer), got {item!r}") from None
-    cfg = SuiteConfig(scenario=scenario, observer=args.observer, controller=args.controller, mode=args.mode, swaps=swaps,
+    from ..faults import parse_fault
+
+    try:
+        faults = [parse_fault(item) for item in args.inject]
+    except ValueError as exc:
+        raise UserError(f"--inject: {exc}") from None
+    command_wait = args.command_wait
+    if command_wait is None and any(f.kind == "dropout" for f in faults):
+        command_wait = 0.02
+    if command_wait is not None and not 1e-3 <= command_wait <= 60.0:
+        raise UserError("--command-wait must be in [0.001, 60] s")
+    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, observer=args.observer, controller=args.controller, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=args.node_logs,
                       record=Path(args.record).resolve() if args.record else None,
                       record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size else [])
@@ -98,6 +117,10 @@ def run(args: argparse.Namespace) -> int:
           f"({args.mode}), observer {args.observer}, {result.wall_time_s:.1f} s wall "
           f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}")
     print(format_table([run]))
+    if faults:
+        print(f"faults injected: {', '.join(map(str, faults))}; plant: {diag.get('rejected_commands', '?')} commands "
+              f"rejected, {diag.get('steps_without_command', '?')} steps without a command, "
+              f"{diag.get('command_timeouts', '?')} with the valve at null (timeout)")
     ctl = result.controller_diagnostics
     steps = len(run.log["time"])
     uncovered = [k for k in range(steps) if k not in result.estimate_sources] if args.controller == "nec" else []
@@ -115,6 +138,10 @@ def run(args: argparse.Namespace) -> int:
                   "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
                   "late_commands": int(late) if str(late).isdigit() else None,
                   "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
+                  "rejected_commands": int(diag["rejected_commands"]) if "rejected_commands" in diag else None,
+                  "steps_without_command": int(diag["steps_without_command"])
+                  if "steps_without_command" in diag else None,
+                  "injected_faults": [str(f) for f in faults],
                   "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
                   "observer_swaps": int(ctl.get("swaps", 0)), "observer_failovers": int(ctl.get("failovers", 0)),
                   "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
