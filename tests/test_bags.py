@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import shutil
 import subprocess
 import sys
 import time
@@ -226,7 +227,7 @@ def test_sigkill_of_the_recorder_loses_nothing_older_than_a_flush(ros_node, tmp_
         if rec.poll() is None:
             rec.kill()
     info = hydro("bag", "info", str(bag))
-    assert info.returncode == 0 and "Traceback" not in info.stderr
+    assert info.returncode == 1 and "Traceback" not in info.stderr and "damaged" in info.stderr
     assert "Damaged:" in info.stdout and "400 messages readable" in info.stdout
     res = hydro("bag", "recover", str(bag))
     assert res.returncode == 0 and "recovered 400 messages" in res.stdout
@@ -300,3 +301,100 @@ def test_a_recorded_suite_run_holds_every_step_of_every_loop_topic(suite_bag):
                   "/reference", "/estimate"):
         assert steps[topic] >= set(range(final + 1)), topic
     assert steps["/valve_command"] >= set(range(final)), "/valve_command"
+
+
+def _damage(kind: str, good: Path, where: Path) -> Path:
+    """A copy of a recorded bag, damaged in one way (or something that is no bag at all)."""
+    bag = where / kind
+    if kind == "text_file":
+        bag = where / "notes.txt"
+        bag.write_text("not a bag\n")
+        return bag
+    if kind == "empty_directory":
+        bag.mkdir()
+        return bag
+    shutil.copytree(good, bag)
+    mcap = next(bag.glob("*.mcap"))
+    data = bytearray(mcap.read_bytes())
+    if kind == "truncated":                      # a recorder that died, a copy cut short
+        mcap.write_bytes(data[: len(data) // 2])
+    elif kind == "corrupt":                      # bytes flipped in the middle of the data
+        mid = len(data) // 2
+        data[mid: mid + 4096] = bytes(4096)
+        mcap.write_bytes(data)
+    elif kind == "not_mcap":                     # the right name, other content
+        mcap.write_bytes(b"PK\x03\x04" + bytes(1000))
+    elif kind == "bad_metadata":
+        (bag / "metadata.yaml").write_text("rosbag2_bagfile_information: [\n")
+    return bag
+
+
+@pytest.mark.parametrize("kind, message", [
+    ("truncated", "damaged"), ("corrupt", "damaged"), ("not_mcap", "is not an MCAP file"),
+    ("bad_metadata", "is not rosbag2 metadata"), ("text_file", "is not a bag"),
+    ("empty_directory", "not a bag"),
+])
+def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, message, suite_bag, tmp_path):
+    bag = str(_damage(kind, suite_bag, tmp_path))
+    for args in (["bag", "info", bag], ["replay", bag], ["evaluate", bag], ["plot", bag, "-o", str(tmp_path / "x.png")]):
+        res = hydro(*args)
+        assert res.returncode != 0 and "Traceback" not in res.stderr, (args, res.stderr)
+        assert message in res.stderr.strip().splitlines()[-1], (args, res.stderr)
+    assert not (tmp_path / "x.png").exists()
+
+
+@pytest.mark.parametrize("where, message", [
+    ("missing_parent/bag", "its parent directory"),
+    ("/proc/hydro_cannot_write", "cannot record into"),
+    ("exists_not_empty", "already exists and is not an empty directory"),
+])
+def test_recording_where_it_cannot_fails_at_once(where, message, tmp_path):
+    out = tmp_path / where
+    if where == "exists_not_empty":
+        out.mkdir()
+        (out / "keep").write_text("x")
+    for args in (["record", "-a", "-o", str(out)],
+                 ["launch", "--scenario", "nominal", "--duration", "0.1", "--record", str(out)]):
+        res = hydro(*args, timeout=60)
+        assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, (args, res.stderr)
+    assert not (tmp_path / "missing_parent").exists()
+
+
+def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, tmp_path):
+    """A full disk, simulated with a file-size limit on the recorder process (EFBIG, as ENOSPC
+    would be): the recorder exits non-zero at once, saying so; what it flushed stays readable."""
+    import resource
+
+    def limit_file_size():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
+
+    bag = tmp_path / "full"
+    rec = subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "record", "/hydro_full", "-o", str(bag),
+                            "--compression", "none"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           preexec_fn=limit_file_size)
+    try:
+        from std_msgs.msg import String
+
+        pub = ros_node.create_publisher(String, "/hydro_full", 100)
+        spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 30.0, "the recorder subscribing")
+        for i in range(2000):                   # 2 MB of payload into a 200 kB limit
+            if rec.poll() is not None:
+                break
+            pub.publish(String(data=f"{i:06d}" + "x" * 994))
+            rclpy_spin_once(ros_node)
+        out, err = rec.communicate(timeout=30)
+        ros_node.destroy_publisher(pub)
+    finally:
+        if rec.poll() is None:
+            rec.kill()
+    assert rec.returncode == 1 and "Traceback" not in err
+    assert "writing the bag" in err and "File too large" in err and "recording stopped after" in err
+    info = hydro("bag", "info", str(bag))
+    assert "Traceback" not in info.stderr and info.returncode in (0, 1)
+
+
+def rclpy_spin_once(node) -> None:
+    import rclpy
+
+    rclpy.spin_once(node, timeout_sec=0.001)

@@ -95,3 +95,22 @@ def test_a_bad_parameter_at_start_is_one_line_and_exit_2(args, message):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2
     assert message in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize("text, message", [
+    ("nec_controller:\n  ros__parameters:\n    law: [unclosed\n", "is not valid YAML (line 4"),
+    ("just a string\n", "must map node names to"),
+    ("nec_controller:\n  law: pd\n", "entry 'nec_controller' needs a 'ros__parameters' mapping"),
+    ("/**:\n  ros__parameters:\n    controller_bandwidth: 5000.0\n", "controller_bandwidth"),
+    ("/**:\n  ros__parameters:\n    no_such_parameter: 1\n", "unknown parameter(s) no_such_parameter"),
+    (None, "cannot be read: No such file"),
+])
+def test_a_bad_parameter_file_is_one_line_and_exit_2(text, message, tmp_path):
+    path = tmp_path / "params.yaml"
+    if text is not None:
+        path.write_text(text)
+    proc = start("hydro_controller.controller_node:main", "--params-file", str(path), name="nec_controller")
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    refusal = [line for line in err.splitlines() if "refusing to start" in line]
+    assert len(refusal) == 1 and message in refusal[0] and "Traceback" not in err, err

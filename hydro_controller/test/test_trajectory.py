@@ -64,3 +64,41 @@ def test_sample_clamps_even_a_profile_built_with_wider_limits():
     wide.limits = Limits(angle=0.1, speed=0.05, acceleration=0.05)
     s = sample_array(wide, np.arange(0.0, 5.0, 1e-3))
     assert np.abs(s).max(axis=0) == pytest.approx([0.1, 0.05, 0.05])
+
+
+def random_request(rng) -> dict:
+    """Anything a user might ask, sensible or not: angles to +/-90 deg, times from 1 ms to 100 s,
+    speeds to 500 deg/s."""
+    kind = rng.choice(["step", "quintic", "tack", "ramp", "sine"])
+    angle = lambda: float(rng.uniform(-90, 90))          # noqa: E731
+    span = lambda: float(10 ** rng.uniform(-3, 2))       # noqa: E731
+    if kind == "sine":
+        return {"kind": kind, "offset_deg": angle() / 3, "amplitude_deg": angle() / 2, "period": span(),
+                "start_time": float(rng.uniform(0, 2))}
+    spec = {"kind": kind, "start_deg": angle(), "end_deg": angle(), "start_time": float(rng.uniform(0, 2))}
+    if kind in ("quintic", "tack"):
+        spec["move_time"] = span()
+    if kind == "ramp":
+        spec["speed_deg_s"] = float(rng.uniform(0.1, 500))
+    return spec
+
+
+def test_whatever_is_asked_the_profile_is_refused_or_within_every_limit_without_clamping():
+    """The clamp in `sample` is the last guard; a built profile must never need it: its raw
+    q_d, q_dot_d, q_ddot_d are within the cant, speed and acceleration limits themselves."""
+    rng = np.random.default_rng(7)
+    lim, built, refused = DEFAULT_LIMITS, 0, 0
+    for _ in range(300):
+        spec = random_request(rng)
+        try:
+            tr = make_trajectory(spec)
+        except ValueError as exc:
+            assert "cant limit" in str(exc), (spec, exc)      # the only reason to refuse these
+            refused += 1
+            continue
+        built += 1
+        raw = np.array([tr._raw(t) for t in np.arange(0.0, 60.0, 2e-3)])
+        assert np.abs(raw[:, 0]).max() <= lim.angle * (1 + 1e-9), spec
+        assert np.abs(raw[:, 1]).max() <= lim.speed * (1 + 1e-6), spec
+        assert np.abs(raw[:, 2]).max() <= lim.acceleration * (1 + 1e-6), spec
+    assert built > 50 and refused > 50                          # both branches really exercised

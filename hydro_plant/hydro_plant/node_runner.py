@@ -46,6 +46,31 @@ def _refuse_unknown_parameters(node: Node) -> None:
                          f"{', '.join(sorted(declared - {'use_sim_time', 'start_type_description_service'}))}")
 
 
+def _check_params_files(argv: list[str]) -> None:
+    """Every --params-file must be a ROS 2 parameter file: a mapping of node names (or /**) to
+    {ros__parameters: {...}}. rcl alone turns a YAML error into a traceback and silently
+    accepts a file that is valid YAML of another shape."""
+    import yaml
+
+    ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    paths = [ros_args[i + 1] for i, a in enumerate(ros_args[:-1]) if a == "--params-file"]
+    for path in paths:
+        try:
+            with open(path) as fh:
+                doc = yaml.safe_load(fh)
+        except OSError as exc:
+            raise ValueError(f"parameter file {path!r} cannot be read: {exc.strerror}") from None
+        except yaml.YAMLError as exc:
+            where = getattr(exc, "problem_mark", None)
+            raise ValueError(f"parameter file {path!r} is not valid YAML"
+                             + (f" (line {where.line + 1}, column {where.column + 1})" if where else "")) from None
+        if not isinstance(doc, dict) or not doc:
+            raise ValueError(f"parameter file {path!r} must map node names to {{ros__parameters: {{...}}}}")
+        for node_name, entry in doc.items():
+            if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
+                raise ValueError(f"parameter file {path!r}: entry {node_name!r} needs a 'ros__parameters' mapping")
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     user_args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
@@ -56,7 +81,16 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         return 0
     # SIGINT and SIGTERM only set a flag; the spin loop below sees it within 0.1 s and the
     # node shuts down in order (never in the middle of a callback).
-    rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    name = os.path.basename(argv[0]) if argv else getattr(factory, "__name__", "node")
+    try:
+        _check_params_files(argv)
+        rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    except (ValueError, RuntimeError) as exc:      # RCLError is a RuntimeError: bad --ros-args
+        text = str(exc).split(", at /")[0]
+        if type(exc).__name__ == "UnknownROSArgsError":
+            text = f"unknown ROS argument(s) {text.strip('[]')}"
+        print(f"{name}: refusing to start: {text}", file=sys.stderr)
+        return 2
     signal.signal(signal.SIGINT, _request_stop)
     signal.signal(signal.SIGTERM, _request_stop)
     node = None
@@ -76,7 +110,6 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         from rclpy.exceptions import ParameterException, InvalidParameterValueException
 
         if isinstance(exc, (ParameterError, ParameterException, InvalidParameterValueException, ValueError)):
-            name = os.path.basename(argv[0]) if argv else getattr(factory, "__name__", "node")
             print(f"{name}: refusing to start: {exc}", file=sys.stderr)
             rclpy.try_shutdown()
             return 2

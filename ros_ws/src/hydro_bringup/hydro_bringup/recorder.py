@@ -191,16 +191,27 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     deadline = time.monotonic() + args.duration if args.duration > 0 else None
+    failure = None
     try:
         while not stop["requested"] and rclpy.ok() and (deadline is None or time.monotonic() < deadline):
             executor.spin_once(timeout_sec=0.1)
         drain(executor, recorder)
+    except OSError as exc:        # disk full, file too large, device gone: stop loudly, now
+        failure = exc
     finally:
-        writer.close()
+        try:
+            writer.close()
+        except OSError as exc:
+            failure = failure or exc
         counts = dict(recorder.counts)
         node.destroy_node()
         rclpy.try_shutdown()
     total = sum(counts.values())
+    if failure is not None:
+        print(f"recorder: error: writing the bag '{args.output}' failed: {failure.strerror or failure}; "
+              f"recording stopped after {total} messages (what was flushed before is readable; "
+              f"`hydro bag recover {args.output}` makes it whole)", file=sys.stderr)
+        return 1
     print(f"recorded {total} messages on {len(counts)} topics to {args.output} "
           f"({len(writer.files)} file{'s' if len(writer.files) != 1 else ''})")
     for topic, n in sorted(counts.items()):

@@ -14,7 +14,6 @@ from pathlib import Path
 from typing import Iterator
 
 import yaml
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -83,8 +82,8 @@ def _scan(path: Path) -> Iterator[tuple]:
         try:
             for record in reader.records:
                 yield record
-        except (McapError, EOFError, ValueError, KeyError, OSError, AssertionError) as exc:
-            yield ("broken", str(exc) or type(exc).__name__)
+        except Exception as exc:  # noqa: BLE001 - untrusted bytes: a decompressor, CRC or struct error, ...
+            yield ("broken", f"{type(exc).__name__}: {exc}")
 
 
 def _file_messages(path: Path, topics: set[str] | None, exclude: set[str] | None) -> Iterator[RawMessage]:
@@ -121,8 +120,13 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None]:
             metadata = yaml.safe_load(meta_path.read_text())
             info = metadata["rosbag2_bagfile_information"]
             names = info.get("relative_file_paths") or [f["path"] for f in info.get("files", [])]
-        except (yaml.YAMLError, KeyError, TypeError) as exc:
-            raise BagError(f"'{meta_path}' is not rosbag2 metadata: {exc}") from None
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            raise BagError(f"'{meta_path}' is not rosbag2 metadata: not valid YAML"
+                           + (f" (line {mark.line + 1})" if mark else "")) from None
+        except (KeyError, TypeError, AttributeError):
+            raise BagError(f"'{meta_path}' is not rosbag2 metadata: no rosbag2_bagfile_information "
+                           f"with the bag's files") from None
         files = [path / n for n in names]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
@@ -185,12 +189,21 @@ def open_bag(path: str | Path) -> Bag:
     return bag
 
 
+def require_intact(bag: Bag) -> Bag:
+    """The bag, if every file is whole; BagError naming the damaged ones otherwise (replaying or
+    evaluating part of a run without saying so would mislead)."""
+    if bag.damaged:
+        names = "; ".join(f"{r.path.name}: {r.problem} ({r.message_count} messages readable)" for r in bag.damaged)
+        raise BagError(f"'{bag.path}' is damaged ({names}); run `hydro bag recover {bag.path}` first")
+    return bag
+
+
 def _has_valid_summary(path: Path) -> bool:
     try:
         with open(path, "rb") as fh:
             summary = make_reader(fh).get_summary()
         return summary is not None
-    except (McapError, EOFError, ValueError, KeyError, OSError, AssertionError):
+    except Exception:  # noqa: BLE001 - any failure to parse the summary means it is not valid
         return False
 
 

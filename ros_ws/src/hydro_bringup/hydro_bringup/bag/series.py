@@ -46,8 +46,8 @@ def step_log(bag: Bag, control_period: float) -> StepLog:
 
 def load_run(path: str, scenario_override: str | None = None):
     """(bag, scenario, StepLog) of a recorded run; BagError for anything that is not one."""
-    from .reader import open_bag
+    from .reader import open_bag, require_intact
 
-    bag = open_bag(path)
+    bag = require_intact(open_bag(path))
     scenario = scenario_of(bag, scenario_override)
     return bag, scenario, step_log(bag, scenario.control_period)

@@ -57,8 +57,11 @@ def prepare_directory(directory: Path) -> None:
     """Create the bag directory; fail at once (not at the first message) if that cannot work."""
     if directory.exists() and (not directory.is_dir() or any(directory.iterdir())):
         raise BagError(f"output '{directory}' already exists and is not an empty directory")
+    if not directory.absolute().parent.is_dir():
+        raise BagError(f"cannot record into '{directory}': its parent directory "
+                       f"'{directory.absolute().parent}' does not exist (a typo? create it first)")
     try:
-        directory.mkdir(parents=True, exist_ok=True)
+        directory.mkdir(exist_ok=True)
         probe = directory / ".write_probe"
         with open(probe, "wb") as fh:
             fh.write(b"\0" * 4096)

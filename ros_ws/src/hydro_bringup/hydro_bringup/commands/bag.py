@@ -8,6 +8,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -64,7 +65,12 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         if args.bag_command == "info":
-            print(info_text(open_bag(args.bag)))
+            bag = open_bag(args.bag)
+            print(info_text(bag))
+            if bag.damaged:
+                print(f"hydro bag: error: {len(bag.damaged)} file(s) of '{args.bag}' damaged (see above); "
+                      f"run `hydro bag recover {args.bag}`", file=sys.stderr)
+                return 1
             return 0
         repaired = recover(args.bag)
     except BagError as exc:

@@ -27,7 +27,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import rclpy
 
-    from ..bag.reader import open_bag
+    from ..bag.reader import open_bag, require_intact
     from ..bag.writer import BagError
     from ..errors import UserError
     from ..player import parse_remaps, play
@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     if args.clock is not None and not args.clock > 0:
         raise UserError("--clock HZ must be > 0")
     try:
-        bag = open_bag(args.bag)
+        bag = require_intact(open_bag(args.bag))
         remap = parse_remaps(args.remap)
     except (BagError, ValueError) as exc:
         raise UserError(str(exc)) from None

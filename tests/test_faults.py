@@ -1,0 +1,285 @@
+"""Safe behaviour under bad input and faults, node by node and for the whole loop.
+
+Node tests drive one node over DDS from this test process and check what it answers
+against the same library calls offline. The fault-injection run puts a burst of NaN
+commands, a 200 ms command drop-out and a SIGKILL of the active observer into one
+lockstep run and checks the keel, the pressures and the bag.
+"""
+from __future__ import annotations
+
+import json
+import math
+import signal
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import spin_until
+
+
+def start_node(module: str, ns: str, *params: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={ns}"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def stop_node(proc: subprocess.Popen) -> str:
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    return out
+
+
+class Probe:
+    """Publishers of the plant's measurements and the reference, subscribers of what a node answers."""
+
+    def __init__(self, node, ns: str) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import FluidPressure, JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        from hydro_plant import ros_interface as ri
+
+        self.node, self.ri = node, ri
+        q = ri.LOOP_QOS
+        self.pubs = {t: node.create_publisher(k, f"{ns}/{t}", q) for t, k in (
+            (ri.JOINT_STATES, JointState), (ri.PRESSURE_A, FluidPressure), (ri.PRESSURE_B, FluidPressure),
+            (ri.REFERENCE, JointTrajectory), (ri.VALVE_COMMAND, JointState))}
+        self.got: dict[str, dict[int, object]] = {ri.ESTIMATE: {}, ri.VALVE_COMMAND: {}}
+        self.diagnostics: list[dict] = []
+        self.subs = [node.create_subscription(JointState, f"{ns}/{t}", lambda m, t=t: self._on(t, m), q)
+                     for t in self.got]
+        self.subs.append(node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10))
+
+    def _on(self, topic, msg) -> None:
+        self.got[topic].setdefault(self.ri.step_of_stamp(msg.header.stamp, 1e-3), msg)
+
+    def _on_diag(self, msg) -> None:
+        self.diagnostics += [{kv.key: kv.value for kv in s.values} | {"_message": s.message} for s in msg.status]
+
+    def wait_matched(self, topics) -> None:
+        spin_until(self.node, lambda: all(self.pubs[t].get_subscription_count() > 0 for t in topics), 60.0,
+                   f"the node under test subscribing to {', '.join(topics)}")
+
+    def measure(self, k: int, m, p_atm: float) -> None:
+        ri = self.ri
+        stamp = ri.stamp_of_step(k, 1e-3)
+        self.pubs[ri.PRESSURE_A].publish(ri.fluid_pressure(stamp, m.pressure_a + p_atm, 1.0))
+        self.pubs[ri.PRESSURE_B].publish(ri.fluid_pressure(stamp, m.pressure_b + p_atm, 1.0))
+        self.pubs[ri.JOINT_STATES].publish(ri.joint_state(stamp, m.angle, m.speed, m.motor_torque))
+
+    def reference(self, k: int, r) -> None:
+        self.pubs[self.ri.REFERENCE].publish(self.ri.reference(self.ri.stamp_of_step(k, 1e-3), *r))
+
+    def command(self, k: int, volts: float) -> None:
+        self.pubs[self.ri.VALVE_COMMAND].publish(self.ri.command(self.ri.stamp_of_step(k, 1e-3), volts))
+
+    def close(self) -> None:
+        for s in self.subs:
+            self.node.destroy_subscription(s)
+        for p in self.pubs.values():
+            self.node.destroy_publisher(p)
+
+
+def with_nan(m, field: str):
+    from dataclasses import replace
+
+    return replace(m, **{field: float("nan")})
+
+
+def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node):
+    from hydro_observer.factory import make_observer, observe
+    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.scenario import resolve
+    from hydro_plant import ros_interface as ri
+
+    sc = resolve("nominal")
+    ns = "/fault_obs"
+    proc = start_node("hydro_observer.observer_node", ns, "scenario:=nominal")
+    probe = Probe(ros_node, ns)
+    try:
+        probe.wait_matched([ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B, ri.VALVE_COMMAND])
+        plant, offline = HydrostaticDrive.for_scenario(sc), make_observer("nec", sc)
+        p_atm = sc.truth.atmospheric_pressure
+        expected = {}
+        for k in range(6):
+            m = plant.measure()
+            if k in (2, 3):                                   # a burst of two broken samples
+                m = with_nan(m, "angle" if k == 2 else "motor_torque")
+            probe.measure(k, m, p_atm)
+            mm = ri.measured_state(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed, m.motor_torque),
+                                   ri.fluid_pressure(None, m.pressure_a + p_atm, 1.0),
+                                   ri.fluid_pressure(None, m.pressure_b + p_atm, 1.0), 1e-3)
+            expected[k] = observe(offline, mm, 1.0)
+            spin_until(ros_node, lambda: k in probe.got[ri.ESTIMATE], 20.0, f"the estimate of step {k}")
+            probe.command(k, 1.0)
+            plant.step(1.0)
+        for k, e in expected.items():
+            got = probe.got[ri.ESTIMATE][k]
+            assert all(map(math.isfinite, (got.position[0], got.velocity[0], got.effort[0]))), k
+            assert (got.position[0], got.velocity[0], got.effort[0]) == (e.angle, e.speed, e.disturbance), k
+        spin_until(ros_node, lambda: any(d.get("rejected_measurements") == "2" for d in probe.diagnostics), 10.0,
+                   "diagnostics counting two rejected measurements")
+    finally:
+        probe.close()
+        out = stop_node(proc)
+    assert out.count("rejected measurements:") == 1 and "burst of 2 rejected measurements ended" in out
+
+
+def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
+    from hydro_controller.closed_loop import ControlLaw
+    from hydro_controller.trajectory import Reference
+    from hydro_plant import ros_interface as ri
+    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.scenario import resolve
+
+    sc = resolve("nominal")
+    ns = "/fault_ctl"
+    proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd")
+    probe = Probe(ros_node, ns)
+    try:
+        probe.wait_matched([ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B, ri.REFERENCE])
+        plant, law = HydrostaticDrive.for_scenario(sc), ControlLaw("pd", sc)
+        p_atm = sc.truth.atmospheric_pressure
+        ref = (0.6, 0.0, 0.0)
+        bad = {1: ("measurement", "speed"), 2: ("reference", None), 3: ("measurement", "angle")}
+        expected = {}
+        for k in range(5):
+            m = plant.measure()
+            r = ref
+            if k in bad and bad[k][0] == "measurement":
+                m = with_nan(m, bad[k][1])
+            if k in bad and bad[k][0] == "reference":
+                r = (float("inf"), 0.0, 0.0)
+            probe.reference(k, r)
+            probe.measure(k, m, p_atm)
+            mm = ri.measured_state(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed, m.motor_torque),
+                                   ri.fluid_pressure(None, m.pressure_a + p_atm, 1.0),
+                                   ri.fluid_pressure(None, m.pressure_b + p_atm, 1.0), 1e-3)
+            expected[k] = 0.0 if k in bad else law.command(mm, None, Reference(*r)).volts
+            spin_until(ros_node, lambda: k in probe.got[ri.VALVE_COMMAND], 20.0, f"the command of step {k}")
+            plant.step(ri.command_volts(probe.got[ri.VALVE_COMMAND][k]))
+        got = {k: ri.command_volts(msg) for k, msg in probe.got[ri.VALVE_COMMAND].items()}
+        assert got == expected
+        assert expected[0] != 0.0 and expected[4] != 0.0             # the good steps really command
+        spin_until(ros_node, lambda: any(d.get("rejected_inputs") == "3" for d in probe.diagnostics), 10.0,
+                   "diagnostics counting three rejected steps")
+    finally:
+        probe.close()
+        stop_node(proc)
+
+
+def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros_node):
+    from hydro_plant import ros_interface as ri
+    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.scenario import resolve
+
+    sc = resolve("nominal")
+    ns = "/fault_stale"
+    proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd", "mode:=realtime",
+                      "measurement_timeout:=0.05")
+    probe = Probe(ros_node, ns)
+    try:
+        probe.wait_matched([ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B, ri.REFERENCE])
+        plant = HydrostaticDrive.for_scenario(sc)
+        p_atm = sc.truth.atmospheric_pressure
+        for k in range(5):
+            probe.reference(k, (0.6, 0.0, 0.0))
+            probe.measure(k, plant.measure(), p_atm)
+            spin_until(ros_node, lambda: k in probe.got[ri.VALVE_COMMAND], 20.0, f"the command of step {k}")
+            plant.step(0.0)
+        assert ri.command_volts(probe.got[ri.VALVE_COMMAND][4]) != 0.0
+        # the measurements stop: null commands for later steps, and the safe state on /diagnostics
+        spin_until(ros_node, lambda: len([k for k in probe.got[ri.VALVE_COMMAND] if k > 4]) >= 3, 20.0,
+                   "commands after the measurements stopped")
+        later = {k: ri.command_volts(m) for k, m in probe.got[ri.VALVE_COMMAND].items() if k > 4}
+        assert set(later.values()) == {0.0}
+        spin_until(ros_node, lambda: any(d.get("measurements_stale") == "True" and d.get("safe_state") == "True"
+                                         for d in probe.diagnostics), 10.0, "the safe state on /diagnostics")
+        assert any("SAFE STATE: measurements stale" in d["_message"] for d in probe.diagnostics)
+        # measurements come back: the controller leaves the safe state and commands again
+        n = len(probe.diagnostics)
+        probe.reference(5000, (0.6, 0.0, 0.0))
+        probe.measure(5000, plant.measure(), p_atm)
+        spin_until(ros_node, lambda: 5000 in probe.got[ri.VALVE_COMMAND], 20.0, "a command after recovery")
+        assert ri.command_volts(probe.got[ri.VALVE_COMMAND][5000]) != 0.0
+        step = [5000]
+
+        def fresh_measurements_and_recovered():         # keep them coming until diagnostics say so
+            step[0] += 1
+            probe.reference(step[0], (0.6, 0.0, 0.0))
+            probe.measure(step[0], plant.measure(), p_atm)
+            return any(d.get("measurements_stale") == "False" for d in probe.diagnostics[n:])
+
+        spin_until(ros_node, fresh_measurements_and_recovered, 10.0, "diagnostics after recovery")
+    finally:
+        probe.close()
+        out = stop_node(proc)
+    assert "safe state, valve to null" in out and "leaving the safe state" in out
+
+
+NAN_AT, NAN_FOR, DROP_AT, DROP_FOR, KILL_AT, RUN_FOR = 1.0, 0.05, 1.5, 0.2, 2.0, 3.0
+
+
+def test_fault_injection_run_keeps_the_keel_safe_and_the_bag_whole(tmp_path):
+    """One lockstep run with a NaN burst, a 200 ms command drop-out and a SIGKILL of the active
+    observer: the run completes, the keel stays within the cant limits and the pressures within
+    the relief setting, the valve is at null through the drop-out, and the bag holds every step
+    of every topic before, during and after (the injected command topic all but the dropped)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from hydro_plant.scenario import resolve
+
+    bag = tmp_path / "bag"
+    res = subprocess.run([sys.executable, "-m", "hydro_bringup.cli", "launch", "--scenario", "nominal",
+                          "--duration", str(RUN_FOR), "--inject", f"nan:{NAN_AT}:{NAN_FOR}",
+                          f"dropout:{DROP_AT}:{DROP_FOR}", f"kill:{KILL_AT}:nec_observer",
+                          "--record", str(bag), "--json", str(tmp_path / "run.json")],
+                         capture_output=True, text=True, timeout=400)
+    assert res.returncode == 0, res.stderr
+    report = json.loads((tmp_path / "run.json").read_text())
+    truth = resolve("nominal").truth
+    nan_steps = set(range(round(NAN_AT * 1e3), round((NAN_AT + NAN_FOR) * 1e3)))
+    drop_steps = set(range(round(DROP_AT * 1e3), round((DROP_AT + DROP_FOR) * 1e3)))
+    # every NaN rejected (resends of one count again); the drop-out: 50 ms on the last valid
+    # command (command_timeout), then the valve at null for the remaining 150 ms
+    assert report["rejected_commands"] >= len(nan_steps)
+    assert report["command_timeouts"] >= len(drop_steps) - 50
+    assert report["observer_failovers"] >= 1 and report["steps_without_estimate"] == 0
+    assert report["observer_exits"] == {"nec_observer": -9}
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    steps: dict[str, set[int]] = {}
+    injected, spool, pressure, angle = {}, {}, [], []
+    with Reader(bag) as reader:
+        for conn, _, raw in reader.messages():
+            msg = typestore.deserialize_cdr(raw, conn.msgtype)
+            stamp = msg.clock if conn.topic == "/clock" else getattr(getattr(msg, "header", None), "stamp", None)
+            if stamp is None or conn.topic == "/diagnostics":
+                continue
+            k = round((stamp.sec * 1e9 + stamp.nanosec) / 1e6)
+            steps.setdefault(conn.topic, set()).add(k)
+            if conn.topic == "/valve_command_injected":
+                injected[k] = msg.effort[0]
+            elif conn.topic == "/valve_flow":
+                spool[k] = msg.vector.z
+            elif conn.topic == "/truth":
+                angle.append(msg.position[0])
+                pressure += [msg.position[1], msg.position[2]]
+    final = round(RUN_FOR * 1e3)
+    every = set(range(final + 1))
+    for topic in ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth", "/clock",
+                  "/reference", "/estimate", "/valve_command"):
+        assert steps[topic] == every, (topic, sorted(every - steps[topic])[:10])
+    assert steps["/valve_command_injected"] == every - drop_steps
+    assert {k for k, v in injected.items() if math.isnan(v)} == nan_steps
+    # the keel and the hydraulics stayed inside their limits
+    assert np.abs(angle).max() < truth.cant_limit
+    assert max(pressure) <= truth.relief_pressure
+    # through the drop-out's last 100 ms the spool is at null (30 Hz spool: settled within 50 ms)
+    assert max(abs(spool[k]) for k in range(round((DROP_AT + 0.1) * 1e3), round((DROP_AT + DROP_FOR) * 1e3))) < 0.01
+    assert max(abs(spool[k]) for k in range(round(DROP_AT * 1e3) - 100, round(DROP_AT * 1e3))) > 0.01
