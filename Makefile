@@ -7,7 +7,7 @@ PACKAGES := hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
 PKG_SOURCES := $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
 TESTS := $(wildcard hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
 
-.PHONY: venv demo experiments test build bench clean
+.PHONY: venv demo experiments test build bench soak clean
 
 venv: $(STAMP)
 
@@ -42,8 +42,13 @@ test: venv
 build: venv
 	cd ros_ws && ../$(VENV)/bin/colcon build --base-paths src --event-handlers console_cohesion-
 
+# Every benchmark (docs/benchmarks.md), then the 10-minute realtime soak (docs/soak.md).
 bench: venv
 	$(PY) -m hydro_bringup.bench
+	$(PY) -m hydro_bringup.soak
+
+soak: venv
+	$(PY) -m hydro_bringup.soak
 
 clean:
 	rm -rf $(VENV) ros_ws/build ros_ws/install ros_ws/log

@@ -16,7 +16,8 @@ step boundary: the target is activated (it has been shadowing, and republishes i
 latest estimate on activation), the previous one deactivated.
 Failover: if the selected observer's estimate of a step is missing
 `estimate_timeout_periods` control periods (wall time in lockstep, at least 0.5 s;
-sim time in realtime) after everything else of that step, a standby (another node
+realtime: sim time, and the observer silent for as long in wall time, at least 0.5 s,
+so a merely late observer on a loaded machine is not failed) after everything else of that step, a standby (another node
 offering `estimate`) is activated; with none, the valve goes to null (hold) and
 /diagnostics says so until an observer is available again.
 
@@ -116,6 +117,7 @@ class ControllerNode(Node):
         self.last_inputs: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
         self.latest_estimate_step = -1
+        self.last_estimate_wall: float | None = None
         qos = ri.LOOP_QOS
         for topic, kind in inputs:
             self.create_subscription(kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
@@ -262,6 +264,11 @@ class ControllerNode(Node):
             step = ri.step_of_stamp(m.header.stamp, self.period)
             if step - self.latest_estimate_step <= self.timeout_periods:
                 return
+            # a loaded machine delays estimates without any observer failing: also require the
+            # active observer to have been silent (not just late) for a while of wall time
+            silent = time.monotonic() - (self.last_estimate_wall or self.switch_wall)
+            if silent < max(self.timeout_periods * self.period, MIN_FAILOVER_WALL):
+                return
         self._fail_over(step)
 
     def _watch_measurements(self) -> None:
@@ -310,6 +317,7 @@ class ControllerNode(Node):
             if source != self.active_observer:
                 return                                   # a shadow or a just-deactivated observer
             self.active_seen = True
+            self.last_estimate_wall = time.monotonic()
             self.latest_estimate_step = max(self.latest_estimate_step, step)
             if self.safe_state:
                 self.safe_state = False

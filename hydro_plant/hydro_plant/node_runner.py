@@ -23,7 +23,7 @@ def _request_stop(signum, frame) -> None:
     _STOP["requested"] = True
 
 
-def _executor():
+def make_executor(context=None):
     """rclpy's EventsExecutor where it exists (Jazzy, experimental; less overhead per callback,
     which is what bounds the lockstep loop); the SingleThreadedExecutor otherwise or when
     HYDRO_EXECUTOR=single."""
@@ -31,10 +31,10 @@ def _executor():
         try:
             from rclpy.experimental import EventsExecutor
 
-            return EventsExecutor()
+            return EventsExecutor(context=context)
         except ImportError:  # pragma: no cover - older rclpy
             pass
-    return SingleThreadedExecutor()
+    return SingleThreadedExecutor(context=context)
 
 
 def _refuse_unknown_parameters(node: Node) -> None:
@@ -97,7 +97,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     try:
         node = factory()
         _refuse_unknown_parameters(node)
-        executor = _executor()
+        executor = make_executor()
         executor.add_node(node)
         # spin_once in a Python loop: the EventsExecutor's spin() does not run timers here,
         # and the loop lets the signal handlers above run between callbacks

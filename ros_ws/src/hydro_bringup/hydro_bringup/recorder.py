@@ -36,7 +36,11 @@ class Recorder:
     """A recording rclpy node plus its BagWriter."""
 
     def __init__(self, node, writer, topics: list[str] | None, exclude: list[str] | None = None,
-                 flush_period: float = 0.25, discovery_period: float = 0.2) -> None:
+                 flush_period: float = 0.25, discovery_period: float = 0.2, message_info: bool = True) -> None:
+        """`message_info`: take the DDS receive and source timestamps from each message's info
+        (log time and publish time, as rosbag2 records them); without it (the EventsExecutor
+        cannot deliver it) both are the time the recorder takes the message, as in rosbag2
+        before Jazzy."""
 
         self.node, self.writer = node, writer
         self.wanted = None if not topics else {self._absolute(t) for t in topics}
@@ -45,6 +49,7 @@ class Recorder:
         self.skipped: set[str] = set()
         self.counts: dict[str, int] = {}
         self.sequence: dict[str, int] = {}
+        self.message_info = message_info
         node.create_timer(discovery_period, self.discover)
         node.create_timer(flush_period, self.flush)
         self.discover()
@@ -101,11 +106,18 @@ class Recorder:
                 continue
             self.counts[topic] = 0
             self.sequence[topic] = 0
-            self.subscriptions[topic] = self.node.create_subscription(
-                cls, topic, lambda data, info, t=topic: self._on_message(t, data, info), qos, raw=True)
+            callback = (lambda data, info, t=topic: self._on_message(t, data, info)) if self.message_info else \
+                (lambda data, t=topic: self._on_message(t, data, None))
+            self.subscriptions[topic] = self.node.create_subscription(cls, topic, callback, qos, raw=True)
             self.node.get_logger().info(f"recording {topic} ({type_name})")
 
     def _on_message(self, topic: str, data: bytes, info) -> None:
+        if info is None:
+            self.sequence[topic] += 1
+            now = time.time_ns()
+            self.writer.write(topic, data, now, now, self.sequence[topic])
+            self.counts[topic] += 1
+            return
         received = _info(info, "received_timestamp") or time.time_ns()
         source = _info(info, "source_timestamp") or received
         self.sequence[topic] += 1
@@ -157,6 +169,8 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
+    from hydro_plant.node_runner import make_executor
+
     from .bag.writer import BagError, BagWriter
     from .errors import UserError
 
@@ -187,8 +201,13 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
     rclpy.init(args=["hydro_record", "--ros-args", *(ros_args or [])],
                signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("hydro_recorder")
-    recorder = Recorder(node, writer, None if args.all else args.topics, args.exclude, args.flush_period)
-    executor = SingleThreadedExecutor()
+    # The EventsExecutor takes a message for a fraction of the SingleThreadedExecutor's cost,
+    # which is what lets the recorder keep up with the suite in realtime on two cores; in
+    # rclpy 7.1.6 it fails ("SystemError: null argument") on raw subscriptions whose callback
+    # takes the message info, so with it the recorder stamps messages itself.
+    executor = make_executor()
+    recorder = Recorder(node, writer, None if args.all else args.topics, args.exclude, args.flush_period,
+                        message_info=isinstance(executor, SingleThreadedExecutor))
     executor.add_node(node)
     deadline = time.monotonic() + args.duration if args.duration > 0 else None
     failure = None
