@@ -27,6 +27,7 @@ EXECUTABLES = [
     ("hydro_observer", "nec_observer", "nec_observer"),
     ("hydro_controller", "nec_controller", "nec_controller"),
     ("hydro_controller", "trajectory_node", "trajectory_node"),
+    ("hydro_bringup", "fault_injector", "fault_injector"),
 ]
 
 

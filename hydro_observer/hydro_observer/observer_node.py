@@ -185,9 +185,11 @@ class ObserverNode(LifecycleNode):
             volts = self.newest_command             # the loop must not wait for it: use the newest valid
         else:
             self.command_rejections.accept()
-        self.commands[step] = volts
         self.newest_command = volts
-        if self.mode == "lockstep" and step + 1 in self.waiting:
+        if self.mode != "lockstep":
+            return                                  # realtime uses the newest; keep no history (it would grow)
+        self.commands[step] = volts
+        if step + 1 in self.waiting:
             self._update(self.waiting.pop(step + 1))
 
     def _on_measurement(self, step: int, msgs: dict) -> None:

@@ -77,6 +77,18 @@ class Scenario:
     controller: dict = field(default_factory=dict)
     description: str = ""
     source: str = ""
+    truth_factors: dict = field(default_factory=dict)   # the `truth:` section the truth plant was made with
+
+    def with_truth(self, **factors) -> "Scenario":
+        """The same scenario with some truth factors changed (payload_factor=1.4, ...); the
+        nominal model, and so every controller and observer design, stays the same."""
+        import dataclasses
+
+        unknown = sorted(set(factors) - set(SECTIONS["truth"]))
+        if unknown:
+            raise ScenarioError(f"unknown truth factor(s) {', '.join(unknown)}; known: {', '.join(SECTIONS['truth'])}")
+        merged = {**self.truth_factors, **factors}
+        return dataclasses.replace(self, truth=parameters.scaled(self.nominal, **merged), truth_factors=merged)
 
     @property
     def steps(self) -> int:
@@ -183,7 +195,7 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
                     heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]), heel["period"]),
                     impacts=impacts, noise=noise["enabled"], seed=noise["seed"], initial_angle=initial_angle,
                     observer=_section(doc, "observer"), controller=_section(doc, "controller"),
-                    description=str(description))
+                    description=str(description), truth_factors=dict(truth))
 
 
 def load(path: str | Path) -> Scenario:

@@ -13,6 +13,7 @@ from .errors import UserError
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "bilinearize": ("bilinearize", "print the bilinear model of a parameter set and its fit to the truth plant"),
     "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
+    "sweep": ("sweep", "robustness sweep: vary truth factors, compare controllers over the whole range"),
     "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
     "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
     "bag": ("bag", "inspect (info) or repair (recover) a bag"),

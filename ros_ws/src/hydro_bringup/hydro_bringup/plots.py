@@ -68,3 +68,23 @@ def format_table(runs: list) -> str:
                     f"{settle:>7s} {100 * m['valve_saturation_fraction']:6.2f} {m['max_pressure_Pa'] / 1e5:7.1f} "
                     f"{q_range:>15s}")
     return "\n".join(rows)
+
+
+def plot_sweep(result, path: str | Path) -> Path:
+    """RMS tracking error of each controller against each varied factor (one panel per factor)."""
+    plt = _pyplot()
+    names = result.names
+    fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 4.5), squeeze=False)
+    for ax, (j, name) in zip(axes[0], enumerate(names)):
+        for c in result.figures:
+            ax.scatter(result.factors[:, j], 1e3 * result.column(c, "rms_error_rad"), s=10, label=c, alpha=0.7)
+        ax.set_yscale("log")
+        ax.set_xlabel(f"{name} (truth / nominal)")
+        ax.set_ylabel("RMS tracking error [mrad]")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend()
+    fig.suptitle(f"{result.scenario}: {len(result.factors)} samples ({result.method})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

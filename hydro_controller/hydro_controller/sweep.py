@@ -1,0 +1,92 @@
+"""The robustness sweep: one scenario, its truth factors varied, every controller compared.
+
+The paper's robustness claim (§4, Fig. 4) is that NEC tracks a plant that differs from
+its nominal model where exact linearisation, which relies on that model, does not. A
+sweep tests it over whole ranges of payload, friction, ... instead of at one point:
+Monte-Carlo samples (uniform in each range, seeded) or a full grid, each run to the end
+of the scenario by the compiled closed loop (`batch`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from hydro_plant.scenario import SECTIONS, Scenario
+
+from . import batch
+
+VARIABLE = tuple(k for k, spec in SECTIONS["truth"].items() if spec[0] is float)
+
+
+def parse_range(text: str) -> tuple[str, float, float]:
+    """'payload_factor=0.6:1.6' -> ('payload_factor', 0.6, 1.6); ValueError naming the problem."""
+    name, sep, span = text.partition("=")
+    lo_text, sep2, hi_text = span.partition(":")
+    if not sep or not sep2:
+        raise ValueError(f"--vary takes NAME=LOW:HIGH (e.g. payload_factor=0.6:1.6), got {text!r}")
+    if name not in VARIABLE:
+        raise ValueError(f"cannot vary {name!r}; the truth factors are {', '.join(VARIABLE)}")
+    try:
+        lo, hi = float(lo_text), float(hi_text)
+    except ValueError:
+        raise ValueError(f"--vary {text!r}: LOW and HIGH must be numbers") from None
+    _, _, low, high = SECTIONS["truth"][name]
+    if not (low <= lo <= hi <= high):
+        raise ValueError(f"--vary {text!r}: need {low:g} <= LOW <= HIGH <= {high:g}")
+    return name, lo, hi
+
+
+@dataclass
+class SweepResult:
+    scenario: str
+    names: list[str]                     # varied factors
+    factors: np.ndarray                  # (samples, len(names))
+    figures: dict[str, list[dict]]       # controller -> per-sample figures (batch.FIGURES)
+    method: str = "monte-carlo"
+    seed: int | None = None
+    extra: dict = field(default_factory=dict)
+
+    def column(self, controller: str, figure: str) -> np.ndarray:
+        return np.array([np.nan if f[figure] is None else f[figure] for f in self.figures[controller]])
+
+    def summary(self) -> dict:
+        """Per controller: median, 95th percentile and worst of the RMS and max tracking error."""
+        out = {}
+        for c in self.figures:
+            rms, peak = self.column(c, "rms_error_rad"), self.column(c, "max_error_rad")
+            out[c] = {"rms_error_rad": {"median": float(np.median(rms)), "p95": float(np.percentile(rms, 95)),
+                                        "worst": float(rms.max())},
+                      "max_error_rad": {"median": float(np.median(peak)), "worst": float(peak.max())}}
+        return out
+
+
+def samples(ranges: list[tuple[str, float, float]], count: int, seed: int, grid: bool = False) -> np.ndarray:
+    """(n, len(ranges)) factor values: `count` uniform samples, or a grid of `count` per factor."""
+    if grid:
+        axes = [np.linspace(lo, hi, count) for _, lo, hi in ranges]
+        return np.stack([a.ravel() for a in np.meshgrid(*axes, indexing="ij")], axis=1)
+    rng = np.random.default_rng(seed)
+    lo = np.array([r[1] for r in ranges])
+    hi = np.array([r[2] for r in ranges])
+    return lo + (hi - lo) * rng.random((count, len(ranges)))
+
+
+def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256, seed: int = 1,
+        controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
+        progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> SweepResult:
+    """Run every controller on every sample of the truth factors."""
+    names = [r[0] for r in ranges]
+    if len(set(names)) != len(names):
+        raise ValueError("each factor may be varied once")
+    factors = samples(ranges, count, seed, grid)
+    variants = [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in factors]
+    total = len(variants) * len(controllers)
+    figures = {}
+    for i, c in enumerate(controllers):
+        base = i * len(variants)
+        figures[c] = batch.run_many(variants, c, threads=threads, progress=None if progress is None else
+                                    (lambda done, n, base=base: progress(base + done, total)))
+    return SweepResult(scenario=scenario.name, names=names, factors=factors, figures=figures,
+                       method="grid" if grid else "monte-carlo", seed=None if grid else seed)

@@ -1,0 +1,113 @@
+"""Robustness sweep: vary truth factors of a scenario and run every controller on each sample.
+
+Monte-Carlo (uniform samples in each --vary range, seeded) or a full grid (--grid K points
+per factor). Each sample runs the whole scenario through the compiled closed loop
+(hydro_controller.batch, equal to `hydro sim`'s loop to ~1e-13 in the figures), all
+cores in parallel. Prints the median, 95th percentile and worst RMS tracking error per
+controller; --json has every sample, --plot the RMS error against each varied factor.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from hydro_controller.batch import LAWS
+
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
+    p.add_argument("--vary", action="append", required=True, metavar="NAME=LOW:HIGH",
+                   help="a truth factor and its range, e.g. payload_factor=0.6:1.6 (repeatable)")
+    p.add_argument("--samples", type=int, default=256, metavar="N", help="Monte-Carlo samples (default 256)")
+    p.add_argument("--grid", type=int, metavar="K", help="instead: a full grid of K values per factor")
+    p.add_argument("--seed", type=int, default=1, metavar="S", help="seed of the Monte-Carlo samples (default 1)")
+    p.add_argument("--controller", nargs="+", default=["nec", "exact_linearization"], choices=LAWS,
+                   help="controllers to compare (default nec exact_linearization)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated time per sample [s] (default: the scenario's)")
+    p.add_argument("--threads", type=int, metavar="N", help="parallel threads (default: one per core)")
+    p.add_argument("--json", metavar="OUT", help="write every sample's figures as JSON")
+    p.add_argument("--plot", metavar="OUT.png", help="plot RMS tracking error against each varied factor")
+
+
+class Progress:
+    """A progress bar on stderr (a line every 10 % when stderr is not a terminal)."""
+
+    def __init__(self, label: str) -> None:
+        self.label, self.start, self.last = label, time.monotonic(), -1
+
+    def __call__(self, done: int, total: int) -> None:
+        pct = int(100 * done / total)
+        elapsed = time.monotonic() - self.start
+        eta = elapsed / done * (total - done) if done else 0.0
+        if sys.stderr.isatty():
+            bar = "#" * (pct // 4) + "." * (25 - pct // 4)
+            print(f"\r{self.label} [{bar}] {done}/{total} runs, {elapsed:.0f} s, ~{eta:.0f} s left",
+                  end="" if done < total else "\n", file=sys.stderr, flush=True)
+        elif pct // 10 != self.last // 10 or done == total:
+            print(f"{self.label}: {done}/{total} runs ({pct} %), {elapsed:.0f} s", file=sys.stderr, flush=True)
+        self.last = pct
+
+
+def run(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    import numpy as np
+
+    from hydro_controller import sweep
+    from hydro_plant.scenario import resolve
+
+    from ..errors import UserError
+
+    try:
+        ranges = [sweep.parse_range(v) for v in args.vary]
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if args.grid is not None and not 2 <= args.grid <= 100:
+        raise UserError("--grid K needs 2 <= K <= 100")
+    if args.samples < 1:
+        raise UserError("--samples must be >= 1")
+    if args.duration is not None and not args.duration > 0:
+        raise UserError("--duration must be > 0 s")
+    scenario = resolve(args.scenario)
+    if args.duration:
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    count = args.grid or args.samples
+    n = count ** len(ranges) if args.grid else count
+    started = time.monotonic()
+    try:
+        result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
+                           grid=args.grid is not None, threads=args.threads,
+                           progress=Progress(f"sweep {scenario.name}"))
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    wall = time.monotonic() - started
+    varied = ", ".join(f"{name} {lo:g}..{hi:g}" for name, lo, hi in ranges)
+    print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; {scenario.duration:g} s each; "
+          f"{len(args.controller)} controllers; {wall:.1f} s wall ({n * len(args.controller) / wall:.1f} runs/s)")
+    summary = result.summary()
+    print(f"{'controller':<22}{'rms err median':>16}{'p95':>10}{'worst':>10}{'max err worst':>15}")
+    print(f"{'':<22}{'[mrad]':>16}{'[mrad]':>10}{'[mrad]':>10}{'[mrad]':>15}")
+    for c, s in summary.items():
+        r = s["rms_error_rad"]
+        print(f"{c:<22}{1e3 * r['median']:>16.3f}{1e3 * r['p95']:>10.3f}{1e3 * r['worst']:>10.3f}"
+              f"{1e3 * s['max_error_rad']['worst']:>15.3f}")
+    if "nec" in summary and "exact_linearization" in summary:
+        ratio = result.column("nec", "rms_error_rad") / result.column("exact_linearization", "rms_error_rad")
+        print(f"NEC / exact linearisation RMS error, per sample: median {float(np.median(ratio)):.3f}, "
+              f"worst {float(ratio.max()):.3f}")
+    if args.json:
+        report = {"scenario": scenario.name, "duration_s": scenario.duration, "method": result.method,
+                  "seed": result.seed, "samples": n, "varied": {name: [lo, hi] for name, lo, hi in ranges},
+                  "wall_time_s": wall, "summary": summary,
+                  "runs": [{**dict(zip(result.names, map(float, row))),
+                            **{c: result.figures[c][i] for c in result.figures}}
+                           for i, row in enumerate(result.factors)]}
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=2)
+    if args.plot:
+        from ..plots import plot_sweep
+
+        plot_sweep(result, args.plot)
+    return 0
