@@ -84,6 +84,24 @@ class Probe:
             self.node.destroy_publisher(p)
 
 
+def answered(node, send, predicate, what: str, timeout: float = 20.0) -> None:
+    """send(), and again every 0.25 s (as the plant resends) until predicate(): the first
+    messages after matching can be lost while the node's side of discovery completes."""
+    import time
+
+    last = [0.0]
+
+    def check():
+        if predicate():
+            return True
+        if time.monotonic() - last[0] > 0.25:
+            last[0] = time.monotonic()
+            send()
+        return False
+
+    spin_until(node, check, timeout, what)
+
+
 def with_nan(m, field: str):
     from dataclasses import replace
 
@@ -109,12 +127,12 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
             m = plant.measure()
             if k in (2, 3):                                   # a burst of two broken samples
                 m = with_nan(m, "angle" if k == 2 else "motor_torque")
-            probe.measure(k, m, p_atm)
             mm = ri.measured_state(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed, m.motor_torque),
                                    ri.fluid_pressure(None, m.pressure_a + p_atm, 1.0),
                                    ri.fluid_pressure(None, m.pressure_b + p_atm, 1.0), 1e-3)
             expected[k] = observe(offline, mm, 1.0)
-            spin_until(ros_node, lambda: k in probe.got[ri.ESTIMATE], 20.0, f"the estimate of step {k}")
+            answered(ros_node, lambda: probe.measure(k, m, p_atm), lambda: k in probe.got[ri.ESTIMATE],
+                     f"the estimate of step {k}")
             probe.command(k, 1.0)
             plant.step(1.0)
         for k, e in expected.items():
@@ -154,13 +172,12 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
                 m = with_nan(m, bad[k][1])
             if k in bad and bad[k][0] == "reference":
                 r = (float("inf"), 0.0, 0.0)
-            probe.reference(k, r)
-            probe.measure(k, m, p_atm)
             mm = ri.measured_state(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed, m.motor_torque),
                                    ri.fluid_pressure(None, m.pressure_a + p_atm, 1.0),
                                    ri.fluid_pressure(None, m.pressure_b + p_atm, 1.0), 1e-3)
             expected[k] = 0.0 if k in bad else law.command(mm, None, Reference(*r)).volts
-            spin_until(ros_node, lambda: k in probe.got[ri.VALVE_COMMAND], 20.0, f"the command of step {k}")
+            answered(ros_node, lambda: (probe.reference(k, r), probe.measure(k, m, p_atm)),
+                     lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")
             plant.step(ri.command_volts(probe.got[ri.VALVE_COMMAND][k]))
         got = {k: ri.command_volts(msg) for k, msg in probe.got[ri.VALVE_COMMAND].items()}
         assert got == expected
@@ -187,9 +204,9 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
         plant = HydrostaticDrive.for_scenario(sc)
         p_atm = sc.truth.atmospheric_pressure
         for k in range(5):
-            probe.reference(k, (0.6, 0.0, 0.0))
-            probe.measure(k, plant.measure(), p_atm)
-            spin_until(ros_node, lambda: k in probe.got[ri.VALVE_COMMAND], 20.0, f"the command of step {k}")
+            m = plant.measure()
+            answered(ros_node, lambda: (probe.reference(k, (0.6, 0.0, 0.0)), probe.measure(k, m, p_atm)),
+                     lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")
             plant.step(0.0)
         assert ri.command_volts(probe.got[ri.VALVE_COMMAND][4]) != 0.0
         # the measurements stop: null commands for later steps, and the safe state on /diagnostics

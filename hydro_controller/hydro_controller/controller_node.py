@@ -118,10 +118,10 @@ class ControllerNode(Node):
         self.latest: dict[str, object] = {}
         self.latest_estimate_step = -1
         self.last_estimate_wall: float | None = None
-        qos = ri.LOOP_QOS
+        qos = ri.subscription_qos(self.mode)
         for topic, kind in inputs:
             self.create_subscription(kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
-        self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, qos)
+        self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.lifecycle_clients: dict[str, object] = {}
         self.commands = self.saturated = self.missing = self.safe_commands = 0

@@ -121,11 +121,12 @@ class ObserverNode(LifecycleNode):
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
         self.sync = ri.StampSync(MEASUREMENT_TOPICS, self.period, self._on_measurement, self._republish)
+        qos = ri.subscription_qos(self.mode)
         self.subs = [
-            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self.sync.add(ri.JOINT_STATES, m), ri.LOOP_QOS),
-            self.create_subscription(FluidPressure, ri.PRESSURE_A, lambda m: self.sync.add(ri.PRESSURE_A, m), ri.LOOP_QOS),
-            self.create_subscription(FluidPressure, ri.PRESSURE_B, lambda m: self.sync.add(ri.PRESSURE_B, m), ri.LOOP_QOS),
-            self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS),
+            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self.sync.add(ri.JOINT_STATES, m), qos),
+            self.create_subscription(FluidPressure, ri.PRESSURE_A, lambda m: self.sync.add(ri.PRESSURE_A, m), qos),
+            self.create_subscription(FluidPressure, ri.PRESSURE_B, lambda m: self.sync.add(ri.PRESSURE_B, m), qos),
+            self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
         self.get_logger().info(f"{self.kind} observer configured ({self.get_parameter('design').value}); "
@@ -213,6 +214,10 @@ class ObserverNode(LifecycleNode):
                 del self.commands[old]
         else:
             volts = self.newest_command
+            # realtime takes the newest measurement only: coast over the periods it skipped, so
+            # the discrete model still advances one period per step
+            for _ in range(min(max(m.step - self.last_step - 1, 0), 1000) if self.last_step >= 0 else 0):
+                self.observer.coast(volts)
         est = observe(self.observer, m, volts)
         self.updates += 1
         self.last_step = m.step

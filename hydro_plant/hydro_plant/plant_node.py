@@ -30,6 +30,7 @@ else with the valve at null; each such null step is a command timeout, reported 
 """
 from __future__ import annotations
 
+import collections
 import math
 import sys
 import time
@@ -82,7 +83,7 @@ class PlantNode(Node):
             (ri.PRESSURE_B, FluidPressure), (ri.VALVE_FLOW, Vector3Stamped), (ri.HEEL, Imu))}
         self.pub_clock = self.create_publisher(Clock, ri.CLOCK, qos)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
-        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos)
+        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.subscription_qos(self.mode))
         self.create_service(Trigger, "~/start", self._on_start)
 
         self.command = 0.0
@@ -93,6 +94,9 @@ class PlantNode(Node):
         self.timeout_log = ri.BurstLog(self.get_logger(), "command timeouts (valve at null)")
         self.late = self.timeouts = self.missing = 0
         self.published_wall = time.monotonic()       # when the current step's measurement went out
+        # loop latency: wall time from a step's measurement going out to its command coming in
+        self.step_walls: dict[int, float] = {}
+        self.latencies: collections.deque = collections.deque(maxlen=20000)
         self._diag_steps, self._diag_wall = 0, time.monotonic()
         self.measurement = self.plant.measure()       # sampled once per step, republished as is
         if self.mode == "realtime":
@@ -139,6 +143,9 @@ class PlantNode(Node):
                 self._step_without_command()        # it will not come: fail safe now, do not wait
             return
         self.rejections.accept()
+        sent = self.step_walls.pop(step, None)
+        if sent is not None:
+            self.latencies.append(time.monotonic() - sent)
         if step < self.command_step:
             return                                  # older than one we already have
         self.command, self.command_step, self.command_wall = volts, step, time.monotonic()
@@ -185,6 +192,10 @@ class PlantNode(Node):
         self.plant.step(volts)
         self.measurement = self.plant.measure()
         self.published_wall = time.monotonic()
+        self.step_walls[self.plant.steps] = self.published_wall
+        if len(self.step_walls) > 5000:              # commands that never came
+            for old in sorted(self.step_walls)[:1000]:
+                del self.step_walls[old]
         self._publish()
 
     # --- output
@@ -211,7 +222,11 @@ class PlantNode(Node):
             "waiting for valve_command" if stale else self.mode))
         if self.timeout_log.in_burst and not self.finished:
             level, message = ri.ERROR, f"COMMAND TIMEOUT: valve at null for {self.timeout_log.in_burst} steps"
+        lat = sorted(self.latencies)
+        p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
+        p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
+            "command_latency_p50_ms": p50, "command_latency_p99_ms": p99, "latency_samples": len(lat),
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
             "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejections.total,
             "steps_without_command": self.missing,

@@ -34,9 +34,18 @@ REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 
-# Reliable, deep queues: lockstep never drops a step; realtime keeps the newest.
+# Reliable, deep queues: lockstep never drops a step (and a recorder can fall behind a little).
 LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+# Realtime subscriptions keep only the newest sample: a node that fell behind acts on the
+# present, not on a backlog (which would only grow the loop latency).
+REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.VOLATILE)
+
+
+def subscription_qos(mode: str) -> QoSProfile:
+    """The QoS of the loop's subscriptions in a mode (publishers always use LOOP_QOS)."""
+    return REALTIME_QOS if mode == "realtime" else LOOP_QOS
 
 
 def stamp_of_step(step: int, control_period: float) -> Time:

@@ -132,7 +132,197 @@ def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 40
             "ratio": best / reference, "note": "; ".join(results)}
 
 
-BENCHMARKS: dict[str, Callable[[], dict]] = {"plant": plant_speed, "recorder": recorder_rate}
+RING_NODE = """
+import sys, time, rclpy
+from rclpy.experimental import EventsExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
+from std_msgs.msg import Float64
+role, n = sys.argv[1], int(sys.argv[2])
+inp, out = {"plant": ("ring_c", "ring_a"), "observer": ("ring_a", "ring_b"), "controller": ("ring_b", "ring_c")}[role]
+rclpy.init(args=["ring"])
+node = rclpy.create_node("ring_" + role)
+qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+pub = node.create_publisher(Float64, out, qos)
+state = {"k": 0, "t0": None, "done": False}
+def on(msg):
+    if role != "plant":
+        pub.publish(msg)                   # one hop: pass it on
+    elif msg.data == state["k"]:           # one token goes round; a duplicate start token is ignored
+        state["k"] += 1
+        if state["k"] == 1:
+            state["t0"] = time.perf_counter()
+        if state["k"] > n:
+            print(n / (time.perf_counter() - state["t0"]), flush=True)
+            state["done"] = True
+        else:
+            pub.publish(Float64(data=float(state["k"])))
+node.create_subscription(Float64, inp, on, qos)
+ex = EventsExecutor(); ex.add_node(node)
+if role != "plant":
+    while True:
+        ex.spin_once(timeout_sec=0.5)
+while pub.get_subscription_count() == 0 or node.count_publishers(inp) == 0:
+    ex.spin_once(timeout_sec=0.05)
+while state["k"] == 0:                     # until the ring is closed end to end
+    pub.publish(Float64(data=0.0))
+    deadline = time.monotonic() + 0.5
+    while state["k"] == 0 and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.05)
+while not state["done"]:
+    ex.spin_once(timeout_sec=0.5)
+"""
+
+
+def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
+    """Lockstep steps per second of the node suite (plant, both observers, controller,
+    trajectory node, as `hydro launch` runs it, no recorder) against a bare rclpy ring of
+    three processes (plant -> observer -> controller -> plant) passing a Float64."""
+    import subprocess
+    import sys
+
+    from hydro_plant.scenario import resolve
+
+    from .suite import SuiteConfig, run_suite
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    result = run_suite(SuiteConfig(scenario=resolve("nominal"), duration=duration))
+    steps_per_s = int(round(duration / 1e-3)) / result.loop_time_s
+    ring = [subprocess.Popen([sys.executable, "-c", RING_NODE, role, str(trips)], stdout=subprocess.PIPE, text=True)
+            for role in ("observer", "controller", "plant")]
+    try:
+        out, _ = ring[2].communicate(timeout=300)
+        ring_per_s = float(out.strip().splitlines()[-1])
+    finally:
+        for p in ring:
+            if p.poll() is None:
+                p.terminate()
+                p.wait(timeout=10)
+    return {"figure": "DDS loop: lockstep steps per second (nominal, 5 nodes, no recorder)", "value": steps_per_s,
+            "unit": "steps/s", "reference": ring_per_s,
+            "reference_name": "bare rclpy ring of 3 processes passing a Float64 (EventsExecutor)",
+            "ratio": steps_per_s / ring_per_s,
+            "note": f"{duration:g} s simulated in {result.loop_time_s:.1f} s; ring {trips} round trips"}
+
+
+def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
+    """Control steps per wall second of closed_loop.run's loop with the plant integrated by
+    solve_ivp (RK45) once per control period instead of the compiled RK4."""
+    from scipy.integrate import solve_ivp
+
+    from hydro_controller.closed_loop import ControlLaw
+    from hydro_controller.trajectory import make_trajectory
+    from hydro_observer.factory import make_observer, observe
+    from hydro_plant import dynamics as dyn
+    from hydro_plant.plant import HydrostaticDrive
+
+    plant = HydrostaticDrive.for_scenario(scenario)
+    law, obs = ControlLaw("nec", scenario), make_observer("nec", scenario)
+    traj = make_trajectory(scenario.trajectory)
+    c, heel, imp, dt = plant.constants, plant.heel, plant.impacts, plant.control_period
+    dx = np.empty(6)
+
+    def f(t, x, u):
+        dyn.rhs(x, u, t, c, heel, imp, dx)
+        return dx.copy()
+
+    n, volts = int(seconds / dt), 0.0
+    start = time.perf_counter()
+    for k in range(n):
+        m = plant.measure()
+        est = observe(obs, m, volts)
+        volts = law.command(m, est, traj.sample(k * dt), plant.heel_angle()).volts
+        plant.state = solve_ivp(f, (k * dt, (k + 1) * dt), plant.state, args=(volts,)).y[:, -1]
+        plant.steps += 1
+        plant.time = plant.steps * dt
+    return n / (time.perf_counter() - start)
+
+
+def offline_sim() -> dict:
+    """hydro sim of the mismatch scenario (NEC): simulated seconds per wall second, Python
+    reference loop and compiled loop, against the same loop with solve_ivp per period."""
+    from hydro_controller import batch
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    sc = resolve("mismatch")
+    run(sc, "nec", duration=0.1)                              # compile outside the timing
+    start = time.perf_counter()
+    run(sc, "nec")
+    python_rate = sc.duration / (time.perf_counter() - start)
+    batch.figures(batch.prepare(sc, "nec"))
+    prepared = batch.prepare(sc, "nec")
+    start = time.perf_counter()
+    batch.figures(prepared)
+    compiled_rate = sc.duration / (time.perf_counter() - start)
+    reference = _solve_ivp_closed_loop_rate(sc, 0.5) * sc.control_period
+    return {"figure": "offline closed loop, mismatch, NEC: simulated s per wall s (compiled loop, hydro sweep)",
+            "value": compiled_rate, "unit": "sim s/s", "reference": reference,
+            "reference_name": "the same loop with solve_ivp (RK45) once per control period",
+            "ratio": compiled_rate / reference,
+            "note": f"the Python loop of hydro sim: {python_rate:.1f} sim s/s = {python_rate / reference:.1f}x the "
+                    f"reference; compiled {compiled_rate:.0f}x real time"}
+
+
+def sweep_rate(samples: int = 256, one_by_one: int = 4) -> dict:
+    """hydro sweep of mismatch over payload 0.6..1.6 and friction 0.5..3, NEC and exact
+    linearisation: scenarios per second batched, against closed_loop.run one by one."""
+    from hydro_controller import sweep
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    sc = resolve("mismatch")
+    ranges = [("payload_factor", 0.6, 1.6), ("friction_factor", 0.5, 3.0)]
+    sweep.run(sc, ranges, count=2, seed=1)                   # compile outside the timing
+    start = time.perf_counter()
+    sweep.run(sc, ranges, count=samples, seed=1)
+    batched = samples / (time.perf_counter() - start)
+    factors = sweep.samples(ranges, one_by_one, seed=1)
+    start = time.perf_counter()
+    for row in factors:
+        variant = sc.with_truth(payload_factor=float(row[0]), friction_factor=float(row[1]))
+        for c in ("nec", "exact_linearization"):
+            run(variant, c)
+    single = one_by_one / (time.perf_counter() - start)
+    return {"figure": f"robustness sweep: {samples} scenarios x 2 controllers, mismatch 12 s each",
+            "value": batched, "unit": "scenarios/s", "reference": single,
+            "reference_name": f"closed_loop.run (hydro sim) one by one, {one_by_one} of the same scenarios",
+            "ratio": batched / single, "note": f"{os.cpu_count()} threads"}
+
+
+def realtime_latency(duration: float = 5.0) -> list[dict]:
+    """Realtime mode at 500 Hz and 1 kHz: p99 loop latency (the plant publishing a step's
+    measurement to receiving its command) against the control period, and the late fraction."""
+    import tempfile
+
+    import yaml
+
+    from hydro_plant.scenario import SCENARIO_DIR, resolve
+
+    from .suite import SuiteConfig, run_suite
+
+    rows = []
+    for period in (0.002, 0.001):
+        doc = yaml.safe_load((SCENARIO_DIR / "nominal.yaml").read_text())
+        doc["control_period"] = period
+        path = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / f"nominal_{int(round(1 / period))}hz.yaml"
+        path.write_text(yaml.safe_dump(doc))
+        result = run_suite(SuiteConfig(scenario=resolve(path), mode="realtime", duration=duration))
+        d = result.plant_diagnostics
+        steps = int(d.get("steps", 0)) or 1
+        p99 = float(d.get("command_latency_p99_ms", "nan"))
+        rows.append({"figure": f"realtime at {1 / period:.0f} Hz: p99 loop latency (measurement out, command in)",
+                     "value": p99, "unit": "ms", "reference": period * 1e3, "reference_name": "the control period",
+                     "ratio": p99 / (period * 1e3),
+                     "note": f"p50 {d.get('command_latency_p50_ms')} ms; late commands {int(d.get('late_commands', 0))}"
+                             f"/{steps} = {int(d.get('late_commands', 0)) / steps:.2f}; command timeouts "
+                             f"{d.get('command_timeouts')}; {duration * steps / (duration / period) / result.loop_time_s:.2f}x "
+                             f"real time; RMS error {1e3 * result.run.metrics['rms_error_rad']:.2f} mrad"})
+    return rows
+
+
+BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
+    "dds_loop": dds_loop, "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
+    "realtime": realtime_latency, "plant": plant_speed}
 
 
 def machine() -> str:
@@ -160,10 +350,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown benchmark(s) {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
     rows = []
     for name in args.names or list(BENCHMARKS):
-        r = BENCHMARKS[name]()
-        rows.append(r)
-        print(f"{r['figure']}: {r['value']:.4g} {r['unit']}; reference ({r['reference_name']}): "
-              f"{r['reference']:.4g} {r['unit']}; ratio {r['ratio']:.3g}x  [{r['note']}]", flush=True)
+        got = BENCHMARKS[name]()
+        for r in got if isinstance(got, list) else [got]:
+            rows.append(r)
+            print(f"{r['figure']}: {r['value']:.4g} {r['unit']}; reference ({r['reference_name']}): "
+                  f"{r['reference']:.4g} {r['unit']}; ratio {r['ratio']:.3g}x  [{r['note']}]", flush=True)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# Benchmarks", "", f"Measured {datetime.date.today().isoformat()} on {machine()}.",

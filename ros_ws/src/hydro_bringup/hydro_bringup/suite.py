@@ -180,6 +180,7 @@ class SuiteResult:
     exit_codes: dict
     log_dir: Path
     controller_diagnostics: dict = field(default_factory=dict)
+    loop_time_s: float = float("nan")                         # from the plant's start to the last step
     observer_exits: dict = field(default_factory=dict)        # observers that died during the run
     estimate_sources: dict = field(default_factory=dict)      # step -> observers that published
 
@@ -218,7 +219,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
         _start_when_ready(node, executor, processes, monitor, Path(cfg.record) if cfg.record else None,
                           cfg.startup_timeout, recorded_topics(cfg))
-        monitor.last_progress = time.monotonic()
+        monitor.last_progress = loop_started = time.monotonic()
         while monitor.last_step < final_step:
             executor.spin_once(timeout_sec=0.05)
             while kills and monitor.last_step >= kills[0][0]:
@@ -232,6 +233,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                                   f"{cfg.stall_timeout:g} s")
             if progress is not None:
                 progress(monitor.last_step, final_step)
+        loop_time = time.monotonic() - loop_started
         # let the last command and estimate land, and one more diagnostics round from the plant
         settle = time.monotonic() + 1.5
         while time.monotonic() < settle:
@@ -247,7 +249,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     log = monitor.log(final_step, scenario)
     run = RunResult(scenario=scenario.name, controller=cfg.controller,
                     observer=cfg.observer if cfg.controller == "nec" else None, log=log, metrics=metrics(log, scenario))
-    return SuiteResult(run=run, wall_time_s=wall, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
+    return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
                        observer_exits=observer_exits, estimate_sources=monitor.steps.estimate_sources)
 

@@ -63,3 +63,32 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
     assert out.returncode == 2 and "needs 'end_deg'" in out.stderr and "Traceback" not in out.stderr
     out = hydro("sim", "--scenario", "no_such")
     assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, nominal" in out.stderr
+
+
+def test_sweep_writes_every_sample_and_the_figure(tmp_path):
+    out_json, out_png = tmp_path / "sweep.json", tmp_path / "sweep.png"
+    res = hydro("sweep", "--scenario", "mismatch", "--duration", "3", "--vary", "payload_factor=0.6:1.6",
+                "--vary", "friction_factor=0.5:3", "--samples", "6", "--seed", "2", "--json", str(out_json),
+                "--plot", str(out_png))
+    assert res.returncode == 0, res.stderr
+    assert "6/12 runs" in res.stderr or "12/12 runs" in res.stderr                    # the progress bar
+    report = json.loads(out_json.read_text())
+    assert report["samples"] == 6 and report["method"] == "monte-carlo" and report["seed"] == 2
+    assert report["varied"] == {"payload_factor": [0.6, 1.6], "friction_factor": [0.5, 3.0]}
+    assert len(report["runs"]) == 6
+    for r in report["runs"]:
+        assert 0.6 <= r["payload_factor"] <= 1.6 and 0.5 <= r["friction_factor"] <= 3.0
+        assert r["nec"]["rms_error_rad"] < r["exact_linearization"]["rms_error_rad"]
+    assert set(report["summary"]) == {"nec", "exact_linearization"}
+    assert out_png.read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--vary", "payload=0.6:1.6"], "cannot vary 'payload'"),
+    (["--vary", "payload_factor=0.6"], "NAME=LOW:HIGH"),
+    (["--vary", "payload_factor=0.01:1.6"], "LOW <= HIGH"),
+    (["--vary", "payload_factor=0.6:1.6", "--grid", "1"], "--grid K needs"),
+])
+def test_sweep_refuses_bad_ranges_in_one_line(args, message):
+    res = hydro("sweep", "--scenario", "mismatch", *args)
+    assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr

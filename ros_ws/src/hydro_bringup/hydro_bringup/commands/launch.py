@@ -46,6 +46,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--node-logs", metavar="DIR", help="directory for each node's output (default: a temp dir)")
 
 
+def _number(text) -> float | None:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return None
+    return value if value == value else None
+
+
 def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
@@ -115,7 +123,9 @@ def run(args: argparse.Namespace) -> int:
     late = diag.get("late_commands", "n/a")
     print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms over DDS "
           f"({args.mode}), observer {args.observer}, {result.wall_time_s:.1f} s wall "
-          f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}")
+          f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}; loop latency "
+          f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, "
+          f"p99 {diag.get('command_latency_p99_ms', '?')} ms")
     print(format_table([run]))
     if faults:
         print(f"faults injected: {', '.join(map(str, faults))}; plant: {diag.get('rejected_commands', '?')} commands "
@@ -142,6 +152,8 @@ def run(args: argparse.Namespace) -> int:
                   "steps_without_command": int(diag["steps_without_command"])
                   if "steps_without_command" in diag else None,
                   "injected_faults": [str(f) for f in faults],
+                  "command_latency_p50_ms": _number(diag.get("command_latency_p50_ms")),
+                  "command_latency_p99_ms": _number(diag.get("command_latency_p99_ms")),
                   "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
                   "observer_swaps": int(ctl.get("swaps", 0)), "observer_failovers": int(ctl.get("failovers", 0)),
                   "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),

@@ -1,0 +1,65 @@
+"""The compiled closed loop against the reference loop, and the robustness claim over a range.
+
+Measured (mismatch scenario, 12 s, noise on): every figure of the compiled loop equals
+closed_loop.run's to < 1e-13 relative. Over a 3 x 3 grid of payload 0.6..1.6 and friction
+0.5..3: NEC's RMS error 0.28..0.77 mrad, exact linearisation's 2.5..14.8 mrad; NEC / EL at
+most 0.115 (at payload 1.1, where the nominal model is nearly right).
+"""
+import numpy as np
+import pytest
+
+from hydro_controller import batch, sweep
+from hydro_controller.closed_loop import run
+from hydro_plant.scenario import resolve
+
+
+@pytest.mark.parametrize("scenario", ["mismatch", "impact"])
+@pytest.mark.parametrize("controller", batch.LAWS)
+def test_compiled_loop_equals_the_reference_loop(scenario, controller):
+    sc = resolve(scenario)
+    reference = run(sc, controller, duration=3.0).metrics
+    import dataclasses
+
+    got = batch.figures(batch.prepare(dataclasses.replace(sc, duration=3.0), controller))
+    for name, value in got.items():
+        if reference[name] is None:
+            assert value is None, name
+        else:
+            assert value == pytest.approx(reference[name], rel=1e-9, abs=1e-12), name
+
+
+def test_with_truth_changes_the_plant_not_the_design():
+    sc = resolve("mismatch")
+    heavy = sc.with_truth(payload_factor=1.6)
+    assert heavy.nominal == sc.nominal and heavy.truth.keel_mass == pytest.approx(1.6 * sc.nominal.keel_mass)
+    assert heavy.truth.coulomb_friction_positive == sc.truth.coulomb_friction_positive   # friction x3 kept
+    with pytest.raises(ValueError, match="unknown truth factor"):
+        sc.with_truth(mass=2.0)
+
+
+@pytest.fixture(scope="module")
+def grid():
+    ranges = [("payload_factor", 0.6, 1.6), ("friction_factor", 0.5, 3.0)]
+    return sweep.run(resolve("mismatch"), ranges, count=3, grid=True)
+
+
+def test_nec_is_robust_over_the_whole_range_where_exact_linearization_is_not(grid):
+    nec = grid.column("nec", "rms_error_rad")
+    el = grid.column("exact_linearization", "rms_error_rad")
+    assert len(nec) == 9 and np.all(np.isfinite(nec))
+    assert nec.max() < 1.0e-3                     # measured 0.77 mrad at payload 0.6
+    assert np.all(nec / el < 0.2)                 # the paper's claim, at every point (measured <= 0.115)
+    payload = grid.factors[:, 0]
+    off, near = np.abs(payload - 1.0) > 0.3, np.abs(payload - 1.0) < 0.2
+    assert el[off].min() > 3 * el[near].max()     # EL degrades with the model error (measured 4x)
+
+
+def test_monte_carlo_samples_are_seeded_and_within_the_ranges():
+    ranges = [("payload_factor", 0.6, 1.6), ("friction_factor", 0.5, 3.0)]
+    a, b = sweep.samples(ranges, 64, seed=3), sweep.samples(ranges, 64, seed=3)
+    assert np.array_equal(a, b) and not np.array_equal(a, sweep.samples(ranges, 64, seed=4))
+    assert a[:, 0].min() >= 0.6 and a[:, 0].max() <= 1.6 and a[:, 1].min() >= 0.5 and a[:, 1].max() <= 3.0
+    with pytest.raises(ValueError, match="cannot vary"):
+        sweep.parse_range("stribeck=0:1")
+    with pytest.raises(ValueError, match="LOW <= HIGH"):
+        sweep.parse_range("payload_factor=2:1")
