@@ -22,6 +22,43 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
+    p.add_argument("--engine", default="python", choices=("python", "compiled"),
+                   help="python: the reference loop, what the ROS nodes compute bit for bit (default); compiled: "
+                        "the same loop as one numba kernel (nec with the nec observer, exact_linearization, pd; "
+                        "figures only, no plot, no observer settle time), ~30x faster")
+
+
+def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list:
+    import dataclasses
+    import time
+
+    from hydro_controller import batch
+    from hydro_controller.closed_loop import RunResult
+
+    from ..errors import UserError
+
+    if args.plot:
+        raise UserError("--engine compiled keeps no per-step log: no --plot (use the python engine)")
+    if args.observer != "nec":
+        raise UserError("--engine compiled runs NEC with the nec observer only")
+    if args.controller == "all":
+        names = list(batch.LAWS)
+    elif args.controller not in batch.LAWS:
+        raise UserError(f"--engine compiled runs {', '.join(batch.LAWS)}, not {args.controller}")
+    if args.duration:
+        scenario = dataclasses.replace(scenario, duration=args.duration)
+    runs = []
+    for name in names:
+        batch.figures(batch.prepare(dataclasses.replace(scenario, duration=scenario.control_period * 10), name))
+        prepared = batch.prepare(scenario, name)
+        start = time.perf_counter()
+        metrics = {**batch.figures(prepared), "observer_settle_time_s": None}
+        wall = time.perf_counter() - start
+        print(f"{name}: {scenario.duration:g} s simulated in {wall:.3f} s wall "
+              f"({scenario.duration / wall:.0f}x real time, compiled)")
+        runs.append(RunResult(scenario=scenario.name, controller=name, observer="nec" if name == "nec" else None,
+                              log={}, metrics=metrics))
+    return runs
 
 
 def run(args: argparse.Namespace) -> int:
@@ -41,7 +78,10 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
     names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
-    runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
+    if args.engine == "compiled":
+        runs = _compiled_runs(scenario, names, args)
+    else:
+        runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
     duration = args.duration or scenario.duration
     print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms, "
           f"observer {args.observer}")
