@@ -159,8 +159,11 @@ def on(msg):
 node.create_subscription(Float64, inp, on, qos)
 ex = EventsExecutor(); ex.add_node(node)
 if role != "plant":
-    while True:
-        ex.spin_once(timeout_sec=0.5)
+    try:
+        while True:                        # until the benchmark stops it
+            ex.spin_once(timeout_sec=0.5)
+    except BaseException:
+        sys.exit(0)
 while pub.get_subscription_count() == 0 or node.count_publishers(inp) == 0:
     ex.spin_once(timeout_sec=0.05)
 while state["k"] == 0:                     # until the ring is closed end to end
@@ -187,8 +190,8 @@ def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     result = run_suite(SuiteConfig(scenario=resolve("nominal"), duration=duration))
     steps_per_s = int(round(duration / 1e-3)) / result.loop_time_s
-    ring = [subprocess.Popen([sys.executable, "-c", RING_NODE, role, str(trips)], stdout=subprocess.PIPE, text=True)
-            for role in ("observer", "controller", "plant")]
+    ring = [subprocess.Popen([sys.executable, "-c", RING_NODE, role, str(trips)], stdout=subprocess.PIPE,
+                             stderr=subprocess.DEVNULL, text=True) for role in ("observer", "controller", "plant")]
     try:
         out, _ = ring[2].communicate(timeout=300)
         ring_per_s = float(out.strip().splitlines()[-1])
