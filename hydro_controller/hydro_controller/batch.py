@@ -109,7 +109,6 @@ def _closed_loop(x0, c, heel, impacts, substeps, dt, reference, noise, noise_std
             tau = m0 * k_p * (q_d - q_m) + m0 * k_v * (w_d - w_m)
         # --- inner torque loop (hydro_controller.torque_loop)
         tau_lim = min(max(tau, -tl[6]), tl[6])
-        saturated = tau_lim != tau
         p_des = tau_lim / tl[0]
         q_des = tl[0] * w_m + tl[4] * p_l + tl[5] / tl[1] * (p_des - p_l)
         sign = 1.0 if q_des >= 0.0 else -1.0
@@ -117,7 +116,6 @@ def _closed_loop(x0, c, heel, impacts, substeps, dt, reference, noise, noise_std
         volts = q_des / gain
         if abs(volts) > tl[7]:
             volts = sign * tl[7]
-            saturated = True
         # --- figures at this step (true state, as closed_loop.run logs it)
         e = q_d - x[0]
         sum_e2 += e * e
