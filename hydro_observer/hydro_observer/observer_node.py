@@ -13,7 +13,9 @@ its latest estimate (so the step in progress is not left without one) and, with
 ``handover:=true``, starts from the previously active observer's estimate.
 
 Lockstep: the estimate for t_k is computed once the measurements of t_k and the
-command of t_{k-1} are in. Realtime: on each measurement, with the newest command.
+command of t_{k-1} are in. Realtime: on each measurement, with the newest command; its
+subscriptions keep only the newest sample, and over steps it never saw the observer
+coasts on its model, so its discrete model still advances one period per step.
 A measurement that is NaN or inf is rejected (counted, logged once per burst): for that
 step the observer coasts on its model and still publishes, so the loop goes on; a
 command that is not finite is rejected and the newest valid one used.
