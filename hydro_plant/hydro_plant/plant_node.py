@@ -23,10 +23,13 @@ timer until it is stopped.
 Fail-safe: a command that is NaN, inf or beyond the valve's input limit (+/-10 V for
 the keel) is rejected (counted, logged once per burst), never integrated. A step
 without a valid command of its own (lockstep: none arrived within `command_wait` s of
-wall time, or the one that arrived was rejected; armed from the first valid command on) runs on the newest valid command
-while that is younger than `command_timeout` (lockstep: sim time; realtime: wall time),
-else with the valve at null; each such null step is a command timeout, reported on
-/diagnostics. Relief valves and end stops are physics of the plant and always act.
+wall time, armed from the first valid command on, or the one that arrived was rejected)
+runs on the newest valid command while that is younger than `command_timeout`
+(lockstep: sim time; realtime: wall time), else with the valve at null; each such null
+step is a command timeout, reported on /diagnostics. Relief valves and end stops are
+physics of the plant and always act. The plant also measures its loop latency: the
+wall time from a step's measurement going out to that step's command coming in
+(p50/p99 over the last 20000 commands, on /diagnostics).
 """
 from __future__ import annotations
 
