@@ -189,9 +189,16 @@ def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
             player.kill()
     assert player.returncode == 0, err
     assert [v for _, v in got] == [float(i) for i in range(60)]
+    # replay promises the recorded timing: the bag's log-time intervals, divided by the rate
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        log_times = [t for conn, t, _ in reader.messages() if conn.topic == "/hydro_timed"]
     intervals = np.diff([t for t, _ in got])
-    error = np.abs(intervals - 0.02 / rate)
+    error = np.abs(intervals - np.diff(log_times) * 1e-9 / rate)
     assert np.median(error) < 3e-3 and np.percentile(error, 95) < 8e-3
+    # and the recording kept the publisher's 20 ms spacing (its take time, see the README)
+    assert np.median(np.abs(np.diff(log_times) * 1e-9 - 0.02)) < 3e-3
 
 
 @pytest.mark.parametrize("name, played, skipped", [("wbag", 6074, 0), ("cdr_test", 0, 2),
