@@ -372,6 +372,8 @@ def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, t
     would be): the recorder exits non-zero at once, saying so; what it flushed stays readable."""
     import resource
 
+    import rclpy
+
     def limit_file_size():
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (200_000, 200_000))
@@ -389,7 +391,7 @@ def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, t
             if rec.poll() is not None:
                 break
             pub.publish(String(data=f"{i:06d}" + "x" * 994))
-            rclpy_spin_once(ros_node)
+            rclpy.spin_once(ros_node, timeout_sec=0.001)
         out, err = rec.communicate(timeout=30)
         ros_node.destroy_publisher(pub)
     finally:
@@ -399,9 +401,3 @@ def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, t
     assert "writing the bag" in err and "File too large" in err and "recording stopped after" in err
     info = hydro("bag", "info", str(bag))
     assert "Traceback" not in info.stderr and info.returncode in (0, 1)
-
-
-def rclpy_spin_once(node) -> None:
-    import rclpy
-
-    rclpy.spin_once(node, timeout_sec=0.001)

@@ -63,12 +63,23 @@ class Probe:
         spin_until(self.node, lambda: all(self.pubs[t].get_subscription_count() > 0 for t in topics), 60.0,
                    f"the node under test subscribing to {', '.join(topics)}")
 
-    def measure(self, k: int, m, p_atm: float) -> None:
+    def messages(self, k: int, m, p_atm: float) -> tuple:
+        """joint_states, pressure_a, pressure_b of step k from a plant Measurement."""
         ri = self.ri
         stamp = ri.stamp_of_step(k, 1e-3)
-        self.pubs[ri.PRESSURE_A].publish(ri.fluid_pressure(stamp, m.pressure_a + p_atm, 1.0))
-        self.pubs[ri.PRESSURE_B].publish(ri.fluid_pressure(stamp, m.pressure_b + p_atm, 1.0))
-        self.pubs[ri.JOINT_STATES].publish(ri.joint_state(stamp, m.angle, m.speed, m.motor_torque))
+        return (ri.joint_state(stamp, m.angle, m.speed, m.motor_torque),
+                ri.fluid_pressure(stamp, m.pressure_a + p_atm, 1.0), ri.fluid_pressure(stamp, m.pressure_b + p_atm, 1.0))
+
+    def as_received(self, k: int, m, p_atm: float):
+        """The MeasuredState the node under test reads from those messages."""
+        return self.ri.measured_state(*self.messages(k, m, p_atm), 1e-3)
+
+    def measure(self, k: int, m, p_atm: float) -> None:
+        ri = self.ri
+        js, pa, pb = self.messages(k, m, p_atm)
+        self.pubs[ri.PRESSURE_A].publish(pa)
+        self.pubs[ri.PRESSURE_B].publish(pb)
+        self.pubs[ri.JOINT_STATES].publish(js)
 
     def reference(self, k: int, r) -> None:
         self.pubs[self.ri.REFERENCE].publish(self.ri.reference(self.ri.stamp_of_step(k, 1e-3), *r))
@@ -126,9 +137,7 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
             m = plant.measure()
             if k in (2, 3):                                   # a burst of two broken samples
                 m = with_nan(m, "angle" if k == 2 else "motor_torque")
-            mm = ri.measured_state(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed, m.motor_torque),
-                                   ri.fluid_pressure(None, m.pressure_a + p_atm, 1.0),
-                                   ri.fluid_pressure(None, m.pressure_b + p_atm, 1.0), 1e-3)
+            mm = probe.as_received(k, m, p_atm)
             expected[k] = observe(offline, mm, 1.0)
             answered(ros_node, lambda: probe.measure(k, m, p_atm), lambda: k in probe.got[ri.ESTIMATE],
                      f"the estimate of step {k}")
@@ -171,9 +180,7 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
                 m = with_nan(m, bad[k][1])
             if k in bad and bad[k][0] == "reference":
                 r = (float("inf"), 0.0, 0.0)
-            mm = ri.measured_state(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed, m.motor_torque),
-                                   ri.fluid_pressure(None, m.pressure_a + p_atm, 1.0),
-                                   ri.fluid_pressure(None, m.pressure_b + p_atm, 1.0), 1e-3)
+            mm = probe.as_received(k, m, p_atm)
             expected[k] = 0.0 if k in bad else law.command(mm, None, Reference(*r)).volts
             answered(ros_node, lambda: (probe.reference(k, r), probe.measure(k, m, p_atm)),
                      lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")

@@ -18,6 +18,7 @@ relative in the figures.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -164,9 +165,7 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     if reference is None:
         reference = sample_array(make_trajectory(scenario.trajectory), np.arange(steps) * scenario.control_period)
     sensors = plant.sensors
-    noise = sensors._rng.standard_normal((steps, 7)) if sensors.enabled else np.zeros((steps, 7))
-    noise_std = sensors._noise if sensors.enabled else np.zeros(7)
-    resolution = sensors._step if sensors.enabled else np.zeros(7)
+    noise, noise_std, resolution = sensors.draw_noise(steps), sensors.noise_std, sensors.resolution
     law = ControlLaw(controller, scenario)
     obs = make_observer("nec", scenario)
     core = obs.core
@@ -194,6 +193,11 @@ def figures(prepared: Prepared) -> dict:
     return {name: (None if math.isnan(v) else float(v)) for name, v in zip(FIGURES, out)}
 
 
+def warm_up(scenario: Scenario, controller: str) -> None:
+    """Compile the kernel (or load numba's cache) on ten steps, outside any timing."""
+    figures(prepare(dataclasses.replace(scenario, duration=10 * scenario.control_period), controller))
+
+
 def run_many(scenarios: list[Scenario], controller: str, threads: int | None = None,
              progress: Callable[[int, int], None] | None = None) -> list[dict]:
     """The figures of every scenario under one law, computed in parallel threads (the kernel
@@ -204,7 +208,7 @@ def run_many(scenarios: list[Scenario], controller: str, threads: int | None = N
     shared = sample_array(make_trajectory(first.trajectory), np.arange(first.steps) * first.control_period)
     same = lambda s: s.trajectory == first.trajectory and s.steps == first.steps and \
         s.control_period == first.control_period  # noqa: E731
-    figures(prepare(first, controller, shared))            # compile (or load the cache) once, outside the pool
+    warm_up(first, controller)                             # compile once, outside the pool
     done = [0]
     results: list[dict | None] = [None] * len(scenarios)
 

@@ -218,7 +218,8 @@ class ObserverNode(LifecycleNode):
             volts = self.newest_command
             # realtime takes the newest measurement only: coast over the periods it skipped, so
             # the discrete model still advances one period per step
-            for _ in range(min(max(m.step - self.last_step - 1, 0), 1000) if self.last_step >= 0 else 0):
+            skipped = m.step - self.last_step - 1 if self.last_step >= 0 else 0
+            for _ in range(min(max(skipped, 0), 1000)):          # bounded: a long gap costs no more
                 self.observer.coast(volts)
         est = observe(self.observer, m, volts)
         self.updates += 1

@@ -196,9 +196,8 @@ class PlantNode(Node):
         self.measurement = self.plant.measure()
         self.published_wall = time.monotonic()
         self.step_walls[self.plant.steps] = self.published_wall
-        if len(self.step_walls) > 5000:              # commands that never came
-            for old in sorted(self.step_walls)[:1000]:
-                del self.step_walls[old]
+        if len(self.step_walls) > 5000:              # a command that never came: forget the oldest
+            del self.step_walls[next(iter(self.step_walls))]      # (steps are inserted in order)
         self._publish()
 
     # --- output

@@ -57,6 +57,23 @@ class SensorModel:
                                p.spool_resolution])
         self._displacement = p.displacement
 
+    @property
+    def noise_std(self) -> np.ndarray:
+        """Noise std of [angle, speed, p_A, p_B, Q_A, Q_B, spool] (zeros when disabled)."""
+        return self._noise if self.enabled else np.zeros(self._noise.size)
+
+    @property
+    def resolution(self) -> np.ndarray:
+        """Quantisation step of each reading, in the order of `noise_std` (zeros when disabled)."""
+        return self._step if self.enabled else np.zeros(self._step.size)
+
+    def draw_noise(self, steps: int) -> np.ndarray:
+        """The standard-normal draws of the next `steps` reads, (steps, 7); the stream is the
+        one `read` would take, so a compiled loop reproduces the same readings."""
+        if not self.enabled:
+            return np.zeros((steps, self._noise.size))
+        return self._rng.standard_normal((steps, self._noise.size))
+
     def read(self, angle: float, speed: float, pressure_a: float, pressure_b: float,
              flow_a: float, flow_b: float, spool: float) -> Measurement:
         true = np.array([angle, speed, pressure_a, pressure_b, flow_a, flow_b, spool])

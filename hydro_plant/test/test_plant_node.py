@@ -10,8 +10,21 @@ from conftest import spin_until
 pytest.importorskip("rclpy")
 
 
+def start_plant(ns: str, *params: str) -> subprocess.Popen:
+    """plant_node on the impact scenario in namespace ns, with extra `name:=value` parameters."""
+    args = [sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}", "-p", "scenario:=impact"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def send_command(pub, step: int, volts: float) -> None:
+    from hydro_plant import ros_interface as ri
+
+    pub.publish(ri.command(ri.stamp_of_step(step, 1e-3), volts))
+
+
 def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
-    from builtin_interfaces.msg import Time
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
@@ -19,9 +32,7 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
     from hydro_plant.scenario import resolve
 
     ns = "/plant_node_test"
-    proc = subprocess.Popen([sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}",
-                             "-p", "scenario:=impact"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = start_plant(ns)
     try:
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         received = {}
@@ -36,9 +47,7 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
         assert received[0.0].position[0] == first.angle
         volts = [2.0, 2.0, -1.0, 0.5, 0.0]
         for k, v in enumerate(volts):
-            cmd = JointState(name=["keel_cant"], effort=[v])
-            cmd.header.stamp = Time(sec=0, nanosec=k * 1_000_000)
-            pub.publish(cmd)
+            send_command(pub, k, v)
             t_next = round((k + 1) * 1e-3, 6)
             spin_until(ros_node, lambda: t_next in received, 20.0, f"measurement at t = {t_next} s")
             offline.step(v)
@@ -57,7 +66,6 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
     """NaN and out-of-range commands are never integrated; a step without a valid command of
     its own holds the newest valid one while it is younger than command_timeout, then the
     valve goes to null. The applied voltages are checked against the offline plant."""
-    from builtin_interfaces.msg import Time
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
@@ -66,9 +74,7 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
     from hydro_plant.scenario import resolve
 
     ns = "/plant_fault_test"
-    proc = subprocess.Popen([sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}",
-                             "-p", "scenario:=impact", "-p", "command_wait:=0.05", "-p", "command_timeout:=0.0025"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    proc = start_plant(ns, "command_wait:=0.05", "command_timeout:=0.0025")
     try:
         received, diag = {}, []
         subs = [ros_node.create_subscription(
@@ -77,23 +83,18 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
                 ros_node.create_subscription(
                     DiagnosticArray, "/diagnostics",
                     lambda m: diag.extend({kv.key: kv.value for kv in s.values} for s in m.status
-                                          if s.name == "hydro_plant: plant" and s.hardware_id), 10)]
+                                          if s.name == "hydro_plant: plant"), 10)]
         pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", ri.LOOP_QOS)
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0 in received, 60.0,
                    "the plant node's first measurement and command subscription")
 
-        def send(step, volts):
-            cmd = JointState(name=["keel_valve"], effort=[volts])
-            cmd.header.stamp = Time(sec=0, nanosec=step * 1_000_000)
-            pub.publish(cmd)
-
-        send(0, 2.0)                          # valid
+        send_command(pub, 0, 2.0)                          # valid
         spin_until(ros_node, lambda: 1 in received, 20.0, "step 1")
-        send(1, float("nan"))                 # rejected: steps at once on the held 2 V (1 ms old)
+        send_command(pub, 1, float("nan"))                 # rejected: steps at once on the held 2 V (1 ms old)
         spin_until(ros_node, lambda: 2 in received, 20.0, "step 2 after a NaN command")
-        send(2, 50.0)                         # beyond +/-10 V: rejected, held 2 V (2 ms old)
+        send_command(pub, 2, 50.0)                         # beyond +/-10 V: rejected, held 2 V (2 ms old)
         spin_until(ros_node, lambda: 3 in received, 20.0, "step 3 after an out-of-range command")
-        send(3, float("inf"))                 # rejected; 3 ms > command_timeout: valve to null
+        send_command(pub, 3, float("inf"))                 # rejected; 3 ms > command_timeout: valve to null
         spin_until(ros_node, lambda: 4 in received, 20.0, "step 4 after an inf command")
         # nothing for step 4: after command_wait the plant steps on its own, valve at null
         spin_until(ros_node, lambda: 5 in received, 20.0, "step 5 without any command")

@@ -252,7 +252,7 @@ def offline_sim() -> dict:
     start = time.perf_counter()
     run(sc, "nec")
     python_rate = sc.duration / (time.perf_counter() - start)
-    batch.figures(batch.prepare(sc, "nec"))
+    batch.warm_up(sc, "nec")
     prepared = batch.prepare(sc, "nec")
     start = time.perf_counter()
     batch.figures(prepared)

@@ -112,15 +112,10 @@ class Recorder:
             self.node.get_logger().info(f"recording {topic} ({type_name})")
 
     def _on_message(self, topic: str, data: bytes, info) -> None:
-        if info is None:
-            self.sequence[topic] += 1
-            now = time.time_ns()
-            self.writer.write(topic, data, now, now, self.sequence[topic])
-            self.counts[topic] += 1
-            return
+        """Write one message; without `info` (see `message_info`) it is stamped on taking."""
+        self.sequence[topic] += 1
         received = _info(info, "received_timestamp") or time.time_ns()
         source = _info(info, "source_timestamp") or received
-        self.sequence[topic] += 1
         seq = _info(info, "publication_sequence_number") or self.sequence[topic]
         self.writer.write(topic, data, received, source, seq)
         self.counts[topic] += 1
@@ -144,6 +139,7 @@ def drain(executor, recorder: "Recorder", quiet: float = 0.3, limit: float = 20.
 
 
 def _info(info, key: str) -> int:
+    """A field of a message info (dict or object); 0 when absent or when there is no info."""
     if isinstance(info, dict):
         return int(info.get(key) or 0)
     return int(getattr(info, key, 0) or 0)

@@ -118,13 +118,12 @@ def main(argv: list[str] | None = None) -> int:
     if args.minutes * 60 < args.warmup + 3 * args.window:
         parser.error("--minutes is too short for the warm-up and two windows")
 
-    import rclpy
-
     from hydro_plant.scenario import resolve
 
     from .bench import machine
-    from .launcher import LaunchError, stop_all
-    from .suite import SuiteConfig, _check_alive, _start_when_ready, _wait_for_graph, node_processes
+    from .launcher import LaunchError
+    from .suite import (SuiteConfig, _check_alive, _start_when_ready, _wait_for_graph, node_processes,
+                        open_monitor_node, stop_suite)
 
     scenario = resolve(args.scenario)
     args.period = scenario.control_period
@@ -132,13 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     bag = tmp / "bag"
     cfg = SuiteConfig(scenario=scenario, mode="realtime", duration=scenario.duration, record=bag, log_dir=tmp / "logs")
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), tmp / "logs")
-    context = rclpy.Context()
-    rclpy.init(args=["hydro_soak"], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = rclpy.create_node("hydro_soak_monitor", context=context)
-    from hydro_plant.node_runner import make_executor
-
-    executor = make_executor(context)
-    executor.add_node(node)
+    context, node, executor = open_monitor_node("hydro_soak_monitor")
     monitor = CountingMonitor(node)
     snaps: dict[str, dict] = {}
     try:
@@ -170,11 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"soak: error: {exc}", file=sys.stderr)
         return 1
     finally:
-        codes = stop_all([p for p in processes if p.name != "recorder"])
-        codes.update(stop_all([p for p in processes if p.name == "recorder"], sigint_timeout=60.0))
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        codes = stop_suite(processes, context, node, executor, recorder_timeout=60.0)
     from .bag.writer import recorded_counts
 
     final = recorded_counts(bag)          # after the recorder closed the bag

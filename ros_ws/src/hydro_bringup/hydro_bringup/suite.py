@@ -126,6 +126,7 @@ RECORDED_TOPICS = ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow",
 
 
 def command_faults(cfg: SuiteConfig) -> list:
+    """The faults of the run that the fault_injector node applies (all but kills)."""
     from .faults import COMMAND_FAULTS
 
     return [f for f in cfg.faults if f.kind in COMMAND_FAULTS]
@@ -145,11 +146,12 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         plant["command_wait"] = float(cfg.command_wait)
     plant_args = []
     nodes = []
-    if command_faults(cfg):
+    faults = command_faults(cfg)
+    if faults:
         from .fault_injector import INJECTED
 
         nodes.append(NodeProcess("fault_injector", "hydro_bringup", "fault_injector", {
-            "scenario": scenario_path, "faults": ";".join(map(str, command_faults(cfg)))}, log_dir))
+            "scenario": scenario_path, "faults": ";".join(map(str, faults))}, log_dir))
         plant_args = ["-r", f"valve_command:={INJECTED}"]
     if cfg.record:
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
@@ -187,8 +189,6 @@ class SuiteResult:
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     """Start the suite, run it to the end of the scenario, stop it; raises LaunchError naming a failed node."""
-    import rclpy
-
     scenario = cfg.scenario
     if not scenario.source:
         raise LaunchError("the scenario must come from a file (its path is passed to every node)")
@@ -200,16 +200,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     if unknown:
         raise LaunchError(f"cannot kill {', '.join(unknown)}: not a node of this run "
                           f"({', '.join(p.name for p in processes)})")
-    context = rclpy.Context()
-    rclpy.init(args=["hydro_launch"], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    node = rclpy.create_node("hydro_launch_monitor", context=context)
-    try:
-        from rclpy.experimental import EventsExecutor
-
-        executor = EventsExecutor(context=context)
-    except ImportError:  # pragma: no cover - older rclpy
-        executor = rclpy.executors.SingleThreadedExecutor(context=context)
-    executor.add_node(node)
+    context, node, executor = open_monitor_node("hydro_launch_monitor")
     monitor = Monitor(node, scenario.control_period)
     observer_exits: dict[str, int] = {}
     started = time.monotonic()
@@ -240,18 +231,40 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
             executor.spin_once(timeout_sec=0.05)
         wall = time.monotonic() - started
     finally:
-        # the recorder last, once the others are quiet, with time to drain its queues
-        codes = stop_all([p for p in processes if p.name != "recorder"])
-        codes.update(stop_all([p for p in processes if p.name == "recorder"], sigint_timeout=30.0))
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        codes = stop_suite(processes, context, node, executor)
     log = monitor.log(final_step, scenario)
     run = RunResult(scenario=scenario.name, controller=cfg.controller,
                     observer=cfg.observer if cfg.controller == "nec" else None, log=log, metrics=metrics(log, scenario))
     return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
                        observer_exits=observer_exits, estimate_sources=monitor.steps.estimate_sources)
+
+
+def open_monitor_node(name: str):
+    """(context, node, executor) of a launcher-side node in its own rclpy context."""
+    import rclpy
+
+    from hydro_plant.node_runner import make_executor
+
+    context = rclpy.Context()
+    rclpy.init(args=[name], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node(name, context=context)
+    executor = make_executor(context)
+    executor.add_node(node)
+    return context, node, executor
+
+
+def stop_suite(processes: list[NodeProcess], context, node, executor, recorder_timeout: float = 30.0) -> dict:
+    """Stop the nodes, the recorder last (once the others are quiet, with time to drain its
+    queues), then the launcher-side node; returns the exit codes."""
+    import rclpy
+
+    codes = stop_all([p for p in processes if p.name != "recorder"])
+    codes.update(stop_all([p for p in processes if p.name == "recorder"], sigint_timeout=recorder_timeout))
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+    return codes
 
 
 def _kill(processes: list[NodeProcess]) -> None:

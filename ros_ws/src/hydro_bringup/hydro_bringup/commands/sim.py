@@ -49,7 +49,7 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
         scenario = dataclasses.replace(scenario, duration=args.duration)
     runs = []
     for name in names:
-        batch.figures(batch.prepare(dataclasses.replace(scenario, duration=scenario.control_period * 10), name))
+        batch.warm_up(scenario, name)
         prepared = batch.prepare(scenario, name)
         start = time.perf_counter()
         metrics = {**batch.figures(prepared), "observer_settle_time_s": None}

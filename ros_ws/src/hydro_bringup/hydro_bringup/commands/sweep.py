@@ -74,7 +74,6 @@ def run(args: argparse.Namespace) -> int:
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     count = args.grid or args.samples
-    n = count ** len(ranges) if args.grid else count
     started = time.monotonic()
     try:
         result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
@@ -83,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(str(exc)) from None
     wall = time.monotonic() - started
+    n = len(result.factors)
     varied = ", ".join(f"{name} {lo:g}..{hi:g}" for name, lo, hi in ranges)
     print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; {scenario.duration:g} s each; "
           f"{len(args.controller)} controllers; {wall:.1f} s wall ({n * len(args.controller) / wall:.1f} runs/s)")
