@@ -6,7 +6,8 @@ exact_linearization, pd, bls_quadratic), and the supervisor of the observers.
   in   estimate      sensor_msgs/JointState   (q_hat, omega_hat, n_hat) of t_k; only the
                      estimates of the selected observer (header.frame_id) are used
   in   heel          sensor_msgs/Imu          the boat's heel (law exact_linearization)
-  out  valve_command sensor_msgs/JointState   effort[0] = valve voltage [V], stamped t_k
+  out  valve_command sensor_msgs/JointState   effort[0] = valve voltage [V], stamped t_k; header.frame_id
+                     the observer whose estimate it used ("" for none: safe state, rejected input)
   out  /diagnostics  includes active_observer, failovers, safe_state
 
 Observer swap: set parameter `active_observer` (``hydro swap-observer TARGET``) and, with
@@ -368,13 +369,14 @@ class ControllerNode(Node):
         self.rejections.accept()
         cmd = self.law.command(m, est, ref, heel)
         self.saturated += int(cmd.saturated)
-        self._publish_command(step, cmd.volts)
+        self._publish_command(step, cmd.volts, source=est_msg.header.frame_id if est_msg is not None else "")
 
-    def _publish_command(self, step: int, volts: float, safe: bool = False) -> None:
+    def _publish_command(self, step: int, volts: float, safe: bool = False, source: str = "") -> None:
+        """`source`: the observer whose estimate the command was computed from ("" for none)."""
         self.commands += 1
         self.safe_commands += int(safe)
         self.last_step = max(self.last_step, step)
-        self.last_command = ri.command(ri.stamp_of_step(step, self.period), volts)
+        self.last_command = ri.command(ri.stamp_of_step(step, self.period), volts, source)
         self.pub.publish(self.last_command)
 
     def _republish(self, step: int) -> None:

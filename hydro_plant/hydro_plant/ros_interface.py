@@ -28,7 +28,7 @@ PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
 VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
 HEEL = "heel"                      # Imu: orientation = boat roll (heel) quaternion
 TRUTH = "truth"                    # JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
-VALVE_COMMAND = "valve_command"    # JointState: effort[0] = valve voltage [V]
+VALVE_COMMAND = "valve_command"    # JointState: effort[0] = valve voltage [V]; frame_id = observer used
 ESTIMATE = "estimate"              # JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
 REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q_ddot_d
 CLOCK = "/clock"
@@ -144,8 +144,12 @@ def estimate(stamp: Time, angle: float, speed: float, disturbance: float, source
     return msg
 
 
-def command(stamp: Time, volts: float) -> JointState:
-    return joint_state(stamp, float("nan"), float("nan"), volts, name="keel_valve")
+def command(stamp: Time, volts: float, source: str = "") -> JointState:
+    """The valve command; header.frame_id names the observer whose estimate it was computed
+    from ("" when none was used: a law without observer, or the valve at null for safety)."""
+    msg = joint_state(stamp, float("nan"), float("nan"), volts, name="keel_valve")
+    msg.header.frame_id = source
+    return msg
 
 
 def command_volts(msg: JointState) -> float:

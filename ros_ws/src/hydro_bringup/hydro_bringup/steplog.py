@@ -25,7 +25,7 @@ class StepLog:
         self.command: dict[int, float] = {}
         self.heel: dict[int, float] = {}
         self.measured: dict[int, dict] = {}
-        self.estimate_sources: dict[int, set[str]] = {}     # step -> observers that published one
+        self.command_sources: dict[int, str] = {}           # step -> observer the controller's command used
 
     def step(self, msg) -> int:
         return ri.step_of_stamp(msg.header.stamp, self.period)
@@ -39,9 +39,10 @@ class StepLog:
             self.reference[k] = ri.reference_values(msg)
         elif topic == ri.ESTIMATE:
             self.estimate[k] = (msg.position[0], msg.velocity[0], msg.effort[0])
-            self.estimate_sources.setdefault(k, set()).add(msg.header.frame_id)
         elif topic == ri.VALVE_COMMAND:
             self.command[k] = ri.command_volts(msg)
+            if msg.header.frame_id or k not in self.command_sources:     # a resend of a safe one adds nothing
+                self.command_sources[k] = msg.header.frame_id
         elif topic == ri.HEEL:
             self.heel[k] = ri.heel_of(msg)
         elif topic in (ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B):

@@ -184,7 +184,7 @@ class SuiteResult:
     controller_diagnostics: dict = field(default_factory=dict)
     loop_time_s: float = float("nan")                         # from the plant's start to the last step
     observer_exits: dict = field(default_factory=dict)        # observers that died during the run
-    estimate_sources: dict = field(default_factory=dict)      # step -> observers that published
+    command_sources: dict = field(default_factory=dict)       # step -> observer the command used ("" none)
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
@@ -237,7 +237,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                     observer=cfg.observer if cfg.controller == "nec" else None, log=log, metrics=metrics(log, scenario))
     return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
-                       observer_exits=observer_exits, estimate_sources=monitor.steps.estimate_sources)
+                       observer_exits=observer_exits, command_sources=monitor.steps.command_sources)
 
 
 def open_monitor_node(name: str):

@@ -133,7 +133,10 @@ def run(args: argparse.Namespace) -> int:
               f"{diag.get('command_timeouts', '?')} with the valve at null (timeout)")
     ctl = result.controller_diagnostics
     steps = len(run.log["time"])
-    uncovered = [k for k in range(steps) if k not in result.estimate_sources] if args.controller == "nec" else []
+    # a step without an estimate: the controller commanded it from none (or not at all). Read
+    # from the commands, which name the estimate they used: an estimate the controller got may
+    # still never reach the launcher, when its observer is SIGKILLed in mid-publish
+    uncovered = [k for k in range(steps) if not result.command_sources.get(k)] if args.controller == "nec" else []
     if ctl.get("swaps", "0") != "0" or ctl.get("failovers", "0") != "0" or result.observer_exits:
         print(f"observer: {ctl.get('swaps', 0)} swap(s), last {ctl.get('last_swap') or '-'}; "
               f"{ctl.get('failovers', 0)} failover(s), last {ctl.get('last_failover') or '-'}; "
