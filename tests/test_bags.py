@@ -350,6 +350,27 @@ def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, 
     assert not (tmp_path / "x.png").exists()
 
 
+def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(suite_bag, tmp_path):
+    """Chunk, data-section and summary CRCs together cover the whole file: 32 zeroed bytes at
+    any of 64 places spread over it (chunks, the rosbag2 Metadata record, schemas in the
+    summary, the footer) make the bag read as damaged, never as whole."""
+    from hydro_bringup.bag.reader import open_bag
+
+    bag = tmp_path / "bag"
+    shutil.copytree(suite_bag, bag)
+    mcap = next(bag.glob("*.mcap"))
+    good = mcap.read_bytes()
+    assert not open_bag(bag).damaged
+    missed = []
+    for offset in np.linspace(8, len(good) - 8 - 32, 64).astype(int):
+        damaged = bytearray(good)
+        damaged[offset: offset + 32] = bytes(b ^ 0xFF for b in damaged[offset: offset + 32])
+        mcap.write_bytes(damaged)
+        if not open_bag(bag).damaged:
+            missed.append(int(offset))
+    assert not missed, f"damage at bytes {missed} of {len(good)} went unnoticed"
+
+
 @pytest.mark.parametrize("where, message", [
     ("missing_parent/bag", "its parent directory"),
     ("/proc/hydro_cannot_write", "cannot record into"),

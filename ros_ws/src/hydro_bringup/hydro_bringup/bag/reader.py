@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import heapq
 import os
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
@@ -19,6 +21,8 @@ from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
 from .writer import BagError, FileStats, Topic, bag_metadata, write_metadata
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass
@@ -78,7 +82,7 @@ class Bag:
 def _scan(path: Path) -> Iterator[tuple]:
     """Records of an MCAP file in file order, stopping quietly at a truncated or broken end."""
     with open(path, "rb") as fh:
-        reader = StreamReader(fh, skip_magic=False, emit_chunks=False)
+        reader = StreamReader(fh, skip_magic=False, emit_chunks=False, validate_crcs=True)
         try:
             for record in reader.records:
                 yield record
@@ -154,9 +158,10 @@ def open_bag(path: str | Path) -> Bag:
         report = FileReport(path=f, size=f.stat().st_size)
         with open(f, "rb") as fh:
             head = fh.read(8)
-        if head != b"\x89MCAP0\r\n":
+        if head != MCAP_MAGIC:
             raise BagError(f"'{f}' is not an MCAP file (bad magic)")
-        report.intact = _has_valid_summary(f)
+        report.problem = _summary_problem(f)
+        report.intact = not report.problem
         channels: dict[int, Channel] = {}
         schemas: dict[int, Schema] = {}
         for record in _scan(f):
@@ -183,8 +188,6 @@ def open_bag(path: str | Path) -> Bag:
                 t = record.log_time
                 report.start_ns = t if report.start_ns is None else min(report.start_ns, t)
                 report.end_ns = t if report.end_ns is None else max(report.end_ns, t)
-        if not report.intact and not report.problem:
-            report.problem = "no summary or footer (the writer did not close the file)"
         bag.reports.append(report)
     return bag
 
@@ -198,13 +201,28 @@ def require_intact(bag: Bag) -> Bag:
     return bag
 
 
-def _has_valid_summary(path: Path) -> bool:
+_FOOTER = struct.Struct("<BQQQI")       # opcode, record length, summary_start, summary_offset_start, summary_crc
+
+
+def _summary_problem(path: Path) -> str:
+    """Why the file's summary cannot be trusted, or "" if it can: a footer, a summary that
+    parses, and (when the writer recorded one) a matching summary CRC."""
     try:
         with open(path, "rb") as fh:
-            summary = make_reader(fh).get_summary()
-        return summary is not None
+            if make_reader(fh).get_summary() is None:
+                return "no summary or footer (the writer did not close the file)"
+            size = fh.seek(0, os.SEEK_END)
+            footer_at = size - len(MCAP_MAGIC) - _FOOTER.size
+            fh.seek(footer_at)
+            _, _, summary_start, _, summary_crc = _FOOTER.unpack(fh.read(_FOOTER.size))
+            if summary_crc == 0:                 # CRC not written (allowed by the MCAP spec)
+                return ""
+            start = summary_start or footer_at   # the CRC covers the summary and the footer up to itself
+            fh.seek(start)
+            covered = fh.read(footer_at + _FOOTER.size - 4 - start)
+            return "" if zlib.crc32(covered) == summary_crc else "the summary section fails its CRC"
     except Exception:  # noqa: BLE001 - any failure to parse the summary means it is not valid
-        return False
+        return "no summary or footer (the writer did not close the file)"
 
 
 def recover(path: str | Path) -> list[tuple[Path, int]]:

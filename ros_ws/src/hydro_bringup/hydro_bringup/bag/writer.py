@@ -102,7 +102,10 @@ class BagWriter:
             self._stream = open(path, "wb")
         except OSError as exc:
             raise BagError(f"cannot create '{path}': {exc.strerror}") from None
-        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=self.compression)
+        # enable_data_crcs: the DataEnd CRC covers what the chunk CRCs do not (the rosbag2 Metadata
+        # record, message indexes), so a reader can tell any damaged byte from a whole file.
+        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=self.compression,
+                              enable_data_crcs=True)
         self._writer.start(profile="ros2", library="hydro rosbag2-compatible recorder (mcap-python)")
         self._schema_ids, self._channel_ids = {}, {}
         self.files.append(FileStats(path=path.name))
