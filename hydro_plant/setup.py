@@ -8,11 +8,12 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test"]),
-    package_data={package_name: ["params/*.yaml", "scenarios/*.yaml"]},
+    package_data={package_name: ["params/*.yaml", "arms/*.yaml", "scenarios/*.yaml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/params", glob("hydro_plant/params/*.yaml")),
+        ("share/" + package_name + "/arms", glob("hydro_plant/arms/*.yaml")),
         ("share/" + package_name + "/scenarios", glob("hydro_plant/scenarios/*.yaml")),
     ],
     install_requires=["setuptools"],

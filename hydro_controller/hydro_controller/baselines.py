@@ -20,15 +20,21 @@ from hydro_plant.bilinear import BilinearModel
 from hydro_plant.parameters import PlantParameters
 
 
-def nominal_h(params: PlantParameters, angle: float, speed: float, heel: float = 0.0) -> float:
-    """h(q, q_dot) of eq. 3 for the keel from the nominal parameters [N*m]: gravity, friction, damping."""
+def nominal_friction(params: PlantParameters, speed: float) -> float:
+    """The nominal Armstrong friction torque of a drive at `speed` [rad/s] [N*m]."""
     p = params
     sgn = math.tanh(speed / p.friction_smoothing_velocity)
     coulomb = 0.5 * (p.coulomb_friction_positive + p.coulomb_friction_negative) + \
         0.5 * (p.coulomb_friction_positive - p.coulomb_friction_negative) * sgn
     r = speed / p.stribeck_velocity
-    friction = (coulomb + (p.static_friction - coulomb) * math.exp(-r * r)) * sgn + p.viscous_friction * speed
-    return p.gravity_moment * math.sin(angle - heel) + friction + p.hydro_damping * speed * abs(speed)
+    return (coulomb + (p.static_friction - coulomb) * math.exp(-r * r)) * sgn + p.viscous_friction * speed
+
+
+def nominal_h(params: PlantParameters, angle: float, speed: float, heel: float = 0.0) -> float:
+    """h(q, q_dot) of eq. 3 for the keel from the nominal parameters [N*m]: gravity, friction, damping."""
+    p = params
+    return (p.gravity_moment * math.sin(angle - heel) + nominal_friction(p, speed)
+            + p.hydro_damping * speed * abs(speed))
 
 
 def exact_linearization_torque(params: PlantParameters, k_p: float, k_v: float, angle: float, speed: float,

@@ -199,7 +199,8 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
 
 
 def load(path: str | Path) -> Scenario:
-    """Load and validate a scenario file; errors name the file and the key."""
+    """Load and validate a scenario file; errors name the file and the key. A file with
+    ``arm:`` instead of ``params:`` is a several-axis scenario (`arm_scenario.ArmScenario`)."""
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text())
@@ -208,7 +209,12 @@ def load(path: str | Path) -> Scenario:
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario file {path} is not valid YAML: {exc}") from None
     try:
-        scenario = parse(doc, name=path.stem, base_dir=path.parent)
+        if isinstance(doc, dict) and "arm" in doc:      # several coupled axes
+            from .arm_scenario import parse as parse_arm
+
+            scenario = parse_arm(doc, name=path.stem, base_dir=path.parent)
+        else:
+            scenario = parse(doc, name=path.stem, base_dir=path.parent)
     except ParameterError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     scenario.source = str(path)

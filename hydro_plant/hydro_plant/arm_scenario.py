@@ -1,0 +1,106 @@
+"""Scenario files for several coupled axes (a file with ``arm:`` instead of ``params:``).
+
+```yaml
+arm: crane_knuckle_boom        # arm parameter set name, or a path
+duration: 10.0                 # s
+control_period: 0.001          # s
+trajectory:                    # one mapping per joint (degrees are joint angles)
+  slew: {kind: quintic, start_deg: 0, end_deg: 45, start_time: 0.5, move_time: 8.0}
+  boom: {kind: quintic, start_deg: 20, end_deg: 45, start_time: 0.5, move_time: 8.0}
+  jib:  {kind: quintic, start_deg: -80, end_deg: -40, start_time: 0.5, move_time: 8.0}
+truth: {payload_factor: 1.5, friction_factor: 3.0, stribeck: true}
+noise: {enabled: true, seed: 1}
+observer: {...}    # as in one-axis scenarios, applied to every axis
+controller: {...}
+```
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from . import arm as arm_model
+from .arm import ArmParameters
+from .scenario import ScenarioError, _number, _section
+
+ARM_TRUTH = {"payload_factor": (float, 1.0, 0.1, 10.0), "friction_factor": (float, 1.0, 0.0, 20.0),
+             "stribeck": (bool, True, 0, 1)}
+TOP_LEVEL = {"arm", "duration", "control_period", "trajectory", "truth", "noise", "observer", "controller",
+             "description"}
+
+
+@dataclass
+class ArmScenario:
+    name: str
+    nominal: ArmParameters             # what the controllers know
+    truth: ArmParameters               # what the simulated arm is
+    duration: float                    # s
+    control_period: float              # s
+    trajectory: dict                   # joint name -> trajectory mapping (joint angles in degrees)
+    noise: bool
+    seed: int
+    observer: dict = field(default_factory=dict)
+    controller: dict = field(default_factory=dict)
+    description: str = ""
+    source: str = ""
+    truth_factors: dict = field(default_factory=dict)
+
+    @property
+    def axes(self) -> int:
+        return self.nominal.axes
+
+    @property
+    def steps(self) -> int:
+        return int(round(self.duration / self.control_period))
+
+    def with_truth(self, **factors) -> "ArmScenario":
+        """The same scenario with some truth factors changed; the controllers' model stays."""
+        unknown = sorted(set(factors) - set(ARM_TRUTH))
+        if unknown:
+            raise ScenarioError(f"unknown truth factor(s) {', '.join(unknown)}; known: {', '.join(ARM_TRUTH)}")
+        merged = {**self.truth_factors, **factors}
+        return dataclasses.replace(self, truth=self.nominal.scaled(**merged), truth_factors=merged)
+
+
+def parse(doc: dict, name: str = "scenario", base_dir: Path | None = None) -> ArmScenario:
+    """Validate a parsed arm scenario document."""
+    unknown = sorted(set(doc) - TOP_LEVEL)
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(TOP_LEVEL))}")
+    for key in ("arm", "duration", "trajectory"):
+        if key not in doc:
+            raise ScenarioError(f"missing key '{key}'")
+    ref = doc["arm"]
+    if not isinstance(ref, str):
+        raise ScenarioError(f"'arm' must be an arm parameter set name or path, got {ref!r}")
+    if base_dir is not None and (base_dir / ref).is_file():
+        ref = str(base_dir / ref)
+    nominal = arm_model.load(ref)
+    duration = _number("duration", doc["duration"], float, 1e-3, 1e5)
+    control_period = _number("control_period", doc.get("control_period", 0.001), float, 1e-4, 0.05)
+    traj = doc["trajectory"]
+    if not isinstance(traj, dict) or sorted(traj) != sorted(nominal.joint_names) \
+            or not all(isinstance(v, dict) and "kind" in v for v in traj.values()):
+        raise ScenarioError(f"'trajectory' must map every joint ({', '.join(nominal.joint_names)}) "
+                            f"to a trajectory mapping with a 'kind'")
+    raw_truth = doc.get("truth") or {}
+    if not isinstance(raw_truth, dict) or set(raw_truth) - set(ARM_TRUTH):
+        raise ScenarioError(f"'truth' of an arm scenario takes {', '.join(ARM_TRUTH)}")
+    truth = {k: _number(f"truth.{k}", raw_truth.get(k, d), t, lo, hi) for k, (t, d, lo, hi) in ARM_TRUTH.items()}
+    noise = _section(doc, "noise")
+    scenario = ArmScenario(name=name, nominal=nominal, truth=nominal.scaled(**truth), duration=duration,
+                           control_period=control_period, trajectory={k: dict(v) for k, v in traj.items()},
+                           noise=noise["enabled"], seed=noise["seed"], observer=_section(doc, "observer"),
+                           controller=_section(doc, "controller"), description=str(doc.get("description", "")),
+                           truth_factors=truth)
+    for joint in nominal.joints:
+        spec = scenario.trajectory[joint.name]
+        for key in ("start_deg", "end_deg", "offset_deg"):
+            if key in spec and isinstance(spec[key], (int, float)) and not isinstance(spec[key], bool):
+                angle = math.radians(spec[key])
+                if not joint.lower < angle < joint.upper:
+                    raise ScenarioError(f"trajectory.{joint.name}.{key} = {spec[key]:g} deg is outside the joint's "
+                                        f"range ({math.degrees(joint.lower):g} to {math.degrees(joint.upper):g} deg)")
+    return scenario
