@@ -30,10 +30,10 @@ demo: venv
 	$(VENV)/bin/hydro bag info bags/demo
 	$(VENV)/bin/hydro plot bags/demo -o bags/demo_recording.png
 
-# The paper's three experiments offline, with figures (results/).
+# The paper's three experiments offline, and their several-axis analogues, with figures (results/).
 experiments: venv
 	@mkdir -p results
-	for s in nominal mismatch impact; do \
+	for s in nominal mismatch impact multi_axis_nominal multi_axis; do \
 		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done
 
 test: venv

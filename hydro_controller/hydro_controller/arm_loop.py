@@ -82,6 +82,23 @@ def mean_diagonal_inertia(scenario: ArmScenario, samples: int = 200) -> np.ndarr
     return np.mean(diag, axis=0)
 
 
+def decentralisation_margin(scenario: ArmScenario, m0: np.ndarray, samples: int = 101) -> float:
+    """Largest real eigenvalue of M0 M(q)^-1 along the reference, for the nominal and the true arm.
+
+    With n_hat = F (tau - M0 q_ddot) and M q_ddot = tau - h, the loop the observers close
+    through the coupling has the gain F (I - M0 M^-1); small gain needs every eigenvalue of
+    M0 M^-1 in (0, 2). Decentralised NEC with diagonal M0 is safe while this stays below 2.
+    """
+    refs = joint_references(scenario)
+    worst = 0.0
+    for t in np.linspace(0.0, scenario.duration, samples):
+        theta = np.array([r.sample(t)[0] for r in refs])
+        for arm in (scenario.nominal, scenario.truth):
+            m = crane.mass_matrix(theta, arm.geometry.packed())
+            worst = max(worst, float(np.max(np.linalg.eigvals(np.diag(m0) @ np.linalg.inv(m)).real)))
+    return worst
+
+
 def axis_views(scenario: ArmScenario, m0: np.ndarray) -> list[AxisView]:
     from dataclasses import replace
 

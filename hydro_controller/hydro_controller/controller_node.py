@@ -48,7 +48,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from hydro_observer.estimate import Estimate
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve
+from hydro_plant.scenario import resolve_one_axis
 
 from .closed_loop import CONTROLLERS, ControlLaw
 from .trajectory import Reference
@@ -84,7 +84,7 @@ class ControllerNode(Node):
             raise ValueError(f"parameter 'law' must be one of {', '.join(CONTROLLERS)}, got {self.law_name!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
-        self.scenario = resolve(scenario_ref)
+        self.scenario = resolve_one_axis(scenario_ref, "the controller node")
         c = self.scenario.controller
         ri.declare(self, "controller_bandwidth", float(c["controller_bandwidth"]),
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)

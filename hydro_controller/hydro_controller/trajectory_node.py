@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve
+from hydro_plant.scenario import resolve_one_axis
 
 from .trajectory import make_trajectory
 
@@ -31,7 +31,7 @@ class TrajectoryNode(Node):
         scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
         override = ri.declare(self, "trajectory_yaml", "", "trajectory mapping replacing the scenario's",
                               read_only=True)
-        self.scenario = resolve(scenario_ref)
+        self.scenario = resolve_one_axis(scenario_ref, "the trajectory node")
         spec = self.scenario.trajectory
         if override:
             try:

@@ -34,7 +34,7 @@ from rclpy.lifecycle import State, TransitionCallbackReturn
 from sensor_msgs.msg import FluidPressure, JointState
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve
+from hydro_plant.scenario import resolve_one_axis
 
 from .estimate import Estimate
 from .factory import make_observer, observe
@@ -55,7 +55,7 @@ class ObserverNode(LifecycleNode):
                                      ("autostart", self.autostart, ("active", "inactive", "unconfigured"))):
             if value not in choices:
                 raise ValueError(f"parameter '{name}' must be one of {', '.join(choices)}, got {value!r}")
-        self.scenario = resolve(scenario_ref)
+        self.scenario = resolve_one_axis(scenario_ref, "the observer node")
         o = self.scenario.observer
         ri.declare(self, "design", o["design"], "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)")
         ri.declare(self, "observer_bandwidth", float(o["observer_bandwidth"]),

@@ -47,7 +47,7 @@ from std_srvs.srv import Trigger
 
 from . import ros_interface as ri
 from .plant import HydrostaticDrive
-from .scenario import resolve
+from .scenario import resolve_one_axis
 
 
 class PlantNode(Node):
@@ -72,7 +72,7 @@ class PlantNode(Node):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.scenario = resolve(scenario_ref)
+        self.scenario = resolve_one_axis(scenario_ref, "the plant node")
         self.plant = HydrostaticDrive.for_scenario(self.scenario)
         self.period = self.plant.control_period
         self.final_step = int(round((duration or self.scenario.duration) / self.period))

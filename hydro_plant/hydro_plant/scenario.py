@@ -235,3 +235,12 @@ def resolve(name_or_path: str | Path) -> Scenario:
             raise ScenarioError(f"no scenario named {str(name_or_path)!r}; shipped: {', '.join(available())} "
                                 f"(or give a path)")
     return load(path)
+
+
+def resolve_one_axis(name_or_path: str | Path, user: str) -> Scenario:
+    """`resolve`, refusing a several-axis scenario: `user` (a node, a command) runs one axis."""
+    scenario = resolve(name_or_path)
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(f"scenario {scenario.name!r} has {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}); "
+                            f"{user} runs one-axis scenarios only (several axes run in `hydro sim`)")
+    return scenario

@@ -39,6 +39,11 @@ def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
     ax_q.set_ylabel("cant angle [deg]")
     ax_n.set_ylabel("lumped nonlinearity n [kN m]")
     ax_n.set_xlabel("time [s]")
+    return _save(plt, fig, axes, title, path, dpi=90)
+
+
+def _save(plt, fig, axes, title: str, path: str | Path, dpi: int) -> Path:
+    """Grid and legend on every panel, the title, and the PNG written (its directory made)."""
     for ax in axes:
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8, loc="best")
@@ -46,9 +51,60 @@ def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=dpi)
     plt.close(fig)
     return path
+
+
+def plot_arm_runs(runs: list, path: str | Path, title: str = "") -> Path:
+    """The paper's Fig. 4-5 for several axes: end-point error in x and in y per controller, the
+    eq. 59 error, and n against n_hat of every axis (NEC)."""
+    plt = _pyplot()
+    joints = runs[0].joints
+    fig, axes = plt.subplots(3 + len(joints), 1, figsize=(10, 4 + 2.6 * (2 + len(joints))), sharex=True)
+    for r in runs:
+        d = r.log["end_point_ref"] - r.log["end_point"]
+        t = r.log["time"]
+        axes[0].plot(t, 1e3 * d[:, 0], label=r.controller, lw=1)
+        axes[1].plot(t, 1e3 * d[:, 1], label=r.controller, lw=1)
+        axes[2].plot(t, 1e3 * np.linalg.norm(d, axis=1), label=r.controller, lw=1)
+        for j, name in enumerate(joints):
+            if not np.all(np.isnan(r.log["disturbance_hat"][:, j])):
+                axes[3 + j].plot(t, 1e-3 * r.log["disturbance_hat"][:, j], lw=1,
+                                 label=f"n_hat ({r.controller}, {r.observer} observer)")
+    for j, name in enumerate(joints):
+        axes[3 + j].plot(runs[0].log["time"], 1e-3 * runs[0].log["disturbance_true"][:, j], "k", lw=1.2, alpha=0.6,
+                         label=f"true n ({runs[0].controller})")
+        axes[3 + j].set_ylabel(f"n, {name} [kN m]")
+    axes[0].set_ylabel("x_d - x [mm]")
+    axes[1].set_ylabel("y_d - y [mm]")
+    axes[2].set_ylabel("P_err (eq. 59) [mm]")
+    for ax in axes[:3]:
+        ax.set_yscale("symlog", linthresh=1.0)
+    axes[-1].set_xlabel("time [s]")
+    return _save(plt, fig, axes, title, path, dpi=80)
+
+
+def format_arm_table(runs: list) -> str:
+    """The printed summary for several axes: the end point (eq. 59), then each axis."""
+    rows = [f"{'controller':20s} {'rms P_err':>10s} {'max P_err':>10s} {'rms x':>8s} {'rms y':>8s} {'rms z':>8s}",
+            f"{'':20s} {'[mm]':>10s} {'[mm]':>10s} {'[mm]':>8s} {'[mm]':>8s} {'[mm]':>8s}"]
+    for r in runs:
+        m = r.metrics
+        x, y, z = (1e3 * v for v in m["rms_position_error_xyz_m"])
+        rows.append(f"{r.controller:20s} {1e3 * m['rms_position_error_m']:10.2f} {1e3 * m['max_position_error_m']:10.2f}"
+                    f" {x:8.2f} {y:8.2f} {z:8.2f}")
+    rows += ["", f"{'controller':20s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} {'sat':>6s} "
+                 f"{'max p':>7s} {'range':>16s}",
+             f"{'':20s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} {'[bar]':>7s} {'[deg]':>16s}"]
+    for r in runs:
+        for name, a in r.metrics["axes"].items():
+            n_err = "-" if a["rms_disturbance_error_Nm"] is None else f"{a['rms_disturbance_error_Nm'] / 1e3:.2f}"
+            q_range = f"{math.degrees(a['min_angle_rad']):.1f}..{math.degrees(a['max_angle_rad']):.1f}"
+            rows.append(f"{r.controller:20s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} {1e3 * a['max_error_rad']:9.3f} "
+                        f"{n_err:>10s} {100 * a['valve_saturation_fraction']:6.2f} {a['max_pressure_Pa'] / 1e5:7.1f} "
+                        f"{q_range:>16s}")
+    return "\n".join(rows)
 
 
 def format_table(runs: list) -> str:

@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from hydro_bringup.cli import SUBCOMMANDS, main
@@ -62,7 +63,33 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
     out = hydro("sim", "--scenario", str(bad))
     assert out.returncode == 2 and "needs 'end_deg'" in out.stderr and "Traceback" not in out.stderr
     out = hydro("sim", "--scenario", "no_such")
-    assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, nominal" in out.stderr
+    assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, multi_axis, multi_axis_nominal, nominal, soak" in out.stderr
+
+
+def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp_path):
+    out_json, out_png = tmp_path / "arm.json", tmp_path / "arm.png"
+    res = hydro("sim", "--scenario", "multi_axis", "--duration", "2", "--json", str(out_json), "--plot", str(out_png))
+    assert res.returncode == 0, res.stderr
+    assert "max eig(M0 M(q)^-1) along the reference" in res.stdout
+    report = json.loads(out_json.read_text())
+    assert report["joints"] == ["slew", "boom", "jib"] and len(report["nominal_inertias_kg_m2"]) == 3
+    assert set(report["controllers"]) == {"nec", "exact_linearization", "pd"}
+    for name, figures in report["controllers"].items():
+        assert set(figures["axes"]) == {"slew", "boom", "jib"}, name
+        assert 0 < figures["rms_position_error_m"] <= figures["max_position_error_m"]
+        rms_xyz = np.array(figures["rms_position_error_xyz_m"])
+        assert figures["rms_position_error_m"] == pytest.approx(np.sqrt(np.sum(rms_xyz ** 2)), rel=1e-9)
+        for axis in figures["axes"].values():
+            assert {"rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm", "valve_saturation_fraction",
+                    "max_pressure_Pa"} <= set(axis)
+    assert report["controllers"]["pd"]["axes"]["boom"]["rms_disturbance_error_Nm"] is None
+    assert out_png.stat().st_size > 10_000
+    for command in (["launch", "--scenario", "multi_axis", "--duration", "1"],
+                    ["sweep", "--scenario", "multi_axis", "--vary", "payload_factor=1:2"]):
+        out = hydro(*command)
+        assert out.returncode == 2 and "has 3 axes" in out.stderr and "Traceback" not in out.stderr, command
+    out = hydro("sim", "--scenario", "multi_axis", "--controller", "bls_quadratic")
+    assert out.returncode == 2 and "--controller must be one of nec, exact_linearization, pd" in out.stderr
 
 
 def test_sweep_writes_every_sample_and_the_figure(tmp_path):

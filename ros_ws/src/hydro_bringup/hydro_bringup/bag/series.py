@@ -9,7 +9,7 @@ from .writer import BagError
 
 def scenario_of(bag: Bag, override: str | None = None):
     """The scenario a bag was recorded with (its custom_data), or `override`."""
-    from hydro_plant.scenario import resolve
+    from hydro_plant.scenario import resolve_one_axis
 
     ref = override
     if ref is None:
@@ -18,7 +18,7 @@ def scenario_of(bag: Bag, override: str | None = None):
     if not ref:
         raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in custom_data); "
                        f"give --scenario")
-    return resolve(ref)
+    return resolve_one_axis(ref, "a recorded run")
 
 
 def step_log(bag: Bag, control_period: float) -> StepLog:

@@ -61,7 +61,7 @@ def _raise_interrupt(signum, frame):
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from hydro_plant.scenario import resolve
+    from hydro_plant.scenario import resolve_one_axis
 
     from ..errors import UserError
     from ..launcher import LaunchError
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
-    scenario = resolve(args.scenario)
+    scenario = resolve_one_axis(args.scenario, "hydro launch")
     if args.record:
         from ..bag.writer import BagError, prepare_directory
 

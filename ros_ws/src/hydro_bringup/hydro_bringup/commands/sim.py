@@ -2,8 +2,10 @@
 
 Prints one row per controller and optionally writes the figures as JSON
 ({"scenario", "duration_s", "controllers": {name: {...}}}) and the paper's Fig. 3-5 as
-a PNG. A scenario is a shipped name (nominal, mismatch, impact, demo) or a YAML path;
-see the README for the keys.
+a PNG. A scenario is a shipped name (nominal, mismatch, impact, demo, soak; multi_axis and
+multi_axis_nominal for the three-axis crane) or a YAML path; see the README for the keys.
+With several axes the table and the JSON give the end point's eq. 59 error and, under
+"axes", each joint's figures; the plot is the paper's Fig. 4-5 (x and y error).
 """
 from __future__ import annotations
 
@@ -61,6 +63,44 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
     return runs
 
 
+def _run_arm(scenario, args: argparse.Namespace) -> int:
+    """Several coupled axes: decentralised NEC, centralised exact linearisation, PD."""
+    from hydro_controller import arm_loop
+
+    from ..errors import UserError
+    from ..plots import format_arm_table, plot_arm_runs
+
+    if args.engine != "python":
+        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: the compiled engine runs one axis only")
+    if args.controller not in (*arm_loop.ARM_CONTROLLERS, "all"):
+        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: --controller must be one of "
+                        f"{', '.join(arm_loop.ARM_CONTROLLERS)} or all")
+    try:
+        arm_loop.joint_references(scenario)
+    except ValueError as exc:
+        raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
+    names = list(arm_loop.ARM_CONTROLLERS) if args.controller == "all" else [args.controller]
+    runs = [arm_loop.run(scenario, name, observer=args.observer, duration=args.duration) for name in names]
+    duration = args.duration or scenario.duration
+    m0 = arm_loop.mean_diagonal_inertia(scenario)
+    margin = arm_loop.decentralisation_margin(scenario, m0)
+    print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}), "
+          f"{duration:g} s at {scenario.control_period * 1e3:g} ms, observer {args.observer}")
+    print(f"M0 (mean diagonal inertias) [kg m^2]: {', '.join(f'{m:.4g}' for m in m0)}; "
+          f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC needs < 2)")
+    print(format_arm_table(runs))
+    if args.json:
+        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+                  "observer": args.observer, "joints": scenario.nominal.joint_names,
+                  "nominal_inertias_kg_m2": [float(m) for m in m0], "decentralisation_margin": margin,
+                  "controllers": {r.controller: r.metrics for r in runs}}
+        with open(args.json, "w") as fh:
+            json.dump(report, fh, indent=2)
+    if args.plot:
+        plot_arm_runs(runs, args.plot, title=f"{scenario.name}: {scenario.description.strip()[:90]}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import CONTROLLERS, run as run_loop
 
@@ -71,6 +111,8 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
     scenario = resolve(args.scenario)
+    if hasattr(scenario, "axes"):
+        return _run_arm(scenario, args)
     try:
         from hydro_controller.trajectory import make_trajectory
 

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hydro_controller import sweep
-    from hydro_plant.scenario import resolve
+    from hydro_plant.scenario import resolve_one_axis
 
     from ..errors import UserError
 
@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--samples must be >= 1")
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
-    scenario = resolve(args.scenario)
+    scenario = resolve_one_axis(args.scenario, "hydro sweep")
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     count = args.grid or args.samples
