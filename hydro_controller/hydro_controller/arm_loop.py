@@ -19,11 +19,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hydro_observer.factory import make_observer, observe
+from hydro_observer.factory import make_arm_observers, observe
 from hydro_plant import crane
-from hydro_plant.arm import CoupledDrive
+from hydro_plant.arm import CoupledDrive, joint_readings
 from hydro_plant.arm_scenario import ArmScenario
-from hydro_plant.parameters import PlantParameters
 
 from .baselines import nominal_friction
 from .closed_loop import settle_time
@@ -37,18 +36,6 @@ AXIS_FIELDS = ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "speed
                "saturated")
 REFERENCE_MARGIN = math.radians(2.0)     # references stay this far inside each joint's end stops
 JOINT_LIMITS = (0.30, 0.30)              # rad/s, rad/s^2 for every joint's reference
-
-
-@dataclass(frozen=True)
-class AxisView:
-    """One axis seen as a one-axis scenario, for the observer factory: its drive with
-    ``inertia = M0_j`` and no gravity moment of its own (gravity is part of n_j)."""
-
-    name: str
-    nominal: PlantParameters
-    observer: dict
-    controller: dict
-    control_period: float
 
 
 class JointReference:
@@ -73,13 +60,10 @@ def joint_references(scenario: ArmScenario) -> list[JointReference]:
             for j in scenario.nominal.joints]
 
 
-def mean_diagonal_inertia(scenario: ArmScenario, samples: int = 200) -> np.ndarray:
-    """M0_j: the mean diagonal of the nominal M(q) along the reference [kg*m^2] (eq. 22-24)."""
-    refs = joint_references(scenario)
-    g = scenario.nominal.geometry.packed()
-    times = np.linspace(0.0, scenario.duration, samples)
-    diag = [np.diag(crane.mass_matrix(np.array([r.sample(t)[0] for r in refs]), g)) for t in times]
-    return np.mean(diag, axis=0)
+def mean_diagonal_inertia(scenario: ArmScenario) -> np.ndarray:
+    """M0_j: the mean diagonal of the nominal M(q) along the move [kg*m^2] (eq. 22-24; defined
+    with the scenario, `ArmScenario.nominal_inertias`, so that plant and nodes agree)."""
+    return scenario.nominal_inertias
 
 
 def decentralisation_margin(scenario: ArmScenario, m0: np.ndarray, samples: int = 101) -> float:
@@ -97,15 +81,6 @@ def decentralisation_margin(scenario: ArmScenario, m0: np.ndarray, samples: int 
             m = crane.mass_matrix(theta, arm.geometry.packed())
             worst = max(worst, float(np.max(np.linalg.eigvals(np.diag(m0) @ np.linalg.inv(m)).real)))
     return worst
-
-
-def axis_views(scenario: ArmScenario, m0: np.ndarray) -> list[AxisView]:
-    from dataclasses import replace
-
-    return [AxisView(name=j.name, nominal=replace(j.drive, inertia=float(m), keel_mass=1.0, cg_distance=0.01),
-                     observer=scenario.observer, controller=scenario.controller,
-                     control_period=scenario.control_period)
-            for j, m in zip(scenario.nominal.joints, m0)]
 
 
 class ArmControlLaw:
@@ -139,6 +114,13 @@ class ArmControlLaw:
             return crane.mass_matrix(angles, self.g) @ accel + crane.bias_torques(angles, speeds, self.g) + friction
         return self.m0 * (w * w * e + 2.0 * w * e_dot)
 
+    def commands(self, readings, estimates, references: np.ndarray) -> list:
+        """One step of the law: a `TorqueCommand` (valve volts, torque demand) per joint."""
+        angles = np.array([m.angle for m in readings])
+        speeds = np.array([m.speed for m in readings])
+        tau = self.torques(angles, speeds, estimates, references)
+        return [loop.command(t, m.speed, m.load_pressure) for loop, t, m in zip(self.torque_loops, tau, readings)]
+
 
 @dataclass
 class ArmRunResult:
@@ -156,11 +138,10 @@ def run(scenario: ArmScenario, controller: str = "nec", observer: str = "nec",
     refs = joint_references(scenario)
     m0 = mean_diagonal_inertia(scenario)
     law = ArmControlLaw(controller, scenario, m0)
-    views = axis_views(scenario, m0)
-    observers = [make_observer(observer, v) for v in views] if law.needs_observer else None
+    observers = make_arm_observers(observer, scenario) if law.needs_observer else None
     n = scenario.axes
     plant = CoupledDrive(scenario.truth, control_period=scenario.control_period,
-                         initial_angles=[r.sample(0.0)[0] for r in refs], sensor_noise=scenario.noise,
+                         initial_angles=scenario.start_angles, sensor_noise=scenario.noise,
                          seed=scenario.seed)
     steps = int(round((duration or scenario.duration) / scenario.control_period))
     log = {name: np.full((steps, n), np.nan) for name in AXIS_FIELDS}
@@ -168,13 +149,12 @@ def run(scenario: ArmScenario, controller: str = "nec", observer: str = "nec",
     volts = np.zeros(n)
     for k in range(steps):
         t = plant.time
-        ms = plant.measure()
+        measured = plant.measure()
+        ms = joint_readings([m.angle for m in measured], [m.speed for m in measured],
+                            [m.motor_torque for m in measured], scenario.nominal)
         reference = np.array([r.sample(t) for r in refs])
         estimates = [observe(o, m, v) for o, m, v in zip(observers, ms, volts)] if observers else None
-        angles = np.array([m.angle for m in ms])
-        speeds = np.array([m.speed for m in ms])
-        tau = law.torques(angles, speeds, estimates, reference)
-        commands = [loop.command(tj, m.speed, m.load_pressure) for loop, tj, m in zip(law.torque_loops, tau, ms)]
+        commands = law.commands(ms, estimates, reference)
         volts = np.array([c.volts for c in commands])
         x = plant.state.reshape(n, 6)
         log["time"][k] = t

@@ -17,22 +17,21 @@ from hydro_plant.scenario import SECTIONS, Scenario
 
 from . import batch
 
-VARIABLE = tuple(k for k, spec in SECTIONS["truth"].items() if spec[0] is float)
-
-
-def parse_range(text: str) -> tuple[str, float, float]:
-    """'payload_factor=0.6:1.6' -> ('payload_factor', 0.6, 1.6); ValueError naming the problem."""
+def parse_range(text: str, table: dict = SECTIONS["truth"]) -> tuple[str, float, float]:
+    """'payload_factor=0.6:1.6' -> ('payload_factor', 0.6, 1.6); ValueError naming the problem.
+    `table` is the scenario kind's truth section (the arm's: `arm_scenario.ARM_TRUTH`)."""
+    variable = tuple(k for k, spec in table.items() if spec[0] is float)
     name, sep, span = text.partition("=")
     lo_text, sep2, hi_text = span.partition(":")
     if not sep or not sep2:
         raise ValueError(f"--vary takes NAME=LOW:HIGH (e.g. payload_factor=0.6:1.6), got {text!r}")
-    if name not in VARIABLE:
-        raise ValueError(f"cannot vary {name!r}; the truth factors are {', '.join(VARIABLE)}")
+    if name not in variable:
+        raise ValueError(f"cannot vary {name!r}; the truth factors are {', '.join(variable)}")
     try:
         lo, hi = float(lo_text), float(hi_text)
     except ValueError:
         raise ValueError(f"--vary {text!r}: LOW and HIGH must be numbers") from None
-    _, _, low, high = SECTIONS["truth"][name]
+    _, _, low, high = table[name]
     if not (low <= lo <= hi <= high):
         raise ValueError(f"--vary {text!r}: need {low:g} <= LOW <= HIGH <= {high:g}")
     return name, lo, hi
@@ -47,6 +46,8 @@ class SweepResult:
     method: str = "monte-carlo"
     seed: int | None = None
     extra: dict = field(default_factory=dict)
+    rms_figure: str = "rms_error_rad"    # what is summarised: the tracking error, or for an arm
+    peak_figure: str = "max_error_rad"   # the end point's eq. 59 error (rms/max_position_error_m)
 
     def column(self, controller: str, figure: str) -> np.ndarray:
         return np.array([np.nan if f[figure] is None else f[figure] for f in self.figures[controller]])
@@ -55,10 +56,10 @@ class SweepResult:
         """Per controller: median, 95th percentile and worst of the RMS and max tracking error."""
         out = {}
         for c in self.figures:
-            rms, peak = self.column(c, "rms_error_rad"), self.column(c, "max_error_rad")
-            out[c] = {"rms_error_rad": {"median": float(np.median(rms)), "p95": float(np.percentile(rms, 95)),
+            rms, peak = self.column(c, self.rms_figure), self.column(c, self.peak_figure)
+            out[c] = {self.rms_figure: {"median": float(np.median(rms)), "p95": float(np.percentile(rms, 95)),
                                         "worst": float(rms.max())},
-                      "max_error_rad": {"median": float(np.median(peak)), "worst": float(peak.max())}}
+                      self.peak_figure: {"median": float(np.median(peak)), "worst": float(peak.max())}}
         return out
 
 
@@ -90,3 +91,43 @@ def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int =
                                     (lambda done, n, base=base: progress(base + done, total)))
     return SweepResult(scenario=scenario.name, names=names, factors=factors, figures=figures,
                        method="grid" if grid else "monte-carlo", seed=None if grid else seed)
+
+
+def _arm_run(job: tuple) -> dict:
+    from . import arm_loop
+
+    scenario, controller = job
+    return arm_loop.run(scenario, controller).metrics
+
+
+def run_arm(scenario, ranges: list[tuple[str, float, float]], count: int = 32, seed: int = 1,
+            controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
+            progress: Callable[[int, int], None] | None = None, processes: int | None = None) -> SweepResult:
+    """The sweep of a several-axis scenario: each sample runs the offline arm loop (`arm_loop.run`),
+    one process per core; the figure is the end point's eq. 59 error."""
+    import multiprocessing
+    import os
+
+    from . import arm_loop
+
+    names = [r[0] for r in ranges]
+    if len(set(names)) != len(names):
+        raise ValueError("each factor may be varied once")
+    unknown = sorted(set(controllers) - set(arm_loop.ARM_CONTROLLERS))
+    if unknown:
+        raise ValueError(f"controller(s) {', '.join(unknown)} do not run several axes; "
+                         f"use {', '.join(arm_loop.ARM_CONTROLLERS)}")
+    factors = samples(ranges, count, seed, grid)
+    variants = [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in factors]
+    jobs = [(v, c) for c in controllers for v in variants]
+    results = []
+    with multiprocessing.get_context("fork").Pool(processes or os.cpu_count() or 1) as pool:
+        for done, figures in enumerate(pool.imap(_arm_run, jobs), 1):
+            results.append(figures)
+            if progress is not None:
+                progress(done, len(jobs))
+    n = len(variants)
+    return SweepResult(scenario=scenario.name, names=names, factors=factors,
+                       figures={c: results[i * n:(i + 1) * n] for i, c in enumerate(controllers)},
+                       method="grid" if grid else "monte-carlo", seed=None if grid else seed,
+                       rms_figure="rms_position_error_m", peak_figure="max_position_error_m")

@@ -6,8 +6,10 @@ The offline closed loop and the observer nodes both use these, so a DDS run and
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 
 from hydro_plant import bilinear
+from hydro_plant.parameters import PlantParameters
 from hydro_plant.scenario import Scenario
 
 from .bilinear_observer import BilinearObserver, BilinearObserverConfig
@@ -35,6 +37,31 @@ def make_observer(kind: str, scenario: Scenario, **overrides):
             inertia=p.inertia, displacement=p.displacement, torque_noise=torque_noise,
             pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
     raise ValueError(f"observer must be one of {', '.join(OBSERVERS)}, got {kind!r}")
+
+
+@dataclass(frozen=True)
+class AxisView:
+    """One axis of an arm seen as a one-axis scenario: its drive with ``inertia = M0_j`` and no
+    gravity moment of its own (gravity, friction and coupling are all in n_j)."""
+
+    name: str
+    nominal: PlantParameters
+    observer: dict
+    controller: dict
+    control_period: float
+
+
+def axis_views(scenario) -> list[AxisView]:
+    """Every axis of an `ArmScenario`, in joint order."""
+    return [AxisView(name=j.name, nominal=replace(j.drive, inertia=float(m), keel_mass=1.0, cg_distance=0.01),
+                     observer=scenario.observer, controller=scenario.controller,
+                     control_period=scenario.control_period)
+            for j, m in zip(scenario.nominal.joints, scenario.nominal_inertias)]
+
+
+def make_arm_observers(kind: str, scenario) -> list:
+    """One observer `kind` per axis of an arm (decentralised, eq. 22-24)."""
+    return [make_observer(kind, view) for view in axis_views(scenario)]
 
 
 def observe(observer, m, previous_volts: float) -> Estimate:

@@ -41,6 +41,28 @@ NO_IMPACTS = np.zeros((0, 4))
 
 
 @dataclass(frozen=True)
+class JointReading:
+    """What an arm's observers and controllers read of one joint: the measured angle [rad],
+    speed [rad/s] and motor torque D_m (p_A - p_B) [N*m], with the load pressure taken as
+    torque / D_m [Pa], so that one JointState (effort = torque) carries everything per joint."""
+
+    angle: float
+    speed: float
+    motor_torque: float
+    load_pressure: float
+
+    @property
+    def finite(self) -> bool:
+        return all(map(math.isfinite, (self.angle, self.speed, self.motor_torque, self.load_pressure)))
+
+
+def joint_readings(angles: Sequence[float], speeds: Sequence[float], torques: Sequence[float],
+                   arm: "ArmParameters") -> list[JointReading]:
+    return [JointReading(float(q), float(w), float(t), float(t) / j.drive.displacement)
+            for q, w, t, j in zip(angles, speeds, torques, arm.joints)]
+
+
+@dataclass(frozen=True)
 class JointDrive:
     name: str
     drive: PlantParameters          # the joint's hydrostatic drive

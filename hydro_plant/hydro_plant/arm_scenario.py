@@ -21,8 +21,11 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from . import arm as arm_model
 from .arm import ArmParameters
+from .crane import mass_matrix
 from .scenario import ScenarioError, _number, _section
 
 ARM_TRUTH = {"payload_factor": (float, 1.0, 0.1, 10.0), "friction_factor": (float, 1.0, 0.0, 20.0),
@@ -54,6 +57,31 @@ class ArmScenario:
     @property
     def steps(self) -> int:
         return int(round(self.duration / self.control_period))
+
+    def _path_end(self, which: str) -> np.ndarray:
+        ends = []
+        for joint in self.nominal.joints:
+            spec = self.trajectory[joint.name]
+            if spec.get("kind") == "sine":
+                deg = float(spec.get("offset_deg", 0.0)) + (float(spec.get("amplitude_deg", 0.0)) if which == "end" else 0.0)
+            else:
+                deg = float(spec.get(f"{which}_deg", spec.get("start_deg", 0.0)))
+            ends.append(math.radians(deg))
+        return np.array(ends)
+
+    @property
+    def start_angles(self) -> np.ndarray:
+        """Joint angles where every joint's trajectory starts [rad] (the arm starts at rest there)."""
+        return self._path_end("start")
+
+    @property
+    def nominal_inertias(self) -> np.ndarray:
+        """M0_j of eq. 22-24: the mean diagonal of the nominal M(q) along the move, sampled
+        uniformly on the straight joint-space path from the start to the end angles [kg*m^2]."""
+        g = self.nominal.geometry.packed()
+        start, end = self.start_angles, self._path_end("end")
+        return np.mean([np.diag(mass_matrix(start + s * (end - start), g)) for s in np.linspace(0.0, 1.0, 201)],
+                       axis=0)
 
     def with_truth(self, **factors) -> "ArmScenario":
         """The same scenario with some truth factors changed; the controllers' model stays."""

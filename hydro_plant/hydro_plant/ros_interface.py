@@ -22,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 JOINT = "keel_cant"
 
 # topic -> (type, meaning); the README's interface table is this list
-JOINT_STATES = "joint_states"      # JointState: q [rad], omega [rad/s], motor torque [N*m]
+JOINT_STATES = "joint_states"      # JointState: q [rad], omega [rad/s], motor torque [N*m] (every joint of an arm)
 PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
 PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
 VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
@@ -173,6 +173,49 @@ def reference_values(msg: JointTrajectory) -> tuple[float, float, float]:
         return float("nan"), float("nan"), float("nan")
     p = msg.points[0]
     return first(p.positions), first(p.velocities), first(p.accelerations)
+
+
+# --- several axes: one message carries every joint, in the arm's joint order
+def joints_message(stamp: Time, names: list[str], position, velocity, effort, source: str = "") -> JointState:
+    """A JointState with one entry per joint (arrays in the order of `names`)."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.header.frame_id = source
+    msg.name = list(names)
+    msg.position, msg.velocity, msg.effort = ([float(v) for v in values] for values in (position, velocity, effort))
+    return msg
+
+
+def joints_values(msg: JointState, count: int) -> tuple[list[float], list[float], list[float]]:
+    """(position, velocity, effort) of the first `count` entries, NaN where a field is short (a
+    malformed message is then rejected as not finite, never an exception in a callback)."""
+    def pad(values):
+        values = list(values)[:count]
+        return values + [float("nan")] * (count - len(values))
+    return pad(msg.position), pad(msg.velocity), pad(msg.effort)
+
+
+def joints_reference(stamp: Time, names: list[str], refs) -> JointTrajectory:
+    """One trajectory point for every joint; `refs` rows are (q_d, q_dot_d, q_ddot_d)."""
+    msg = JointTrajectory()
+    msg.header.stamp = stamp
+    msg.joint_names = list(names)
+    point = JointTrajectoryPoint()
+    point.positions = [float(r[0]) for r in refs]
+    point.velocities = [float(r[1]) for r in refs]
+    point.accelerations = [float(r[2]) for r in refs]
+    msg.points = [point]
+    return msg
+
+
+def joints_reference_values(msg: JointTrajectory, count: int) -> list[tuple[float, float, float]]:
+    """(q_d, q_dot_d, q_ddot_d) per joint of the first point (NaN where missing)."""
+    nan = float("nan")
+    if not msg.points:
+        return [(nan, nan, nan)] * count
+    p = msg.points[0]
+    get = lambda values, i: float(values[i]) if i < len(values) else nan   # noqa: E731
+    return [(get(p.positions, i), get(p.velocities, i), get(p.accelerations, i)) for i in range(count)]
 
 
 class StampSync:

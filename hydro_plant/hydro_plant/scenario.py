@@ -244,3 +244,14 @@ def resolve_one_axis(name_or_path: str | Path, user: str) -> Scenario:
         raise ScenarioError(f"scenario {scenario.name!r} has {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}); "
                             f"{user} runs one-axis scenarios only (several axes run in `hydro sim`)")
     return scenario
+
+
+def resolve_arm(name_or_path: str | Path, one_axis_node: str):
+    """`resolve`, refusing a one-axis scenario (an arm node needs `arm:`); `one_axis_node` is
+    the node that runs it instead."""
+    from .arm_scenario import ArmScenario
+
+    scenario = resolve(name_or_path)
+    if not isinstance(scenario, ArmScenario):
+        raise ScenarioError(f"scenario {scenario.name!r} has one axis: run it with the {one_axis_node} node")
+    return scenario

@@ -133,10 +133,11 @@ def plot_sweep(result, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 4.5), squeeze=False)
     for ax, (j, name) in zip(axes[0], enumerate(names)):
         for c in result.figures:
-            ax.scatter(result.factors[:, j], 1e3 * result.column(c, "rms_error_rad"), s=10, label=c, alpha=0.7)
+            ax.scatter(result.factors[:, j], 1e3 * result.column(c, result.rms_figure), s=10, label=c, alpha=0.7)
         ax.set_yscale("log")
         ax.set_xlabel(f"{name} (truth / nominal)")
-        ax.set_ylabel("RMS tracking error [mrad]")
+        ax.set_ylabel("RMS end-point error P_err (eq. 59) [mm]" if result.rms_figure == "rms_position_error_m"
+                      else "RMS tracking error [mrad]")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     fig.suptitle(f"{result.scenario}: {len(result.factors)} samples ({result.method})")

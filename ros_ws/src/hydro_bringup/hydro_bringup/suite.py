@@ -49,27 +49,22 @@ def stamp_step_of_cdr(data: bytes, period: float) -> int:
     return int(round((sec * 1_000_000_000 + nanosec) / (period * 1e9)))
 
 
-class Monitor:
+class RawMonitor:
     """Collects the loop's messages raw (no decoding on the hot path, so it keeps up with the
-    loop), files them by step, and decodes them into a StepLog at the end; reads diagnostics."""
+    loop), notes progress from the truth's stamps, and keeps the newest diagnostics per node."""
 
-    def __init__(self, node, period: float) -> None:
+    def __init__(self, node, period: float, kinds: dict) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from sensor_msgs.msg import Imu, JointState
-        from trajectory_msgs.msg import JointTrajectory
 
         from hydro_plant import ros_interface as ri
 
         self.period = period
-        self.kinds = {ri.TRUTH: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState,
-                      ri.VALVE_COMMAND: JointState, ri.HEEL: Imu}
+        self.kinds = dict(kinds)
         self.raw: list[tuple[str, bytes]] = []
         self.seen_topics: set[str] = set()
         self.last_step = -1
-        self.plant_diagnostics: dict[str, str] = {}
-        self.controller_diagnostics: dict[str, str] = {}
+        self.diagnostics: dict[str, dict[str, str]] = {}
         self.last_progress = time.monotonic()
-        self._steps: StepLog | None = None
         for topic, kind in self.kinds.items():
             node.create_subscription(kind, topic, lambda data, t=topic: self._on(t, data), ri.LOOP_QOS, raw=True)
         node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, self._on_diagnostics, 50)
@@ -87,10 +82,29 @@ class Monitor:
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
-            if status.name == "hydro_plant: plant":
-                self.plant_diagnostics = {kv.key: kv.value for kv in status.values}
-            elif status.name == "hydro_controller: nec_controller":
-                self.controller_diagnostics = {kv.key: kv.value for kv in status.values}
+            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+
+    @property
+    def plant_diagnostics(self) -> dict[str, str]:
+        return self.diagnostics.get("hydro_plant: plant", {})
+
+
+class Monitor(RawMonitor):
+    """The one-axis loop's messages, decoded into a StepLog at the end."""
+
+    def __init__(self, node, period: float) -> None:
+        from sensor_msgs.msg import Imu, JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        from hydro_plant import ros_interface as ri
+
+        super().__init__(node, period, {ri.TRUTH: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState,
+                                        ri.VALVE_COMMAND: JointState, ri.HEEL: Imu})
+        self._steps: StepLog | None = None
+
+    @property
+    def controller_diagnostics(self) -> dict[str, str]:
+        return self.diagnostics.get("hydro_controller: nec_controller", {})
 
     @property
     def steps(self) -> StepLog:
@@ -210,25 +224,17 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
         _start_when_ready(node, executor, processes, monitor, Path(cfg.record) if cfg.record else None,
                           cfg.startup_timeout, recorded_topics(cfg))
-        monitor.last_progress = loop_started = time.monotonic()
-        while monitor.last_step < final_step:
-            executor.spin_once(timeout_sec=0.05)
+        def each_spin() -> None:
             while kills and monitor.last_step >= kills[0][0]:
                 victim = kills.pop(0)[1]
                 _kill([p for p in processes if p.name == victim])
             _check_alive(processes, observer_exits)
-            if time.monotonic() - monitor.last_progress > cfg.stall_timeout:
-                k = monitor.last_step
-                raise LaunchError(f"the loop stalled at step {k} (t = {k * scenario.control_period:.3f} s): "
-                                  f"waiting for {monitor.missing_link(k, cfg.controller == 'nec')} for "
-                                  f"{cfg.stall_timeout:g} s")
-            if progress is not None:
-                progress(monitor.last_step, final_step)
-        loop_time = time.monotonic() - loop_started
-        # let the last command and estimate land, and one more diagnostics round from the plant
-        settle = time.monotonic() + 1.5
-        while time.monotonic() < settle:
-            executor.spin_once(timeout_sec=0.05)
+
+        def stalled(k: int) -> str:
+            return (f"the loop stalled at step {k} (t = {k * scenario.control_period:.3f} s): waiting for "
+                    f"{monitor.missing_link(k, cfg.controller == 'nec')} for {cfg.stall_timeout:g} s")
+
+        loop_time = spin_to_end(executor, monitor, final_step, cfg.stall_timeout, each_spin, stalled, progress)
         wall = time.monotonic() - started
     finally:
         codes = stop_suite(processes, context, node, executor)
@@ -238,6 +244,27 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
                        observer_exits=observer_exits, command_sources=monitor.steps.command_sources)
+
+
+def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin, stalled,
+                progress=None) -> float:
+    """Spin until the monitor saw the truth of `final_step`, calling `each_spin()` (liveness
+    checks, kills) each round; LaunchError(`stalled(step)`) after `stall_timeout` s without
+    progress. Then 1.5 s more, so the last command and a diagnostics round land. Returns the
+    loop's wall time [s] (start to last step)."""
+    monitor.last_progress = started = time.monotonic()
+    while monitor.last_step < final_step:
+        executor.spin_once(timeout_sec=0.05)
+        each_spin()
+        if time.monotonic() - monitor.last_progress > stall_timeout:
+            raise LaunchError(stalled(monitor.last_step))
+        if progress is not None:
+            progress(monitor.last_step, final_step)
+    loop_time = time.monotonic() - started
+    settle = time.monotonic() + 1.5
+    while time.monotonic() < settle:
+        executor.spin_once(timeout_sec=0.05)
+    return loop_time
 
 
 def open_monitor_node(name: str):

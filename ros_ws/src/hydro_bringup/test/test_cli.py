@@ -84,12 +84,24 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
                     "max_pressure_Pa"} <= set(axis)
     assert report["controllers"]["pd"]["axes"]["boom"]["rms_disturbance_error_Nm"] is None
     assert out_png.stat().st_size > 10_000
-    for command in (["launch", "--scenario", "multi_axis", "--duration", "1"],
-                    ["sweep", "--scenario", "multi_axis", "--vary", "payload_factor=1:2"]):
-        out = hydro(*command)
-        assert out.returncode == 2 and "has 3 axes" in out.stderr and "Traceback" not in out.stderr, command
     out = hydro("sim", "--scenario", "multi_axis", "--controller", "bls_quadratic")
     assert out.returncode == 2 and "--controller must be one of nec, exact_linearization, pd" in out.stderr
+
+
+def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):
+    out_json = tmp_path / "arm_sweep.json"
+    res = hydro("sweep", "--scenario", "multi_axis", "--duration", "2", "--vary", "payload_factor=0.6:1.6",
+                "--vary", "friction_factor=0.5:3", "--samples", "3", "--json", str(out_json))
+    assert res.returncode == 0, res.stderr
+    assert "rms P_err median" in res.stdout and "[mm]" in res.stdout
+    report = json.loads(out_json.read_text())
+    assert report["varied"] == {"payload_factor": [0.6, 1.6], "friction_factor": [0.5, 3.0]}
+    assert len(report["runs"]) == 3
+    for r in report["runs"]:
+        assert set(r["nec"]["axes"]) == {"slew", "boom", "jib"}
+        assert r["nec"]["rms_position_error_m"] < r["exact_linearization"]["rms_position_error_m"]
+    bad = hydro("sweep", "--scenario", "multi_axis", "--vary", "inertia_factor=1:2")
+    assert bad.returncode == 2 and "the truth factors are payload_factor, friction_factor" in bad.stderr
 
 
 def test_sweep_writes_every_sample_and_the_figure(tmp_path):

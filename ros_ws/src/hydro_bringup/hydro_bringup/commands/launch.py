@@ -2,6 +2,8 @@
 
 The nodes are the executables `ros2 run` finds: plant_node, trajectory_node, the active
 observer, the other observer as shadow standby (unless --no-standby) and nec_controller.
+A several-axis scenario (multi_axis) starts arm_plant, arm_trajectory, arm_observer (for
+nec) and arm_controller instead, in lockstep.
 The launcher waits until every node is on the graph, runs to the end of the scenario,
 stops everything (SIGINT, then SIGTERM and SIGKILL after timeouts; also on Ctrl-C) and
 prints the same summary as `hydro sim` (--json in the same shape). It exits non-zero
@@ -58,10 +60,73 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def run(args: argparse.Namespace) -> int:
+def _write_json(path: str, report: dict) -> None:
+    with open(path, "w") as fh:
+        json.dump(report, fh, indent=2)
+
+
+def _write_outputs(args: argparse.Namespace, run, plot, title: str) -> None:
+    """--plot, --log and the note where --record wrote the bag."""
     import numpy as np
 
-    from hydro_plant.scenario import resolve_one_axis
+    if args.plot:
+        plot([run], args.plot, title=title)
+    if args.log:
+        np.savez(args.log, **run.log)
+    if args.record:
+        print(f"recorded to {args.record}")
+
+
+def _launch_arm(scenario, args: argparse.Namespace) -> int:
+    """Several axes: arm_plant, arm_trajectory, arm_observer and arm_controller, lockstep."""
+
+    from hydro_controller.arm_loop import ARM_CONTROLLERS
+
+    from ..arm_suite import ArmSuiteConfig, run_arm_suite
+    from ..errors import UserError
+    from ..launcher import LaunchError
+    from ..plots import format_arm_table, plot_arm_runs
+
+    refused = [flag for flag, used in (("--mode realtime", args.mode != "lockstep"), ("--swap", bool(args.swap)),
+                                       ("--inject", bool(args.inject)), ("--command-wait", args.command_wait is not None),
+                                       ("--max-bag-size", bool(args.max_bag_size))) if used]
+    if refused:
+        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: the arm suite runs in lockstep "
+                        f"without {', '.join(refused)} (those are built for one axis)")
+    if args.controller not in ARM_CONTROLLERS:
+        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: --controller must be one of "
+                        f"{', '.join(ARM_CONTROLLERS)}")
+    cfg = ArmSuiteConfig(scenario=scenario, controller=args.controller, observer=args.observer,
+                         duration=args.duration, log_dir=args.node_logs,
+                         record=Path(args.record).resolve() if args.record else None)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        run, wall, diag, codes = run_arm_suite(cfg)
+    except LaunchError as exc:
+        print(f"hydro launch: error: {exc}", file=sys.stderr)
+        return 1
+    duration = args.duration or scenario.duration
+    print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(run.joints)}), {duration:g} s at "
+          f"{scenario.control_period * 1e3:g} ms over DDS (lockstep), observer {args.observer}, {wall:.1f} s wall "
+          f"({duration / wall:.2f}x real time); plant: {diag.get('steps_without_command', '?')} steps without a "
+          f"command, {diag.get('rejected_commands', '?')} commands rejected")
+    print(format_arm_table([run]))
+    if args.json:
+        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+                  "observer": args.observer, "mode": "lockstep", "wall_time_s": wall, "joints": run.joints,
+                  "node_exit_codes": codes, "controllers": {run.controller: run.metrics}}
+        _write_json(args.json, report)
+    _write_outputs(args, run, plot_arm_runs, f"{scenario.name} over DDS (lockstep)")
+    bad = {name: code for name, code in codes.items() if code not in (0, None)}
+    if bad:
+        print(f"hydro launch: error: node(s) did not exit cleanly: {bad}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def run(args: argparse.Namespace) -> int:
+
+    from hydro_plant.scenario import resolve
 
     from ..errors import UserError
     from ..launcher import LaunchError
@@ -70,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
-    scenario = resolve_one_axis(args.scenario, "hydro launch")
+    scenario = resolve(args.scenario)
     if args.record:
         from ..bag.writer import BagError, prepare_directory
 
@@ -79,6 +144,8 @@ def run(args: argparse.Namespace) -> int:
             Path(args.record).rmdir()
         except BagError as exc:
             raise UserError(str(exc)) from None
+    if hasattr(scenario, "axes"):
+        return _launch_arm(scenario, args)
     swaps = []
     for item in args.swap:
         try:
@@ -162,14 +229,8 @@ def run(args: argparse.Namespace) -> int:
                   "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
                   "active_observer_at_end": ctl.get("active_observer"), "steps_without_estimate": len(uncovered),
                   "controllers": {run.controller: run.metrics}}
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=2)
-    if args.plot:
-        plot_runs([run], args.plot, title=f"{scenario.name} over DDS ({args.mode})")
-    if args.log:
-        np.savez(args.log, **run.log)
-    if args.record:
-        print(f"recorded to {args.record}")
+        _write_json(args.json, report)
+    _write_outputs(args, run, plot_runs, f"{scenario.name} over DDS ({args.mode})")
     if bad:
         print(f"hydro launch: error: node(s) did not exit cleanly: {bad} (logs in {result.log_dir})", file=sys.stderr)
         return 1

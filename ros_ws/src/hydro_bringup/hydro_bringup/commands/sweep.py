@@ -1,7 +1,9 @@
 """Robustness sweep: vary truth factors of a scenario and run every controller on each sample.
 
 Monte-Carlo (uniform samples in each --vary range, seeded) or a full grid (--grid K points
-per factor). Each sample runs the whole scenario through the compiled closed loop
+per factor). A several-axis scenario (multi_axis: payload_factor, friction_factor) runs each
+sample through the offline arm loop, one process per core, and compares the end point's
+eq. 59 error [mm]. Each sample runs the whole scenario through the compiled closed loop
 (hydro_controller.batch, equal to `hydro sim`'s loop to ~1e-13 in the figures), all
 cores in parallel. Prints the median, 95th percentile and worst RMS tracking error per
 controller; --json has every sample, --plot the RMS error against each varied factor.
@@ -56,12 +58,15 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hydro_controller import sweep
-    from hydro_plant.scenario import resolve_one_axis
+    from hydro_plant.arm_scenario import ARM_TRUTH
+    from hydro_plant.scenario import SECTIONS, resolve
 
     from ..errors import UserError
 
+    scenario = resolve(args.scenario)
+    arm = hasattr(scenario, "axes")
     try:
-        ranges = [sweep.parse_range(v) for v in args.vary]
+        ranges = [sweep.parse_range(v, ARM_TRUTH if arm else SECTIONS["truth"]) for v in args.vary]
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if args.grid is not None and not 2 <= args.grid <= 100:
@@ -70,15 +75,19 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--samples must be >= 1")
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
-    scenario = resolve_one_axis(args.scenario, "hydro sweep")
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     count = args.grid or args.samples
     started = time.monotonic()
     try:
-        result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
-                           grid=args.grid is not None, threads=args.threads,
-                           progress=Progress(f"sweep {scenario.name}"))
+        if arm:
+            result = sweep.run_arm(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
+                                   grid=args.grid is not None, processes=args.threads,
+                                   progress=Progress(f"sweep {scenario.name}"))
+        else:
+            result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
+                               grid=args.grid is not None, threads=args.threads,
+                               progress=Progress(f"sweep {scenario.name}"))
     except ValueError as exc:
         raise UserError(str(exc)) from None
     wall = time.monotonic() - started
@@ -87,16 +96,17 @@ def run(args: argparse.Namespace) -> int:
     print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; {scenario.duration:g} s each; "
           f"{len(args.controller)} controllers; {wall:.1f} s wall ({n * len(args.controller) / wall:.1f} runs/s)")
     summary = result.summary()
-    print(f"{'controller':<22}{'rms err median':>16}{'p95':>10}{'worst':>10}{'max err worst':>15}")
-    print(f"{'':<22}{'[mrad]':>16}{'[mrad]':>10}{'[mrad]':>10}{'[mrad]':>15}")
+    what, unit = ("P_err", "[mm]") if arm else ("err", "[mrad]")       # both figures x 1e3
+    print(f"{'controller':<22}{f'rms {what} median':>16}{'p95':>10}{'worst':>10}{f'max {what} worst':>17}")
+    print(f"{'':<22}{unit:>16}{unit:>10}{unit:>10}{unit:>17}")
     for c, s in summary.items():
-        r = s["rms_error_rad"]
+        r = s[result.rms_figure]
         print(f"{c:<22}{1e3 * r['median']:>16.3f}{1e3 * r['p95']:>10.3f}{1e3 * r['worst']:>10.3f}"
-              f"{1e3 * s['max_error_rad']['worst']:>15.3f}")
+              f"{1e3 * s[result.peak_figure]['worst']:>17.3f}")
     if "nec" in summary and "exact_linearization" in summary:
-        ratio = result.column("nec", "rms_error_rad") / result.column("exact_linearization", "rms_error_rad")
-        print(f"NEC / exact linearisation RMS error, per sample: median {float(np.median(ratio)):.3f}, "
-              f"worst {float(ratio.max()):.3f}")
+        ratio = result.column("nec", result.rms_figure) / result.column("exact_linearization", result.rms_figure)
+        print(f"NEC / exact linearisation RMS {'end-point ' if arm else ''}error, per sample: median "
+              f"{float(np.median(ratio)):.3f}, worst {float(ratio.max()):.3f}")
     if args.json:
         report = {"scenario": scenario.name, "duration_s": scenario.duration, "method": result.method,
                   "seed": result.seed, "samples": n, "varied": {name: [lo, hi] for name, lo, hi in ranges},
