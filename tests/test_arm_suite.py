@@ -59,6 +59,16 @@ def test_the_arm_bag_holds_every_joint_in_one_message(arm_run):
             assert check(reader.deserialize(raw, conns[topic].msgtype)), topic
 
 
+def test_an_arm_bag_plots_and_evaluate_refuses_it_in_one_line(arm_run):
+    out, _ = arm_run
+    res = hydro("plot", str(out / "bag"), "-o", str(out / "arm.png"))
+    assert res.returncode == 0 and "1000 steps, 3 axes" in res.stdout, res.stderr
+    assert (out / "arm.png").stat().st_size > 10_000
+    res = hydro("evaluate", str(out / "bag"))
+    assert res.returncode == 2 and "hydro evaluate takes one-axis scenarios only" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
 def test_arm_launch_refuses_what_it_does_not_run():
     for extra, message in ((["--mode", "realtime"], "without --mode realtime"),
                            (["--controller", "bls_quadratic"], "--controller must be one of nec, exact_linearization, pd")):

@@ -52,7 +52,7 @@ def test_decentralised_nec_beats_exact_linearisation_under_payload_and_friction_
 
 def test_with_known_parameters_exact_linearisation_tracks_and_nec_is_close(known):
     """Paper experiment 1 for N joints: centralised exact linearisation has M(q) and h exactly
-    (measured 0.74 mm RMS, 1.0 mm max); NEC, knowing only M0, leaves more (2.5 mm RMS)."""
+    (measured 0.74 mm RMS, 1.0 mm max); NEC, knowing only M0, leaves more (2.1 mm RMS)."""
     _, runs = known
     nec, el = runs["nec"].metrics, runs["exact_linearization"].metrics
     assert el["rms_position_error_m"] < 0.002 and el["max_position_error_m"] < 0.003
@@ -79,9 +79,9 @@ def capacity_of(scenario, j: int) -> float:
 
 
 def test_decentralised_nec_needs_the_coupling_condition():
-    """The shipped move keeps eig(M0 M(q)^-1) below 2 (measured 1.41). With the jib opened out
+    """The shipped move keeps eig(M0 M(q)^-1) below 2 (measured 1.40). With the jib opened out
     to -80..-40 deg the coupling is stronger (measured 4.2): decentralised NEC falls into a
-    limit cycle on the valves (measured 52 % of the boom's steps saturated, 157 mm RMS at the
+    limit cycle on the valves (measured 51 % of the boom's steps saturated, 158 mm RMS at the
     end point, worse than exact linearisation's 112 mm), as the small-gain condition warns."""
     scenario = resolve("multi_axis")
     assert arm_loop.decentralisation_margin(scenario, arm_loop.mean_diagonal_inertia(scenario)) < 2.0

@@ -242,7 +242,7 @@ def resolve_one_axis(name_or_path: str | Path, user: str) -> Scenario:
     scenario = resolve(name_or_path)
     if not isinstance(scenario, Scenario):
         raise ScenarioError(f"scenario {scenario.name!r} has {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}); "
-                            f"{user} runs one-axis scenarios only (several axes run in `hydro sim`)")
+                            f"{user} takes one-axis scenarios only")
     return scenario
 
 

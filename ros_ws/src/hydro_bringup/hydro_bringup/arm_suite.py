@@ -47,33 +47,39 @@ class ArmMonitor(RawMonitor):
         """The columns of `arm_loop.run`'s log for steps 0..steps-1 (NaN where nothing arrived)."""
         from rclpy.serialization import deserialize_message
 
-        n = scenario.axes
-        log = {name: np.full((steps, n), np.nan) for name in AXIS_FIELDS}
-        log["time"] = np.arange(steps) * self.period
-        disp = np.array([j.drive.displacement for j in scenario.truth.joints])
-        limit = np.array([j.drive.input_voltage_limit for j in scenario.nominal.joints])
-        for topic, data in self.raw:
-            msg = deserialize_message(data, self.kinds[topic])
-            k = ri.step_of_stamp(msg.header.stamp, self.period)
-            if not 0 <= k < steps:
-                continue
-            if topic == ri.TRUTH:
-                log["angle"][k], log["speed"][k], log["disturbance_true"][k] = (
-                    np.array(v[:n]) for v in (msg.position, msg.velocity, msg.effort))
-                chambers = np.array(msg.position[n: 3 * n]).reshape(n, 2)
-                log["pressure_a"][k], log["pressure_b"][k] = chambers[:, 0], chambers[:, 1]
-                log["motor_torque"][k] = disp * (chambers[:, 0] - chambers[:, 1])
-            elif topic == ri.REFERENCE:
-                ref = np.array(ri.joints_reference_values(msg, n))
-                log["angle_ref"][k], log["speed_ref"][k], log["accel_ref"][k] = ref[:, 0], ref[:, 1], ref[:, 2]
-            elif topic == ri.ESTIMATE:
-                log["angle_hat"][k], log["speed_hat"][k], log["disturbance_hat"][k] = ri.joints_values(msg, n)
-            elif topic == ri.VALVE_COMMAND:
-                volts = np.array(ri.joints_values(msg, n)[2])
-                log["valve_volts"][k], log["saturated"][k] = volts, np.abs(volts) >= limit
-        log["end_point"] = crane.end_points(log["angle"], scenario.truth.geometry)
-        log["end_point_ref"] = crane.end_points(log["angle_ref"], scenario.truth.geometry)
-        return log
+        return arm_log(((t, deserialize_message(d, self.kinds[t])) for t, d in self.raw), steps, scenario)
+
+
+def arm_log(messages, steps: int, scenario: ArmScenario) -> dict[str, np.ndarray]:
+    """The columns of `arm_loop.run`'s log for steps 0..steps-1 from (topic, message) pairs of
+    truth, reference, estimate and valve_command (live over DDS or from a bag; NaN where none)."""
+    period = scenario.control_period
+    n = scenario.axes
+    log = {name: np.full((steps, n), np.nan) for name in AXIS_FIELDS}
+    log["time"] = np.arange(steps) * period
+    disp = np.array([j.drive.displacement for j in scenario.truth.joints])
+    limit = np.array([j.drive.input_voltage_limit for j in scenario.nominal.joints])
+    for topic, msg in messages:
+        k = ri.step_of_stamp(msg.header.stamp, period)
+        if not 0 <= k < steps:
+            continue
+        if topic == ri.TRUTH:
+            log["angle"][k], log["speed"][k], log["disturbance_true"][k] = (
+                np.array(v[:n]) for v in (msg.position, msg.velocity, msg.effort))
+            chambers = np.array(msg.position[n: 3 * n]).reshape(n, 2)
+            log["pressure_a"][k], log["pressure_b"][k] = chambers[:, 0], chambers[:, 1]
+            log["motor_torque"][k] = disp * (chambers[:, 0] - chambers[:, 1])
+        elif topic == ri.REFERENCE:
+            ref = np.array(ri.joints_reference_values(msg, n))
+            log["angle_ref"][k], log["speed_ref"][k], log["accel_ref"][k] = ref[:, 0], ref[:, 1], ref[:, 2]
+        elif topic == ri.ESTIMATE:
+            log["angle_hat"][k], log["speed_hat"][k], log["disturbance_hat"][k] = ri.joints_values(msg, n)
+        elif topic == ri.VALVE_COMMAND:
+            volts = np.array(ri.joints_values(msg, n)[2])
+            log["valve_volts"][k], log["saturated"][k] = volts, np.abs(volts) >= limit
+    log["end_point"] = crane.end_points(log["angle"], scenario.truth.geometry)
+    log["end_point_ref"] = crane.end_points(log["angle_ref"], scenario.truth.geometry)
+    return log
 
 
 def arm_node_processes(cfg: ArmSuiteConfig, scenario_path: str, log_dir: Path) -> list[NodeProcess]:

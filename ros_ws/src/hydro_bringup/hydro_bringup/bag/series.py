@@ -7,9 +7,10 @@ from .reader import Bag
 from .writer import BagError
 
 
-def scenario_of(bag: Bag, override: str | None = None):
-    """The scenario a bag was recorded with (its custom_data), or `override`."""
-    from hydro_plant.scenario import resolve_one_axis
+def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True):
+    """The scenario a bag was recorded with (its custom_data), or `override`; with `one_axis`,
+    a several-axis scenario is refused in one line."""
+    from hydro_plant.scenario import resolve, resolve_one_axis
 
     ref = override
     if ref is None:
@@ -18,7 +19,7 @@ def scenario_of(bag: Bag, override: str | None = None):
     if not ref:
         raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in custom_data); "
                        f"give --scenario")
-    return resolve_one_axis(ref, "a recorded run")
+    return resolve_one_axis(ref, "hydro evaluate") if one_axis else resolve(ref)
 
 
 def step_log(bag: Bag, control_period: float) -> StepLog:
@@ -51,3 +52,32 @@ def load_run(path: str, scenario_override: str | None = None):
     bag = require_intact(open_bag(path))
     scenario = scenario_of(bag, scenario_override)
     return bag, scenario, step_log(bag, scenario.control_period)
+
+
+def load_arm_run(bag: Bag, scenario):
+    """The per-step log of a several-axis run recorded from the arm suite (the columns of
+    `arm_loop.run`'s log), decoded from its truth, reference, estimate and valve_command."""
+    from rclpy.serialization import deserialize_message
+
+    from hydro_plant import ros_interface as ri
+
+    from ..arm_suite import arm_log
+
+    wanted = {t.name: t for t in bag.topics.values()
+              if t.name.rsplit("/", 1)[-1] in (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND)}
+    classes = {name: message_class(t.type) for name, t in wanted.items()}
+    pairs, last = [], -1
+    for m in bag.messages(set(wanted)):
+        if classes[m.topic] is None:
+            continue
+        try:
+            msg = deserialize_message(m.data, classes[m.topic])
+        except Exception as exc:  # a corrupt payload: say where, never a traceback
+            raise BagError(f"cannot decode a {m.topic} message at {m.log_time} ns: {exc}") from None
+        topic = m.topic.rsplit("/", 1)[-1]
+        if topic == ri.TRUTH:
+            last = max(last, ri.step_of_stamp(msg.header.stamp, scenario.control_period))
+        pairs.append((topic, msg))
+    if last < 0:
+        raise BagError(f"'{bag.path}' holds no truth messages")
+    return arm_log(pairs, last, scenario)

@@ -1,4 +1,5 @@
-"""Plot a recorded run: tracking error, n against n_hat, chamber pressures and the valve command."""
+"""Plot a recorded run: tracking error, n against n_hat, chamber pressures and the valve command
+(for a several-axis run: the end point's x, y and eq. 59 error and every axis's n against n_hat)."""
 from __future__ import annotations
 
 import argparse
@@ -13,13 +14,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..bag.series import load_run
+    from ..bag.reader import open_bag, require_intact
+    from ..bag.series import load_arm_run, scenario_of, step_log
     from ..bag.writer import BagError
     from ..errors import UserError
-    from ..plots import _pyplot
+    from ..plots import _pyplot, plot_arm_runs
 
     try:
-        bag, scenario, log = load_run(args.bag, args.scenario)
+        bag = require_intact(open_bag(args.bag))
+        scenario = scenario_of(bag, args.scenario, one_axis=False)
+        if hasattr(scenario, "axes"):                     # several axes: the paper's Fig. 4-5 for the arm
+            from hydro_controller.arm_loop import ArmRunResult, metrics
+
+            arm = load_arm_run(bag, scenario)
+            run = ArmRunResult(scenario=scenario.name, controller="recorded", observer="recorded",
+                               joints=scenario.nominal.joint_names, log=arm, metrics=metrics(arm, scenario))
+            plot_arm_runs([run], args.output, title=f"{bag.path.name}: scenario {scenario.name} (recorded)")
+            print(f"wrote {args.output} ({np.isfinite(arm['angle'][:, 0]).sum()} steps, {scenario.axes} axes)")
+            return 0
+        log = step_log(bag, scenario.control_period)
     except BagError as exc:
         raise UserError(str(exc)) from None
     steps = log.last_truth_step

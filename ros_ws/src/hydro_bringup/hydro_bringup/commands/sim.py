@@ -87,7 +87,8 @@ def _run_arm(scenario, args: argparse.Namespace) -> int:
     print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}), "
           f"{duration:g} s at {scenario.control_period * 1e3:g} ms, observer {args.observer}")
     print(f"M0 (mean diagonal inertias) [kg m^2]: {', '.join(f'{m:.4g}' for m in m0)}; "
-          f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC needs < 2)")
+          f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC: small gain needs < 2, "
+          f"and in practice less)")
     print(format_arm_table(runs))
     if args.json:
         report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
