@@ -74,3 +74,38 @@ def test_arm_launch_refuses_what_it_does_not_run():
                            (["--controller", "bls_quadratic"], "--controller must be one of nec, exact_linearization, pd")):
         res = hydro("launch", "--scenario", "multi_axis", "--duration", "0.1", *extra, timeout=60)
         assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
+
+
+def test_arm_nodes_take_the_params_file_and_refuse_bad_parameters(ros_node, tmp_path):
+    """arm.yaml configures the arm nodes (here the controller's law); a bad value or a one-axis
+    scenario ends a node at start with one line and exit 2."""
+    import signal
+    from pathlib import Path
+
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.parameter import parameter_value_to_python
+
+    from conftest import spin_until
+
+    config = Path(__file__).resolve().parents[1] / "ros_ws/src/hydro_bringup/hydro_bringup/config/arm.yaml"
+    params = tmp_path / "arm.yaml"
+    params.write_text(config.read_text().replace("law: nec ", "law: pd  "))
+    proc = subprocess.Popen([str(Path(sys.prefix) / "lib/hydro_controller/arm_controller"), "--ros-args",
+                             "--params-file", str(params)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        client = ros_node.create_client(GetParameters, "/arm_controller/get_parameters")
+        spin_until(ros_node, client.service_is_ready, 60.0, "the arm controller's parameter service")
+        future = client.call_async(GetParameters.Request(names=["law", "scenario"]))
+        spin_until(ros_node, future.done, 20.0, "its parameters")
+        assert [parameter_value_to_python(v) for v in future.result().values] == ["pd", "multi_axis"]
+        ros_node.destroy_client(client)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
+    for exe, args, message in (
+            ("hydro_observer/arm_observer", ["-p", "kind:=kalman"], "parameter 'kind' must be one of nec, bilinear"),
+            ("hydro_plant/arm_plant", ["-p", "scenario:=nominal"], "has one axis: run it with the plant_node node")):
+        res = subprocess.run([str(Path(sys.prefix) / "lib" / exe), "--ros-args", *args], capture_output=True,
+                             text=True, timeout=60)
+        assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
