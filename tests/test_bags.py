@@ -341,12 +341,18 @@ def _damage(kind: str, good: Path, where: Path) -> Path:
     ("bad_metadata", "is not rosbag2 metadata"), ("text_file", "is not a bag"),
     ("empty_directory", "not a bag"),
 ])
-def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, message, suite_bag, tmp_path):
+def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, message, suite_bag, tmp_path, capsys):
+    """In-process (`hydro_bringup.cli.main`, the entry point the `hydro` executable runs): an
+    exception escaping it would fail the test, as a traceback would."""
+    from hydro_bringup.cli import main
+
     bag = str(_damage(kind, suite_bag, tmp_path))
     for args in (["bag", "info", bag], ["replay", bag], ["evaluate", bag], ["plot", bag, "-o", str(tmp_path / "x.png")]):
-        res = hydro(*args)
-        assert res.returncode != 0 and "Traceback" not in res.stderr, (args, res.stderr)
-        assert message in res.stderr.strip().splitlines()[-1], (args, res.stderr)
+        capsys.readouterr()
+        code = main(args)
+        err = capsys.readouterr().err
+        assert code != 0, (args, err)
+        assert message in err.strip().splitlines()[-1], (args, err)
     assert not (tmp_path / "x.png").exists()
 
 

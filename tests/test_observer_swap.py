@@ -170,7 +170,7 @@ def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_nod
     clock = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
                                        ri.LOOP_QOS)
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "16.0", "--no-standby",
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "13.0", "--no-standby",
                  "--json", str(tmp_path / "j.json"))
     late = None
     late_log = open(tmp_path / "nec_fast.log", "w")
@@ -181,9 +181,10 @@ def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_nod
                                  "-p", "autostart:=inactive", "-p", "design:=bandwidth",
                                  "-p", "observer_bandwidth:=40.0"], stdout=late_log, stderr=subprocess.STDOUT)
         spin_until(ros_node, lambda: "nec_fast" in ros_node.get_node_names(), 60.0, "the late observer")
-        # 6 s of sim time ahead of the loop: the swap command's own start (imports, discovery)
-        # takes seconds of wall time on a loaded machine, while the loop runs on
+        # 6 s of sim time (about 12 s of wall time) ahead of the loop: the swap command's own
+        # start (imports, discovery) takes seconds on a loaded machine, while the loop runs on
         at = float(math.ceil(clock[-1] / 1000.0) + 6)
+        assert at <= 12.0, f"the loop ran ahead to {clock[-1]} steps while the late observer started"
         swap = subprocess.run([sys.executable, "-m", "hydro_bringup.cli", "swap-observer", "nec_fast", "--at", str(at)],
                               capture_output=True, text=True, timeout=60)
         assert swap.returncode == 0, swap.stderr
