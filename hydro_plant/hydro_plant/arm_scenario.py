@@ -26,7 +26,7 @@ import numpy as np
 from . import arm as arm_model
 from .arm import ArmParameters
 from .crane import mass_matrix
-from .scenario import ScenarioError, _number, _section
+from .scenario import ScenarioError, _common, _number, _section
 
 ARM_TRUTH = {"payload_factor": (float, 1.0, 0.1, 10.0), "friction_factor": (float, 1.0, 0.0, 20.0),
              "stribeck": (bool, True, 0, 1)}
@@ -94,20 +94,8 @@ class ArmScenario:
 
 def parse(doc: dict, name: str = "scenario", base_dir: Path | None = None) -> ArmScenario:
     """Validate a parsed arm scenario document."""
-    unknown = sorted(set(doc) - TOP_LEVEL)
-    if unknown:
-        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(TOP_LEVEL))}")
-    for key in ("arm", "duration", "trajectory"):
-        if key not in doc:
-            raise ScenarioError(f"missing key '{key}'")
-    ref = doc["arm"]
-    if not isinstance(ref, str):
-        raise ScenarioError(f"'arm' must be an arm parameter set name or path, got {ref!r}")
-    if base_dir is not None and (base_dir / ref).is_file():
-        ref = str(base_dir / ref)
+    ref, duration, control_period = _common(doc, TOP_LEVEL, "arm", "an arm parameter set", base_dir)
     nominal = arm_model.load(ref)
-    duration = _number("duration", doc["duration"], float, 1e-3, 1e5)
-    control_period = _number("control_period", doc.get("control_period", 0.001), float, 1e-4, 0.05)
     traj = doc["trajectory"]
     if not isinstance(traj, dict) or sorted(traj) != sorted(nominal.joint_names) \
             or not all(isinstance(v, dict) and "kind" in v for v in traj.values()):

@@ -144,24 +144,31 @@ def _section(doc: dict, name: str) -> dict:
     return out
 
 
+def _common(doc: dict, top_level: set, ref_key: str, what: str, base_dir: Path | None) -> tuple[str, float, float]:
+    """What every scenario kind checks first: its keys, the reference to its parameter set
+    (`ref_key`, resolved beside the file when it names one), duration and control period."""
+    unknown = sorted(set(doc) - top_level)
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(top_level))}")
+    for key in (ref_key, "duration", "trajectory"):
+        if key not in doc:
+            raise ScenarioError(f"missing key '{key}'")
+    ref = doc[ref_key]
+    if not isinstance(ref, str):
+        raise ScenarioError(f"'{ref_key}' must be {what} name or path, got {ref!r}")
+    if base_dir is not None and (base_dir / ref).is_file():
+        ref = str(base_dir / ref)
+    duration = _number("duration", doc["duration"], float, 1e-3, 1e5)
+    control_period = _number("control_period", doc.get("control_period", 0.001), float, 1e-4, 0.05)
+    return ref, duration, control_period
+
+
 def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario document."""
     if not isinstance(doc, dict):
         raise ScenarioError("a scenario file must be a YAML mapping")
-    unknown = sorted(set(doc) - TOP_LEVEL)
-    if unknown:
-        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(TOP_LEVEL))}")
-    for key in ("params", "duration", "trajectory"):
-        if key not in doc:
-            raise ScenarioError(f"missing key '{key}'")
-    params_ref = doc["params"]
-    if not isinstance(params_ref, str):
-        raise ScenarioError(f"'params' must be a parameter set name or path, got {params_ref!r}")
-    if base_dir is not None and (base_dir / params_ref).is_file():
-        params_ref = str(base_dir / params_ref)
+    params_ref, duration, control_period = _common(doc, TOP_LEVEL, "params", "a parameter set", base_dir)
     nominal = parameters.load(params_ref)
-    duration = _number("duration", doc["duration"], float, 1e-3, 1e5)
-    control_period = _number("control_period", doc.get("control_period", 0.001), float, 1e-4, 0.05)
     if not isinstance(doc["trajectory"], dict) or "kind" not in doc["trajectory"]:
         raise ScenarioError("'trajectory' must be a mapping with a 'kind'")
     truth = _section(doc, "truth")

@@ -126,3 +126,22 @@ def test_bad_arm_files_are_refused_naming_the_key(change, message, tmp_path):
     with pytest.raises(ParameterError, match=None) as err:
         arm.load(path)
     assert message in str(err.value)
+
+
+@pytest.mark.parametrize("change, message", [
+    (lambda d: d["trajectory"].pop("jib"), "'trajectory' must map every joint (slew, boom, jib)"),
+    (lambda d: d["trajectory"]["boom"].update(end_deg=80), "trajectory.boom.end_deg = 80 deg is outside the joint's range"),
+    (lambda d: d["truth"].update(inertia_factor=2.0), "'truth' of an arm scenario takes payload_factor, friction_factor"),
+    (lambda d: d.update(arm=3), "'arm' must be an arm parameter set name or path"),
+    (lambda d: d.update(colour="red"), "unknown key(s) 'colour'"),
+])
+def test_bad_arm_scenarios_are_refused_naming_the_key(change, message, tmp_path):
+    from hydro_plant.scenario import SCENARIO_DIR, ScenarioError, load
+
+    doc = yaml.safe_load((SCENARIO_DIR / "multi_axis.yaml").read_text())
+    change(doc)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    with pytest.raises(ScenarioError) as err:
+        load(path)
+    assert message in str(err.value)
