@@ -71,24 +71,33 @@ def test_every_package_is_in_the_ament_index(workspace_env):
         assert (install / package / "share" / package / "package.xml").is_file()
 
 
-@pytest.mark.parametrize("package, executable, node_name", EXECUTABLES)
-def test_ros2_run_starts_the_node_and_sigint_stops_it(workspace_env, ros_node, package, executable, node_name):
+def test_ros2_run_starts_every_node_and_sigint_stops_it(workspace_env, ros_node):
+    """Every executable, resolved as `ros2 run` does, started at once (one by one this took a
+    minute of the test run): each node comes up on the graph, and SIGINT ends each with exit 0."""
     install, env = workspace_env
-    path = resolve_like_ros2_run(env, package, executable)
-    assert str(path).startswith(str(install))
-    proc = subprocess.Popen([str(path), "--ros-args", "-r", f"__node:={node_name}_colcon_check"], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    procs = {}
     try:
-        spin_until(ros_node, lambda: f"{node_name}_colcon_check" in ros_node.get_node_names(), 60.0,
-                   f"node {node_name}_colcon_check from {path}")
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=20)
-        assert proc.returncode == 0, out
-        assert "Traceback" not in out
+        for package, executable, _ in EXECUTABLES:
+            path = resolve_like_ros2_run(env, package, executable)
+            assert str(path).startswith(str(install)), path
+            name = f"{executable}_colcon_check"               # unique: two executables bring up 'plant'
+            assert name not in procs
+            procs[name] = (path, subprocess.Popen(
+                [str(path), "--ros-args", "-r", f"__node:={name}"], env=env,
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True))
+        spin_until(ros_node, lambda: set(procs) <= set(ros_node.get_node_names()), 120.0,
+                   f"nodes {sorted(set(procs) - set(ros_node.get_node_names()))}")
+        for _, proc in procs.values():
+            proc.send_signal(signal.SIGINT)
+        for path, proc in procs.values():
+            out, _ = proc.communicate(timeout=30)
+            assert proc.returncode == 0, (path, out)
+            assert "Traceback" not in out, (path, out)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
+        for _, proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
 
 
 def test_bringup_installs_the_hydro_command(workspace_env):
