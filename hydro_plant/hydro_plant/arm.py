@@ -31,7 +31,7 @@ from scipy.optimize import fsolve
 
 from . import dynamics as dyn
 from . import parameters
-from .crane import GEOMETRY_RANGES, GEOMETRY_UNITS, JOINTS, CraneGeometry, bias_torques, end_point, mass_matrix
+from .crane import GEOMETRY_RANGES, GEOMETRY_UNITS, JOINTS, CraneGeometry, bias_torques, mass_matrix
 from .parameters import ParameterError, PlantParameters
 from .sensors import Measurement, SensorModel
 
@@ -105,18 +105,10 @@ def available() -> list[str]:
     return sorted(p.stem for p in ARMS_DIR.glob("*.yaml"))
 
 
-def _entry(where: str, entry: Any, unit: str, low: float, high: float) -> float:
-    if not isinstance(entry, dict) or set(entry) - {"value", "unit", "source"} or "value" not in entry:
-        raise ParameterError(f"'{where}' must be a mapping with 'value', 'unit' and 'source'")
-    if entry.get("unit") != unit:
-        raise ParameterError(f"'{where}' has unit {entry.get('unit')!r}; expected {unit!r} (SI)")
-    if not str(entry.get("source", "")).strip():
-        raise ParameterError(f"'{where}' has no 'source': say where the value comes from")
-    value = entry["value"]
-    value = float(value) if isinstance(value, (int, float, str)) and not isinstance(value, bool) else math.nan
-    if not math.isfinite(value) or not low <= value <= high:
-        raise ParameterError(f"'{where}' = {entry['value']!r} {unit} is out of range [{low:g}, {high:g}] {unit}")
-    return value
+def _geometry_value(key: str, entry: Any) -> float:
+    where = f"'geometry.{key}'"
+    return parameters.check_number(where, parameters.entry_value(where, entry, GEOMETRY_UNITS[key]),
+                                   GEOMETRY_UNITS[key], *GEOMETRY_RANGES[key])
 
 
 def parse(document: Any, name: str = "arm") -> ArmParameters:
@@ -133,8 +125,7 @@ def parse(document: Any, name: str = "arm") -> ArmParameters:
     if unknown or missing:
         raise ParameterError(f"geometry: unknown {unknown or 'none'}, missing {missing or 'none'}; "
                              f"needs {', '.join(GEOMETRY_UNITS)}")
-    geometry = CraneGeometry(**{k: _entry(f"geometry.{k}", geo[k], GEOMETRY_UNITS[k], *GEOMETRY_RANGES[k])
-                                for k in GEOMETRY_UNITS})
+    geometry = CraneGeometry(**{k: _geometry_value(k, geo[k]) for k in GEOMETRY_UNITS})
     if list(document["joints"]) != list(JOINTS):
         raise ParameterError(f"joints must be {', '.join(JOINTS)} in this order (the crane's topology), "
                              f"got {', '.join(map(str, document['joints']))}")
@@ -147,8 +138,9 @@ def parse(document: Any, name: str = "arm") -> ArmParameters:
         for key, entry in (spec.get("changes") or {}).items():
             if key not in parameters.SCHEMA:
                 raise ParameterError(f"joints.{jname}.changes: unknown drive parameter {key!r}")
-            s = parameters.SCHEMA[key]
-            changes[key] = _entry(f"joints.{jname}.changes.{key}", entry, s.unit, s.low, s.high)
+            # the value's range is checked with the whole drive set, by with_changes
+            changes[key] = parameters.entry_value(f"'joints.{jname}.changes.{key}'", entry,
+                                                  parameters.SCHEMA[key].unit)
         try:
             drive = replace(base.with_changes(**changes), name=f"{name}.{jname}")
         except ParameterError as exc:
@@ -315,10 +307,6 @@ class CoupledDrive:
     def angles(self) -> np.ndarray:
         return self.state[0::6].copy()
 
-    @property
-    def speeds(self) -> np.ndarray:
-        return self.state[1::6].copy()
-
     def motor_torques(self) -> np.ndarray:
         """D_m (p_A - p_B) per joint [N*m]."""
         return np.array([j.drive.displacement * (self.state[6 * i + 2] - self.state[6 * i + 3])
@@ -328,10 +316,10 @@ class CoupledDrive:
         """Every sensor of every joint, in joint order."""
         out = []
         for j, sensors in enumerate(self.sensors):
-            x = self.joint_state(j).copy()
+            s = self.joint_state(j)
+            x = s.copy()
             x[dyn.Q] -= self.zeros[j]
             q_pa, q_at, q_pb, q_bt, *_ = dyn.flows(x, self.cs[j])
-            s = self.state[6 * j: 6 * j + 6]
             out.append(sensors.read(s[0], s[1], s[2], s[3], q_pa - q_at, q_bt - q_pb, s[4]))
         return out
 
@@ -344,7 +332,3 @@ class CoupledDrive:
         """True lumped nonlinearity per axis n_j = tau_j - M0_j theta_ddot_j (eq. 23-24) [N*m]:
         gravity, friction, coupling and the inertia differences M - M0."""
         return self.motor_torques() - np.asarray(nominal_inertias) * self.accelerations()
-
-    def end_point(self) -> np.ndarray:
-        """(x, y, z) of the jib tip [m]."""
-        return end_point(self.angles, self.g)

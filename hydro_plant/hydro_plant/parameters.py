@@ -163,21 +163,37 @@ class PlantParameters:
         return from_values(merged, name=self.name)
 
 
-def _check_value(key: str, value: Any) -> float:
-    spec = SCHEMA[key]
+def check_number(where: str, value: Any, unit: str, low: float, high: float, meaning: str = "") -> float:
+    """`value` as a float in [low, high] `unit`; ParameterError starting with `where` otherwise."""
     if isinstance(value, str):  # YAML 1.1 reads 1.0e6 (no exponent sign) as a string
         try:
             value = float(value)
         except ValueError:
             pass
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParameterError(f"parameter '{key}' must be a number in {spec.unit}, got {value!r}")
+        raise ParameterError(f"{where} must be a number in {unit}, got {value!r}")
     value = float(value)
-    if not math.isfinite(value) or not spec.low <= value <= spec.high:
-        raise ParameterError(
-            f"parameter '{key}' = {value:g} {spec.unit} is out of range "
-            f"[{spec.low:g}, {spec.high:g}] {spec.unit} ({spec.doc})")
+    if not math.isfinite(value) or not low <= value <= high:
+        raise ParameterError(f"{where} = {value:g} {unit} is out of range [{low:g}, {high:g}] {unit}"
+                             + (f" ({meaning})" if meaning else ""))
     return value
+
+
+def _check_value(key: str, value: Any) -> float:
+    spec = SCHEMA[key]
+    return check_number(f"parameter '{key}'", value, spec.unit, spec.low, spec.high, spec.doc)
+
+
+def entry_value(where: str, entry: Any, unit: str) -> Any:
+    """The value of a ``{value, unit, source}`` entry of a parameter file, once its shape, its
+    unit (which must be the SI `unit`) and its source are checked; messages start with `where`."""
+    if not isinstance(entry, dict) or set(entry) - {"value", "unit", "source"} or "value" not in entry:
+        raise ParameterError(f"{where} must be a mapping with 'value', 'unit' and 'source'")
+    if entry.get("unit") != unit:
+        raise ParameterError(f"{where} has unit {entry.get('unit')!r}; expected {unit!r} (SI)")
+    if not str(entry.get("source", "")).strip():
+        raise ParameterError(f"{where} has no 'source': say where the value comes from")
+    return entry["value"]
 
 
 def _check_consistency(v: Mapping[str, float]) -> None:
@@ -226,14 +242,7 @@ def parse(document: Any, name: str = "custom") -> PlantParameters:
         if key not in SCHEMA:
             values[key] = None  # reported as unknown by from_values
             continue
-        if not isinstance(entry, dict) or set(entry) - {"value", "unit", "source"} or "value" not in entry:
-            raise ParameterError(f"parameter '{key}' must be a mapping with 'value', 'unit' and 'source'")
-        unit = entry.get("unit")
-        if unit != SCHEMA[key].unit:
-            raise ParameterError(f"parameter '{key}' has unit {unit!r}; expected {SCHEMA[key].unit!r} (SI)")
-        if not str(entry.get("source", "")).strip():
-            raise ParameterError(f"parameter '{key}' has no 'source': say where the value comes from")
-        values[key] = entry["value"]
+        values[key] = entry_value(f"parameter '{key}'", entry, SCHEMA[key].unit)
     return from_values(values, name=str(document.get("name", name)))
 
 

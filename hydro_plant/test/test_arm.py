@@ -111,7 +111,7 @@ def test_truth_factors_scale_payload_and_friction():
     (lambda d: d["geometry"].pop("boom_mass"), "missing ['boom_mass']"),
     (lambda d: d["geometry"]["jib_length"].update(unit="ft"), "'geometry.jib_length' has unit 'ft'"),
     (lambda d: d["geometry"]["payload_mass"].update(source=" "), "has no 'source'"),
-    (lambda d: d["geometry"]["boom_length"].update(value=-1.0), "'geometry.boom_length' = -1.0 m is out of range"),
+    (lambda d: d["geometry"]["boom_length"].update(value=-1.0), "'geometry.boom_length' = -1 m is out of range [0.1, 50] m"),
     (lambda d: d["joints"]["jib"]["changes"].update(colour={"value": 1, "unit": "1", "source": "x"}),
      "unknown drive parameter 'colour'"),
     (lambda d: d["joints"]["boom"]["changes"]["chamber_volume_a"].update(value=0.002),
