@@ -44,7 +44,7 @@ class ArmControllerNode(Node):
         self.names = scenario.nominal.joint_names
         self.valve_names = [f"{n}_valve" for n in self.names]
         self.period = scenario.control_period
-        self.law = ArmControlLaw(law, scenario, scenario.nominal_inertias)
+        self.law = ArmControlLaw(law, scenario)
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         topics = [ri.JOINT_STATES, ri.REFERENCE] + ([ri.ESTIMATE] if self.law.needs_observer else [])

@@ -60,37 +60,34 @@ def joint_references(scenario: ArmScenario) -> list[JointReference]:
             for j in scenario.nominal.joints]
 
 
-def mean_diagonal_inertia(scenario: ArmScenario) -> np.ndarray:
-    """M0_j: the mean diagonal of the nominal M(q) along the move [kg*m^2] (eq. 22-24; defined
-    with the scenario, `ArmScenario.nominal_inertias`, so that plant and nodes agree)."""
-    return scenario.nominal_inertias
-
-
-def decentralisation_margin(scenario: ArmScenario, m0: np.ndarray, samples: int = 101) -> float:
-    """Largest real eigenvalue of M0 M(q)^-1 along the reference, for the nominal and the true arm.
+def decentralisation_margin(scenario: ArmScenario, samples: int = 101) -> float:
+    """Largest real eigenvalue of M0 M(q)^-1 along the reference, for the nominal and the true arm
+    (M0: `ArmScenario.nominal_inertias`).
 
     With n_hat = F (tau - M0 q_ddot) and M q_ddot = tau - h, the loop the observers close
     through the coupling has the gain F (I - M0 M^-1); small gain needs every eigenvalue of
     M0 M^-1 in (0, 2). Decentralised NEC with diagonal M0 is safe while this stays below 2.
     """
     refs = joint_references(scenario)
+    m0 = np.diag(scenario.nominal_inertias)
     worst = 0.0
     for t in np.linspace(0.0, scenario.duration, samples):
         theta = np.array([r.sample(t)[0] for r in refs])
         for arm in (scenario.nominal, scenario.truth):
             m = crane.mass_matrix(theta, arm.geometry.packed())
-            worst = max(worst, float(np.max(np.linalg.eigvals(np.diag(m0) @ np.linalg.inv(m)).real)))
+            worst = max(worst, float(np.max(np.linalg.eigvals(m0 @ np.linalg.inv(m)).real)))
     return worst
 
 
 class ArmControlLaw:
-    """One of `ARM_CONTROLLERS` from the nominal arm: `torques(measurements, estimates, references)`."""
+    """One of `ARM_CONTROLLERS` from the nominal arm (M0: `ArmScenario.nominal_inertias`):
+    `commands(readings, estimates, references)`."""
 
-    def __init__(self, name: str, scenario: ArmScenario, m0: np.ndarray) -> None:
+    def __init__(self, name: str, scenario: ArmScenario) -> None:
         if name not in ARM_CONTROLLERS:
             raise ValueError(f"controller for several axes must be one of {', '.join(ARM_CONTROLLERS)}, got {name!r}")
         self.name = name
-        self.m0 = np.asarray(m0, dtype=float)
+        self.m0 = scenario.nominal_inertias
         self.omega_c = scenario.controller["controller_bandwidth"]
         self.drives = [j.drive for j in scenario.nominal.joints]
         self.g = scenario.nominal.geometry.packed()
@@ -136,8 +133,7 @@ def run(scenario: ArmScenario, controller: str = "nec", observer: str = "nec",
         duration: float | None = None) -> ArmRunResult:
     """Simulate one controller on an arm scenario; returns the per-step log and the metrics."""
     refs = joint_references(scenario)
-    m0 = mean_diagonal_inertia(scenario)
-    law = ArmControlLaw(controller, scenario, m0)
+    law = ArmControlLaw(controller, scenario)
     observers = make_arm_observers(observer, scenario) if law.needs_observer else None
     n = scenario.axes
     plant = CoupledDrive(scenario.truth, control_period=scenario.control_period,
@@ -160,7 +156,7 @@ def run(scenario: ArmScenario, controller: str = "nec", observer: str = "nec",
         log["time"][k] = t
         row = dict(angle=x[:, 0], speed=x[:, 1], pressure_a=x[:, 2], pressure_b=x[:, 3], angle_ref=reference[:, 0],
                    speed_ref=reference[:, 1], accel_ref=reference[:, 2],
-                   disturbance_true=plant.disturbance_torques(m0), torque_demand=[c.torque_demand for c in commands],
+                   disturbance_true=plant.disturbance_torques(law.m0), torque_demand=[c.torque_demand for c in commands],
                    motor_torque=plant.motor_torques(), valve_volts=volts, saturated=[c.saturated for c in commands])
         if estimates:
             row.update(angle_hat=[e.angle for e in estimates], speed_hat=[e.speed for e in estimates],

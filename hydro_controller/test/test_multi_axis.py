@@ -84,10 +84,10 @@ def test_decentralised_nec_needs_the_coupling_condition():
     limit cycle on the valves (measured 51 % of the boom's steps saturated, 158 mm RMS at the
     end point, worse than exact linearisation's 112 mm), as the small-gain condition warns."""
     scenario = resolve("multi_axis")
-    assert arm_loop.decentralisation_margin(scenario, arm_loop.mean_diagonal_inertia(scenario)) < 2.0
+    assert arm_loop.decentralisation_margin(scenario) < 2.0
     trajectory = dict(scenario.trajectory, jib={**scenario.trajectory["jib"], "start_deg": -80, "end_deg": -40})
     strong = dataclasses.replace(scenario, trajectory=trajectory)
-    assert arm_loop.decentralisation_margin(strong, arm_loop.mean_diagonal_inertia(strong)) > 2.0
+    assert arm_loop.decentralisation_margin(strong) > 2.0
     nec = arm_loop.run(strong, "nec").metrics
     assert nec["rms_position_error_m"] > 0.05
     assert nec["axes"]["boom"]["valve_saturation_fraction"] > 0.2

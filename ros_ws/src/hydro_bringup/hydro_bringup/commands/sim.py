@@ -82,8 +82,8 @@ def _run_arm(scenario, args: argparse.Namespace) -> int:
     names = list(arm_loop.ARM_CONTROLLERS) if args.controller == "all" else [args.controller]
     runs = [arm_loop.run(scenario, name, observer=args.observer, duration=args.duration) for name in names]
     duration = args.duration or scenario.duration
-    m0 = arm_loop.mean_diagonal_inertia(scenario)
-    margin = arm_loop.decentralisation_margin(scenario, m0)
+    m0 = scenario.nominal_inertias
+    margin = arm_loop.decentralisation_margin(scenario)
     print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}), "
           f"{duration:g} s at {scenario.control_period * 1e3:g} ms, observer {args.observer}")
     print(f"M0 (mean diagonal inertias) [kg m^2]: {', '.join(f'{m:.4g}' for m in m0)}; "
