@@ -26,7 +26,7 @@ import numpy as np
 from . import arm as arm_model
 from .arm import ArmParameters
 from .crane import mass_matrix
-from .scenario import ScenarioError, _common, _number, _section
+from .scenario import ScenarioError, _common, _section
 
 ARM_TRUTH = {"payload_factor": (float, 1.0, 0.1, 10.0), "friction_factor": (float, 1.0, 0.0, 20.0),
              "stribeck": (bool, True, 0, 1)}
@@ -101,10 +101,7 @@ def parse(doc: dict, name: str = "scenario", base_dir: Path | None = None) -> Ar
             or not all(isinstance(v, dict) and "kind" in v for v in traj.values()):
         raise ScenarioError(f"'trajectory' must map every joint ({', '.join(nominal.joint_names)}) "
                             f"to a trajectory mapping with a 'kind'")
-    raw_truth = doc.get("truth") or {}
-    if not isinstance(raw_truth, dict) or set(raw_truth) - set(ARM_TRUTH):
-        raise ScenarioError(f"'truth' of an arm scenario takes {', '.join(ARM_TRUTH)}")
-    truth = {k: _number(f"truth.{k}", raw_truth.get(k, d), t, lo, hi) for k, (t, d, lo, hi) in ARM_TRUTH.items()}
+    truth = _section(doc, "truth", ARM_TRUTH)
     noise = _section(doc, "noise")
     scenario = ArmScenario(name=name, nominal=nominal, truth=nominal.scaled(**truth), duration=duration,
                            control_period=control_period, trajectory={k: dict(v) for k, v in traj.items()},

@@ -126,11 +126,12 @@ def _number(where: str, value: Any, kind: type, low: float, high: float) -> Any:
     return kind(value)
 
 
-def _section(doc: dict, name: str) -> dict:
+def _section(doc: dict, name: str, schema: dict | None = None) -> dict:
+    """The section `name` checked against `schema` (default: SECTIONS[name]), defaults filled in."""
     raw = doc.get(name) or {}
     if not isinstance(raw, dict):
         raise ScenarioError(f"'{name}' must be a mapping")
-    schema = SECTIONS[name]
+    schema = SECTIONS[name] if schema is None else schema
     unknown = sorted(set(raw) - set(schema))
     if unknown:
         raise ScenarioError(f"unknown key(s) {', '.join(f'{name}.{k}' for k in unknown)}; "

@@ -131,7 +131,7 @@ def test_bad_arm_files_are_refused_naming_the_key(change, message, tmp_path):
 @pytest.mark.parametrize("change, message", [
     (lambda d: d["trajectory"].pop("jib"), "'trajectory' must map every joint (slew, boom, jib)"),
     (lambda d: d["trajectory"]["boom"].update(end_deg=80), "trajectory.boom.end_deg = 80 deg is outside the joint's range"),
-    (lambda d: d["truth"].update(inertia_factor=2.0), "'truth' of an arm scenario takes payload_factor, friction_factor"),
+    (lambda d: d["truth"].update(inertia_factor=2.0), "unknown key(s) truth.inertia_factor; allowed: payload_factor, friction_factor, stribeck"),
     (lambda d: d.update(arm=3), "'arm' must be an arm parameter set name or path"),
     (lambda d: d.update(colour="red"), "unknown key(s) 'colour'"),
 ])
