@@ -1,6 +1,8 @@
 """A recorded run as the suite's per-step log: decode the loop's topics from a bag."""
 from __future__ import annotations
 
+from typing import Iterator
+
 from ..steplog import LOGGED_TOPICS, StepLog
 from .definitions import message_class
 from .reader import Bag
@@ -22,15 +24,13 @@ def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True):
     return resolve_one_axis(ref, "hydro evaluate") if one_axis else resolve(ref)
 
 
-def step_log(bag: Bag, control_period: float) -> StepLog:
-    """Decode every loop topic of the bag into a StepLog (namespaces stripped, resends merged)."""
+def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
+    """(relative topic, message) of every message on a topic whose last name part is in
+    `topics` (namespaces stripped), in log-time order; BagError for a payload that does not decode."""
     from rclpy.serialization import deserialize_message
 
-    wanted = {t.name: t for t in bag.topics.values() if t.name.rsplit("/", 1)[-1] in LOGGED_TOPICS}
-    if not any(name.endswith("/truth") for name in wanted):
-        raise BagError(f"'{bag.path}' has no truth topic: it is not a recording of the hydro suite")
+    wanted = {t.name: t for t in bag.topics.values() if t.name.rsplit("/", 1)[-1] in topics}
     classes = {name: message_class(t.type) for name, t in wanted.items()}
-    log = StepLog(control_period)
     for m in bag.messages(set(wanted)):
         cls = classes[m.topic]
         if cls is None:
@@ -39,7 +39,16 @@ def step_log(bag: Bag, control_period: float) -> StepLog:
             msg = deserialize_message(m.data, cls)
         except Exception as exc:  # a corrupt payload: say where, never a traceback
             raise BagError(f"cannot decode a {m.topic} message at {m.log_time} ns: {exc}") from None
-        log.add(m.topic.rsplit("/", 1)[-1], msg)
+        yield m.topic.rsplit("/", 1)[-1], msg
+
+
+def step_log(bag: Bag, control_period: float) -> StepLog:
+    """Decode every loop topic of the bag into a StepLog (namespaces stripped, resends merged)."""
+    if not any(t.name.endswith("/truth") for t in bag.topics.values()):
+        raise BagError(f"'{bag.path}' has no truth topic: it is not a recording of the hydro suite")
+    log = StepLog(control_period)
+    for topic, msg in _decoded(bag, LOGGED_TOPICS):
+        log.add(topic, msg)
     if not log.truth:
         raise BagError(f"'{bag.path}' holds no truth messages")
     return log
@@ -57,27 +66,13 @@ def load_run(path: str, scenario_override: str | None = None):
 def load_arm_run(bag: Bag, scenario):
     """The per-step log of a several-axis run recorded from the arm suite (the columns of
     `arm_loop.run`'s log), decoded from its truth, reference, estimate and valve_command."""
-    from rclpy.serialization import deserialize_message
-
     from hydro_plant import ros_interface as ri
 
     from ..arm_suite import arm_log
 
-    wanted = {t.name: t for t in bag.topics.values()
-              if t.name.rsplit("/", 1)[-1] in (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND)}
-    classes = {name: message_class(t.type) for name, t in wanted.items()}
-    pairs, last = [], -1
-    for m in bag.messages(set(wanted)):
-        if classes[m.topic] is None:
-            continue
-        try:
-            msg = deserialize_message(m.data, classes[m.topic])
-        except Exception as exc:  # a corrupt payload: say where, never a traceback
-            raise BagError(f"cannot decode a {m.topic} message at {m.log_time} ns: {exc}") from None
-        topic = m.topic.rsplit("/", 1)[-1]
-        if topic == ri.TRUTH:
-            last = max(last, ri.step_of_stamp(msg.header.stamp, scenario.control_period))
-        pairs.append((topic, msg))
+    pairs = list(_decoded(bag, (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND)))
+    last = max((ri.step_of_stamp(msg.header.stamp, scenario.control_period) for topic, msg in pairs
+                if topic == ri.TRUTH), default=-1)
     if last < 0:
         raise BagError(f"'{bag.path}' holds no truth messages")
     return arm_log(pairs, last, scenario)
