@@ -74,15 +74,20 @@ def samples(ranges: list[tuple[str, float, float]], count: int, seed: int, grid:
     return lo + (hi - lo) * rng.random((count, len(ranges)))
 
 
-def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256, seed: int = 1,
-        controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
-        progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> SweepResult:
-    """Run every controller on every sample of the truth factors."""
+def _variants(scenario, ranges: list[tuple[str, float, float]], count: int, seed: int, grid: bool) -> tuple:
+    """(factor names, factor values (n, k), the n scenarios with those truth factors)."""
     names = [r[0] for r in ranges]
     if len(set(names)) != len(names):
         raise ValueError("each factor may be varied once")
     factors = samples(ranges, count, seed, grid)
-    variants = [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in factors]
+    return names, factors, [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in factors]
+
+
+def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256, seed: int = 1,
+        controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
+        progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> SweepResult:
+    """Run every controller on every sample of the truth factors."""
+    names, factors, variants = _variants(scenario, ranges, count, seed, grid)
     total = len(variants) * len(controllers)
     figures = {}
     for i, c in enumerate(controllers):
@@ -110,15 +115,11 @@ def run_arm(scenario, ranges: list[tuple[str, float, float]], count: int = 32, s
 
     from . import arm_loop
 
-    names = [r[0] for r in ranges]
-    if len(set(names)) != len(names):
-        raise ValueError("each factor may be varied once")
     unknown = sorted(set(controllers) - set(arm_loop.ARM_CONTROLLERS))
     if unknown:
         raise ValueError(f"controller(s) {', '.join(unknown)} do not run several axes; "
                          f"use {', '.join(arm_loop.ARM_CONTROLLERS)}")
-    factors = samples(ranges, count, seed, grid)
-    variants = [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in factors]
+    names, factors, variants = _variants(scenario, ranges, count, seed, grid)
     jobs = [(v, c) for c in controllers for v in variants]
     results = []
     with multiprocessing.get_context("fork").Pool(processes or os.cpu_count() or 1) as pool:
