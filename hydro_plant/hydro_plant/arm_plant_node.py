@@ -31,10 +31,13 @@ from std_srvs.srv import Trigger
 
 from . import ros_interface as ri
 from .arm import CoupledDrive
+from .plant_node import LockstepStepping
 from .scenario import resolve_arm
 
 
-class ArmPlantNode(Node):
+class ArmPlantNode(LockstepStepping, Node):
+    mode = "lockstep"                  # the arm plant has no realtime mode
+
     def __init__(self) -> None:
         super().__init__("plant")
         scenario_ref = ri.declare(self, "scenario", "multi_axis", "several-axis scenario name or YAML path",
@@ -68,9 +71,11 @@ class ArmPlantNode(Node):
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
         self.create_service(Trigger, "~/start", self._on_start)
-        self.command = [0.0] * len(self.names)
+        self.null_command = [0.0] * len(self.names)
+        self.command = self.null_command
         self.command_step = -1
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
+        self.timeout_log = ri.BurstLog(self.get_logger(), "command timeouts (valves at null)")
         self.timeouts = self.missing = 0
         self.published_wall = time.monotonic()
         self.measurement = self.plant.measure()
@@ -81,22 +86,6 @@ class ArmPlantNode(Node):
                                f"({', '.join(self.names)}), lockstep, {self.period * 1e3:g} ms, "
                                f"{self.plant.substeps} RK4 sub-steps, {self.final_step * self.period:g} s")
         self._publish()
-
-    @property
-    def finished(self) -> bool:
-        return self.plant.steps >= self.final_step
-
-    def _may_step(self) -> bool:
-        return not self.finished and not self.holding
-
-    def _on_start(self, request, response):
-        was = self.holding
-        self.holding = False
-        self.published_wall = time.monotonic()
-        response.success, response.message = True, "started" if was else "already running"
-        if was and self.command_step == self.plant.steps and not self.finished:
-            self._step(self.command)
-        return response
 
     def _on_command(self, msg: JointState) -> None:
         _, _, volts = ri.joints_values(msg, len(self.names))
@@ -111,20 +100,8 @@ class ArmPlantNode(Node):
             return
         self.command, self.command_step = volts, step
         if step == self.plant.steps and self._may_step():
+            self.timeout_log.accept()
             self._step(volts)
-
-    def _watch_command(self) -> None:
-        if self.command_step >= 0 and self._may_step() and time.monotonic() - self.published_wall > self.command_wait:
-            self._step_without_command()
-
-    def _step_without_command(self) -> None:
-        self.missing += 1
-        age = (self.plant.steps - self.command_step) * self.period
-        if self.command_step >= 0 and age <= self.command_timeout:
-            self._step(self.command)
-            return
-        self.timeouts += 1
-        self._step([0.0] * len(self.names))
 
     def _step(self, volts) -> None:
         self.plant.step(volts)

@@ -50,7 +50,50 @@ from .plant import HydrostaticDrive
 from .scenario import resolve_one_axis
 
 
-class PlantNode(Node):
+class LockstepStepping:
+    """Stepping that the one-axis and the arm plant node share: ~/start releasing a held plant,
+    and the lockstep fail-safe for a command that does not come. The node provides plant,
+    period, final_step, mode, holding, published_wall, command, command_step, command_wait,
+    command_timeout, missing, timeouts, timeout_log, null_command (the valve(s) at null) and _step."""
+
+    def _on_start(self, request, response):
+        was = self.holding
+        self.holding = False
+        self.published_wall = time.monotonic()
+        response.success, response.message = True, "started" if was else "already running"
+        if was and self.mode == "lockstep" and self.command_step == self.plant.steps and not self.finished:
+            self._step(self.command)                # the command for the held step is already in
+        return response
+
+    @property
+    def finished(self) -> bool:
+        return self.plant.steps >= self.final_step
+
+    def _may_step(self) -> bool:
+        return not self.finished and not self.holding
+
+    def _watch_command(self) -> None:
+        """Lockstep: the command of the current step is `command_wait` s overdue: step without it.
+        Armed from the first valid command on (before it, nothing is connected yet)."""
+        if self.command_step >= 0 and self._may_step() and time.monotonic() - self.published_wall > self.command_wait:
+            self._step_without_command()
+
+    def _step_without_command(self) -> None:
+        """A step with no valid command of its own: the newest valid one while it is younger than
+        `command_timeout` (sim time), else the valve(s) at null."""
+        self.missing += 1
+        age = (self.plant.steps - self.command_step) * self.period
+        if self.command_step >= 0 and age <= self.command_timeout:
+            self._step(self.command)
+            return
+        self.timeouts += 1
+        self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step {self.plant.steps}")
+        self._step(self.null_command)
+
+
+class PlantNode(LockstepStepping, Node):
+    null_command = 0.0
+
     def __init__(self) -> None:
         super().__init__("plant")
         scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or scenario YAML path",
@@ -122,19 +165,6 @@ class PlantNode(Node):
                 self.command_wait = p.value
         return SetParametersResult(successful=True)
 
-    def _on_start(self, request, response):
-        was = self.holding
-        self.holding = False
-        self.published_wall = time.monotonic()
-        response.success, response.message = True, "started" if was else "already running"
-        if was and self.mode == "lockstep" and self.command_step == self.plant.steps and not self.finished:
-            self._step(self.command)                # the command for the held step is already in
-        return response
-
-    @property
-    def finished(self) -> bool:
-        return self.plant.steps >= self.final_step
-
     # --- input
     def _on_command(self, msg: JointState) -> None:
         volts = ri.command_volts(msg)
@@ -155,27 +185,6 @@ class PlantNode(Node):
         if self.mode == "lockstep" and step == self.plant.steps and self._may_step():
             self.timeout_log.accept()
             self._step(volts)
-
-    def _may_step(self) -> bool:
-        return not self.finished and not self.holding
-
-    def _watch_command(self) -> None:
-        """Lockstep: the command of the current step is `command_wait` s overdue: step without it.
-        Armed from the first valid command on (before it, nothing is connected yet)."""
-        if self.command_step >= 0 and self._may_step() and time.monotonic() - self.published_wall > self.command_wait:
-            self._step_without_command()
-
-    def _step_without_command(self) -> None:
-        """A step with no valid command of its own: the newest valid one while it is younger than
-        `command_timeout` (sim time), else the valve at null."""
-        self.missing += 1
-        age = (self.plant.steps - self.command_step) * self.period
-        if self.command_step >= 0 and age <= self.command_timeout:
-            self._step(self.command)
-            return
-        self.timeouts += 1
-        self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step {self.plant.steps}")
-        self._step(0.0)
 
     def _realtime_tick(self) -> None:
         if self.finished or self.command_wall is None or self.holding:
