@@ -68,8 +68,7 @@ def test_each_axis_observer_tracks_its_lumped_nonlinearity(mismatch):
     after = log["time"] > 0.3
     for j, joint in enumerate(scenario.nominal.joints):
         n, n_hat = log["disturbance_true"][after, j], log["disturbance_hat"][after, j]
-        capacity = joint.drive.displacement * (joint.drive.supply_pressure - joint.drive.tank_pressure)
-        assert np.sqrt(np.mean((n_hat - n) ** 2)) < 0.03 * capacity, joint.name
+        assert np.sqrt(np.mean((n_hat - n) ** 2)) < 0.03 * capacity_of(scenario, j), joint.name
     assert np.max(np.abs(log["disturbance_true"][after, 1])) > 0.5 * capacity_of(scenario, 1)   # a real load
 
 
