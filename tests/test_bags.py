@@ -1,8 +1,8 @@
 """Recording, inspecting, replaying and recovering rosbag2 bags (issue: MCAP, rosbag2, Foxglove).
 
 Tolerances stated here: replay timing (median |interval error| < 3 ms, 95th percentile
-< 8 ms, against 20 ms recorded spacing) on a 2-core machine that runs the recorder,
-the player and the listener at once.
+< 8 ms, against 20 ms recorded spacing, between the player's publish timestamps) on a
+2-core machine that runs the recorder, the player and the listener at once.
 """
 from __future__ import annotations
 
@@ -169,9 +169,12 @@ def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     finally:
         rec.send_signal(signal.SIGINT)
         rec.communicate(timeout=30)
+    # the player's publish time (the DDS source timestamp): what replay times, and what the
+    # listener's own scheduling in this process cannot shift
     got: list[tuple[float, float]] = []
     sub = ros_node.create_subscription(JointState, "/hydro_timed_replayed",
-                                       lambda m: got.append((time.monotonic(), m.position[0])), ri.LOOP_QOS)
+                                       lambda m, info: got.append((info["source_timestamp"] * 1e-9, m.position[0])),
+                                       ri.LOOP_QOS)
     player = subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "replay", str(bag), "--rate", str(rate),
                                "--remap", "/hydro_timed:=/hydro_timed_replayed", "--wait-for-subscribers", "20"],
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
