@@ -17,5 +17,5 @@ setup(
     maintainer_email="dev@hydro.local",
     description="NEC controller, baselines and trajectory generator for the hydrostatic drive, with ROS 2 nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["nec_controller = hydro_controller.controller_node:main", "trajectory_node = hydro_controller.trajectory_node:main", "arm_controller = hydro_controller.arm_controller_node:main", "arm_trajectory = hydro_controller.arm_trajectory_node:main"]},
+    entry_points={"console_scripts": ["nec_controller = hydro_controller.controller_node:main", "trajectory_node = hydro_controller.trajectory_node:main"]},
 )

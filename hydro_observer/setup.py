@@ -17,5 +17,5 @@ setup(
     maintainer_email="dev@hydro.local",
     description="Bilinear and NEC extended observers for the hydrostatic drive, with ROS 2 lifecycle nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["nec_observer = hydro_observer.observer_node:main_nec", "bilinear_observer = hydro_observer.observer_node:main_bilinear", "arm_observer = hydro_observer.arm_observer_node:main"]},
+    entry_points={"console_scripts": ["nec_observer = hydro_observer.observer_node:main_nec", "bilinear_observer = hydro_observer.observer_node:main_bilinear"]},
 )

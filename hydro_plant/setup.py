@@ -22,5 +22,5 @@ setup(
     maintainer_email="dev@hydro.local",
     description="Simulated hydrostatic keel drive and its bilinear model",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["plant_node = hydro_plant.plant_node:main", "arm_plant = hydro_plant.arm_plant_node:main"]},
+    entry_points={"console_scripts": ["plant_node = hydro_plant.plant_node:main"]},
 )

@@ -28,10 +28,6 @@ EXECUTABLES = [
     ("hydro_controller", "nec_controller", "nec_controller"),
     ("hydro_controller", "trajectory_node", "trajectory_node"),
     ("hydro_bringup", "fault_injector", "fault_injector"),
-    ("hydro_plant", "arm_plant", "plant"),
-    ("hydro_observer", "arm_observer", "arm_observer"),
-    ("hydro_controller", "arm_controller", "arm_controller"),
-    ("hydro_controller", "arm_trajectory", "arm_trajectory"),
 ]
 
 

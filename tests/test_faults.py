@@ -37,7 +37,7 @@ class Probe:
 
     def __init__(self, node, ns: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from sensor_msgs.msg import FluidPressure, JointState
+        from sensor_msgs.msg import JointState
         from trajectory_msgs.msg import JointTrajectory
 
         from hydro_plant import ros_interface as ri
@@ -45,8 +45,7 @@ class Probe:
         self.node, self.ri = node, ri
         q = ri.LOOP_QOS
         self.pubs = {t: node.create_publisher(k, f"{ns}/{t}", q) for t, k in (
-            (ri.JOINT_STATES, JointState), (ri.PRESSURE_A, FluidPressure), (ri.PRESSURE_B, FluidPressure),
-            (ri.REFERENCE, JointTrajectory), (ri.VALVE_COMMAND, JointState))}
+            (ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory), (ri.VALVE_COMMAND, JointState))}
         self.got: dict[str, dict[int, object]] = {ri.ESTIMATE: {}, ri.VALVE_COMMAND: {}}
         self.diagnostics: list[dict] = []
         self.subs = [node.create_subscription(JointState, f"{ns}/{t}", lambda m, t=t: self._on(t, m), q)
@@ -63,23 +62,16 @@ class Probe:
         spin_until(self.node, lambda: all(self.pubs[t].get_subscription_count() > 0 for t in topics), 60.0,
                    f"the node under test subscribing to {', '.join(topics)}")
 
-    def messages(self, k: int, m, p_atm: float) -> tuple:
-        """joint_states, pressure_a, pressure_b of step k from a plant Measurement."""
-        ri = self.ri
-        stamp = ri.stamp_of_step(k, 1e-3)
-        return (ri.joint_state(stamp, m.angle, m.speed, m.motor_torque),
-                ri.fluid_pressure(stamp, m.pressure_a + p_atm, 1.0), ri.fluid_pressure(stamp, m.pressure_b + p_atm, 1.0))
+    @staticmethod
+    def as_received(scenario, m):
+        """The reading the node under test takes from the joint_states of a plant Measurement."""
+        return scenario.nominal.readings([m.angle], [m.speed], [m.motor_torque])[0]
 
-    def as_received(self, k: int, m, p_atm: float):
-        """The MeasuredState the node under test reads from those messages."""
-        return self.ri.measured_state(*self.messages(k, m, p_atm), 1e-3)
-
-    def measure(self, k: int, m, p_atm: float) -> None:
+    def measure(self, k: int, m) -> None:
+        """joint_states of step k from a plant Measurement."""
         ri = self.ri
-        js, pa, pb = self.messages(k, m, p_atm)
-        self.pubs[ri.PRESSURE_A].publish(pa)
-        self.pubs[ri.PRESSURE_B].publish(pb)
-        self.pubs[ri.JOINT_STATES].publish(js)
+        self.pubs[ri.JOINT_STATES].publish(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed,
+                                                          m.motor_torque))
 
     def reference(self, k: int, r) -> None:
         self.pubs[self.ri.REFERENCE].publish(self.ri.reference(self.ri.stamp_of_step(k, 1e-3), *r))
@@ -119,8 +111,8 @@ def with_nan(m, field: str):
 
 
 def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node):
-    from hydro_observer.factory import make_observer, observe
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_observer.factory import make_observers, observe
+    from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
     from hydro_plant import ros_interface as ri
 
@@ -129,17 +121,15 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
     proc = start_node("hydro_observer.observer_node", ns, "scenario:=nominal")
     probe = Probe(ros_node, ns)
     try:
-        probe.wait_matched([ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B, ri.VALVE_COMMAND])
-        plant, offline = HydrostaticDrive.for_scenario(sc), make_observer("nec", sc)
-        p_atm = sc.truth.atmospheric_pressure
+        probe.wait_matched([ri.JOINT_STATES, ri.VALVE_COMMAND])
+        plant, offline = HydrostaticPlant.for_scenario(sc), make_observers("nec", sc)[0]
         expected = {}
         for k in range(6):
-            m = plant.measure()
+            m = plant.measure()[0]
             if k in (2, 3):                                   # a burst of two broken samples
                 m = with_nan(m, "angle" if k == 2 else "motor_torque")
-            mm = probe.as_received(k, m, p_atm)
-            expected[k] = observe(offline, mm, 1.0)
-            answered(ros_node, lambda: probe.measure(k, m, p_atm), lambda: k in probe.got[ri.ESTIMATE],
+            expected[k] = observe(offline, probe.as_received(sc, m), 1.0)
+            answered(ros_node, lambda: probe.measure(k, m), lambda: k in probe.got[ri.ESTIMATE],
                      f"the estimate of step {k}")
             probe.command(k, 1.0)
             plant.step(1.0)
@@ -156,10 +146,9 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
 
 
 def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
-    from hydro_controller.closed_loop import ControlLaw
-    from hydro_controller.trajectory import Reference
+    from hydro_controller.laws import ControlLaw
     from hydro_plant import ros_interface as ri
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
     sc = resolve("nominal")
@@ -167,22 +156,21 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
     proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd")
     probe = Probe(ros_node, ns)
     try:
-        probe.wait_matched([ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B, ri.REFERENCE])
-        plant, law = HydrostaticDrive.for_scenario(sc), ControlLaw("pd", sc)
-        p_atm = sc.truth.atmospheric_pressure
+        probe.wait_matched([ri.JOINT_STATES, ri.REFERENCE])
+        plant, law = HydrostaticPlant.for_scenario(sc), ControlLaw("pd", sc)
         ref = (0.6, 0.0, 0.0)
         bad = {1: ("measurement", "speed"), 2: ("reference", None), 3: ("measurement", "angle")}
         expected = {}
         for k in range(5):
-            m = plant.measure()
+            m = plant.measure()[0]
             r = ref
             if k in bad and bad[k][0] == "measurement":
                 m = with_nan(m, bad[k][1])
             if k in bad and bad[k][0] == "reference":
                 r = (float("inf"), 0.0, 0.0)
-            mm = probe.as_received(k, m, p_atm)
-            expected[k] = 0.0 if k in bad else law.command(mm, None, Reference(*r)).volts
-            answered(ros_node, lambda: (probe.reference(k, r), probe.measure(k, m, p_atm)),
+            reading = probe.as_received(sc, m)
+            expected[k] = 0.0 if k in bad else law.commands([reading], None, np.array([r]))[0].volts
+            answered(ros_node, lambda: (probe.reference(k, r), probe.measure(k, m)),
                      lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")
             plant.step(ri.command_volts(probe.got[ri.VALVE_COMMAND][k]))
         got = {k: ri.command_volts(msg) for k, msg in probe.got[ri.VALVE_COMMAND].items()}
@@ -197,7 +185,7 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
 
 def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros_node):
     from hydro_plant import ros_interface as ri
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
     sc = resolve("nominal")
@@ -206,12 +194,11 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
                       "measurement_timeout:=0.05")
     probe = Probe(ros_node, ns)
     try:
-        probe.wait_matched([ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B, ri.REFERENCE])
-        plant = HydrostaticDrive.for_scenario(sc)
-        p_atm = sc.truth.atmospheric_pressure
+        probe.wait_matched([ri.JOINT_STATES, ri.REFERENCE])
+        plant = HydrostaticPlant.for_scenario(sc)
         for k in range(5):
-            m = plant.measure()
-            answered(ros_node, lambda: (probe.reference(k, (0.6, 0.0, 0.0)), probe.measure(k, m, p_atm)),
+            m = plant.measure()[0]
+            answered(ros_node, lambda: (probe.reference(k, (0.6, 0.0, 0.0)), probe.measure(k, m)),
                      lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")
             plant.step(0.0)
         assert ri.command_volts(probe.got[ri.VALVE_COMMAND][4]) != 0.0
@@ -226,7 +213,7 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
         # measurements come back: the controller leaves the safe state and commands again
         n = len(probe.diagnostics)
         probe.reference(5000, (0.6, 0.0, 0.0))
-        probe.measure(5000, plant.measure(), p_atm)
+        probe.measure(5000, plant.measure()[0])
         spin_until(ros_node, lambda: 5000 in probe.got[ri.VALVE_COMMAND], 20.0, "a command after recovery")
         assert ri.command_volts(probe.got[ri.VALVE_COMMAND][5000]) != 0.0
         step = [5000]
@@ -234,7 +221,7 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
         def fresh_measurements_and_recovered():         # keep them coming until diagnostics say so
             step[0] += 1
             probe.reference(step[0], (0.6, 0.0, 0.0))
-            probe.measure(step[0], plant.measure(), p_atm)
+            probe.measure(step[0], plant.measure()[0])
             return any(d.get("measurements_stale") == "False" for d in probe.diagnostics[n:])
 
         spin_until(ros_node, fresh_measurements_and_recovered, 10.0, "diagnostics after recovery")
@@ -265,7 +252,7 @@ def test_fault_injection_run_keeps_the_keel_safe_and_the_bag_whole(tmp_path):
                          capture_output=True, text=True, timeout=400)
     assert res.returncode == 0, res.stderr
     report = json.loads((tmp_path / "run.json").read_text())
-    truth = resolve("nominal").truth
+    truth = resolve("nominal").truth.drives[0]
     nan_steps = set(range(round(NAN_AT * 1e3), round((NAN_AT + NAN_FOR) * 1e3)))
     drop_steps = set(range(round(DROP_AT * 1e3), round((DROP_AT + DROP_FOR) * 1e3)))
     # every NaN rejected (resends of one count again); the drop-out: 50 ms on the last valid

@@ -83,7 +83,7 @@ def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
     # late commands or not, the keel stays within its cant limits (timing, not tracking, is load-dependent here)
     from hydro_plant.scenario import resolve
 
-    limit = resolve("nominal").truth.cant_limit
+    limit = resolve("nominal").truth.drives[0].cant_limit
     nec = report["controllers"]["nec"]
     assert -limit - 0.01 < nec["min_angle_rad"] and nec["max_angle_rad"] < limit + 0.01
 

@@ -37,28 +37,33 @@ def finish(proc, timeout=300):
     return out, err
 
 
-def swap_bound(scenario_name: str) -> float:
-    """sup over [SWAP_ON, SWAP_OFF] of the torque-equivalent difference of the two observers."""
-    from hydro_controller.closed_loop import ControlLaw
-    from hydro_controller.trajectory import make_trajectory
-    from hydro_observer.factory import make_observer, observe
-    from hydro_plant.plant import HydrostaticDrive
+def swap_bound(scenario_name: str, swap_on: float, swap_off: float) -> float:
+    """sup over [swap_on, swap_off] and the joints of the torque-equivalent difference of the two
+    observers, |dq| + 2/w_c |dw| + |dn| / (M0_j w_c^2) [rad], on the offline loop driven by the first."""
+    from hydro_controller.laws import ControlLaw
+    from hydro_controller.trajectory import joint_references, references_at
+    from hydro_observer.factory import make_observers, observe
+    from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
     sc = resolve(scenario_name)
-    plant, law = HydrostaticDrive.for_scenario(sc), ControlLaw("nec", sc)
-    traj = make_trajectory(sc.trajectory)
-    a, b = make_observer("bilinear", sc), make_observer("nec", sc)
-    wc, m0 = sc.controller["controller_bandwidth"], sc.nominal.inertia
-    volts, worst = 0.0, 0.0
-    for k in range(int(round(SWAP_OFF / sc.control_period))):
-        m = plant.measure()
-        ea, eb = observe(a, m, volts), observe(b, m, volts)
-        if k * sc.control_period >= SWAP_ON:
-            d = (abs(ea.angle - eb.angle) + 2 / wc * abs(ea.speed - eb.speed)
-                 + abs(ea.disturbance - eb.disturbance) / (m0 * wc * wc))
-            worst = max(worst, d)
-        volts = law.command(m, ea, traj.sample(plant.time), plant.heel_angle()).volts
+    plant, law = HydrostaticPlant.for_scenario(sc), ControlLaw("nec", sc)
+    refs = joint_references(sc)
+    a, b = make_observers("bilinear", sc), make_observers("nec", sc)
+    wc, m0 = sc.controller["controller_bandwidth"], sc.nominal_inertias
+    volts, worst = np.zeros(sc.axes), 0.0
+    for k in range(int(round(swap_off / sc.control_period))):
+        ms = plant.measure()
+        readings = sc.nominal.readings([m.angle for m in ms], [m.speed for m in ms], [m.motor_torque for m in ms])
+        ea = [observe(o, r, v) for o, r, v in zip(a, readings, volts)]
+        eb = [observe(o, r, v) for o, r, v in zip(b, readings, volts)]
+        if k * sc.control_period >= swap_on:
+            for j in range(sc.axes):
+                d = (abs(ea[j].angle - eb[j].angle) + 2 / wc * abs(ea[j].speed - eb[j].speed)
+                     + abs(ea[j].disturbance - eb[j].disturbance) / (m0[j] * wc * wc))
+                worst = max(worst, d)
+        volts = np.array([c.volts for c in law.commands(readings, ea, references_at(refs, plant.time),
+                                                       plant.heel_angle())])
         plant.step(volts)
     return worst
 
@@ -80,7 +85,7 @@ def test_swapping_bilinear_to_nec_and_back_mid_tack_is_bumpless(tmp_path):
     a, b = np.load(tmp_path / "swap.npz"), np.load(tmp_path / "plain.npz")
     assert not np.isnan(a["valve_volts"]).any()
     diff = np.abs((a["angle_ref"] - a["angle"]) - (b["angle_ref"] - b["angle"]))
-    bound = swap_bound("nominal")
+    bound = swap_bound("nominal", SWAP_ON, SWAP_OFF)
     assert diff.max() <= 1.5 * bound, (diff.max(), bound)        # measured 0.10 mrad against ~0.2-0.3 mrad
     # which observer was active when is in the bag: header.frame_id of the estimates
     typestore = get_typestore(Stores.ROS2_JAZZY)

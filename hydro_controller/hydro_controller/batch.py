@@ -28,13 +28,13 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
-from hydro_observer.factory import make_observer
+from hydro_observer.factory import make_observers
 from hydro_plant import dynamics as dyn
-from hydro_plant.plant import HydrostaticDrive
+from hydro_plant.plant import HydrostaticPlant
 from hydro_plant.scenario import Scenario
 
-from .closed_loop import ControlLaw
-from .trajectory import make_trajectory, sample_array
+from .laws import ControlLaw
+from .trajectory import joint_references
 
 LAWS = ("nec", "exact_linearization", "pd")
 _LAW_CODE = {name: i for i, name in enumerate(LAWS)}
@@ -160,32 +160,47 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     shared by scenarios that differ only in their truth)."""
     if controller not in LAWS:
         raise ValueError(f"the compiled loop runs {', '.join(LAWS)}, not {controller!r}")
-    plant = HydrostaticDrive.for_scenario(scenario)
+    check_one_joint(scenario)
+    plant = HydrostaticPlant.for_scenario(scenario)
     steps = scenario.steps
     if reference is None:
-        reference = sample_array(make_trajectory(scenario.trajectory), np.arange(steps) * scenario.control_period)
-    sensors = plant.sensors
+        reference = sampled_reference(scenario)
+    sensors = plant.sensors[0]
     noise, noise_std, resolution = sensors.draw_noise(steps), sensors.noise_std, sensors.resolution
     law = ControlLaw(controller, scenario)
-    obs = make_observer("nec", scenario)
+    obs = make_observers("nec", scenario)[0]
     core = obs.core
     if controller == "nec":
-        k_x, k_w1, k_w2 = law.gains.K_x[0], float(law.gains.K_w1[0, 0]), law.gains.K_w2[0]
+        gains = law.gains[0]
+        k_x, k_w1, k_w2 = gains.K_x[0], float(gains.K_w1[0, 0]), gains.K_w2[0]
     else:
         k_x, k_w1, k_w2 = np.zeros(2), 0.0, np.zeros(3)
-    t = law.torque_loop
+    t = law.torque_loops[0]
     tl = np.array([t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth, t.torque_limit, t.volt_limit])
-    p = scenario.nominal
+    p = scenario.nominal.drives[0]
     nominal_h = np.array([p.inertia, p.gravity_moment, p.coulomb_friction_positive, p.coulomb_friction_negative,
                           p.static_friction, p.stribeck_velocity, p.friction_smoothing_velocity, p.viscous_friction,
                           p.hydro_damping])
     w = law.omega_c
-    return Prepared((plant.state.copy(), plant.constants, plant.heel, plant.impacts, plant.substeps,
+    return Prepared((plant.state.copy(), plant.constants[0], plant.heel, plant.impacts, plant.substeps,
                      scenario.control_period, np.ascontiguousarray(reference), noise, noise_std, resolution,
                      _LAW_CODE[controller], np.ascontiguousarray(core.Phi), np.ascontiguousarray(core.Gamma),
                      np.ascontiguousarray(core.M), np.ascontiguousarray(core.C),
                      obs.B[:, 0].copy(), bool(obs.config.measure_speed), np.ascontiguousarray(k_x), k_w1,
                      np.ascontiguousarray(k_w2), tl, nominal_h, w * w, 2 * w, p.inertia, p.bulb_arm))
+
+
+def check_one_joint(scenario: Scenario) -> None:
+    """The compiled loop is the one-joint keel's; refuse a system of several joints in one line."""
+    if scenario.axes != 1:
+        raise ValueError(f"the compiled loop runs one joint; {scenario.name!r} has {scenario.axes} "
+                         f"({', '.join(scenario.joint_names)}): use the python engine")
+
+
+def sampled_reference(scenario: Scenario) -> np.ndarray:
+    """(steps, 3) of [q_d, q_dot_d, q_ddot_d] of the one joint at every control step."""
+    ref = joint_references(scenario)[0]
+    return np.array([ref.sample(k * scenario.control_period) for k in range(scenario.steps)])
 
 
 def figures(prepared: Prepared) -> dict:
@@ -205,7 +220,7 @@ def run_many(scenarios: list[Scenario], controller: str, threads: int | None = N
     if not scenarios:
         return []
     first = scenarios[0]
-    shared = sample_array(make_trajectory(first.trajectory), np.arange(first.steps) * first.control_period)
+    shared = sampled_reference(first)
     same = lambda s: s.trajectory == first.trajectory and s.steps == first.steps and \
         s.control_period == first.control_period  # noqa: E731
     warm_up(first, controller)                             # compile once, outside the pool

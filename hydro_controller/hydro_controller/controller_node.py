@@ -1,13 +1,16 @@
 """ROS 2 node of the control laws: `nec_controller` (parameter `law`: nec,
 exact_linearization, pd, bls_quadratic), and the supervisor of the observers.
 
-  in   joint_states, pressure_a, pressure_b   the plant's measurements of t_k
+Every message carries one entry per joint, in the system's joint order (keel_cant for the
+keel; slew, boom, jib for the crane):
+  in   joint_states  sensor_msgs/JointState   the plant's q, omega, motor torque of t_k (p_L = torque / D_m)
   in   reference     trajectory_msgs/JointTrajectory   q_d, q_dot_d, q_ddot_d of t_k
   in   estimate      sensor_msgs/JointState   (q_hat, omega_hat, n_hat) of t_k; only the
                      estimates of the selected observer (header.frame_id) are used
-  in   heel          sensor_msgs/Imu          the boat's heel (law exact_linearization)
-  out  valve_command sensor_msgs/JointState   effort[0] = valve voltage [V], stamped t_k; header.frame_id
-                     the observer whose estimate it used ("" for none: safe state, rejected input)
+  in   heel          sensor_msgs/Imu          the boat's heel / the ship's roll (law exact_linearization)
+  out  valve_command sensor_msgs/JointState   <joint>_valve: effort = valve voltage [V], stamped t_k;
+                     header.frame_id the observer whose estimate it used ("" for none: safe state,
+                     rejected input)
   out  /diagnostics  includes active_observer, failovers, safe_state
 
 Observer swap: set parameter `active_observer` (``hydro swap-observer TARGET``) and, with
@@ -29,7 +32,7 @@ Stale measurements (realtime): when no measurement has arrived for
 `measurement_timeout` s of wall time, the controller enters a safe state, commands the
 valve to null every 10 ms and says so on /diagnostics, until measurements return. (In
 lockstep the plant paces time; a silent plant is the launcher's stall report.)
-Saturation: the torque demand is limited to 0.9 D_m (p_S - p_T) and the valve to
+Saturation: each torque demand is limited to 0.9 D_m (p_S - p_T) and each valve to
 +/-10 V; no law has an integrator, and the observers take the *measured* torque, so
 nothing winds up while saturated.
 """
@@ -39,19 +42,20 @@ import math
 import sys
 import time
 
+import numpy as np
+
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from sensor_msgs.msg import FluidPressure, Imu, JointState
+from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from hydro_observer.estimate import Estimate
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve_one_axis
+from hydro_plant.scenario import resolve
 
-from .closed_loop import CONTROLLERS, ControlLaw
-from .trajectory import Reference
+from .laws import CONTROLLERS, ControlLaw, check_law
 
 TUNABLE = ("controller_bandwidth", "pressure_bandwidth")
 MIN_FAILOVER_WALL = 0.5       # s: lockstep failover never fires faster than this (wall time; a
@@ -84,7 +88,14 @@ class ControllerNode(Node):
             raise ValueError(f"parameter 'law' must be one of {', '.join(CONTROLLERS)}, got {self.law_name!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
-        self.scenario = resolve_one_axis(scenario_ref, "the controller node")
+        self.scenario = resolve(scenario_ref)
+        try:
+            check_law(self.law_name, self.scenario)
+        except ValueError as exc:
+            raise ValueError(f"parameter 'law': {exc}") from None
+        self.names = self.scenario.joint_names
+        self.valve_names = [f"{n}_valve" for n in self.names]
+        self.null_command = [0.0] * len(self.names)
         c = self.scenario.controller
         ri.declare(self, "controller_bandwidth", float(c["controller_bandwidth"]),
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
@@ -105,14 +116,13 @@ class ControllerNode(Node):
         self.schedule = [(int(round(t / self.period)), name) for t, name in parse_schedule(schedule)]
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        inputs = [(ri.JOINT_STATES, JointState), (ri.PRESSURE_A, FluidPressure), (ri.PRESSURE_B, FluidPressure),
-                  (ri.REFERENCE, JointTrajectory)]
+        inputs = [(ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory)]
         if self.law.needs_observer:
             inputs.append((ri.ESTIMATE, JointState))
         if self.law_name == "exact_linearization":
             inputs.append((ri.HEEL, Imu))
         # lockstep waits for every input of t_k; realtime runs on each measurement with the newest rest
-        synced = [t for t, _ in inputs] if self.mode == "lockstep" else [ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B]
+        synced = [t for t, _ in inputs] if self.mode == "lockstep" else [ri.JOINT_STATES]
         self.sync = ri.StampSync(synced, self.period, self._on_inputs, self._republish)
         self.last_command: JointState | None = None
         self.last_inputs: tuple[int, dict] | None = None
@@ -284,7 +294,7 @@ class ControllerNode(Node):
             self.get_logger().error(f"no measurement for {age:.3f} s (measurement_timeout "
                                     f"{self.measurement_timeout:g} s): safe state, valve to null")
         step = self.last_measurement_step + int(age / self.period)
-        self._publish_command(max(step, self.last_step + 1), 0.0, safe=True)
+        self._publish_command(max(step, self.last_step + 1), self.null_command, safe=True)
 
     def _fail_over(self, step: int) -> None:
         standby = sorted(self._observers_on_graph() - {self.active_observer})
@@ -299,7 +309,7 @@ class ControllerNode(Node):
             pending = self.sync.pending.pop(step, None)
             if pending is not None and step > self.sync.last_completed:
                 self.sync.last_completed = step
-                self._publish_command(step, 0.0, safe=True)
+                self._publish_command(step, self.null_command, safe=True)
         self.waiting_since = None
 
     # --- inputs
@@ -340,43 +350,49 @@ class ControllerNode(Node):
         if all(t in slot for t in self.sync.topics if t != ri.ESTIMATE):
             del self.sync.pending[step]
             self.sync.last_completed = step
-            self._publish_command(step, 0.0, safe=True)
+            self._publish_command(step, self.null_command, safe=True)
 
     def _on_inputs(self, step: int, msgs: dict) -> None:
         self.last_input_wall = time.monotonic()
         self.last_inputs = (step, msgs)
         self.waiting_since = None
         get = msgs.get if self.mode == "lockstep" else (lambda t: msgs.get(t, self.latest.get(t)))
-        m = ri.measured_state(msgs[ri.JOINT_STATES], msgs[ri.PRESSURE_A], msgs[ri.PRESSURE_B], self.period)
+        n = len(self.names)
+        readings = self.scenario.nominal.readings(*ri.joints_values(msgs[ri.JOINT_STATES], n))
         ref_msg, est_msg, heel_msg = get(ri.REFERENCE), get(ri.ESTIMATE), get(ri.HEEL)
         if self.law.needs_observer and self.safe_state:
-            self._publish_command(step, 0.0, safe=True)
+            self._publish_command(step, self.null_command, safe=True)
             return
         if ref_msg is None or (self.law.needs_observer and est_msg is None):
             self.missing += 1
             return
-        ref = Reference(*ri.reference_values(ref_msg))
-        est = Estimate(ri.first(est_msg.position), ri.first(est_msg.velocity), ri.first(est_msg.effort)) \
-            if est_msg is not None else None
+        references = np.array(ri.joints_reference_values(ref_msg, n))
+        estimates = None
+        if est_msg is not None:
+            estimates = [Estimate(q, w, d) for q, w, d in zip(*ri.joints_values(est_msg, n))]
         heel = ri.heel_of(heel_msg) if heel_msg is not None else 0.0
-        values = (m.angle, m.speed, m.motor_torque, m.load_pressure, ref.angle, ref.speed, ref.acceleration, heel,
-                  *((est.angle, est.speed, est.disturbance) if est is not None else ()))
+        values = [*(v for r in readings for v in (r.angle, r.speed, r.motor_torque, r.load_pressure)),
+                  *references.ravel(), heel,
+                  *(v for e in (estimates or ()) for v in (e.angle, e.speed, e.disturbance))]
         if not all(map(math.isfinite, values)):
-            self.rejections.reject(f"step {step}: measurement {m.finite and 'ok' or 'not finite'}, "
-                                   f"reference {ref}, estimate {est}")
-            self._publish_command(step, 0.0, safe=True)
+            self.rejections.reject(f"step {step}: measurement {[r.finite for r in readings]}, "
+                                   f"reference {references.tolist()}, estimate {estimates}")
+            self._publish_command(step, self.null_command, safe=True)
             return
         self.rejections.accept()
-        cmd = self.law.command(m, est, ref, heel)
-        self.saturated += int(cmd.saturated)
-        self._publish_command(step, cmd.volts, source=est_msg.header.frame_id if est_msg is not None else "")
+        commands = self.law.commands(readings, estimates, references, heel)
+        self.saturated += int(any(c.saturated for c in commands))
+        self._publish_command(step, [c.volts for c in commands],
+                              source=est_msg.header.frame_id if est_msg is not None else "")
 
-    def _publish_command(self, step: int, volts: float, safe: bool = False, source: str = "") -> None:
+    def _publish_command(self, step: int, volts, safe: bool = False, source: str = "") -> None:
         """`source`: the observer whose estimate the command was computed from ("" for none)."""
         self.commands += 1
         self.safe_commands += int(safe)
         self.last_step = max(self.last_step, step)
-        self.last_command = ri.command(ri.stamp_of_step(step, self.period), volts, source)
+        nan = [float("nan")] * len(self.names)
+        self.last_command = ri.joints_message(ri.stamp_of_step(step, self.period), self.valve_names, nan, nan,
+                                              volts, source=source)
         self.pub.publish(self.last_command)
 
     def _republish(self, step: int) -> None:

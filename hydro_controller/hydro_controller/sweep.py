@@ -19,7 +19,7 @@ from . import batch
 
 def parse_range(text: str, table: dict = SECTIONS["truth"]) -> tuple[str, float, float]:
     """'payload_factor=0.6:1.6' -> ('payload_factor', 0.6, 1.6); ValueError naming the problem.
-    `table` is the scenario kind's truth section (the arm's: `arm_scenario.ARM_TRUTH`)."""
+    `table` is the scenario truth section's schema (`scenario.SECTIONS["truth"]`)."""
     variable = tuple(k for k, spec in table.items() if spec[0] is float)
     name, sep, span = text.partition("=")
     lo_text, sep2, hi_text = span.partition(":")
@@ -98,32 +98,30 @@ def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int =
                        method="grid" if grid else "monte-carlo", seed=None if grid else seed)
 
 
-def _arm_run(job: tuple) -> dict:
-    from . import arm_loop
+def _joints_run(job: tuple) -> dict:
+    from . import closed_loop
 
     scenario, controller = job
-    return arm_loop.run(scenario, controller).metrics
+    return closed_loop.run(scenario, controller).metrics
 
 
 def run_arm(scenario, ranges: list[tuple[str, float, float]], count: int = 32, seed: int = 1,
             controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
             progress: Callable[[int, int], None] | None = None, processes: int | None = None) -> SweepResult:
-    """The sweep of a several-axis scenario: each sample runs the offline arm loop (`arm_loop.run`),
+    """The sweep of a several-axis scenario: each sample runs the offline loop (`closed_loop.run`),
     one process per core; the figure is the end point's eq. 59 error."""
     import multiprocessing
     import os
 
-    from . import arm_loop
+    from .laws import check_law
 
-    unknown = sorted(set(controllers) - set(arm_loop.ARM_CONTROLLERS))
-    if unknown:
-        raise ValueError(f"controller(s) {', '.join(unknown)} do not run several axes; "
-                         f"use {', '.join(arm_loop.ARM_CONTROLLERS)}")
+    for c in controllers:
+        check_law(c, scenario)
     names, factors, variants = _variants(scenario, ranges, count, seed, grid)
     jobs = [(v, c) for c in controllers for v in variants]
     results = []
     with multiprocessing.get_context("fork").Pool(processes or os.cpu_count() or 1) as pool:
-        for done, figures in enumerate(pool.imap(_arm_run, jobs), 1):
+        for done, figures in enumerate(pool.imap(_joints_run, jobs), 1):
             results.append(figures)
             if progress is not None:
                 progress(done, len(jobs))

@@ -197,3 +197,47 @@ def make_trajectory(spec: dict, limits: Limits = DEFAULT_LIMITS) -> Trajectory:
 def sample_array(trajectory: Trajectory, times: np.ndarray) -> np.ndarray:
     """(len(times), 3) array of [q_d, q_dot_d, q_ddot_d]."""
     return np.array([[r.angle, r.speed, r.acceleration] for r in map(trajectory.sample, times)])
+
+
+REFERENCE_MARGIN = math.radians(2.0)     # references stay this far inside each joint's end stops
+
+
+def joint_limits(cant_limit: float) -> Limits:
+    """A joint's reference limits: 2 deg inside its end stops, DEFAULT_LIMITS' speed and acceleration."""
+    return Limits(angle=cant_limit - REFERENCE_MARGIN, speed=DEFAULT_LIMITS.speed,
+                  acceleration=DEFAULT_LIMITS.acceleration)
+
+
+class JointReference:
+    """A joint's reference in joint angles: the trajectory is built in the drive's hydraulic
+    coordinate (angle - zero) against the drive's stops, then shifted back."""
+
+    def __init__(self, spec: dict, zero: float, cant_limit: float) -> None:
+        shifted = dict(spec)
+        if zero != 0.0:
+            for key in ("start_deg", "end_deg", "offset_deg"):
+                if key in shifted:
+                    shifted[key] = float(shifted[key]) - math.degrees(zero)
+        self.zero = zero
+        self.trajectory: Trajectory = make_trajectory(shifted, joint_limits(cant_limit))
+
+    @property
+    def adjusted(self) -> list[str]:
+        return self.trajectory.adjusted
+
+    def sample(self, t: float) -> tuple[float, float, float]:
+        """(q_d [rad], q_dot_d [rad/s], q_ddot_d [rad/s^2]) at sim time t [s]."""
+        r = self.trajectory.sample(t)
+        return r.angle + self.zero, r.speed, r.acceleration
+
+
+def joint_references(scenario, specs: dict | None = None) -> list[JointReference]:
+    """One reference per joint of a scenario, from its trajectory mappings (or `specs`, the same
+    form: joint name -> mapping)."""
+    specs = scenario.trajectory if specs is None else specs
+    return [JointReference(specs[j.name], j.zero_angle, j.drive.cant_limit) for j in scenario.nominal.joints]
+
+
+def references_at(references: list[JointReference], t: float) -> np.ndarray:
+    """(joints, 3) rows of [q_d, q_dot_d, q_ddot_d] at sim time t."""
+    return np.array([r.sample(t) for r in references])

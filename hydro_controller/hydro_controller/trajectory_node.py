@@ -1,13 +1,15 @@
 """ROS 2 node of the reference trajectory: `trajectory_node`.
 
   in   /clock      rosgraph_msgs/Clock    the plant's sim time t_k
-  out  reference   trajectory_msgs/JointTrajectory  one point: q_d [rad], q_dot_d [rad/s],
-                   q_ddot_d [rad/s^2], header stamp t_k
+  out  reference   trajectory_msgs/JointTrajectory  one point with every joint: q_d [rad],
+                   q_dot_d [rad/s], q_ddot_d [rad/s^2], header stamp t_k
   out  /diagnostics
 
-The profile is the scenario's `trajectory` (or `trajectory_yaml`, a mapping in the
-scenario's form, e.g. ``"{kind: step, end_deg: 10}"``), built within the cant, speed
-and acceleration limits; one reference is published per sim-time step in both modes.
+The profiles are the scenario's `trajectory` (or `trajectory_yaml`, a mapping in the
+scenario's form, e.g. ``"{kind: step, end_deg: 10}"`` for one joint, one such mapping
+per joint name for several), each built within its joint's range (2 deg inside the end
+stops), speed and acceleration limits; one reference is published per sim-time step in
+both modes.
 """
 from __future__ import annotations
 
@@ -20,9 +22,9 @@ from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve_one_axis
+from hydro_plant.scenario import resolve, trajectory_specs
 
-from .trajectory import make_trajectory
+from .trajectory import joint_references
 
 
 class TrajectoryNode(Node):
@@ -31,18 +33,23 @@ class TrajectoryNode(Node):
         scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
         override = ri.declare(self, "trajectory_yaml", "", "trajectory mapping replacing the scenario's",
                               read_only=True)
-        self.scenario = resolve_one_axis(scenario_ref, "the trajectory node")
-        spec = self.scenario.trajectory
+        self.scenario = resolve(scenario_ref)
+        specs = self.scenario.trajectory
         if override:
             try:
-                spec = yaml.safe_load(override)
+                raw = yaml.safe_load(override)
             except yaml.YAMLError as exc:
                 raise ValueError(f"parameter 'trajectory_yaml' is not valid YAML: {exc}") from None
-            if not isinstance(spec, dict):
-                raise ValueError("parameter 'trajectory_yaml' must be a mapping such as {kind: step, end_deg: 10}")
-        self.trajectory = make_trajectory(spec)
-        for note in self.trajectory.adjusted:
-            self.get_logger().warning(f"trajectory adjusted: {note}")
+            try:
+                specs = trajectory_specs(raw, self.scenario.nominal)
+            except ValueError as exc:
+                raise ValueError(f"parameter 'trajectory_yaml': {exc} (e.g. {{kind: step, end_deg: 10}})") from None
+        self.references = joint_references(self.scenario, specs)
+        self.names = self.scenario.joint_names
+        self.kind = ",".join(specs[n]["kind"] for n in self.names)
+        for name, ref in zip(self.names, self.references):
+            for note in ref.adjusted:
+                self.get_logger().warning(f"trajectory of {name} adjusted: {note}")
         self.period = self.scenario.control_period
         self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
         self.create_subscription(Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
@@ -55,16 +62,17 @@ class TrajectoryNode(Node):
     def _on_clock(self, msg: Clock) -> None:
         step = ri.step_of_stamp(msg.clock, self.period)    # resends are answered too: a lost
         self.last_step, self.last_wall = step, time.monotonic()   # reference would stall lockstep
-        r = self.trajectory.sample(step * self.period)
-        self.pub.publish(ri.reference(ri.stamp_of_step(step, self.period), r.angle, r.speed, r.acceleration))
+        t = step * self.period
+        self.pub.publish(ri.joints_reference(ri.stamp_of_step(step, self.period), self.names,
+                                             [r.sample(t) for r in self.references]))
         self.published += 1
 
     def _publish_diagnostics(self) -> None:
         stale = self.last_wall is None or time.monotonic() - self.last_wall > 1.0
         self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: trajectory_node", ri.WARN if stale else ri.OK,
-                                             self.trajectory.kind + (", no /clock" if stale else ""), {
-            "kind": self.trajectory.kind, "published": self.published, "last_step": self.last_step,
-            "clock_stale": stale, "adjusted": "; ".join(self.trajectory.adjusted) or "no"}))
+                                             self.kind + (", no /clock" if stale else ""), {
+            "kind": self.kind, "joints": ",".join(self.names), "published": self.published, "last_step": self.last_step,
+            "clock_stale": stale, "adjusted": "; ".join(a for r in self.references for a in r.adjusted) or "no"}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -31,8 +31,8 @@ def test_compiled_loop_equals_the_reference_loop(scenario, controller):
 def test_with_truth_changes_the_plant_not_the_design():
     sc = resolve("mismatch")
     heavy = sc.with_truth(payload_factor=1.6)
-    assert heavy.nominal == sc.nominal and heavy.truth.keel_mass == pytest.approx(1.6 * sc.nominal.keel_mass)
-    assert heavy.truth.coulomb_friction_positive == sc.truth.coulomb_friction_positive   # friction x3 kept
+    assert heavy.nominal == sc.nominal and heavy.truth.drives[0].keel_mass == pytest.approx(1.6 * sc.nominal.drives[0].keel_mass)
+    assert heavy.truth.drives[0].coulomb_friction_positive == sc.truth.drives[0].coulomb_friction_positive   # friction x3 kept
     with pytest.raises(ValueError, match="unknown truth factor"):
         sc.with_truth(mass=2.0)
 

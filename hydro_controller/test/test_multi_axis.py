@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hydro_controller import arm_loop
+from hydro_controller import closed_loop, laws
 from hydro_plant import crane
 from hydro_plant.scenario import resolve
 
@@ -18,19 +18,19 @@ from hydro_plant.scenario import resolve
 @pytest.fixture(scope="module")
 def mismatch():
     scenario = resolve("multi_axis")
-    return scenario, {c: arm_loop.run(scenario, c) for c in arm_loop.ARM_CONTROLLERS}
+    return scenario, {c: closed_loop.run(scenario, c) for c in laws.laws_for(scenario)}
 
 
 @pytest.fixture(scope="module")
 def known():
     scenario = resolve("multi_axis_nominal")
-    return scenario, {c: arm_loop.run(scenario, c) for c in ("nec", "exact_linearization")}
+    return scenario, {c: closed_loop.run(scenario, c) for c in ("nec", "exact_linearization")}
 
 
 def test_end_point_error_is_eq_59_of_the_joint_errors(mismatch):
     scenario, runs = mismatch
     log = runs["pd"].log
-    g = scenario.truth.geometry.packed()
+    g = scenario.truth.mechanics.packed()
     for k in (0, 3000, 9999):
         want = np.linalg.norm(crane.end_point(log["angle_ref"][k], g) - crane.end_point(log["angle"][k], g))
         assert np.linalg.norm(log["end_point_ref"][k] - log["end_point"][k]) == pytest.approx(want, rel=1e-12)
@@ -83,10 +83,10 @@ def test_decentralised_nec_needs_the_coupling_condition():
     limit cycle on the valves (measured 51 % of the boom's steps saturated, 158 mm RMS at the
     end point, worse than exact linearisation's 112 mm), as the small-gain condition warns."""
     scenario = resolve("multi_axis")
-    assert arm_loop.decentralisation_margin(scenario) < 2.0
+    assert laws.decentralisation_margin(scenario) < 2.0
     trajectory = dict(scenario.trajectory, jib={**scenario.trajectory["jib"], "start_deg": -80, "end_deg": -40})
     strong = dataclasses.replace(scenario, trajectory=trajectory)
-    assert arm_loop.decentralisation_margin(strong) > 2.0
-    nec = arm_loop.run(strong, "nec").metrics
+    assert laws.decentralisation_margin(strong) > 2.0
+    nec = closed_loop.run(strong, "nec").metrics
     assert nec["rms_position_error_m"] > 0.05
     assert nec["axes"]["boom"]["valve_saturation_fraction"] > 0.2

@@ -11,7 +11,7 @@ import pytest
 
 from hydro_plant.scenario import resolve
 from hydro_controller.closed_loop import run
-from hydro_observer.factory import make_observer
+from hydro_observer.factory import make_observers
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +24,7 @@ def runs():
 
 
 def error(result):
-    return np.abs(result.log["angle_ref"] - result.log["angle"]), result.log["time"]
+    return np.abs(result.joint_log()["angle_ref"] - result.joint_log()["angle"]), result.joint_log()["time"]
 
 
 def test_known_parameters_exact_linearization_near_zero_and_nec_error_in_observer_convergence(runs):
@@ -47,17 +47,17 @@ def test_mismatch_nec_rms_error_at_most_a_fifth_of_exact_linearization(runs):
 
 def test_impact_n_hat_follows_the_step_within_the_designed_time(runs):
     nec = runs["impact"]["nec"]
-    log, scenario = nec.log, resolve("impact")
+    log, scenario = nec.joint_log(), resolve("impact")
     t0, torque, duration, rise = scenario.impacts[0]
     t = log["time"]
     before = log["disturbance_true"][(t > t0 - 0.05) & (t < t0)].mean()
     after = log["disturbance_true"][(t > t0 + 0.1) & (t < t0 + 0.3)].mean()
     step = after - before
     # the impact enters n with its sign flipped; the held keel's static friction flips with it
-    assert abs(step + torque) <= 2 * scenario.truth.static_friction * 1.05
+    assert abs(step + torque) <= 2 * scenario.truth.drives[0].static_friction * 1.05
     reached = (log["disturbance_hat"] - before) / step >= 0.9
     t90 = t[(t >= t0) & reached][0] - t0
-    designed = make_observer("nec", scenario).disturbance_rise_time()
+    designed = make_observers("nec", scenario)[0].disturbance_rise_time()
     assert t90 <= designed + rise                              # the impact itself rises over `rise`
     e, _ = error(nec)
     window = (t >= t0) & (t <= t0 + duration + 0.5)

@@ -32,19 +32,19 @@ def slam(tmp_path_factory):
     path = tmp_path_factory.mktemp("slam") / "slam.yaml"
     path.write_text(SCENARIO)
     scenario = load(path)
-    return scenario, run(scenario, "nec").log
+    return scenario, run(scenario, "nec").joint_log()
 
 
 def test_the_slam_saturates_the_drive_and_the_limits_hold(slam):
     scenario, log = slam
-    p = scenario.nominal
+    p = scenario.nominal.drives[0]
     limit = 0.9 * p.displacement * (p.supply_pressure - p.tank_pressure)
     t = log["time"]
     plateau = (t >= START + 0.05) & (t < END - 0.01)
     assert log["saturated"][plateau].mean() > 0.9
     assert np.nanmax(np.abs(log["torque_demand"])) <= limit * (1 + 1e-12)
     assert np.abs(log["valve_volts"]).max() <= p.input_voltage_limit
-    assert max(log["pressure_a"].max(), log["pressure_b"].max()) <= scenario.truth.relief_pressure
+    assert max(log["pressure_a"].max(), log["pressure_b"].max()) <= scenario.truth.drives[0].relief_pressure
 
 
 def test_no_windup_the_estimate_follows_the_true_n_while_saturated(slam):

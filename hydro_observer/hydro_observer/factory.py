@@ -19,12 +19,12 @@ from .nec_observer import NECObserver, NECObserverConfig
 OBSERVERS = ("nec", "bilinear")
 
 
-def make_observer(kind: str, scenario: Scenario, **overrides):
-    """The observer `kind` (nec | bilinear) from the nominal parameters and the scenario's observer
-    section; `overrides` replace entries of that section (design, observer_bandwidth, ...)."""
-    p = scenario.nominal
-    o = {**scenario.observer, **overrides}
-    common = dict(control_period=scenario.control_period, design=o["design"],
+def make_observer(kind: str, axis: "AxisView", **overrides):
+    """The observer `kind` (nec | bilinear) of one axis from its nominal drive and the scenario's
+    observer section; `overrides` replace entries of that section (design, observer_bandwidth, ...)."""
+    p = axis.nominal
+    o = {**axis.observer, **overrides}
+    common = dict(control_period=axis.control_period, design=o["design"],
                   observer_bandwidth=o["observer_bandwidth"], measure_speed=o["measure_speed"],
                   angle_noise=max(p.angle_noise, p.angle_resolution / math.sqrt(12)),
                   speed_noise=max(p.speed_noise, p.speed_resolution / math.sqrt(12)),
@@ -41,8 +41,9 @@ def make_observer(kind: str, scenario: Scenario, **overrides):
 
 @dataclass(frozen=True)
 class AxisView:
-    """One axis of an arm seen as a one-axis scenario: its drive with ``inertia = M0_j`` and no
-    gravity moment of its own (gravity, friction and coupling are all in n_j)."""
+    """One joint of a system seen as a one-axis design problem: its drive as the mechanics give
+    it to that axis's observer (the keel: its own set; a crane joint: inertia M0_j and no gravity
+    of its own, everything else in n_j), with the scenario's observer and controller sections."""
 
     name: str
     nominal: PlantParameters
@@ -51,17 +52,17 @@ class AxisView:
     control_period: float
 
 
-def axis_views(scenario) -> list[AxisView]:
-    """Every axis of an `ArmScenario`, in joint order."""
-    return [AxisView(name=j.name, nominal=replace(j.drive, inertia=float(m), keel_mass=1.0, cg_distance=0.01),
-                     observer=scenario.observer, controller=scenario.controller,
-                     control_period=scenario.control_period)
+def axis_views(scenario: Scenario) -> list[AxisView]:
+    """Every joint of a scenario, in joint order."""
+    mech = scenario.nominal.mechanics
+    return [AxisView(name=j.name, nominal=mech.axis_drive(j.drive, float(m)), observer=scenario.observer,
+                     controller=scenario.controller, control_period=scenario.control_period)
             for j, m in zip(scenario.nominal.joints, scenario.nominal_inertias)]
 
 
-def make_arm_observers(kind: str, scenario) -> list:
-    """One observer `kind` per axis of an arm (decentralised, eq. 22-24)."""
-    return [make_observer(kind, view) for view in axis_views(scenario)]
+def make_observers(kind: str, scenario: Scenario, **overrides) -> list:
+    """One observer `kind` per joint (decentralised, eq. 22-24); `overrides` as in `make_observer`."""
+    return [make_observer(kind, view, **overrides) for view in axis_views(scenario)]
 
 
 def observe(observer, m, previous_volts: float) -> Estimate:

@@ -1,9 +1,12 @@
 """ROS 2 lifecycle nodes of the observers: `bilinear_observer` and `nec_observer`.
 
-Both take the plant's measurements (joint_states, pressure_a, pressure_b) and the valve
-command, and publish (q_hat, omega_hat, n_hat) on the one shared topic `estimate`
-(sensor_msgs/JointState: position q_hat [rad], velocity omega_hat [rad/s], effort n_hat
-[N*m]). Lifecycle: *inactive* (configured) the observer runs in shadow, estimating from
+Both take the plant's measurements (joint_states: q, omega and the motor torque per
+joint, so p_L = torque / D_m) and the valve commands, and publish (q_hat, omega_hat,
+n_hat) of every joint on the one shared topic `estimate` (sensor_msgs/JointState with
+the joints' names: position q_hat [rad], velocity omega_hat [rad/s], effort n_hat
+[N*m]). Each joint has its own observer (decentralised, eq. 22-24: the keel's is the one
+joint; a crane joint's has M0_j, the mean diagonal inertia along the move); they answer
+one measurement message with one estimate message per step. Lifecycle: *inactive* (configured) the observer runs in shadow, estimating from
 every measurement without publishing, so it has converged when it is activated;
 *active* it publishes. ``autostart`` takes it to active, inactive (standby) or leaves
 it unconfigured at start.
@@ -31,16 +34,16 @@ import time
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
-from sensor_msgs.msg import FluidPressure, JointState
+from sensor_msgs.msg import JointState
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve_one_axis
+from hydro_plant.scenario import resolve
 
 from .estimate import Estimate
-from .factory import make_observer, observe
+from .factory import make_observers, observe
 
 TUNABLE = ("design", "observer_bandwidth", "disturbance_intensity")
-MEASUREMENT_TOPICS = [ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B]
+MEASUREMENT_TOPICS = [ri.JOINT_STATES]
 
 
 class ObserverNode(LifecycleNode):
@@ -55,7 +58,8 @@ class ObserverNode(LifecycleNode):
                                      ("autostart", self.autostart, ("active", "inactive", "unconfigured"))):
             if value not in choices:
                 raise ValueError(f"parameter '{name}' must be one of {', '.join(choices)}, got {value!r}")
-        self.scenario = resolve_one_axis(scenario_ref, "the observer node")
+        self.scenario = resolve(scenario_ref)
+        self.names = self.scenario.joint_names
         o = self.scenario.observer
         ri.declare(self, "design", o["design"], "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)")
         ri.declare(self, "observer_bandwidth", float(o["observer_bandwidth"]),
@@ -63,22 +67,22 @@ class ObserverNode(LifecycleNode):
         ri.declare(self, "disturbance_intensity", float(o["disturbance_intensity"]),
                    "lqe design: random-walk intensity of n [(N*m)^2/s]", 1.0, 1e16)
         ri.declare(self, "handover", False, "on activation, start from the previously active observer's estimate")
-        self.observer = self._build(self._tuning())
+        self.observers = self._build(self._tuning())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.period = self.scenario.control_period
         self.active = False
         self.pub = None
         self.subs: list = []
         self.sync = None
-        self.commands: dict[int, float] = {}
-        self.waiting: dict[int, ri.MeasuredState] = {}
-        self.newest_command = 0.0
+        self.commands: dict[int, list[float]] = {}
+        self.waiting: dict[int, tuple[int, list]] = {}
+        self.newest_command = [0.0] * len(self.names)
         self.updates = 0
         self.rejections = ri.BurstLog(self.get_logger(), "rejected measurements")
         self.command_rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.last_step = -1
         self.last_message: JointState | None = None
-        self.last_load_pressure = 0.0
+        self.last_load_pressures = [0.0] * len(self.names)
         self.foreign_estimates: dict[int, tuple] = {}
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
@@ -96,7 +100,7 @@ class ObserverNode(LifecycleNode):
     def _build(self, tuning: dict):
         if tuning["design"] not in ("lqe", "bandwidth"):
             raise ValueError(f"parameter 'design' must be lqe or bandwidth, got {tuning['design']!r}")
-        return make_observer(self.kind, self.scenario, **tuning)
+        return make_observers(self.kind, self.scenario, **tuning)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         tuning = self._tuning()
@@ -109,14 +113,16 @@ class ObserverNode(LifecycleNode):
             new = self._build(tuning)
         except (ValueError, TypeError, ArithmeticError, KeyError) as exc:
             return SetParametersResult(successful=False, reason=f"observer redesign failed: {exc}")
-        if self.observer.initialised:
-            new.set_state(self.observer.get_state())
-            if hasattr(self.observer, "_last_torque"):
-                new._last_torque = self.observer._last_torque
-            if hasattr(self.observer, "_last_y"):
-                new._last_y, new._last_load_pressure = self.observer._last_y, self.observer._last_load_pressure
-        self.observer = new
-        self.get_logger().info(f"observer redesigned: {tuning}; poles {self.observer.poles.round(1).tolist()} 1/s")
+        for old, fresh in zip(self.observers, new):
+            if old.initialised:
+                fresh.set_state(old.get_state())
+                if hasattr(old, "_last_torque"):
+                    fresh._last_torque = old._last_torque
+                if hasattr(old, "_last_y"):
+                    fresh._last_y, fresh._last_load_pressure = old._last_y, old._last_load_pressure
+        self.observers = new
+        self.get_logger().info(f"observer redesigned: {tuning}; poles "
+                               f"{[o.poles.round(1).tolist() for o in self.observers]} 1/s")
         return SetParametersResult(successful=True)
 
     # --- lifecycle
@@ -126,8 +132,6 @@ class ObserverNode(LifecycleNode):
         qos = ri.subscription_qos(self.mode)
         self.subs = [
             self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self.sync.add(ri.JOINT_STATES, m), qos),
-            self.create_subscription(FluidPressure, ri.PRESSURE_A, lambda m: self.sync.add(ri.PRESSURE_A, m), qos),
-            self.create_subscription(FluidPressure, ri.PRESSURE_B, lambda m: self.sync.add(ri.PRESSURE_B, m), qos),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
@@ -141,13 +145,13 @@ class ObserverNode(LifecycleNode):
         handed = ""
         foreign = self.foreign_estimates.get(self.last_step)
         if self.get_parameter("handover").value and foreign is not None and self.last_message is not None:
-            est = Estimate(*foreign)
-            if self.kind == "bilinear":
-                self.observer.handover(est, self.last_load_pressure)
-            else:
-                self.observer.handover(est)
-            self.last_message = ri.estimate(self.last_message.header.stamp, est.angle, est.speed, est.disturbance,
-                                            self.get_name())
+            estimates = [Estimate(*values) for values in zip(*foreign)]
+            for observer, est, p_l in zip(self.observers, estimates, self.last_load_pressures):
+                if self.kind == "bilinear":
+                    observer.handover(est, p_l)
+                else:
+                    observer.handover(est)
+            self.last_message = self._estimate_message(self.last_message.header.stamp, estimates)
             handed = f", state handed over at step {self.last_step}"
         self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'{handed}")
         if self.last_message is not None and self.pub is not None:
@@ -176,14 +180,14 @@ class ObserverNode(LifecycleNode):
         """Remember the other observers' estimates (for a state handover on activation)."""
         if msg.header.frame_id != self.get_name():
             step = ri.step_of_stamp(msg.header.stamp, self.period)
-            self.foreign_estimates[step] = (msg.position[0], msg.velocity[0], msg.effort[0])
+            self.foreign_estimates[step] = ri.joints_values(msg, len(self.names))
             for old in [s for s in self.foreign_estimates if s < step - 10]:
                 del self.foreign_estimates[old]
 
     def _on_command(self, msg: JointState) -> None:
-        volts = ri.command_volts(msg)
+        _, _, volts = ri.joints_values(msg, len(self.names))
         step = ri.step_of_stamp(msg.header.stamp, self.period)
-        if not math.isfinite(volts):
+        if not all(map(math.isfinite, volts)):
             self.command_rejections.reject(f"{volts!r} V at step {step}")
             volts = self.newest_command             # the loop must not wait for it: use the newest valid
         else:
@@ -196,38 +200,44 @@ class ObserverNode(LifecycleNode):
             self._update(self.waiting.pop(step + 1))
 
     def _on_measurement(self, step: int, msgs: dict) -> None:
-        m = ri.measured_state(msgs[ri.JOINT_STATES], msgs[ri.PRESSURE_A], msgs[ri.PRESSURE_B], self.period)
+        readings = self.scenario.nominal.readings(*ri.joints_values(msgs[ri.JOINT_STATES], len(self.names)))
         self.last_input_wall = time.monotonic()
-        if not m.finite:
+        initialised = all(o.initialised for o in self.observers)
+        if not all(r.finite for r in readings):
             self.rejections.reject(f"non-finite value at step {step}; coasting on the model")
-            if not self.observer.initialised:
+            if not initialised:
                 return                              # nothing to coast from yet
         else:
             self.rejections.accept()
-        if self.mode == "lockstep" and step > 0 and step - 1 not in self.commands and self.observer.initialised:
-            self.waiting[step] = m                  # the command of t_{k-1} is still on its way
+        if self.mode == "lockstep" and step > 0 and step - 1 not in self.commands and initialised:
+            self.waiting[step] = (step, readings)   # the command of t_{k-1} is still on its way
             return
-        self._update(m)
+        self._update((step, readings))
 
-    def _update(self, m: ri.MeasuredState) -> None:
+    def _estimate_message(self, stamp, estimates) -> JointState:
+        return ri.joints_message(stamp, self.names, [e.angle for e in estimates], [e.speed for e in estimates],
+                                 [e.disturbance for e in estimates], source=self.get_name())
+
+    def _update(self, item: tuple[int, list]) -> None:
+        step, readings = item
         if self.mode == "lockstep":
-            volts = self.commands.pop(m.step - 1, 0.0)
-            for old in [s for s in self.commands if s < m.step - 1]:
+            volts = self.commands.pop(step - 1, [0.0] * len(self.names))
+            for old in [s for s in self.commands if s < step - 1]:
                 del self.commands[old]
         else:
             volts = self.newest_command
             # realtime takes the newest measurement only: coast over the periods it skipped, so
             # the discrete model still advances one period per step
-            skipped = m.step - self.last_step - 1 if self.last_step >= 0 else 0
+            skipped = step - self.last_step - 1 if self.last_step >= 0 else 0
             for _ in range(min(max(skipped, 0), 1000)):          # bounded: a long gap costs no more
-                self.observer.coast(volts)
-        est = observe(self.observer, m, volts)
+                for observer, v in zip(self.observers, volts):
+                    observer.coast(v)
+        estimates = [observe(o, r, v) for o, r, v in zip(self.observers, readings, volts)]
         self.updates += 1
-        self.last_step = m.step
-        self.last_message = ri.estimate(ri.stamp_of_step(m.step, self.period), est.angle, est.speed,
-                                        est.disturbance, self.get_name())
-        if m.finite:
-            self.last_load_pressure = m.load_pressure
+        self.last_step = step
+        self.last_message = self._estimate_message(ri.stamp_of_step(step, self.period), estimates)
+        self.last_load_pressures = [r.load_pressure if r.finite else p
+                                    for r, p in zip(readings, self.last_load_pressures)]
         if self.active and self.pub is not None:
             self.pub.publish(self.last_message)
 
@@ -247,7 +257,7 @@ class ObserverNode(LifecycleNode):
             "kind": self.kind, "state": state, "active": self.active, "updates": self.updates,
             "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step, "rejected_measurements": self.rejections.total,
             "rejected_commands": self.command_rejections.total,
-            "inputs_stale": stale, "design": self.get_parameter("design").value}))
+            "inputs_stale": stale, "design": self.get_parameter("design").value, "joints": ",".join(self.names)}))
 
 
 class NECObserverNode(ObserverNode):

@@ -6,7 +6,7 @@ from scipy.linalg import expm
 from hydro_observer.bilinear_observer import BilinearObserver, BilinearObserverConfig
 from hydro_plant import bilinear, parameters
 from hydro_plant.excitation import valve_doublets
-from hydro_plant.plant import HydrostaticDrive
+from hydro_plant.plant import keel_plant
 
 KEEL = parameters.load("keel_vo70")
 
@@ -65,14 +65,14 @@ def test_a_model_whose_bilinear_term_needs_an_unmeasured_state_is_refused():
 
 def test_discrete_observer_tracks_the_truth_plant_and_its_disturbance():
     obs = make()
-    plant = HydrostaticDrive(KEEL, initial_angle=0.2, seed=2)
+    plant = keel_plant(KEEL, initial_angle=0.2, seed=2)
     u = valve_doublets(4.0, 1e-3, seed=3, amplitude=(0.5, 1.5))
     prev, errors = 0.0, []
     for k, uk in enumerate(u):
-        m = plant.measure()
+        m = plant.measure()[0]
         est = obs.update(m.angle, m.speed, m.load_pressure, prev)
         if k * 1e-3 > 1.0:
-            errors.append((est.angle - plant.state[0], est.disturbance - plant.disturbance_torque(KEEL.inertia)))
+            errors.append((est.angle - plant.state[0], est.disturbance - plant.disturbance_torques([KEEL.inertia])[0]))
         plant.step(uk)
         prev = uk
     e = np.array(errors)

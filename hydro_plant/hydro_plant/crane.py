@@ -73,22 +73,43 @@ def mass_matrix(theta: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def bias_torques(theta: np.ndarray, theta_dot: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """h(theta, theta_dot) of eq. 3 [N*m]: Coriolis, centrifugal and gravity torques."""
+def bias_torques(theta: np.ndarray, theta_dot: np.ndarray, g: np.ndarray, roll: float = 0.0) -> np.ndarray:
+    """h(theta, theta_dot) of eq. 3 [N*m]: Coriolis, centrifugal and gravity torques.
+
+    `roll` [rad] tilts the deck about the slew's x axis (a ship's roll, quasi-static): gravity
+    then has the deck component ``g sin(roll)`` along -y, so the potential energy is
+    ``V = g (cos(roll) (A s2 + B s23) - sin(roll) s1 (A c2 + B c23))`` with
+    ``A = S2 + M3 l2``, ``B = S3``, and h holds dV/dtheta."""
     _, s2, i2, m3, s3, i3, l2, _, _, grav = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9]
     t2, t23 = theta[1], theta[1] + theta[2]
     w1, w2, w3 = theta_dot[0], theta_dot[1], theta_dot[2]
+    cr, sr = math.cos(roll), math.sin(roll)
+    s1, c1 = math.sin(theta[0]), math.cos(theta[0])
     # partial derivatives of I_z
     d2 = -(i2 + m3 * l2 * l2) * math.sin(2.0 * t2) - 2.0 * s3 * l2 * math.sin(2.0 * t2 + theta[2]) \
         - i3 * math.sin(2.0 * t23)
     d3 = -2.0 * s3 * l2 * math.cos(t2) * math.sin(t23) - i3 * math.sin(2.0 * t23)
     k = s3 * l2 * math.sin(theta[2])
+    reach = (s2 + m3 * l2) * math.cos(t2) + s3 * math.cos(t23)       # A c2 + B c23
+    height = (s2 + m3 * l2) * math.sin(t2) + s3 * math.sin(t23)      # A s2 + B s23
     h = np.empty(3)
-    h[0] = (d2 * w2 + d3 * w3) * w1
+    h[0] = (d2 * w2 + d3 * w3) * w1 - grav * sr * c1 * reach
     h[1] = -k * (2.0 * w2 * w3 + w3 * w3) - 0.5 * d2 * w1 * w1 \
-        + grav * ((s2 + m3 * l2) * math.cos(t2) + s3 * math.cos(t23))
-    h[2] = k * w2 * w2 - 0.5 * d3 * w1 * w1 + grav * s3 * math.cos(t23)
+        + grav * (cr * reach + sr * s1 * height)
+    h[2] = k * w2 * w2 - 0.5 * d3 * w1 * w1 + grav * s3 * (cr * math.cos(t23) + sr * s1 * math.sin(t23))
     return h
+
+
+@njit(cache=True)
+def tip_height_gradient(theta: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """dz_tip/dtheta [m/rad]: a vertical force F at the jib tip acts as the joint torques F dz/dtheta."""
+    l2, l3 = g[6], g[7]
+    c23 = math.cos(theta[1] + theta[2])
+    out = np.empty(3)
+    out[0] = 0.0
+    out[1] = l2 * math.cos(theta[1]) + l3 * c23
+    out[2] = l3 * c23
+    return out
 
 
 @njit(cache=True)
@@ -112,8 +133,11 @@ def kinetic_energy(theta: np.ndarray, theta_dot: np.ndarray, geometry: CraneGeom
     return 0.5 * float(theta_dot @ m @ theta_dot)
 
 
-def potential_energy(theta: np.ndarray, geometry: CraneGeometry) -> float:
-    """Gravitational potential energy of boom, jib and payload above the boom foot [J]."""
+def potential_energy(theta: np.ndarray, geometry: CraneGeometry, roll: float = 0.0) -> float:
+    """Gravitational potential energy of boom, jib and payload above the boom foot [J], with
+    the deck rolled by `roll` [rad] (see `bias_torques`)."""
     g = geometry.packed()
     s2, m3, s3, l2 = g[1], g[3], g[4], g[6]
-    return geometry.gravity * ((s2 + m3 * l2) * math.sin(theta[1]) + s3 * math.sin(theta[1] + theta[2]))
+    height = (s2 + m3 * l2) * math.sin(theta[1]) + s3 * math.sin(theta[1] + theta[2])
+    reach = (s2 + m3 * l2) * math.cos(theta[1]) + s3 * math.cos(theta[1] + theta[2])
+    return geometry.gravity * (math.cos(roll) * height - math.sin(roll) * math.sin(theta[0]) * reach)

@@ -188,24 +188,37 @@ def flows(x: np.ndarray, c: PlantConstants) -> tuple:
 
 
 @njit(cache=True)
-def rhs(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
-        impacts: np.ndarray, dx: np.ndarray) -> None:
-    """dx/dt of the truth plant, written into dx (eq. 55-58 in DESIGN.md §1's reading)."""
+def drive_rhs(x: np.ndarray, u: float, c: PlantConstants, dx: np.ndarray) -> tuple:
+    """The drive's part of dx/dt (chambers, spool, dq/dt), written into dx; dx[W] is left to the
+    mechanics. Returns (motor torque D_m p_L, friction torque, end-stop torque) [N*m]."""
     q, w, pa, pb, s, sd = x[Q], x[W], x[PA], x[PB], x[S], x[SD]
     q_pa, q_at, q_pb, q_bt, q_rva, q_rvb, q_mka, q_mkb, q_int, q_ea, q_eb = flows(x, c)
     va = max(c.va0 + c.disp * q, c.v_min)
     vb = max(c.vb0 - c.disp * q, c.v_min)
-    torque = c.disp * (pa - pb)
-    gravity = c.gravity_moment * math.sin(q - heel_angle(t, heel))
-    load = (friction_torque(w, c) + gravity + c.hydro_c * w * abs(w)
-            - external_torque(t, impacts) - end_stop_torque(q, w, c))
     dx[Q] = w
-    dx[W] = (torque - load) / c.inertia
     dx[PA] = bulk_modulus(pa, c) / va * (q_pa - q_at - c.disp * w - q_int - q_ea - q_rva + q_mka)
     dx[PB] = bulk_modulus(pb, c) / vb * (q_pb - q_bt + c.disp * w + q_int - q_eb - q_rvb + q_mkb)
     u_sat = min(max(u, -c.u_max), c.u_max)
     dx[S] = sd
     dx[SD] = c.wv * c.wv * (c.k_u * u_sat - s) - 2.0 * c.zv * c.wv * sd
+    return c.disp * (pa - pb), friction_torque(w, c), end_stop_torque(q, w, c)
+
+
+@njit(cache=True)
+def keel_acceleration(q: float, w: float, t: float, torque: float, friction: float, stop: float,
+                      c: PlantConstants, heel: np.ndarray, impacts: np.ndarray) -> float:
+    """The keel's mechanics (eq. 55): J q_ddot = tau - T_fric - m g l sin(q - phi) - c_h w|w| + T_ext + T_stop."""
+    gravity = c.gravity_moment * math.sin(q - heel_angle(t, heel))
+    load = friction + gravity + c.hydro_c * w * abs(w) - external_torque(t, impacts) - stop
+    return (torque - load) / c.inertia
+
+
+@njit(cache=True)
+def rhs(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
+        impacts: np.ndarray, dx: np.ndarray) -> None:
+    """dx/dt of the one-joint keel plant, written into dx (eq. 55-58 in DESIGN.md §1's reading)."""
+    torque, friction, stop = drive_rhs(x, u, c, dx)
+    dx[W] = keel_acceleration(x[Q], x[W], t, torque, friction, stop, c, heel, impacts)
 
 
 @njit(cache=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .parameters import PlantParameters
-from .plant import HydrostaticDrive
+from .plant import keel_plant
 
 
 def valve_doublets(duration: float, dt: float, seed: int, amplitude: tuple[float, float] = (1.0, 4.0),
@@ -31,11 +31,11 @@ def valve_doublets(duration: float, dt: float, seed: int, amplitude: tuple[float
 def run_open_loop(params: PlantParameters, u: np.ndarray, dt: float, sensor_noise: bool = False,
                   seed: int = 0, initial_angle: float = 0.0) -> np.ndarray:
     """Measured [q, omega, p_L] at the start of each control period under input u [V]."""
-    plant = HydrostaticDrive(params, control_period=dt, initial_angle=initial_angle,
-                             sensor_noise=sensor_noise, seed=seed)
+    plant = keel_plant(params, initial_angle=initial_angle, control_period=dt, sensor_noise=sensor_noise,
+                       seed=seed)
     out = np.empty((len(u), 3))
     for k, uk in enumerate(u):
-        m = plant.measure()
+        m = plant.measure()[0]
         out[k] = (m.angle, m.speed, m.load_pressure)
         plant.step(uk)
     return out

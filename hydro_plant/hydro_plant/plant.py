@@ -1,107 +1,228 @@
-"""The simulated hydrostatic keel drive: state, fixed-period stepping and measurement."""
+"""The simulated plant: N hydrostatic joints stepped at a fixed control period, and measured.
+
+State ``x = [q, omega, p_A, p_B, s, s_dot]`` per joint (joint angle rad, rad/s, Pa gauge,
+Pa gauge, spool travel -1..1, 1/s), joints in the system's order; input one valve voltage
+per joint [V], held over the period. Each joint's drive sees its hydraulic angle
+``q - zero_angle``; the mechanics (`mechanics`) couple the joints. Integration: classical
+RK4 compiled with numba, sub-stepped so that ``|lambda_max| h <= 0.35``.
+"""
 from __future__ import annotations
 
 import math
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 from scipy.optimize import fsolve
 
 from . import dynamics as dyn
-from .parameters import PlantParameters
+from .mechanics import joint_accelerations
 from .sensors import Measurement, SensorModel
+from .system import DriveSystem
 
 DEFAULT_CONTROL_PERIOD = 1e-3  # s
+SENSOR_SEED_STRIDE = 7919      # joint j's sensors are seeded with seed + 7919 j
 
 
-class HydrostaticDrive:
-    """Truth plant stepped at a fixed control period with internal RK4 sub-steps.
+@njit(cache=True)
+def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarray, cs, zeros: np.ndarray,
+               heel: np.ndarray, impacts: np.ndarray, dx: np.ndarray) -> None:
+    """dx/dt of the whole plant: each joint's drive (`dynamics.drive_rhs`), then the mechanics."""
+    n = zeros.shape[0]
+    theta = np.empty(n)
+    omega = np.empty(n)
+    torque = np.empty(n)
+    friction = np.empty(n)
+    stop = np.empty(n)
+    acc = np.empty(n)
+    xj = np.empty(6)
+    dxj = np.empty(6)
+    for j in range(n):
+        for i in range(6):
+            xj[i] = x[6 * j + i]
+        theta[j] = xj[0]
+        omega[j] = xj[1]
+        xj[0] -= zeros[j]
+        torque[j], friction[j], stop[j] = dyn.drive_rhs(xj, u[j], cs[j], dxj)
+        for i in range(6):
+            dx[6 * j + i] = dxj[i]
+    joint_accelerations(kind, mech, theta, omega, t, torque, friction, stop, cs, heel, impacts, acc)
+    for j in range(n):
+        dx[6 * j + 1] = acc[j]
 
-    Parameters are the *true* ones (a scenario may scale them away from the nominal
-    set the controller knows). ``heel`` is (mean rad, amplitude rad, period s);
-    ``impacts`` a sequence of (start s, torque N*m, duration s, rise s).
+
+@njit(cache=True)
+def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, kind: int, mech: np.ndarray, cs,
+            zeros: np.ndarray, heel: np.ndarray, impacts: np.ndarray) -> np.ndarray:
+    """Integrate the plant over one control period with `substeps` classical RK4 steps."""
+    h = dt / substeps
+    size = x.shape[0]
+    y = x.copy()
+    k1 = np.empty(size)
+    k2 = np.empty(size)
+    k3 = np.empty(size)
+    k4 = np.empty(size)
+    tmp = np.empty(size)
+    for i in range(substeps):
+        t = t0 + i * h
+        system_rhs(y, u, t, kind, mech, cs, zeros, heel, impacts, k1)
+        for j in range(size):
+            tmp[j] = y[j] + 0.5 * h * k1[j]
+        system_rhs(tmp, u, t + 0.5 * h, kind, mech, cs, zeros, heel, impacts, k2)
+        for j in range(size):
+            tmp[j] = y[j] + 0.5 * h * k2[j]
+        system_rhs(tmp, u, t + 0.5 * h, kind, mech, cs, zeros, heel, impacts, k3)
+        for j in range(size):
+            tmp[j] = y[j] + h * k3[j]
+        system_rhs(tmp, u, t + h, kind, mech, cs, zeros, heel, impacts, k4)
+        for j in range(size):
+            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        for j in range(size // 6):
+            dyn._limit_spool(y[6 * j: 6 * j + 6])
+    return y
+
+
+class HydrostaticPlant:
+    """The truth plant of a system (the keel, the crane) with its environment and sensors.
+
+    Parameters are the *true* ones (a scenario may scale them away from the nominal system
+    the controllers know). ``heel`` is (mean rad, amplitude rad, period s): the boat's heel
+    for the keel, the ship's roll for the crane; ``impacts`` a sequence of (start s, value,
+    duration s, rise s) with value a torque [N*m] for the keel, a vertical force at the
+    jib tip [N] for the crane.
     """
 
-    def __init__(self, params: PlantParameters, control_period: float = DEFAULT_CONTROL_PERIOD,
-                 initial_angle: float = 0.0,
+    def __init__(self, system: DriveSystem, control_period: float = DEFAULT_CONTROL_PERIOD,
+                 initial_angles: Sequence[float] | None = None,
                  heel: tuple[float, float, float] = (0.0, 0.0, 8.0),
                  impacts: Sequence[tuple[float, float, float, float]] = (),
                  sensor_noise: bool = True, seed: int = 0, substeps: int | None = None) -> None:
         if not control_period > 0.0:
             raise ValueError(f"control_period must be > 0 s, got {control_period}")
-        self.params = params
+        self.system = system
+        self.axes = system.axes
         self.control_period = float(control_period)
-        self.constants = dyn.constants(params)
+        self.constants = tuple(dyn.constants(d) for d in system.drives)
+        self.kind = system.mechanics.kind
+        self.mech = np.ascontiguousarray(system.mechanics.packed(), dtype=float)
+        self.zeros = np.array([j.zero_angle for j in system.joints])
         self.heel, self.impacts = dyn.environment(*heel, impacts=list(impacts))
-        self.substeps = substeps or dyn.substeps_for(self.constants, self.control_period)
-        self.sensors = SensorModel(params, enabled=sensor_noise, seed=seed)
+        if substeps is None:
+            inertias = system.mechanics.min_inertias(system.joints)
+            substeps = max(dyn.substeps_for(c._replace(inertia=float(m)), self.control_period)
+                           for c, m in zip(self.constants, inertias))
+        self.substeps = substeps
+        self.sensors = [SensorModel(d, enabled=sensor_noise, seed=seed + SENSOR_SEED_STRIDE * i)
+                        for i, d in enumerate(system.drives)]
         self.time = 0.0
         self.steps = 0
-        self.state = self.hold_state(initial_angle)
+        start = self.zeros if initial_angles is None else np.asarray(initial_angles, dtype=float)
+        self.state = self.hold_state(start)
 
     @classmethod
-    def for_scenario(cls, scenario) -> "HydrostaticDrive":
+    def for_scenario(cls, scenario) -> "HydrostaticPlant":
         """The truth plant of a `hydro_plant.scenario.Scenario` (offline and ROS runs build the same)."""
-        return cls(scenario.truth, control_period=scenario.control_period, initial_angle=scenario.start_angle,
+        return cls(scenario.truth, control_period=scenario.control_period, initial_angles=scenario.start_angles,
                    heel=scenario.heel, impacts=scenario.impacts, sensor_noise=scenario.noise, seed=scenario.seed)
 
-    # --- construction helpers
-    def hold_state(self, angle: float) -> np.ndarray:
-        """The quasi-static state holding `angle` with the valve at null (pressures balanced)."""
-        c = self.constants
-        p_mid = 0.5 * (c.p_supply + c.p_tank)
-        gravity = c.gravity_moment * math.sin(angle - dyn.heel_angle(0.0, self.heel))
-        guess = np.array([0.0, p_mid + 0.5 * gravity / c.disp, p_mid - 0.5 * gravity / c.disp])
-        dx = np.empty(6)
+    def rhs(self, x: np.ndarray, volts: np.ndarray, t: float) -> np.ndarray:
+        """dx/dt at state x, valve voltages `volts` and time t."""
+        dx = np.empty(x.size)
+        system_rhs(x, np.asarray(volts, dtype=float), t, self.kind, self.mech, self.constants, self.zeros,
+                   self.heel, self.impacts, dx)
+        return dx
+
+    def hold_state(self, angles: np.ndarray) -> np.ndarray:
+        """The state at rest at `angles` [rad] with every valve at null (pressures balanced)."""
+        n = self.axes
+        angles = np.asarray(angles, dtype=float)
+        gravity = self.system.mechanics.bias_torques(angles, np.zeros(n), dyn.heel_angle(0.0, self.heel))
+        guess, scale = [], []
+        for j, c in enumerate(self.constants):
+            mid = 0.5 * (c.p_supply + c.p_tank)
+            guess += [0.0, mid + 0.5 * gravity[j] / c.disp, mid - 0.5 * gravity[j] / c.disp]
+            scale.append([c.disp * c.p_supply, c.p_supply, c.p_supply])
+        scale = np.array(scale)
+        inertia = self.system.mechanics.min_inertias(self.system.joints)
+
+        def full(z: np.ndarray) -> np.ndarray:
+            x = np.zeros(6 * n)
+            for j in range(n):
+                x[6 * j: 6 * j + 4] = angles[j], z[3 * j], z[3 * j + 1], z[3 * j + 2]
+            return x
 
         def residual(z: np.ndarray) -> np.ndarray:
-            x = np.array([angle, z[0], z[1], z[2], 0.0, 0.0])
-            dyn.rhs(x, 0.0, 0.0, c, self.heel, self.impacts, dx)
-            return np.array([dx[dyn.W] * c.inertia / c.gravity_moment,
-                             dx[dyn.PA] / c.p_supply, dx[dyn.PB] / c.p_supply])
+            r = self.rhs(full(z), np.zeros(n), 0.0).reshape(n, 6)[:, 1:4].copy()
+            r[:, 0] *= inertia
+            return (r / scale).ravel()
 
-        z, _, ok, _ = fsolve(residual, guess, full_output=True, xtol=1e-13)
-        if ok != 1:
-            z = guess
-        return np.array([angle, z[0], z[1], z[2], 0.0, 0.0])
+        z, _, ok, _ = fsolve(residual, np.array(guess), full_output=True, xtol=1e-13)
+        return full(z if ok == 1 else np.array(guess))
 
     # --- stepping
-    def step(self, volts: float) -> None:
-        """Apply valve voltage `volts` [V] (zero-order hold) for one control period."""
-        if not math.isfinite(volts):
-            raise ValueError(f"valve command must be finite, got {volts}")
-        self.state = dyn.advance(self.state, float(volts), self.time, self.control_period,
-                                 self.substeps, self.constants, self.heel, self.impacts)
+    def step(self, volts: Sequence[float] | float) -> None:
+        """Apply one valve voltage per joint [V] (zero-order hold) for one control period."""
+        u = np.atleast_1d(np.asarray(volts, dtype=float))
+        if u.shape != (self.axes,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"need {self.axes} finite valve command(s), got {volts!r}")
+        self.state = advance(self.state, u, self.time, self.control_period, self.substeps, self.kind, self.mech,
+                             self.constants, self.zeros, self.heel, self.impacts)
         self.steps += 1
         self.time = self.steps * self.control_period
 
-    def port_flows(self) -> tuple[float, float]:
-        """(Q_A into port A, Q_B out of port B) through the valve [m^3/s]."""
-        q_pa, q_at, q_pb, q_bt, *_ = dyn.flows(self.state, self.constants)
+    # --- measurement
+    def joint_state(self, j: int) -> np.ndarray:
+        """[q, omega, p_A, p_B, s, s_dot] of joint j (a view)."""
+        return self.state[6 * j: 6 * j + 6]
+
+    @property
+    def angles(self) -> np.ndarray:
+        return self.state[0::6].copy()
+
+    def port_flows(self, j: int = 0) -> tuple[float, float]:
+        """(Q_A into port A, Q_B out of port B) of joint j through its valve [m^3/s]."""
+        x = self.joint_state(j).copy()
+        x[dyn.Q] -= self.zeros[j]
+        q_pa, q_at, q_pb, q_bt, *_ = dyn.flows(x, self.constants[j])
         return q_pa - q_at, q_bt - q_pb
 
-    def measure(self) -> Measurement:
-        """Read every sensor at the current state."""
-        x = self.state
-        qa, qb = self.port_flows()
-        return self.sensors.read(x[dyn.Q], x[dyn.W], x[dyn.PA], x[dyn.PB], qa, qb, x[dyn.S])
+    def measure(self) -> list[Measurement]:
+        """Every sensor of every joint, in joint order."""
+        out = []
+        for j, sensors in enumerate(self.sensors):
+            s = self.joint_state(j)
+            qa, qb = self.port_flows(j)
+            out.append(sensors.read(s[dyn.Q], s[dyn.W], s[dyn.PA], s[dyn.PB], qa, qb, s[dyn.S]))
+        return out
 
     # --- true signals, for evaluation
-    def named_state(self) -> dict[str, float]:
-        return {k: float(v) for k, v in zip(dyn.STATE_FIELDS, self.state)}
-
     def heel_angle(self) -> float:
+        """The boat's heel (the keel) or the ship's roll (the crane) now [rad]."""
         return dyn.heel_angle(self.time, self.heel)
 
-    def disturbance_torque(self, nominal_inertia: float | None = None) -> float:
-        """True lumped nonlinearity n = tau_m - M0 * q_ddot (eq. 23-24) at the current state [N*m].
+    def motor_torques(self) -> np.ndarray:
+        """D_m (p_A - p_B) per joint [N*m]."""
+        x = self.state.reshape(self.axes, 6)
+        return np.array([c.disp * (x[j, dyn.PA] - x[j, dyn.PB]) for j, c in enumerate(self.constants)])
 
-        With M0 the nominal inertia, n holds gravity, friction, damping, impacts, end
-        stops and the inertia mismatch (M - M0) q_ddot.
-        """
-        c = self.constants
-        dx = np.empty(6)
-        dyn.rhs(self.state, 0.0, self.time, c, self.heel, self.impacts, dx)
-        torque = c.disp * (self.state[dyn.PA] - self.state[dyn.PB])
-        m0 = c.inertia if nominal_inertia is None else nominal_inertia
-        return torque - m0 * dx[dyn.W]
+    def accelerations(self) -> np.ndarray:
+        """True joint accelerations now [rad/s^2]."""
+        return self.rhs(self.state, np.zeros(self.axes), self.time)[1::6].copy()
+
+    def disturbance_torques(self, nominal_inertias: Sequence[float]) -> np.ndarray:
+        """True lumped nonlinearity per joint n_j = tau_j - M0_j q_ddot_j (eq. 23-24) [N*m]:
+        gravity, friction, damping, impacts, end stops, coupling and the inertia mismatch."""
+        return self.motor_torques() - np.asarray(nominal_inertias, dtype=float) * self.accelerations()
+
+
+def is_finite_command(volts: Sequence[float], limits: Sequence[float]) -> bool:
+    """Every valve voltage finite and within its valve's input limit."""
+    return all(math.isfinite(v) and abs(v) <= lim for v, lim in zip(volts, limits))
+
+
+def keel_plant(params, initial_angle: float = 0.0, **kwargs) -> HydrostaticPlant:
+    """The one-joint keel plant of a drive parameter set, starting at rest at `initial_angle` [rad];
+    `kwargs` as `HydrostaticPlant` (control_period, heel, impacts, sensor_noise, seed, substeps)."""
+    from .system import keel
+
+    return HydrostaticPlant(keel(params), initial_angles=[initial_angle], **kwargs)

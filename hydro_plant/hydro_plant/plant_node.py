@@ -1,15 +1,17 @@
-"""ROS 2 adapter of the truth plant: measurements out, valve command in.
+"""ROS 2 adapter of the truth plant, for any number of joints: measurements out, valve commands in.
 
-Topics (see hydro_plant.ros_interface and the README's interface table):
-  out  joint_states   sensor_msgs/JointState     q [rad], omega [rad/s], motor torque [N*m]
-  out  pressure_a/_b  sensor_msgs/FluidPressure  chamber pressures, absolute [Pa]
-  out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1]
-  out  heel           sensor_msgs/Imu            boat roll as orientation (the heel angle)
-  out  truth          sensor_msgs/JointState     keel_cant: true q, omega, n [N*m]; chamber_a/_b: true
-                                                 gauge pressure [Pa] as position (for evaluation)
+Topics (one entry per joint in the system's joint order: keel_cant for the keel; slew,
+boom, jib for the crane; see hydro_plant.ros_interface and docs/nodes.md):
+  out  joint_states   sensor_msgs/JointState     q [rad], omega [rad/s], motor torque D_m (p_A - p_B) [N*m]
+  out  pressure_a/_b  sensor_msgs/FluidPressure  chamber pressures, absolute [Pa]; one message per joint,
+                                                 header.frame_id = the joint
+  out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1]; per joint
+  out  heel           sensor_msgs/Imu            the boat's heel (keel) or the ship's roll (crane)
+  out  truth          sensor_msgs/JointState     the joints: true q, omega, n_j [N*m] as effort; then
+                                                 <joint>_chamber_a/_b: true gauge pressure [Pa] as position
   out  /clock         rosgraph_msgs/Clock        sim time
   out  /diagnostics   diagnostic_msgs/DiagnosticArray, 1 Hz wall
-  in   valve_command  sensor_msgs/JointState     effort[0] = valve voltage [V], stamped t_k
+  in   valve_command  sensor_msgs/JointState     effort[j] = joint j's valve voltage [V], stamped t_k
   srv  ~/start        std_srvs/Trigger           with hold:=true, stepping begins only when called
 
 Modes: ``lockstep`` advances one control period when the command stamped with the
@@ -20,21 +22,20 @@ late ones (older than the latest measurement). Stepping stops at `duration` (the
 scenario's by default); the node then keeps publishing its final state on the resend
 timer until it is stopped.
 
-Fail-safe: a command that is NaN, inf or beyond the valve's input limit (+/-10 V for
-the keel) is rejected (counted, logged once per burst), never integrated. A step
-without a valid command of its own (lockstep: none arrived within `command_wait` s of
-wall time, armed from the first valid command on, or the one that arrived was rejected)
-runs on the newest valid command while that is younger than `command_timeout`
-(lockstep: sim time; realtime: wall time), else with the valve at null; each such null
-step is a command timeout, reported on /diagnostics. Relief valves and end stops are
-physics of the plant and always act. The plant also measures its loop latency: the
-wall time from a step's measurement going out to that step's command coming in
-(p50/p99 over the last 20000 commands, on /diagnostics).
+Fail-safe: a command with a value that is NaN, inf or beyond its valve's input limit
+(+/-10 V for the keel) is rejected whole (counted, logged once per burst), never
+integrated. A step without a valid command of its own (lockstep: none arrived within
+`command_wait` s of wall time, armed from the first valid command on, or the one that
+arrived was rejected) runs on the newest valid command while that is younger than
+`command_timeout` (lockstep: sim time; realtime: wall time), else with every valve at
+null; each such null step is a command timeout, reported on /diagnostics. Relief valves
+and end stops are physics of the plant and always act. The plant also measures its loop
+latency: the wall time from a step's measurement going out to that step's command coming
+in (p50/p99 over the last 20000 commands, on /diagnostics).
 """
 from __future__ import annotations
 
 import collections
-import math
 import sys
 import time
 
@@ -46,8 +47,8 @@ from sensor_msgs.msg import FluidPressure, Imu, JointState
 from std_srvs.srv import Trigger
 
 from . import ros_interface as ri
-from .plant import HydrostaticDrive
-from .scenario import resolve_one_axis
+from .plant import HydrostaticPlant, is_finite_command
+from .scenario import resolve
 
 
 class LockstepStepping:
@@ -92,7 +93,6 @@ class LockstepStepping:
 
 
 class PlantNode(LockstepStepping, Node):
-    null_command = 0.0
 
     def __init__(self) -> None:
         super().__init__("plant")
@@ -115,13 +115,17 @@ class PlantNode(LockstepStepping, Node):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        self.scenario = resolve_one_axis(scenario_ref, "the plant node")
-        self.plant = HydrostaticDrive.for_scenario(self.scenario)
+        self.scenario = resolve(scenario_ref)
+        self.plant = HydrostaticPlant.for_scenario(self.scenario)
         self.period = self.plant.control_period
         self.final_step = int(round((duration or self.scenario.duration) / self.period))
-        self.p_atm = self.scenario.truth.atmospheric_pressure
-        self.pressure_variance = self.scenario.truth.pressure_noise ** 2
-        self.nominal_inertia = self.scenario.nominal.inertia
+        drives = self.scenario.truth.drives
+        self.p_atm = [d.atmospheric_pressure for d in drives]
+        self.pressure_variance = [d.pressure_noise ** 2 for d in drives]
+        self.nominal_inertias = self.scenario.nominal_inertias
+        self.names = self.scenario.joint_names
+        self.chamber_names = [f"{n}_chamber_{c}" for n in self.names for c in "ab"]
+        self.null_command = [0.0] * len(self.names)
 
         qos = ri.LOOP_QOS
         self.pubs = {topic: self.create_publisher(kind, topic, qos) for topic, kind in (
@@ -132,10 +136,10 @@ class PlantNode(LockstepStepping, Node):
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.subscription_qos(self.mode))
         self.create_service(Trigger, "~/start", self._on_start)
 
-        self.command = 0.0
+        self.command = self.null_command
         self.command_step = -1                 # step the newest valid command was computed for
         self.command_wall = None
-        self.volt_limit = self.scenario.truth.input_voltage_limit
+        self.volt_limits = [d.input_voltage_limit for d in drives]
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.timeout_log = ri.BurstLog(self.get_logger(), "command timeouts (valve at null)")
         self.late = self.timeouts = self.missing = 0
@@ -152,7 +156,8 @@ class PlantNode(LockstepStepping, Node):
         self.create_timer(resend, self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
-            f"scenario '{self.scenario.name}' ({self.scenario.truth.name}) in {self.mode} mode, "
+            f"scenario '{self.scenario.name}' ({self.scenario.truth.name}): {len(self.names)} joint(s) "
+            f"({', '.join(self.names)}) in {self.mode} mode, "
             f"{self.period * 1e3:g} ms period, {self.plant.substeps} RK4 sub-steps, "
             f"{self.final_step * self.period:g} s")
         self._publish()
@@ -167,11 +172,11 @@ class PlantNode(LockstepStepping, Node):
 
     # --- input
     def _on_command(self, msg: JointState) -> None:
-        volts = ri.command_volts(msg)
+        _, _, volts = ri.joints_values(msg, len(self.names))
         step = ri.step_of_stamp(msg.header.stamp, self.period)
-        if not math.isfinite(volts) or abs(volts) > self.volt_limit:
-            self.rejections.reject(f"{volts!r} V at step {step} (must be finite and within "
-                                   f"+/-{self.volt_limit:g} V)")
+        if not is_finite_command(volts, self.volt_limits):
+            self.rejections.reject(f"{volts!r} V at step {step} (each must be finite and within its "
+                                   f"valve's limit, +/-{self.volt_limits[0]:g} V)")
             if self.mode == "lockstep" and step == self.plant.steps and self._may_step():
                 self._step_without_command()        # it will not come: fail safe now, do not wait
             return
@@ -193,14 +198,14 @@ class PlantNode(LockstepStepping, Node):
         if time.monotonic() - self.command_wall > self.command_timeout:
             self.timeouts += 1
             self.timeout_log.reject(f"newest command {time.monotonic() - self.command_wall:.3f} s old")
-            volts = 0.0                             # fail-safe: valve to null
+            volts = self.null_command               # fail-safe: valves to null
         else:
             self.timeout_log.accept()
             if self.command_step < self.plant.steps:
                 self.late += 1                      # not computed from the latest measurement
         self._step(volts)
 
-    def _step(self, volts: float) -> None:
+    def _step(self, volts) -> None:
         self.plant.step(volts)
         self.measurement = self.plant.measure()
         self.published_wall = time.monotonic()
@@ -211,17 +216,22 @@ class PlantNode(LockstepStepping, Node):
 
     # --- output
     def _publish(self) -> None:
-        m, p = self.measurement, self.plant
+        ms, p = self.measurement, self.plant
         stamp = ri.stamp_of_step(p.steps, self.period)
-        x = p.state
         # what the loop waits for first (clock drives the trajectory node), the rest after
         self.pub_clock.publish(Clock(clock=stamp))
-        self.pubs[ri.JOINT_STATES].publish(ri.joint_state(stamp, m.angle, m.speed, m.motor_torque))
-        self.pubs[ri.PRESSURE_A].publish(ri.fluid_pressure(stamp, m.pressure_a + self.p_atm, self.pressure_variance))
-        self.pubs[ri.PRESSURE_B].publish(ri.fluid_pressure(stamp, m.pressure_b + self.p_atm, self.pressure_variance))
+        self.pubs[ri.JOINT_STATES].publish(ri.joints_message(stamp, self.names, [m.angle for m in ms],
+                                                             [m.speed for m in ms], [m.motor_torque for m in ms]))
+        for name, m, atm, var in zip(self.names, ms, self.p_atm, self.pressure_variance):
+            self.pubs[ri.PRESSURE_A].publish(ri.fluid_pressure(stamp, m.pressure_a + atm, var, name))
+            self.pubs[ri.PRESSURE_B].publish(ri.fluid_pressure(stamp, m.pressure_b + atm, var, name))
+            self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool, name))
         self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.heel_angle()))
-        self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool))
-        self.pubs[ri.TRUTH].publish(ri.truth(stamp, x[0], x[1], p.disturbance_torque(self.nominal_inertia), x[2], x[3]))
+        x = p.state.reshape(p.axes, 6)
+        nan = [float("nan")] * len(self.chamber_names)
+        self.pubs[ri.TRUTH].publish(ri.joints_message(
+            stamp, self.names + self.chamber_names, list(x[:, 0]) + list(x[:, 2:4].ravel()),
+            list(x[:, 1]) + nan, list(p.disturbance_torques(self.nominal_inertias)) + nan))
 
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
@@ -241,7 +251,8 @@ class PlantNode(LockstepStepping, Node):
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
             "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejections.total,
             "steps_without_command": self.missing,
-            "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode}))
+            "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode,
+            "joints": ",".join(self.names)}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -59,21 +59,6 @@ def step_of_stamp(stamp: Time, control_period: float) -> int:
     return int(round(ns / (control_period * 1e9)))
 
 
-@dataclass(frozen=True)
-class MeasuredState:
-    """What the observers and controllers read from the plant's topics at one step."""
-
-    step: int
-    angle: float            # rad
-    speed: float            # rad/s
-    motor_torque: float     # N*m, D_m (p_A - p_B) as the transducers see it
-    load_pressure: float    # Pa, p_A - p_B
-
-    @property
-    def finite(self) -> bool:
-        return all(map(math.isfinite, (self.angle, self.speed, self.motor_torque, self.load_pressure)))
-
-
 def joint_state(stamp: Time, position: float, velocity: float, effort: float, name: str = JOINT) -> JointState:
     msg = JointState()
     msg.header.stamp = stamp
@@ -82,30 +67,20 @@ def joint_state(stamp: Time, position: float, velocity: float, effort: float, na
     return msg
 
 
-def truth(stamp: Time, angle: float, speed: float, disturbance: float, pressure_a: float,
-          pressure_b: float) -> JointState:
-    """The plant's true state for evaluation: joint keel_cant (q, omega, n as effort) and the
-    chambers chamber_a, chamber_b with their gauge pressure [Pa] as position."""
-    msg = JointState()
-    msg.header.stamp = stamp
-    msg.name = [JOINT, "chamber_a", "chamber_b"]
-    nan = float("nan")
-    msg.position = [float(angle), float(pressure_a), float(pressure_b)]
-    msg.velocity = [float(speed), nan, nan]
-    msg.effort = [float(disturbance), nan, nan]
-    return msg
-
-
-def fluid_pressure(stamp: Time, absolute_pa: float, variance: float) -> FluidPressure:
+def fluid_pressure(stamp: Time, absolute_pa: float, variance: float, joint: str = JOINT) -> FluidPressure:
+    """A chamber pressure of `joint` (header.frame_id), absolute [Pa]."""
     msg = FluidPressure()
     msg.header.stamp = stamp
+    msg.header.frame_id = joint
     msg.fluid_pressure, msg.variance = float(absolute_pa), float(variance)
     return msg
 
 
-def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float) -> Vector3Stamped:
+def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float, joint: str = JOINT) -> Vector3Stamped:
+    """Port flows [m^3/s] and spool [1] of `joint`'s valve (header.frame_id)."""
     msg = Vector3Stamped()
     msg.header.stamp = stamp
+    msg.header.frame_id = joint
     msg.vector.x, msg.vector.y, msg.vector.z = float(flow_a), float(flow_b), float(spool)
     return msg
 
@@ -128,20 +103,6 @@ def first(values) -> float:
     """The first entry of a message's array field, NaN when it is empty (a malformed message is
     rejected as not finite, never an exception in a callback)."""
     return float(values[0]) if len(values) else float("nan")
-
-
-def measured_state(js: JointState, pa: FluidPressure, pb: FluidPressure, control_period: float) -> MeasuredState:
-    return MeasuredState(step=step_of_stamp(js.header.stamp, control_period), angle=first(js.position),
-                         speed=first(js.velocity), motor_torque=first(js.effort),
-                         load_pressure=pa.fluid_pressure - pb.fluid_pressure)
-
-
-def estimate(stamp: Time, angle: float, speed: float, disturbance: float, source: str) -> JointState:
-    """The observer output: q_hat, omega_hat, n_hat; header.frame_id names the observer node that
-    computed it, so the controller (and a bag) can tell which observer was active when."""
-    msg = joint_state(stamp, angle, speed, disturbance)
-    msg.header.frame_id = source
-    return msg
 
 
 def command(stamp: Time, volts: float, source: str = "") -> JointState:
@@ -167,15 +128,6 @@ def reference(stamp: Time, angle: float, speed: float, acceleration: float) -> J
     return msg
 
 
-def reference_values(msg: JointTrajectory) -> tuple[float, float, float]:
-    """q_d, q_dot_d, q_ddot_d of the first point (NaN where missing)."""
-    if not msg.points:
-        return float("nan"), float("nan"), float("nan")
-    p = msg.points[0]
-    return first(p.positions), first(p.velocities), first(p.accelerations)
-
-
-# --- several axes: one message carries every joint, in the arm's joint order
 def joints_message(stamp: Time, names: list[str], position, velocity, effort, source: str = "") -> JointState:
     """A JointState with one entry per joint (arrays in the order of `names`)."""
     msg = JointState()

@@ -1,38 +1,42 @@
-"""Scenario files: what a run simulates, validated key by key.
+"""Scenario files: what a run simulates, validated key by key, for any number of joints.
 
 ```yaml
-params: keel_vo70          # parameter set name, or a path
+params: keel_vo70          # a system: a drive set (the one-joint keel) or an arm (crane_knuckle_boom), or a path
 duration: 8.0              # s
 control_period: 0.001      # s
 trajectory: {kind: tack, start_deg: 30, end_deg: -30, start_time: 0.5, move_time: 8.0}
-truth:                     # how the simulated keel differs from the nominal model
-  payload_factor: 1.0      # bulb mass x
-  inertia_factor: 1.0
+                           # one joint: its mapping; several: one mapping per joint name
+truth:                     # how the simulated system differs from the nominal model
+  payload_factor: 1.0      # bulb (keel) or payload (crane) mass x
+  inertia_factor: 1.0      # keel only
   friction_factor: 1.0     # every friction level x
   stribeck: true
-  hydro_damping_factor: 1.0
-heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}
-impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]   # N*m, s; optional rise (s)
+  hydro_damping_factor: 1.0   # keel only
+heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}   # the boat's heel; the crane: the ship's roll
+impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]   # keel: torque N*m; crane: force N at the jib tip
 noise: {enabled: true, seed: 1}
 observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9, measure_speed: true}
 controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, reference: generator}
 ```
 
 Every section but `params`, `duration` and `trajectory` is optional. Unknown keys and
-bad values are refused with a message naming them. The trajectory mapping is checked
-in full by `hydro_controller.trajectory.make_trajectory`.
+bad values are refused with a message naming them. Each joint's trajectory mapping is
+checked in full by `hydro_controller.trajectory.make_trajectory`.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
-from . import parameters
-from .parameters import ParameterError, PlantParameters
+from . import system
+from .parameters import ParameterError
+from .system import DriveSystem
 
 DEFAULT_IMPACT_RISE = 0.005  # s
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -62,45 +66,74 @@ class ScenarioError(ParameterError):
 
 @dataclass
 class Scenario:
+    """A validated scenario: the nominal system the controllers know, the truth system the plant
+    is, and everything else a run needs. Trajectories map each joint name to its mapping."""
+
     name: str
-    nominal: PlantParameters          # what the controllers know
-    truth: PlantParameters            # what the simulated keel is
+    nominal: DriveSystem              # what the controllers know
+    truth: DriveSystem                # what the simulated system is
     duration: float                   # s
     control_period: float             # s
-    trajectory: dict                  # the trajectory mapping (angles in degrees)
-    heel: tuple[float, float, float]  # mean rad, amplitude rad, period s
-    impacts: list[tuple[float, float, float, float]]   # start s, torque N*m, duration s, rise s
+    trajectory: dict                  # joint name -> trajectory mapping (joint angles in degrees)
+    heel: tuple[float, float, float]  # mean rad, amplitude rad, period s (the crane: the ship's roll)
+    impacts: list[tuple[float, float, float, float]]   # start s, torque N*m (crane: force N), duration s, rise s
     noise: bool
     seed: int
-    initial_angle: float | None       # rad; None: the trajectory's start
+    initial_angles: np.ndarray | None = None   # rad per joint; None: where the trajectories start
     observer: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
     description: str = ""
     source: str = ""
     truth_factors: dict = field(default_factory=dict)   # the `truth:` section the truth plant was made with
 
+    @property
+    def axes(self) -> int:
+        return self.nominal.axes
+
+    @property
+    def joint_names(self) -> list[str]:
+        return self.nominal.joint_names
+
     def with_truth(self, **factors) -> "Scenario":
         """The same scenario with some truth factors changed (payload_factor=1.4, ...); the
         nominal model, and so every controller and observer design, stays the same."""
-        import dataclasses
-
         unknown = sorted(set(factors) - set(SECTIONS["truth"]))
         if unknown:
             raise ScenarioError(f"unknown truth factor(s) {', '.join(unknown)}; known: {', '.join(SECTIONS['truth'])}")
         merged = {**self.truth_factors, **factors}
-        return dataclasses.replace(self, truth=parameters.scaled(self.nominal, **merged), truth_factors=merged)
+        return dataclasses.replace(self, truth=self.nominal.scaled(**merged), truth_factors=merged)
 
     @property
     def steps(self) -> int:
         return int(round(self.duration / self.control_period))
 
+    def _path_end(self, which: str) -> np.ndarray:
+        ends = []
+        for joint in self.nominal.joints:
+            spec = self.trajectory[joint.name]
+            if spec.get("kind") == "sine":
+                deg = _degrees(spec.get("offset_deg", 0.0)) + (_degrees(spec.get("amplitude_deg", 0.0))
+                                                               if which == "end" else 0.0)
+            else:
+                deg = _degrees(spec.get(f"{which}_deg", spec.get("start_deg", 0.0)))
+            ends.append(math.radians(deg))
+        return np.array(ends)
+
     @property
-    def start_angle(self) -> float:
-        """Initial cant angle [rad]: `initial_angle_deg`, else where the trajectory starts."""
-        if self.initial_angle is not None:
-            return self.initial_angle
-        start = self.trajectory.get("offset_deg" if self.trajectory.get("kind") == "sine" else "start_deg", 0.0)
-        return math.radians(float(start)) if isinstance(start, (int, float)) else 0.0
+    def start_angles(self) -> np.ndarray:
+        """Initial joint angles [rad]: `initial_angle_deg`, else where each trajectory starts."""
+        return self._path_end("start") if self.initial_angles is None else np.array(self.initial_angles)
+
+    @property
+    def nominal_inertias(self) -> np.ndarray:
+        """M0_j of eq. 22-24 [kg*m^2]: the keel's nominal J; for the crane the mean diagonal of
+        the nominal M(q) along the straight joint-space path from the start to the end angles."""
+        return self.nominal.mechanics.nominal_inertias(self.start_angles, self._path_end("end"))
+
+
+def _degrees(value: Any) -> float:
+    """A trajectory angle for the start-angle guess (the trajectory builder checks it in full)."""
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else 0.0
 
 
 def _number(where: str, value: Any, kind: type, low: float, high: float) -> Any:
@@ -145,18 +178,20 @@ def _section(doc: dict, name: str, schema: dict | None = None) -> dict:
     return out
 
 
-def _common(doc: dict, top_level: set, ref_key: str, what: str, base_dir: Path | None) -> tuple[str, float, float]:
-    """What every scenario kind checks first: its keys, the reference to its parameter set
-    (`ref_key`, resolved beside the file when it names one), duration and control period."""
-    unknown = sorted(set(doc) - top_level)
+def _header(doc: dict, base_dir: Path | None) -> tuple[str, float, float]:
+    """The keys, the system reference (resolved beside the file when it names one), duration and
+    control period."""
+    if "arm" in doc and "params" not in doc:
+        raise ScenarioError("'arm:' is now 'params:' (one key names the system, a drive set or an arm)")
+    unknown = sorted(set(doc) - TOP_LEVEL)
     if unknown:
-        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(top_level))}")
-    for key in (ref_key, "duration", "trajectory"):
+        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(TOP_LEVEL))}")
+    for key in ("params", "duration", "trajectory"):
         if key not in doc:
             raise ScenarioError(f"missing key '{key}'")
-    ref = doc[ref_key]
+    ref = doc["params"]
     if not isinstance(ref, str):
-        raise ScenarioError(f"'{ref_key}' must be {what} name or path, got {ref!r}")
+        raise ScenarioError(f"'params' must be a parameter set or arm name or path, got {ref!r}")
     if base_dir is not None and (base_dir / ref).is_file():
         ref = str(base_dir / ref)
     duration = _number("duration", doc["duration"], float, 1e-3, 1e5)
@@ -164,51 +199,96 @@ def _common(doc: dict, top_level: set, ref_key: str, what: str, base_dir: Path |
     return ref, duration, control_period
 
 
+def trajectory_specs(raw: Any, nominal: DriveSystem) -> dict:
+    """joint name -> trajectory mapping; one joint may give its mapping directly."""
+    names = nominal.joint_names
+    if isinstance(raw, dict) and "kind" in raw and len(names) == 1:
+        raw = {names[0]: raw}
+    if not isinstance(raw, dict) or sorted(raw) != sorted(names) \
+            or not all(isinstance(v, dict) and "kind" in v for v in raw.values()):
+        what = "a mapping with a 'kind'" if len(names) == 1 else \
+            f"one trajectory mapping with a 'kind' for every joint ({', '.join(names)})"
+        raise ScenarioError(f"'trajectory' must be {what}")
+    return {name: dict(raw[name]) for name in names}
+
+
+def _impacts(raw: Any, unit_key: str) -> list[tuple[float, float, float, float]]:
+    if not isinstance(raw, list):
+        raise ScenarioError(f"'impacts' must be a list of {{time, {unit_key}, duration[, rise]}}")
+    keys = {"time": IMPACT_KEYS["time"], unit_key: IMPACT_KEYS["torque"], "duration": IMPACT_KEYS["duration"],
+            "rise": IMPACT_KEYS["rise"]}
+    out = []
+    for i, imp in enumerate(raw):
+        if not isinstance(imp, dict):
+            raise ScenarioError(f"impacts[{i}] must be a mapping")
+        bad = sorted(set(imp) - set(keys))
+        if bad:
+            hint = f" (this system's impacts are a {unit_key})" if {"torque", "force"} & set(bad) else ""
+            raise ScenarioError(f"unknown key(s) {', '.join(f'impacts[{i}].{k}' for k in bad)}; "
+                                f"allowed: {', '.join(keys)}{hint}")
+        for key in ("time", unit_key, "duration"):
+            if key not in imp:
+                raise ScenarioError(f"impacts[{i}] needs '{key}'")
+        vals = {k: _number(f"impacts[{i}].{k}", imp.get(k, DEFAULT_IMPACT_RISE if k == "rise" else None), float, *r)
+                for k, r in keys.items()}
+        if 2 * vals["rise"] > vals["duration"]:
+            raise ScenarioError(f"impacts[{i}].rise must be at most half the duration")
+        out.append((vals["time"], vals[unit_key], vals["duration"], vals["rise"]))
+    return out
+
+
+def _initial_angles(raw: Any, nominal: DriveSystem) -> np.ndarray | None:
+    if raw is None:
+        return None
+    names = nominal.joint_names
+    if len(names) == 1 and not isinstance(raw, dict):
+        raw = {names[0]: raw}
+    if not isinstance(raw, dict) or set(raw) - set(names):
+        raise ScenarioError(f"'initial_angle_deg' must be a number of degrees"
+                            f"{'' if len(names) == 1 else ' per joint (' + ', '.join(names) + ')'}")
+    out = []
+    for joint in nominal.joints:
+        deg = raw.get(joint.name)
+        out.append(joint.zero_angle if deg is None else math.radians(
+            _number(f"initial_angle_deg{'' if len(names) == 1 else '.' + joint.name}", deg, float, -180, 180)))
+    return np.array(out)
+
+
 def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario document."""
     if not isinstance(doc, dict):
         raise ScenarioError("a scenario file must be a YAML mapping")
-    params_ref, duration, control_period = _common(doc, TOP_LEVEL, "params", "a parameter set", base_dir)
-    nominal = parameters.load(params_ref)
-    if not isinstance(doc["trajectory"], dict) or "kind" not in doc["trajectory"]:
-        raise ScenarioError("'trajectory' must be a mapping with a 'kind'")
+    ref, duration, control_period = _header(doc, base_dir)
+    nominal = system.load(ref)
+    trajectory = trajectory_specs(doc["trajectory"], nominal)
     truth = _section(doc, "truth")
     heel = _section(doc, "heel")
     noise = _section(doc, "noise")
-    impacts = []
-    raw_impacts = doc.get("impacts") or []
-    if not isinstance(raw_impacts, list):
-        raise ScenarioError("'impacts' must be a list of {time, torque, duration[, rise]}")
-    for i, imp in enumerate(raw_impacts):
-        if not isinstance(imp, dict):
-            raise ScenarioError(f"impacts[{i}] must be a mapping")
-        bad = sorted(set(imp) - set(IMPACT_KEYS))
-        if bad:
-            raise ScenarioError(f"unknown key(s) {', '.join(f'impacts[{i}].{k}' for k in bad)}; "
-                                f"allowed: {', '.join(IMPACT_KEYS)}")
-        for key in ("time", "torque", "duration"):
-            if key not in imp:
-                raise ScenarioError(f"impacts[{i}] needs '{key}'")
-        vals = {k: _number(f"impacts[{i}].{k}", imp.get(k, DEFAULT_IMPACT_RISE if k == "rise" else None), float, *r)
-                for k, r in IMPACT_KEYS.items()}
-        if 2 * vals["rise"] > vals["duration"]:
-            raise ScenarioError(f"impacts[{i}].rise must be at most half the duration")
-        impacts.append((vals["time"], vals["torque"], vals["duration"], vals["rise"]))
-    initial = doc.get("initial_angle_deg")
-    initial_angle = None if initial is None else math.radians(_number("initial_angle_deg", initial, float, -60, 60))
-    true_params = parameters.scaled(nominal, **truth)
-    description = doc.get("description", "")
-    return Scenario(name=name, nominal=nominal, truth=true_params, duration=duration, control_period=control_period,
-                    trajectory=dict(doc["trajectory"]),
-                    heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]), heel["period"]),
-                    impacts=impacts, noise=noise["enabled"], seed=noise["seed"], initial_angle=initial_angle,
-                    observer=_section(doc, "observer"), controller=_section(doc, "controller"),
-                    description=str(description), truth_factors=dict(truth))
+    impacts = _impacts(doc.get("impacts") or [], nominal.mechanics.impact_unit)
+    initial = _initial_angles(doc.get("initial_angle_deg"), nominal)
+    if initial is not None and nominal.axes == 1 and not -math.radians(60) <= initial[0] <= math.radians(60):
+        raise ScenarioError(f"'initial_angle_deg' = {math.degrees(initial[0]):g} is out of range [-60, 60]")
+    scenario = Scenario(name=name, nominal=nominal, truth=nominal.scaled(**truth), duration=duration,
+                        control_period=control_period, trajectory=trajectory,
+                        heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]), heel["period"]),
+                        impacts=impacts, noise=noise["enabled"], seed=noise["seed"], initial_angles=initial,
+                        observer=_section(doc, "observer"), controller=_section(doc, "controller"),
+                        description=str(doc.get("description", "")), truth_factors=dict(truth))
+    if nominal.axes > 1:
+        for joint in nominal.joints:
+            spec = scenario.trajectory[joint.name]
+            for key in ("start_deg", "end_deg", "offset_deg"):
+                if key in spec and isinstance(spec[key], (int, float)) and not isinstance(spec[key], bool):
+                    angle = math.radians(spec[key])
+                    if not joint.lower < angle < joint.upper:
+                        raise ScenarioError(
+                            f"trajectory.{joint.name}.{key} = {spec[key]:g} deg is outside the joint's range "
+                            f"({math.degrees(joint.lower):g} to {math.degrees(joint.upper):g} deg)")
+    return scenario
 
 
 def load(path: str | Path) -> Scenario:
-    """Load and validate a scenario file; errors name the file and the key. A file with
-    ``arm:`` instead of ``params:`` is a several-axis scenario (`arm_scenario.ArmScenario`)."""
+    """Load and validate a scenario file; errors name the file and the key."""
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text())
@@ -217,12 +297,7 @@ def load(path: str | Path) -> Scenario:
     except yaml.YAMLError as exc:
         raise ScenarioError(f"scenario file {path} is not valid YAML: {exc}") from None
     try:
-        if isinstance(doc, dict) and "arm" in doc:      # several coupled axes
-            from .arm_scenario import parse as parse_arm
-
-            scenario = parse_arm(doc, name=path.stem, base_dir=path.parent)
-        else:
-            scenario = parse(doc, name=path.stem, base_dir=path.parent)
+        scenario = parse(doc, name=path.stem, base_dir=path.parent)
     except ParameterError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
     scenario.source = str(path)
@@ -243,23 +318,3 @@ def resolve(name_or_path: str | Path) -> Scenario:
             raise ScenarioError(f"no scenario named {str(name_or_path)!r}; shipped: {', '.join(available())} "
                                 f"(or give a path)")
     return load(path)
-
-
-def resolve_one_axis(name_or_path: str | Path, user: str) -> Scenario:
-    """`resolve`, refusing a several-axis scenario: `user` (a node, a command) runs one axis."""
-    scenario = resolve(name_or_path)
-    if not isinstance(scenario, Scenario):
-        raise ScenarioError(f"scenario {scenario.name!r} has {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}); "
-                            f"{user} takes one-axis scenarios only")
-    return scenario
-
-
-def resolve_arm(name_or_path: str | Path, one_axis_node: str):
-    """`resolve`, refusing a one-axis scenario (an arm node needs `arm:`); `one_axis_node` is
-    the node that runs it instead."""
-    from .arm_scenario import ArmScenario
-
-    scenario = resolve(name_or_path)
-    if not isinstance(scenario, ArmScenario):
-        raise ScenarioError(f"scenario {scenario.name!r} has one axis: run it with the {one_axis_node} node")
-    return scenario

@@ -5,7 +5,7 @@ from scipy.integrate import solve_ivp
 
 from hydro_plant import dynamics as dyn
 from hydro_plant import parameters as P
-from hydro_plant.plant import HydrostaticDrive
+from hydro_plant.plant import keel_plant
 
 STEP_TIME, DURATION = 0.2, 2.0
 
@@ -14,7 +14,7 @@ STEP_TIME, DURATION = 0.2, 2.0
 def test_matches_tight_solve_ivp_over_a_valve_step_and_an_impact(name, volts):
     p = P.load(name)
     impacts = [(0.6, 0.3 * p.gravity_moment, 0.05, 0.005)]          # a wave slam at 0.6 s
-    plant = HydrostaticDrive(p, initial_angle=0.1, impacts=impacts, sensor_noise=False)
+    plant = keel_plant(p, initial_angle=0.1, impacts=impacts, sensor_noise=False)
     dt, n = plant.control_period, int(round(DURATION / plant.control_period))
     x0 = plant.state.copy()
     fixed = [x0]
@@ -26,7 +26,7 @@ def test_matches_tight_solve_ivp_over_a_valve_step_and_an_impact(name, volts):
     dx = np.empty(6)
 
     def f(t, x, u):
-        dyn.rhs(x, u, t, plant.constants, plant.heel, plant.impacts, dx)
+        dyn.rhs(x, u, t, plant.constants[0], plant.heel, plant.impacts, dx)
         return dx.copy()
 
     times = np.arange(n + 1) * dt

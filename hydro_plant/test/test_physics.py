@@ -6,7 +6,7 @@ import pytest
 
 from hydro_plant import dynamics as dyn
 from hydro_plant import parameters as P
-from hydro_plant.plant import HydrostaticDrive
+from hydro_plant.plant import keel_plant
 
 KEEL = P.load("keel_vo70")
 
@@ -21,7 +21,7 @@ def run(plant, volts, seconds):
 
 def test_valve_at_null_holds_the_keel_against_gravity_with_only_leakage_drift():
     angle = math.radians(30)
-    plant = HydrostaticDrive(KEEL, initial_angle=angle, sensor_noise=False)
+    plant = keel_plant(KEEL, initial_angle=angle, sensor_noise=False)
     states = run(plant, 0.0, 5.0)
     drift_speed = abs(states[-1, dyn.Q] - angle) / 5.0
     # Bound from the leakage paths alone: cross-port and drain leakage at the holding load
@@ -41,13 +41,13 @@ def test_valve_at_null_holds_the_keel_against_gravity_with_only_leakage_drift():
 
 def test_port_flow_equals_displacement_times_speed_plus_leakage_at_constant_speed():
     params = KEEL.with_changes(keel_mass=1.0, cg_distance=0.01)    # no gravity: a true constant speed
-    plant = HydrostaticDrive(params, initial_angle=-0.6, sensor_noise=False)
+    plant = keel_plant(params, initial_angle=-0.6, sensor_noise=False)
     states = run(plant, 1.0, 10.0)                                 # the 2 Hz mode rings out
     w = states[-200:, dyn.W]
     assert np.ptp(w) < 1e-3 * abs(w.mean()) and w.mean() > 0.02
     q_a, q_b = plant.port_flows()
     x = plant.state
-    c = plant.constants
+    c = plant.constants[0]
     leak_a = c.c_int * (x[dyn.PA] - x[dyn.PB]) + c.c_ext * x[dyn.PA]
     leak_b = c.c_int * (x[dyn.PA] - x[dyn.PB]) - c.c_ext * x[dyn.PB]
     assert q_a == pytest.approx(c.disp * x[dyn.W] + leak_a, rel=2e-3)
@@ -56,13 +56,13 @@ def test_port_flow_equals_displacement_times_speed_plus_leakage_at_constant_spee
 
 def test_pressures_stay_between_tank_and_relief_under_abuse():
     impacts = [(0.5, 3.0e5, 0.1, 0.005), (2.5, -3.0e5, 0.1, 0.005)]     # slams larger than the drive
-    plant = HydrostaticDrive(KEEL, impacts=impacts, sensor_noise=False)
+    plant = keel_plant(KEEL, impacts=impacts, sensor_noise=False)
     bang_bang = lambda t: 10.0 if (t % 8.0) < 4.0 else -10.0          # noqa: E731
     states = run(plant, bang_bang, 12.0)
     pressures = states[:, [dyn.PA, dyn.PB]]
     # relief: cracking pressure plus its override at full flow; tank side: the make-up
     # check valve's depression when it passes the largest flow the valve can draw
-    c = plant.constants
+    c = plant.constants[0]
     q_max = c.k_valve * (1.0 + c.underlap) * math.sqrt(KEEL.supply_pressure)
     assert pressures.max() <= KEEL.relief_pressure + KEEL.relief_override
     assert pressures.min() >= KEEL.tank_pressure - q_max / KEEL.makeup_conductance
@@ -72,9 +72,9 @@ def test_pressures_stay_between_tank_and_relief_under_abuse():
 
 
 def test_end_stop_halts_the_keel_at_the_cant_limit_within_the_stated_penetration():
-    plant = HydrostaticDrive(KEEL, initial_angle=0.3, sensor_noise=False)
+    plant = keel_plant(KEEL, initial_angle=0.3, sensor_noise=False)
     states = run(plant, 10.0, 4.0)
-    c = plant.constants
+    c = plant.constants[0]
     approach = states[states[:, dyn.Q] < KEEL.cant_limit, dyn.W].max()
     # penetration bound: kinetic energy absorbed by the contact spring, plus the static
     # deflection under the largest hydraulic torque (relief pressure over tank)
@@ -92,8 +92,8 @@ def test_linearised_hydraulic_natural_frequency_matches_the_textbook_formula():
     # measured with friction removed (gravity, leakage and the valve's null flow stay).
     frictionless = KEEL.with_changes(coulomb_friction_positive=0.0, coulomb_friction_negative=0.0,
                                      static_friction=0.0, viscous_friction=0.0)
-    plant = HydrostaticDrive(frictionless, initial_angle=0.0, sensor_noise=False)
-    x0, c = plant.state, plant.constants
+    plant = keel_plant(frictionless, initial_angle=0.0, sensor_noise=False)
+    x0, c = plant.state, plant.constants[0]
     f0 = np.empty(6)
     dyn.rhs(x0, 0.0, 0.0, c, plant.heel, plant.impacts, f0)
     jac = np.empty((6, 6))
@@ -115,8 +115,8 @@ def test_linearised_hydraulic_natural_frequency_matches_the_textbook_formula():
 
 def test_hydraulic_power_in_equals_mechanical_power_plus_losses():
     impacts = [(0.8, 1.0e5, 0.1, 0.01)]
-    plant = HydrostaticDrive(KEEL, control_period=1e-4, initial_angle=0.2, impacts=impacts, sensor_noise=False)
-    c = plant.constants
+    plant = keel_plant(KEEL, control_period=1e-4, initial_angle=0.2, impacts=impacts, sensor_noise=False)
+    c = plant.constants[0]
     volts = lambda t: 0.0 if t < 0.1 else (4.0 if t < 1.2 else -6.0)   # noqa: E731
     e_mech0 = dyn.mechanical_energy(plant.state, c, 0.0)
     samples = []
@@ -136,9 +136,9 @@ def test_hydraulic_power_in_equals_mechanical_power_plus_losses():
 
 def test_sensor_noise_is_seeded_and_can_be_switched_off():
     def readings(noise, seed):
-        plant = HydrostaticDrive(KEEL, initial_angle=0.1, sensor_noise=noise, seed=seed)
+        plant = keel_plant(KEEL, initial_angle=0.1, sensor_noise=noise, seed=seed)
         plant.step(1.0)
-        return plant.measure().as_array(), plant.state.copy()
+        return plant.measure()[0].as_array(), plant.state.copy()
 
     a, truth = readings(True, 7)
     b, _ = readings(True, 7)

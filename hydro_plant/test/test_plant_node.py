@@ -28,7 +28,7 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
     ns = "/plant_node_test"
@@ -42,8 +42,8 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
         pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", qos)
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0.0 in received, 60.0,
                    "the plant node's first measurement and command subscription")
-        offline = HydrostaticDrive.for_scenario(resolve("impact"))
-        first = offline.measure()
+        offline = HydrostaticPlant.for_scenario(resolve("impact"))
+        first = offline.measure()[0]
         assert received[0.0].position[0] == first.angle
         volts = [2.0, 2.0, -1.0, 0.5, 0.0]
         for k, v in enumerate(volts):
@@ -51,7 +51,7 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
             t_next = round((k + 1) * 1e-3, 6)
             spin_until(ros_node, lambda: t_next in received, 20.0, f"measurement at t = {t_next} s")
             offline.step(v)
-            m = offline.measure()
+            m = offline.measure()[0]
             got = received[t_next]
             assert (got.position[0], got.velocity[0], got.effort[0]) == (m.angle, m.speed, m.motor_torque)
         ros_node.destroy_subscription(sub)
@@ -70,7 +70,7 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
     from sensor_msgs.msg import JointState
 
     from hydro_plant import ros_interface as ri
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
     ns = "/plant_fault_test"
@@ -98,11 +98,11 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
         spin_until(ros_node, lambda: 4 in received, 20.0, "step 4 after an inf command")
         # nothing for step 4: after command_wait the plant steps on its own, valve at null
         spin_until(ros_node, lambda: 5 in received, 20.0, "step 5 without any command")
-        offline = HydrostaticDrive.for_scenario(resolve("impact"))
+        offline = HydrostaticPlant.for_scenario(resolve("impact"))
         offline.measure()                     # the node samples step 0 once too (seeded noise)
         for k, volts in enumerate([2.0, 2.0, 2.0, 0.0, 0.0]):
             offline.step(volts)
-            m, got = offline.measure(), received[k + 1]
+            m, got = offline.measure()[0], received[k + 1]
             assert (got.position[0], got.velocity[0], got.effort[0]) == (m.angle, m.speed, m.motor_torque), k
         # and it goes on so (a dead controller leaves the valve at null) until told otherwise
         spin_until(ros_node, lambda: diag and int(diag[-1]["steps"]) >= 6, 10.0, "diagnostics after step 6")

@@ -24,8 +24,10 @@ def write(tmp_path, doc):
 def test_the_documented_example_loads_with_its_meaning(tmp_path):
     sc = S.load(write(tmp_path, BASE))
     assert sc.steps == 8000 and sc.control_period == 0.001
-    assert sc.truth.keel_mass == pytest.approx(1.3 * sc.nominal.keel_mass)
-    assert sc.truth.coulomb_friction_positive == pytest.approx(3 * sc.nominal.coulomb_friction_positive)
+    truth, nominal = sc.truth.drives[0], sc.nominal.drives[0]
+    assert sc.axes == 1 and sc.joint_names == ["keel_cant"]
+    assert truth.keel_mass == pytest.approx(1.3 * nominal.keel_mass)
+    assert truth.coulomb_friction_positive == pytest.approx(3 * nominal.coulomb_friction_positive)
     assert sc.heel == (0.0, pytest.approx(math.radians(2.0)), 8.0)
     assert sc.impacts == [(0.15, 40000.0, 0.05, S.DEFAULT_IMPACT_RISE)]
     assert sc.observer["design"] == "lqe" and sc.controller["reference"] == "generator"

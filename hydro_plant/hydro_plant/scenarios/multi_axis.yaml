@@ -7,7 +7,7 @@ description: >
   its nominal friction with the Stribeck peak. Decentralised NEC (one observer per axis,
   M0 the mean diagonal inertias) against centralised exact linearisation with the full
   nominal M(q), h and against independent-joint PD.
-arm: crane_knuckle_boom
+params: crane_knuckle_boom
 duration: 10.0
 control_period: 0.001
 trajectory:

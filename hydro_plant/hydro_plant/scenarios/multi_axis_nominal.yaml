@@ -3,7 +3,7 @@ description: >
   crane's move of multi_axis, but the truth is the nominal model. Exact linearisation,
   which has M(q) and h exactly, tracks with (almost) no error; decentralised NEC shows the
   error its observers leave while the coupling changes.
-arm: crane_knuckle_boom
+params: crane_knuckle_boom
 duration: 10.0
 control_period: 0.001
 trajectory:

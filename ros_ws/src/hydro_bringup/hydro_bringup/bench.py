@@ -22,15 +22,15 @@ def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> di
 
     from hydro_plant import dynamics as dyn
     from hydro_plant import parameters
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.plant import keel_plant
 
     params = parameters.load("keel_vo70")
     volts = lambda t: 3.0 * np.sign(np.sin(2 * np.pi * t / 4.0))  # noqa: E731  valve reversals every 2 s
 
     def ours() -> float:
-        plant = HydrostaticDrive(params, sensor_noise=False)
+        plant = keel_plant(params, sensor_noise=False)
         plant.step(0.0)                                   # compile outside the timing
-        plant = HydrostaticDrive(params, sensor_noise=False)
+        plant = keel_plant(params, sensor_noise=False)
         n = int(sim_seconds / plant.control_period)
         start = time.perf_counter()
         for _ in range(n):
@@ -38,8 +38,8 @@ def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> di
         return n / (time.perf_counter() - start)
 
     def reference() -> float:
-        plant = HydrostaticDrive(params, sensor_noise=False)
-        c, heel, imp, dt = plant.constants, plant.heel, plant.impacts, plant.control_period
+        plant = keel_plant(params, sensor_noise=False)
+        c, heel, imp, dt = plant.constants[0], plant.heel, plant.impacts, plant.control_period
         dx = np.empty(6)
 
         def f(t, x, u):
@@ -212,16 +212,16 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
     solve_ivp (RK45) once per control period instead of the compiled RK4."""
     from scipy.integrate import solve_ivp
 
-    from hydro_controller.closed_loop import ControlLaw
-    from hydro_controller.trajectory import make_trajectory
-    from hydro_observer.factory import make_observer, observe
+    from hydro_controller.laws import ControlLaw
+    from hydro_controller.trajectory import joint_references
+    from hydro_observer.factory import make_observers, observe
     from hydro_plant import dynamics as dyn
-    from hydro_plant.plant import HydrostaticDrive
+    from hydro_plant.plant import HydrostaticPlant
 
-    plant = HydrostaticDrive.for_scenario(scenario)
-    law, obs = ControlLaw("nec", scenario), make_observer("nec", scenario)
-    traj = make_trajectory(scenario.trajectory)
-    c, heel, imp, dt = plant.constants, plant.heel, plant.impacts, plant.control_period
+    plant = HydrostaticPlant.for_scenario(scenario)
+    law, obs = ControlLaw("nec", scenario), make_observers("nec", scenario)[0]
+    traj = joint_references(scenario)[0]
+    c, heel, imp, dt = plant.constants[0], plant.heel, plant.impacts, plant.control_period
     dx = np.empty(6)
 
     def f(t, x, u):
@@ -231,9 +231,10 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
     n, volts = int(seconds / dt), 0.0
     start = time.perf_counter()
     for k in range(n):
-        m = plant.measure()
-        est = observe(obs, m, volts)
-        volts = law.command(m, est, traj.sample(k * dt), plant.heel_angle()).volts
+        r = plant.measure()[0]
+        m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque])
+        est = observe(obs, m[0], volts)
+        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]), plant.heel_angle())[0].volts
         plant.state = solve_ivp(f, (k * dt, (k + 1) * dt), plant.state, args=(volts,)).y[:, -1]
         plant.steps += 1
         plant.time = plant.steps * dt

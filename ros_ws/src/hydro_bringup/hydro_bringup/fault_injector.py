@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from rclpy.node import Node
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve_one_axis
+from hydro_plant.scenario import resolve
 
 from .faults import COMMAND_FAULTS, command_fault, parse_schedule
 
@@ -32,7 +32,7 @@ class FaultInjector(Node):
         text = ri.declare(self, "faults", "", "'KIND:START:DURATION;...' [s], KIND nan|inf|overrange|dropout",
                           read_only=True)
         self.faults = [f for f in parse_schedule(text) if f.kind in COMMAND_FAULTS]
-        self.period = resolve_one_axis(scenario_ref, "the fault injector").control_period
+        self.period = resolve(scenario_ref).control_period
         self.pub = self.create_publisher(JointState, INJECTED, ri.LOOP_QOS)
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
@@ -47,7 +47,7 @@ class FaultInjector(Node):
             self.dropped += 1
             return
         if fault is not None:
-            msg.effort = [COMMAND_FAULTS[fault.kind]]
+            msg.effort = [COMMAND_FAULTS[fault.kind]] * max(len(msg.effort), 1)     # every joint
             self.corrupted += 1
         self.forwarded += 1
         self.pub.publish(msg)

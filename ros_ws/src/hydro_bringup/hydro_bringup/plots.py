@@ -17,16 +17,18 @@ def _pyplot():
 
 
 def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
-    """Position error (eq. 59) of each controller, angle tracking, and true n against n_hat."""
+    """The run figure: for one joint (the keel) the bulb's position error (eq. 59), angle tracking,
+    and true n against n_hat (the paper's Fig. 3); for several, `plot_arm_runs` (Fig. 4-5)."""
+    if len(runs[0].joints) > 1:
+        return plot_arm_runs(runs, path, title)
     plt = _pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
     ax_err, ax_q, ax_n = axes
     for r in runs:
-        log = r.log
+        log = r.joint_log(0)
         t = log["time"]
-        e = log["angle_ref"] - log["angle"]
-        arm = r.metrics.get("bulb_arm_m", 4.2)
-        ax_err.plot(t, 1e3 * 2 * arm * np.abs(np.sin(0.5 * e)), label=r.controller, lw=1)
+        p_err = np.linalg.norm(r.log["end_point_ref"] - r.log["end_point"], axis=1)
+        ax_err.plot(t, 1e3 * p_err, label=r.controller, lw=1)
         ax_q.plot(t, np.degrees(log["angle"]), label=f"q ({r.controller})", lw=1)
         if not np.all(np.isnan(log["disturbance_hat"])):
             ax_n.plot(t, 1e-3 * log["disturbance_hat"], label=f"n_hat ({r.controller}, {r.observer} observer)", lw=1)
@@ -108,7 +110,10 @@ def format_arm_table(runs: list) -> str:
 
 
 def format_table(runs: list) -> str:
-    """The printed summary: one row per controller, units in the header."""
+    """The printed summary: one row per controller, units in the header (several joints:
+    `format_arm_table`)."""
+    if len(runs[0].joints) > 1:
+        return format_arm_table(runs)
     head = (f"{'controller':20s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} {'max P_err':>10s} "
             f"{'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'max p':>7s} {'q range':>15s}")
     units = (f"{'':20s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} {'[s]':>7s} "

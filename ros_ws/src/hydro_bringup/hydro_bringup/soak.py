@@ -118,14 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.minutes * 60 < args.warmup + 3 * args.window:
         parser.error("--minutes is too short for the warm-up and two windows")
 
-    from hydro_plant.scenario import resolve_one_axis
+    from hydro_plant.scenario import resolve
 
     from .bench import machine
     from .launcher import LaunchError
     from .suite import (SuiteConfig, _check_alive, _start_when_ready, _wait_for_graph, node_processes,
                         open_monitor_node, stop_suite)
 
-    scenario = resolve_one_axis(args.scenario, "hydro soak")
+    scenario = resolve(args.scenario)
     args.period = scenario.control_period
     tmp = Path(tempfile.mkdtemp(prefix="hydro_soak_"))
     bag = tmp / "bag"

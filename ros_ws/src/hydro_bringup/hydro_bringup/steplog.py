@@ -1,52 +1,54 @@
 """The suite's per-step record, rebuilt from messages (live over DDS, or from a bag).
 
 Messages are filed by the control step their header stamp carries; `log` returns the
-columns of the offline `hydro sim` log, so every summary, plot and evaluation works on
-a DDS run or a recording exactly as on an offline one.
+columns of the offline `hydro sim` log (`closed_loop.run`), for any number of joints, so
+every summary, plot and evaluation works on a DDS run or a recording exactly as on an
+offline one. Bags of the one-axis suite before the N-joint core read the same way (their
+truth names the chambers chamber_a/_b instead of <joint>_chamber_a/_b, at the same places).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from hydro_controller.closed_loop import LOG_FIELDS, log_row
+from hydro_controller.closed_loop import empty_log, finish_log
 from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import Scenario
 
-LOGGED_TOPICS = (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND, ri.HEEL, ri.JOINT_STATES, ri.PRESSURE_A,
-                 ri.PRESSURE_B)
+LOGGED_TOPICS = (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND, ri.HEEL, ri.JOINT_STATES)
 
 
 class StepLog:
-    def __init__(self, control_period: float) -> None:
-        self.period = control_period
-        self.truth: dict[int, tuple] = {}
-        self.reference: dict[int, tuple] = {}
-        self.estimate: dict[int, tuple] = {}
-        self.command: dict[int, float] = {}
-        self.heel: dict[int, float] = {}
-        self.measured: dict[int, dict] = {}
-        self.command_sources: dict[int, str] = {}           # step -> observer the controller's command used
+    """Every loop message of a run, filed by step; `joints` is the system's joint count."""
 
-    def step(self, msg) -> int:
-        return ri.step_of_stamp(msg.header.stamp, self.period)
+    def __init__(self, control_period: float, joints: int) -> None:
+        self.period = control_period
+        self.joints = joints
+        self.truth: dict[int, tuple] = {}
+        self.reference: dict[int, list] = {}
+        self.estimate: dict[int, tuple] = {}
+        self.command: dict[int, list[float]] = {}
+        self.heel: dict[int, float] = {}
+        self.measured: dict[int, tuple] = {}
+        self.command_sources: dict[int, str] = {}           # step -> observer the controller's command used
 
     def add(self, topic: str, msg) -> int:
         """File one message by its stamp; `topic` is the relative name (joint_states, truth, ...)."""
-        k = self.step(msg)
+        k = ri.step_of_stamp(msg.header.stamp, self.period)
+        n = self.joints
         if topic == ri.TRUTH:
-            self.truth[k] = (msg.position[0], msg.velocity[0], msg.effort[0], msg.position[1], msg.position[2])
+            self.truth[k] = (list(msg.position), list(msg.velocity), list(msg.effort))
         elif topic == ri.REFERENCE:
-            self.reference[k] = ri.reference_values(msg)
+            self.reference[k] = ri.joints_reference_values(msg, n)
         elif topic == ri.ESTIMATE:
-            self.estimate[k] = (msg.position[0], msg.velocity[0], msg.effort[0])
+            self.estimate[k] = ri.joints_values(msg, n)
         elif topic == ri.VALVE_COMMAND:
-            self.command[k] = ri.command_volts(msg)
+            self.command[k] = ri.joints_values(msg, n)[2]
             if msg.header.frame_id or k not in self.command_sources:     # a resend of a safe one adds nothing
                 self.command_sources[k] = msg.header.frame_id
         elif topic == ri.HEEL:
             self.heel[k] = ri.heel_of(msg)
-        elif topic in (ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B):
-            self.measured.setdefault(k, {})[topic] = msg
+        elif topic == ri.JOINT_STATES:
+            self.measured[k] = ri.joints_values(msg, n)
         return k
 
     @property
@@ -55,26 +57,33 @@ class StepLog:
 
     def log(self, steps: int, scenario: Scenario) -> dict[str, np.ndarray]:
         """The offline log's columns for steps 0..steps-1 (NaN where nothing arrived)."""
-        nan = float("nan")
-        rows = np.full((steps, len(LOG_FIELDS)), nan)
-        disp, limit = scenario.truth.displacement, scenario.nominal.input_voltage_limit
-        for k in range(steps):
-            q, w, n, pa, pb = self.truth.get(k, (nan,) * 5)
-            r = self.reference.get(k, (nan, nan, nan))
-            e = self.estimate.get(k, (nan, nan, nan))
-            u = self.command.get(k, nan)
-            rows[k] = log_row(
-                time=k * self.period, angle=q, speed=w, pressure_a=pa, pressure_b=pb, angle_ref=r[0],
-                speed_ref=r[1], accel_ref=r[2], angle_hat=e[0], speed_hat=e[1], disturbance_hat=e[2],
-                disturbance_true=n, torque_demand=nan, motor_torque=disp * (pa - pb), valve_volts=u,
-                saturated=float(abs(u) >= limit), heel=self.heel.get(k, nan))
-        return {name: rows[:, i] for i, name in enumerate(LOG_FIELDS)}
+        n = self.joints
+        log = empty_log(steps, n)
+        log["time"] = np.arange(steps) * self.period
+        disp = np.array([d.displacement for d in scenario.truth.drives])
+        limit = np.array([d.input_voltage_limit for d in scenario.nominal.drives])
+        for k, (position, velocity, effort) in self.truth.items():
+            if 0 <= k < steps:
+                log["angle"][k], log["speed"][k], log["disturbance_true"][k] = position[:n], velocity[:n], effort[:n]
+                chambers = np.array(position[n: 3 * n]).reshape(n, 2)
+                log["pressure_a"][k], log["pressure_b"][k] = chambers[:, 0], chambers[:, 1]
+                log["motor_torque"][k] = disp * (chambers[:, 0] - chambers[:, 1])
+        for k, ref in self.reference.items():
+            if 0 <= k < steps:
+                ref = np.array(ref)
+                log["angle_ref"][k], log["speed_ref"][k], log["accel_ref"][k] = ref[:, 0], ref[:, 1], ref[:, 2]
+        for k, (q, w, d) in self.estimate.items():
+            if 0 <= k < steps:
+                log["angle_hat"][k], log["speed_hat"][k], log["disturbance_hat"][k] = q, w, d
+        for k, volts in self.command.items():
+            if 0 <= k < steps:
+                log["valve_volts"][k] = volts
+                log["saturated"][k] = np.abs(np.array(volts)) >= limit
+        for k, heel in self.heel.items():
+            if 0 <= k < steps:
+                log["heel"][k] = heel
+        return finish_log(log, scenario)
 
-    def measurements(self) -> list[ri.MeasuredState]:
-        """The measured states of every step that has all three measurement messages, in order."""
-        out = []
-        for k in sorted(self.measured):
-            m = self.measured[k]
-            if all(t in m for t in (ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B)):
-                out.append(ri.measured_state(m[ri.JOINT_STATES], m[ri.PRESSURE_A], m[ri.PRESSURE_B], self.period))
-        return out
+    def measurements(self, scenario: Scenario) -> list[tuple[int, list]]:
+        """(step, per-joint readings) of every measured step, in order (what the observers took)."""
+        return [(k, scenario.nominal.readings(*self.measured[k])) for k in sorted(self.measured)]

@@ -90,9 +90,9 @@ class RawMonitor:
 
 
 class Monitor(RawMonitor):
-    """The one-axis loop's messages, decoded into a StepLog at the end."""
+    """The loop's messages, decoded into a StepLog at the end."""
 
-    def __init__(self, node, period: float) -> None:
+    def __init__(self, node, period: float, joints: int) -> None:
         from sensor_msgs.msg import Imu, JointState
         from trajectory_msgs.msg import JointTrajectory
 
@@ -101,6 +101,7 @@ class Monitor(RawMonitor):
         super().__init__(node, period, {ri.TRUTH: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState,
                                         ri.VALVE_COMMAND: JointState, ri.HEEL: Imu})
         self._steps: StepLog | None = None
+        self.joints = joints
 
     @property
     def controller_diagnostics(self) -> dict[str, str]:
@@ -112,7 +113,7 @@ class Monitor(RawMonitor):
         if self._steps is None:
             from rclpy.serialization import deserialize_message
 
-            log = StepLog(self.period)
+            log = StepLog(self.period, self.joints)
             for topic, data in self.raw:
                 log.add(topic, deserialize_message(data, self.kinds[topic]))
             self._steps = log
@@ -215,7 +216,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
         raise LaunchError(f"cannot kill {', '.join(unknown)}: not a node of this run "
                           f"({', '.join(p.name for p in processes)})")
     context, node, executor = open_monitor_node("hydro_launch_monitor")
-    monitor = Monitor(node, scenario.control_period)
+    monitor = Monitor(node, scenario.control_period, scenario.axes)
     observer_exits: dict[str, int] = {}
     started = time.monotonic()
     try:
@@ -240,7 +241,8 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
         codes = stop_suite(processes, context, node, executor)
     log = monitor.log(final_step, scenario)
     run = RunResult(scenario=scenario.name, controller=cfg.controller,
-                    observer=cfg.observer if cfg.controller == "nec" else None, log=log, metrics=metrics(log, scenario))
+                    observer=cfg.observer if cfg.controller == "nec" else None, joints=scenario.joint_names,
+                    log=log, metrics=metrics(log, scenario))
     return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
                        observer_exits=observer_exits, command_sources=monitor.steps.command_sources)

@@ -85,7 +85,7 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
     assert report["controllers"]["pd"]["axes"]["boom"]["rms_disturbance_error_Nm"] is None
     assert out_png.stat().st_size > 10_000
     out = hydro("sim", "--scenario", "multi_axis", "--controller", "bls_quadratic")
-    assert out.returncode == 2 and "--controller must be one of nec, exact_linearization, pd" in out.stderr
+    assert out.returncode == 2 and "controller bls_quadratic applies to one joint only" in out.stderr
 
 
 def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):

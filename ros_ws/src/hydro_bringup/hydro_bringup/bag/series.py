@@ -9,10 +9,9 @@ from .reader import Bag
 from .writer import BagError
 
 
-def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True):
-    """The scenario a bag was recorded with (its custom_data), or `override`; with `one_axis`,
-    a several-axis scenario is refused in one line."""
-    from hydro_plant.scenario import resolve, resolve_one_axis
+def scenario_of(bag: Bag, override: str | None = None):
+    """The scenario a bag was recorded with (its custom_data), or `override`."""
+    from hydro_plant.scenario import resolve
 
     ref = override
     if ref is None:
@@ -21,7 +20,7 @@ def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True):
     if not ref:
         raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in custom_data); "
                        f"give --scenario")
-    return resolve_one_axis(ref, "hydro evaluate") if one_axis else resolve(ref)
+    return resolve(ref)
 
 
 def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
@@ -42,11 +41,11 @@ def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
         yield m.topic.rsplit("/", 1)[-1], msg
 
 
-def step_log(bag: Bag, control_period: float) -> StepLog:
+def step_log(bag: Bag, scenario) -> StepLog:
     """Decode every loop topic of the bag into a StepLog (namespaces stripped, resends merged)."""
     if not any(t.name.endswith("/truth") for t in bag.topics.values()):
         raise BagError(f"'{bag.path}' has no truth topic: it is not a recording of the hydro suite")
-    log = StepLog(control_period)
+    log = StepLog(scenario.control_period, scenario.axes)
     for topic, msg in _decoded(bag, LOGGED_TOPICS):
         log.add(topic, msg)
     if not log.truth:
@@ -60,19 +59,4 @@ def load_run(path: str, scenario_override: str | None = None):
 
     bag = require_intact(open_bag(path))
     scenario = scenario_of(bag, scenario_override)
-    return bag, scenario, step_log(bag, scenario.control_period)
-
-
-def load_arm_run(bag: Bag, scenario):
-    """The per-step log of a several-axis run recorded from the arm suite (the columns of
-    `arm_loop.run`'s log), decoded from its truth, reference, estimate and valve_command."""
-    from hydro_plant import ros_interface as ri
-
-    from ..arm_suite import arm_log
-
-    pairs = list(_decoded(bag, (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND)))
-    last = max((ri.step_of_stamp(msg.header.stamp, scenario.control_period) for topic, msg in pairs
-                if topic == ri.TRUTH), default=-1)
-    if last < 0:
-        raise BagError(f"'{bag.path}' holds no truth messages")
-    return arm_log(pairs, last, scenario)
+    return bag, scenario, step_log(bag, scenario)

@@ -26,8 +26,13 @@ def rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x ** 2))) if x.size else float("nan")
 
 
+def _figures(e: np.ndarray) -> dict:
+    return {"rms_angle_error_rad": rms(e[:, 0]), "rms_speed_error_rad_s": rms(e[:, 1]),
+            "rms_disturbance_error_Nm": rms(e[:, 2])}
+
+
 def run(args: argparse.Namespace) -> int:
-    from hydro_observer.factory import make_observer, observe
+    from hydro_observer.factory import make_observers, observe
 
     from ..bag.series import load_run
     from ..bag.writer import BagError
@@ -38,30 +43,35 @@ def run(args: argparse.Namespace) -> int:
     except BagError as exc:
         raise UserError(str(exc)) from None
     overrides = {k: v for k, v in (("design", args.design), ("observer_bandwidth", args.observer_bandwidth)) if v}
-    observer = make_observer(args.observer, scenario, **overrides)
-    rows = []
-    for m in log.measurements():
-        if m.step not in log.truth:
+    observers = make_observers(args.observer, scenario, **overrides)
+    n = scenario.axes
+    new, recorded, steps = [], [], 0
+    nan3 = ([np.nan] * n,) * 3
+    for step, readings in log.measurements(scenario):
+        if step not in log.truth:
             continue
-        volts = log.command.get(m.step - 1, 0.0)
-        est = observe(observer, m, volts)
-        q, w, n, _, _ = log.truth[m.step]
-        rec = log.estimate.get(m.step, (np.nan, np.nan, np.nan))
-        rows.append((m.step, est.angle - q, est.speed - w, est.disturbance - n, rec[0] - q, rec[1] - w, rec[2] - n))
-    if not rows:
+        volts = log.command.get(step - 1, [0.0] * n)
+        estimates = [observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
+        position, velocity, effort = (np.array(v[:n]) for v in log.truth[step])
+        rec = np.array(log.estimate.get(step, nan3)).T                     # (joints, 3)
+        truth = np.stack([position, velocity, effort], axis=1)
+        new.append(np.array([[e.angle, e.speed, e.disturbance] for e in estimates]) - truth)
+        recorded.append(rec - truth)
+        steps += 1
+    if not steps:
         raise UserError(f"'{args.bag}' has no step with both measurements and truth")
-    e = np.array(rows)
-    result = {"bag": str(args.bag), "scenario": scenario.name, "steps": len(rows), "observer": args.observer,
-              "new": {"rms_angle_error_rad": rms(e[:, 1]), "rms_speed_error_rad_s": rms(e[:, 2]),
-                      "rms_disturbance_error_Nm": rms(e[:, 3])},
-              "recorded": {"rms_angle_error_rad": rms(e[:, 4]), "rms_speed_error_rad_s": rms(e[:, 5]),
-                           "rms_disturbance_error_Nm": rms(e[:, 6])}}
-    print(f"{args.bag}: {len(rows)} steps of scenario {scenario.name}")
-    print(f"{'estimate':28s} {'rms q err [mrad]':>17s} {'rms w err [mrad/s]':>19s} {'rms n err [kN m]':>17s}")
-    for label, key in ((f"{args.observer} observer (offline)", "new"), ("recorded estimate", "recorded")):
-        r = result[key]
-        print(f"{label:28s} {1e3 * r['rms_angle_error_rad']:17.4f} {1e3 * r['rms_speed_error_rad_s']:19.4f} "
-              f"{r['rms_disturbance_error_Nm'] / 1e3:17.3f}")
+    new_e, rec_e = np.array(new), np.array(recorded)                       # (steps, joints, 3)
+    result = {"bag": str(args.bag), "scenario": scenario.name, "steps": steps, "observer": args.observer,
+              "new": _figures(new_e.reshape(-1, 3)), "recorded": _figures(rec_e.reshape(-1, 3)),
+              "axes": {name: {"new": _figures(new_e[:, j]), "recorded": _figures(rec_e[:, j])}
+                       for j, name in enumerate(scenario.joint_names)}}
+    print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} joint{'s' if n > 1 else ''})")
+    print(f"{'estimate':36s} {'rms q err [mrad]':>17s} {'rms w err [mrad/s]':>19s} {'rms n err [kN m]':>17s}")
+    for name, figures in result["axes"].items():
+        for label, key in ((f"{args.observer} observer (offline)", "new"), ("recorded estimate", "recorded")):
+            r = figures[key]
+            print(f"{(name + ': ' + label if n > 1 else label):36s} {1e3 * r['rms_angle_error_rad']:17.4f} "
+                  f"{1e3 * r['rms_speed_error_rad_s']:19.4f} {r['rms_disturbance_error_Nm'] / 1e3:17.3f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)

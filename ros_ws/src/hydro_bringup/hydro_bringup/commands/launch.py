@@ -1,9 +1,8 @@
 """Start the node suite (each node its own OS process), run a scenario over DDS, stop it.
 
 The nodes are the executables `ros2 run` finds: plant_node, trajectory_node, the active
-observer, the other observer as shadow standby (unless --no-standby) and nec_controller.
-A several-axis scenario (multi_axis) starts arm_plant, arm_trajectory, arm_observer (for
-nec) and arm_controller instead, in lockstep.
+observer, the other observer as shadow standby (unless --no-standby) and nec_controller,
+the same for the keel and the crane (the scenario says how many joints).
 The launcher waits until every node is on the graph, runs to the end of the scenario,
 stops everything (SIGINT, then SIGTERM and SIGKILL after timeouts; also on Ctrl-C) and
 prints the same summary as `hydro sim` (--json in the same shape). It exits non-zero
@@ -20,7 +19,7 @@ from pathlib import Path
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from hydro_controller.closed_loop import CONTROLLERS
+    from hydro_controller.laws import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
@@ -77,53 +76,6 @@ def _write_outputs(args: argparse.Namespace, run, plot, title: str) -> None:
         print(f"recorded to {args.record}")
 
 
-def _launch_arm(scenario, args: argparse.Namespace) -> int:
-    """Several axes: arm_plant, arm_trajectory, arm_observer and arm_controller, lockstep."""
-
-    from hydro_controller.arm_loop import ARM_CONTROLLERS
-
-    from ..arm_suite import ArmSuiteConfig, run_arm_suite
-    from ..errors import UserError
-    from ..launcher import LaunchError
-    from ..plots import format_arm_table, plot_arm_runs
-
-    refused = [flag for flag, used in (("--mode realtime", args.mode != "lockstep"), ("--swap", bool(args.swap)),
-                                       ("--inject", bool(args.inject)), ("--command-wait", args.command_wait is not None),
-                                       ("--max-bag-size", bool(args.max_bag_size))) if used]
-    if refused:
-        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: the arm suite runs in lockstep "
-                        f"without {', '.join(refused)} (those are built for one axis)")
-    if args.controller not in ARM_CONTROLLERS:
-        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: --controller must be one of "
-                        f"{', '.join(ARM_CONTROLLERS)}")
-    cfg = ArmSuiteConfig(scenario=scenario, controller=args.controller, observer=args.observer,
-                         duration=args.duration, log_dir=args.node_logs,
-                         record=Path(args.record).resolve() if args.record else None)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
-    try:
-        run, wall, diag, codes = run_arm_suite(cfg)
-    except LaunchError as exc:
-        print(f"hydro launch: error: {exc}", file=sys.stderr)
-        return 1
-    duration = args.duration or scenario.duration
-    print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(run.joints)}), {duration:g} s at "
-          f"{scenario.control_period * 1e3:g} ms over DDS (lockstep), observer {args.observer}, {wall:.1f} s wall "
-          f"({duration / wall:.2f}x real time); plant: {diag.get('steps_without_command', '?')} steps without a "
-          f"command, {diag.get('rejected_commands', '?')} commands rejected")
-    print(format_arm_table([run]))
-    if args.json:
-        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-                  "observer": args.observer, "mode": "lockstep", "wall_time_s": wall, "joints": run.joints,
-                  "node_exit_codes": codes, "controllers": {run.controller: run.metrics}}
-        _write_json(args.json, report)
-    _write_outputs(args, run, plot_arm_runs, f"{scenario.name} over DDS (lockstep)")
-    bad = {name: code for name, code in codes.items() if code not in (0, None)}
-    if bad:
-        print(f"hydro launch: error: node(s) did not exit cleanly: {bad}", file=sys.stderr)
-        return 1
-    return 0
-
-
 def run(args: argparse.Namespace) -> int:
 
     from hydro_plant.scenario import resolve
@@ -144,8 +96,12 @@ def run(args: argparse.Namespace) -> int:
             Path(args.record).rmdir()
         except BagError as exc:
             raise UserError(str(exc)) from None
-    if hasattr(scenario, "axes"):
-        return _launch_arm(scenario, args)
+    from hydro_controller.laws import check_law
+
+    try:
+        check_law(args.controller, scenario)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     swaps = []
     for item in args.swap:
         try:
@@ -188,7 +144,8 @@ def run(args: argparse.Namespace) -> int:
     run, diag = result.run, result.plant_diagnostics
     duration = args.duration or scenario.duration
     late = diag.get("late_commands", "n/a")
-    print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms over DDS "
+    print(f"scenario {scenario.name}: {scenario.axes} joint(s) ({', '.join(scenario.joint_names)}), "
+          f"{duration:g} s at {scenario.control_period * 1e3:g} ms over DDS "
           f"({args.mode}), observer {args.observer}, {result.wall_time_s:.1f} s wall "
           f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}; loop latency "
           f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, "
@@ -216,6 +173,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
                   "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
+                  "joints": scenario.joint_names, "loop_time_s": result.loop_time_s,
                   "late_commands": int(late) if str(late).isdigit() else None,
                   "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
                   "rejected_commands": int(diag["rejected_commands"]) if "rejected_commands" in diag else None,

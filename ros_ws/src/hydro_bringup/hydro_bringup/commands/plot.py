@@ -15,28 +15,28 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..bag.reader import open_bag, require_intact
-    from ..bag.series import load_arm_run, scenario_of, step_log
+    from hydro_controller.closed_loop import RunResult, joint_columns, metrics
+
+    from ..bag.series import scenario_of, step_log
     from ..bag.writer import BagError
     from ..errors import UserError
     from ..plots import _pyplot, plot_arm_runs
 
     try:
         bag = require_intact(open_bag(args.bag))
-        scenario = scenario_of(bag, args.scenario, one_axis=False)
-        if hasattr(scenario, "axes"):                     # several axes: the paper's Fig. 4-5 for the arm
-            from hydro_controller.arm_loop import ArmRunResult, metrics
-
-            arm = load_arm_run(bag, scenario)
-            run = ArmRunResult(scenario=scenario.name, controller="recorded", observer="recorded",
-                               joints=scenario.nominal.joint_names, log=arm, metrics=metrics(arm, scenario))
-            plot_arm_runs([run], args.output, title=f"{bag.path.name}: scenario {scenario.name} (recorded)")
-            print(f"wrote {args.output} ({np.isfinite(arm['angle'][:, 0]).sum()} steps, {scenario.axes} axes)")
-            return 0
-        log = step_log(bag, scenario.control_period)
+        scenario = scenario_of(bag, args.scenario)
+        log = step_log(bag, scenario)
     except BagError as exc:
         raise UserError(str(exc)) from None
     steps = log.last_truth_step
-    data = log.log(steps, scenario)
+    if scenario.axes > 1:                                 # several joints: the paper's Fig. 4-5
+        arm = log.log(steps, scenario)
+        run = RunResult(scenario=scenario.name, controller="recorded", observer="recorded",
+                        joints=scenario.joint_names, log=arm, metrics=metrics(arm, scenario))
+        plot_arm_runs([run], args.output, title=f"{bag.path.name}: scenario {scenario.name} (recorded)")
+        print(f"wrote {args.output} ({np.isfinite(arm['angle'][:, 0]).sum()} steps, {scenario.axes} axes)")
+        return 0
+    data = joint_columns(log.log(steps, scenario), 0)
     t = data["time"]
     plt = _pyplot()
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)

@@ -14,7 +14,7 @@ import json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from hydro_controller.closed_loop import CONTROLLERS
+    from hydro_controller.laws import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
@@ -59,79 +59,55 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
         print(f"{name}: {scenario.duration:g} s simulated in {wall:.3f} s wall "
               f"({scenario.duration / wall:.0f}x real time, compiled)")
         runs.append(RunResult(scenario=scenario.name, controller=name, observer="nec" if name == "nec" else None,
-                              log={}, metrics=metrics))
+                              joints=scenario.joint_names, log={}, metrics=metrics))
     return runs
 
 
-def _run_arm(scenario, args: argparse.Namespace) -> int:
-    """Several coupled axes: decentralised NEC, centralised exact linearisation, PD."""
-    from hydro_controller import arm_loop
-
-    from ..errors import UserError
-    from ..plots import format_arm_table, plot_arm_runs
-
-    if args.engine != "python":
-        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: the compiled engine runs one axis only")
-    if args.controller not in (*arm_loop.ARM_CONTROLLERS, "all"):
-        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: --controller must be one of "
-                        f"{', '.join(arm_loop.ARM_CONTROLLERS)} or all")
-    try:
-        arm_loop.joint_references(scenario)
-    except ValueError as exc:
-        raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
-    names = list(arm_loop.ARM_CONTROLLERS) if args.controller == "all" else [args.controller]
-    runs = [arm_loop.run(scenario, name, observer=args.observer, duration=args.duration) for name in names]
-    duration = args.duration or scenario.duration
-    m0 = scenario.nominal_inertias
-    margin = arm_loop.decentralisation_margin(scenario)
-    print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(scenario.nominal.joint_names)}), "
-          f"{duration:g} s at {scenario.control_period * 1e3:g} ms, observer {args.observer}")
-    print(f"M0 (mean diagonal inertias) [kg m^2]: {', '.join(f'{m:.4g}' for m in m0)}; "
-          f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC: small gain needs < 2, "
-          f"and in practice less)")
-    print(format_arm_table(runs))
-    if args.json:
-        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-                  "observer": args.observer, "joints": scenario.nominal.joint_names,
-                  "nominal_inertias_kg_m2": [float(m) for m in m0], "decentralisation_margin": margin,
-                  "controllers": {r.controller: r.metrics for r in runs}}
-        with open(args.json, "w") as fh:
-            json.dump(report, fh, indent=2)
-    if args.plot:
-        plot_arm_runs(runs, args.plot, title=f"{scenario.name}: {scenario.description.strip()[:90]}")
-    return 0
-
-
 def run(args: argparse.Namespace) -> int:
-    from hydro_controller.closed_loop import CONTROLLERS, run as run_loop
+    from hydro_controller.closed_loop import run as run_loop
+    from hydro_controller.laws import check_law, decentralisation_margin, laws_for
+    from hydro_controller.trajectory import joint_references
+    from hydro_plant.scenario import resolve
 
     from ..errors import UserError
     from ..plots import format_table, plot_runs
-    from hydro_plant.scenario import resolve
 
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
     scenario = resolve(args.scenario)
-    if hasattr(scenario, "axes"):
-        return _run_arm(scenario, args)
     try:
-        from hydro_controller.trajectory import make_trajectory
-
-        make_trajectory(scenario.trajectory)
+        joint_references(scenario)
     except ValueError as exc:
         raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
-    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    names = list(laws_for(scenario)) if args.controller == "all" else [args.controller]
+    for name in names:
+        try:
+            check_law(name, scenario)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
     if args.engine == "compiled":
+        if scenario.axes > 1:
+            raise UserError(f"scenario {scenario.name} has {scenario.axes} joints: the compiled engine runs one "
+                            f"joint (use --engine python)")
         runs = _compiled_runs(scenario, names, args)
     else:
         runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
     duration = args.duration or scenario.duration
-    print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms, "
-          f"observer {args.observer}")
+    n = scenario.axes
+    print(f"scenario {scenario.name}: {n} joint{'s' if n > 1 else ''} ({', '.join(scenario.joint_names)}), "
+          f"{duration:g} s at {scenario.control_period * 1e3:g} ms, observer {args.observer}")
+    report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+              "observer": args.observer, "joints": scenario.joint_names}
+    if n > 1:
+        m0 = scenario.nominal_inertias
+        margin = decentralisation_margin(scenario)
+        print(f"M0 (mean diagonal inertias) [kg m^2]: {', '.join(f'{m:.4g}' for m in m0)}; "
+              f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC: small gain needs < 2, "
+              f"and in practice less)")
+        report.update(nominal_inertias_kg_m2=[float(m) for m in m0], decentralisation_margin=margin)
     print(format_table(runs))
     if args.json:
-        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-                  "observer": args.observer, "controllers": {r.controller: r.metrics for r in runs}}
+        report["controllers"] = {r.controller: r.metrics for r in runs}
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=2)
     if args.plot:

@@ -2,7 +2,7 @@
 
 Monte-Carlo (uniform samples in each --vary range, seeded) or a full grid (--grid K points
 per factor). A several-axis scenario (multi_axis: payload_factor, friction_factor) runs each
-sample through the offline arm loop, one process per core, and compares the end point's
+sample through the offline loop (`hydro sim`'s), one process per core, and compares the end point's
 eq. 59 error [mm]. Each sample runs the whole scenario through the compiled closed loop
 (hydro_controller.batch, equal to `hydro sim`'s loop to ~1e-13 in the figures), all
 cores in parallel. Prints the median, 95th percentile and worst RMS tracking error per
@@ -58,15 +58,15 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hydro_controller import sweep
-    from hydro_plant.arm_scenario import ARM_TRUTH
     from hydro_plant.scenario import SECTIONS, resolve
 
     from ..errors import UserError
 
     scenario = resolve(args.scenario)
-    arm = hasattr(scenario, "axes")
+    arm = scenario.axes > 1
     try:
-        ranges = [sweep.parse_range(v, ARM_TRUTH if arm else SECTIONS["truth"]) for v in args.vary]
+        table = {k: v for k, v in SECTIONS["truth"].items() if k in scenario.nominal.truth_factors}
+        ranges = [sweep.parse_range(v, table) for v in args.vary]
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if args.grid is not None and not 2 <= args.grid <= 100:

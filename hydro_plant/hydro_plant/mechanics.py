@@ -1,0 +1,142 @@
+"""The mechanics of N hydrostatic joints, as a strategy: ``M(q) q_ddot + h(q, q_dot, t) = tau``.
+
+The drive physics is one (`dynamics.drive_rhs`: chambers, valve, relief and make-up valves,
+spool, friction, end stops, per joint); what the joints move is one of:
+
+- `KeelMechanics`, one joint (the canting keel, paper eq. 55): ``M = J``,
+  ``h = m g l sin(q - phi(t)) + c_h q_dot |q_dot| - T_ext(t)`` with the boat's heel ``phi``
+  and wave impacts ``T_ext`` [N*m];
+- `CraneMechanics`, three joints (a knuckle-boom deck crane, paper eq. 3 and 54): ``M(q)``
+  and ``h(q, q_dot)`` of `crane`, the ship's roll ``phi(t)`` tilting gravity, and a load
+  snatch as a vertical force at the jib tip [N] (``tau_ext = J_z(q)^T F``).
+
+Both answer the same questions in Python (mass matrix, bias torques, end point of eq. 59,
+the nominal inertias M0 of eq. 22-24) and in the compiled plant, where `KEEL`/`CRANE`
+selects the branch of `joint_accelerations` (numba has no dynamic dispatch on objects).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import crane
+from . import dynamics as dyn
+from .parameters import PlantParameters
+
+KEEL, CRANE = 0, 1
+KEEL_JOINT = "keel_cant"
+
+
+class KeelMechanics:
+    """One joint: the keel about its cant axis. J, m g l and c_h come from the drive's set."""
+
+    kind = KEEL
+    joint_names = (KEEL_JOINT,)
+    impact_unit = "torque"            # impacts act as a torque about the cant axis [N*m]
+
+    def __init__(self, drive: PlantParameters) -> None:
+        self.drive = drive
+
+    def packed(self) -> np.ndarray:
+        """Kernel form: nothing beyond the drive constants (which carry J, m g l, c_h)."""
+        return np.zeros(1)
+
+    def mass_matrix(self, angles: np.ndarray) -> np.ndarray:
+        """M = [[J]] [kg*m^2]."""
+        return np.array([[self.drive.inertia]])
+
+    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray, heel: float = 0.0) -> np.ndarray:
+        """h without external torques [N*m]: gravity about the heeled vertical, fin damping."""
+        p, q, w = self.drive, float(angles[0]), float(speeds[0])
+        return np.array([p.gravity_moment * math.sin(q - heel) + p.hydro_damping * w * abs(w)])
+
+    def end_points(self, angles: np.ndarray) -> np.ndarray:
+        """Bulb position (x, y, z) [m] (eq. 59): x = l sin q, z = -l cos q, per row of angles."""
+        q = np.asarray(angles, dtype=float).reshape(-1)
+        arm = self.drive.bulb_arm
+        return np.stack([arm * np.sin(q), np.zeros_like(q), -arm * np.cos(q)], axis=1)
+
+    def nominal_inertias(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """M0 = J of the nominal set."""
+        return np.array([self.drive.inertia])
+
+    def min_inertias(self, joints) -> np.ndarray:
+        """Smallest inertia each joint sees [kg*m^2] (for the integration step bound)."""
+        return np.array([self.drive.inertia])
+
+    def axis_drive(self, drive: PlantParameters, m0: float) -> PlantParameters:
+        """The drive as one axis's observer sees it: the keel's own set."""
+        return drive
+
+    def scaled(self, drive: PlantParameters) -> "KeelMechanics":
+        """The keel of a scaled drive set (its mass and inertia live in the drive set)."""
+        return KeelMechanics(drive)
+
+
+class CraneMechanics:
+    """Three joints (slew, boom, jib): the rigid-body crane of `crane`."""
+
+    kind = CRANE
+    joint_names = crane.JOINTS
+    impact_unit = "force"             # impacts act as a vertical force at the jib tip [N]
+
+    def __init__(self, geometry: crane.CraneGeometry) -> None:
+        self.geometry = geometry
+
+    def packed(self) -> np.ndarray:
+        return self.geometry.packed()
+
+    def mass_matrix(self, angles: np.ndarray) -> np.ndarray:
+        return crane.mass_matrix(np.asarray(angles, dtype=float), self.packed())
+
+    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray, heel: float = 0.0) -> np.ndarray:
+        """Coriolis, centrifugal and gravity torques with the deck rolled by `heel` [N*m]."""
+        return crane.bias_torques(np.asarray(angles, dtype=float), np.asarray(speeds, dtype=float),
+                                  self.packed(), heel)
+
+    def end_points(self, angles: np.ndarray) -> np.ndarray:
+        return crane.end_points(np.asarray(angles, dtype=float).reshape(-1, 3), self.geometry)
+
+    def nominal_inertias(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+        """M0_j of eq. 22-24: the mean diagonal of M(q) on the straight joint-space path from
+        `start` to `end` [kg*m^2] (201 samples)."""
+        g = self.packed()
+        return np.mean([np.diag(crane.mass_matrix(start + s * (end - start), g))
+                        for s in np.linspace(0.0, 1.0, 201)], axis=0)
+
+    def min_inertias(self, joints, points: int = 9) -> np.ndarray:
+        """Smallest diagonal of M over a grid of the joint ranges [kg*m^2]."""
+        g = self.packed()
+        grids = [np.linspace(j.lower, j.upper, points) for j in joints]
+        mesh = np.array(np.meshgrid(*grids)).reshape(len(joints), -1).T
+        return np.array([np.diag(crane.mass_matrix(np.ascontiguousarray(th), g)) for th in mesh]).min(axis=0)
+
+    def axis_drive(self, drive: PlantParameters, m0: float) -> PlantParameters:
+        """One axis as its decentralised observer sees it: inertia M0_j and no gravity of its own
+        (gravity, friction and coupling are all in n_j, eq. 22-24)."""
+        from dataclasses import replace
+
+        return replace(drive, inertia=float(m0), keel_mass=1.0, cg_distance=0.01)
+
+    def with_payload(self, factor: float) -> "CraneMechanics":
+        return CraneMechanics(self.geometry.with_payload(factor))
+
+
+@njit(cache=True)
+def joint_accelerations(kind: int, mech: np.ndarray, theta: np.ndarray, omega: np.ndarray, t: float,
+                        torque: np.ndarray, friction: np.ndarray, stop: np.ndarray, cs,
+                        heel: np.ndarray, impacts: np.ndarray, acc: np.ndarray) -> None:
+    """q_ddot of every joint from the drives' torques, written into acc [rad/s^2]."""
+    if kind == KEEL:
+        acc[0] = dyn.keel_acceleration(theta[0], omega[0], t, torque[0], friction[0], stop[0], cs[0],
+                                       heel, impacts)
+        return
+    tau = torque - (friction - stop)
+    roll = dyn.heel_angle(t, heel)
+    force = dyn.external_torque(t, impacts)
+    rhs = tau - crane.bias_torques(theta, omega, mech, roll) + force * crane.tip_height_gradient(theta, mech)
+    sol = np.linalg.solve(crane.mass_matrix(theta, mech), rhs)
+    for j in range(acc.shape[0]):
+        acc[j] = sol[j]
