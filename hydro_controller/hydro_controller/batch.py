@@ -1,11 +1,12 @@
 """The offline closed loop compiled: many scenarios at once, for the robustness sweep.
 
 `closed_loop.run` is the reference: readable, one Python call per control step, and what
-the ROS nodes compute bit for bit. Here the same loop (truth plant, seeded sensors, the
-NEC extended observer, the NEC law, exact linearisation or PD, the inner torque loop)
-runs as one numba kernel per scenario, with every design (observer and controller gains,
-valve coefficients) taken from the very objects `closed_loop.run` builds. The kernel
-releases the GIL, so scenarios run in parallel threads, one per core.
+the ROS nodes compute bit for bit. Here the same loop for N joints (the truth plant's
+compiled `plant.advance`, seeded sensors, one NEC extended observer per joint, the NEC
+law, exact linearisation with the full nominal M(q) and h, or PD, each joint's inner
+torque loop) runs as one numba kernel per scenario, with every design (observer and
+controller gains, valve coefficients) taken from the very objects `closed_loop.run`
+builds. The kernel releases the GIL, so scenarios run in parallel threads, one per core.
 
 Why not NumPy broadcasting across scenarios: a control step is a few hundred scalar
 operations; as NumPy calls on arrays of scenarios each costs ~1 us of dispatch, more than
@@ -14,7 +15,7 @@ loop per scenario, all of them in flight together.
 
 Only the figures are kept (sums and extremes, not the per-step log), so a sweep's memory
 does not grow with its length. Agreement with `closed_loop.run` is tested to 1e-9
-relative in the figures.
+relative in the figures, for the keel and the crane.
 """
 from __future__ import annotations
 
@@ -29,19 +30,20 @@ import numpy as np
 from numba import njit
 
 from hydro_observer.factory import make_observers
+from hydro_plant import crane
 from hydro_plant import dynamics as dyn
-from hydro_plant.plant import HydrostaticPlant
+from hydro_plant.mechanics import KEEL
+from hydro_plant.plant import HydrostaticPlant, advance, system_rhs
 from hydro_plant.scenario import Scenario
 
-from .laws import ControlLaw
+from .laws import ControlLaw, check_law
 from .trajectory import joint_references
 
 LAWS = ("nec", "exact_linearization", "pd")
 _LAW_CODE = {name: i for i, name in enumerate(LAWS)}
-# the figures the kernel returns, in this order
-FIGURES = ("rms_error_rad", "max_error_rad", "rms_position_error_m", "max_position_error_m",
-           "rms_disturbance_error_Nm", "valve_saturation_fraction", "max_pressure_Pa", "min_angle_rad",
-           "max_angle_rad")
+# the figures the kernel returns per joint, in this order
+AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm", "valve_saturation_fraction",
+                "max_pressure_Pa", "min_angle_rad", "max_angle_rad")
 
 
 @njit(cache=True)
@@ -49,103 +51,152 @@ def _quantise(value: float, step: float) -> float:
     return np.round(value / step) * step if step > 0.0 else value
 
 
+@njit(cache=True)
+def _end_point(kind: int, mech: np.ndarray, bulb_arm: float, q: np.ndarray) -> np.ndarray:
+    """Eq. 59's point: the keel's bulb (x = l sin q, z = -l cos q) or the crane's jib tip [m]."""
+    if kind == KEEL:
+        out = np.zeros(3)
+        out[0] = bulb_arm * math.sin(q[0])
+        out[2] = -bulb_arm * math.cos(q[0])
+        return out
+    return crane.end_point(q, mech)
+
+
+@njit(cache=True)
+def _nominal_torques(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarray, heel: float,
+                     accel: np.ndarray) -> np.ndarray:
+    """Exact linearisation's M(q) accel + h(q, q_dot, heel) + F(q_dot) on the nominal model
+    (`laws.ControlLaw.torques`, the same arithmetic) [N*m]."""
+    n = q.shape[0]
+    if kind == KEEL:
+        c = cs[0]
+        tau = np.empty(1)
+        tau[0] = (c.inertia * accel[0] + (c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0]))
+                  + dyn.friction_torque(w[0], c))
+        return tau
+    friction = np.empty(n)
+    for j in range(n):
+        friction[j] = dyn.friction_torque(w[j], cs[j])
+    return crane.mass_matrix(q, mech) @ accel + crane.bias_torques(q, w, mech, heel) + friction
+
+
 @njit(cache=True, nogil=True)
-def _closed_loop(x0, c, heel, impacts, substeps, dt, reference, noise, noise_std, resolution, law,
-                 obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed, k_x, k_w1, k_w2,
-                 tl, nominal_h, k_p, k_v, m0, bulb_arm):
-    """One scenario's run; returns the FIGURES. `tl` = torque loop (displacement, k_h, k_q,
-    k_qp, leak, pressure_bandwidth, torque_limit, volt_limit); `nominal_h` = (inertia,
-    gravity_moment, coulomb+, coulomb-, static, stribeck_w, smooth_w, viscous, hydro_c)."""
-    steps = reference.shape[0]
+def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, reference, noise, noise_std,
+                 resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed, k_x, k_w1, k_w2,
+                 tl, nominal_mech, nominal_cs, k_p, k_v, omega_c, m0, bulb_arm):
+    """One scenario's run over N joints; returns (axes (N, 7) of AXIS_FIGURES, end point (8,):
+    rms and max |error|, rms x y z, max |x| |y| |z| [m]). `tl` (N, 8) = torque loops
+    (displacement, k_h, k_q, k_qp, leak, pressure_bandwidth, torque_limit, volt_limit)."""
+    steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
-    z = np.zeros(3)
-    dx = np.empty(6)
-    last_torque = 0.0
+    z = np.zeros((n, 3))
+    dx = np.empty(x.size)
+    u0 = np.zeros(n)
+    last_torque = np.zeros(n)
     initialised = False
-    sum_e2 = 0.0
-    max_e = 0.0
-    sum_p2 = 0.0
-    max_p = 0.0
-    sum_n2 = 0.0
-    saturated_steps = 0
-    max_pressure = -np.inf
-    min_q = np.inf
-    max_q = -np.inf
-    ny = obs_c.shape[0]
+    q_m, w_m, torque_m, p_l = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    tau, volts, q_true = np.empty(n), np.empty(n), np.empty(n)
+    acc = np.empty(n)
+    ny = obs_c.shape[1]
     y = np.empty(ny)
+    sums = np.zeros((n, 7))            # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q
+    sums[:, 4] = -np.inf
+    sums[:, 5] = np.inf
+    sums[:, 6] = -np.inf
+    point = np.zeros(8)                # sum |d|^2, max |d|, sum dx^2, dy^2, dz^2, max |dx|, |dy|, |dz|
     for k in range(steps):
         t = k * dt
-        # --- sensors: Gaussian noise, then quantisation (hydro_plant.sensors.SensorModel)
-        q_m = _quantise(x[0] + noise_std[0] * noise[k, 0], resolution[0])
-        w_m = _quantise(x[1] + noise_std[1] * noise[k, 1], resolution[1])
-        pa_m = _quantise(x[2] + noise_std[2] * noise[k, 2], resolution[2])
-        pb_m = _quantise(x[3] + noise_std[3] * noise[k, 3], resolution[3])
-        torque_m = tl[0] * (pa_m - pb_m)
-        p_l = pa_m - pb_m
-        q_d, w_d, a_d = reference[k, 0], reference[k, 1], reference[k, 2]
-        # --- the NEC extended observer (hydro_observer.nec_observer, current-estimator form)
+        # --- sensors: Gaussian noise, then quantisation (hydro_plant.sensors.SensorModel); the
+        # readings take p_L = torque / D_m (hydro_plant.system.DriveSystem.readings)
+        for j in range(n):
+            b = 6 * j
+            q_m[j] = _quantise(x[b] + noise_std[j, 0] * noise[k, j, 0], resolution[j, 0])
+            w_m[j] = _quantise(x[b + 1] + noise_std[j, 1] * noise[k, j, 1], resolution[j, 1])
+            pa_m = _quantise(x[b + 2] + noise_std[j, 2] * noise[k, j, 2], resolution[j, 2])
+            pb_m = _quantise(x[b + 3] + noise_std[j, 3] * noise[k, j, 3], resolution[j, 3])
+            torque_m[j] = cs[j].disp * (pa_m - pb_m)
+            p_l[j] = torque_m[j] / disp[j]
+        hl = dyn.heel_angle(t, heel)
+        # --- the NEC extended observers (hydro_observer.nec_observer, current-estimator form)
         if law == 0:
-            if not initialised:
-                z[0], z[1], z[2] = q_m, w_m, 0.0
-                initialised = True
-            else:
-                v = 0.5 * (last_torque + torque_m)
-                z = obs_phi @ z + obs_gamma @ (obs_b * v)
-                y[0] = q_m
-                if measure_speed:
-                    y[1] = w_m
-                z = z + obs_m @ (y - obs_c @ z)
-            last_torque = torque_m
-            tau = -(k_x[0] * z[0] + k_x[1] * z[1]) - k_w1 * z[2] - (k_w2[0] * q_d + k_w2[1] * w_d + k_w2[2] * a_d)
+            for j in range(n):
+                if not initialised:
+                    z[j, 0], z[j, 1], z[j, 2] = q_m[j], w_m[j], 0.0
+                else:
+                    v = 0.5 * (last_torque[j] + torque_m[j])
+                    z[j] = obs_phi[j] @ z[j] + obs_gamma[j] @ (obs_b[j] * v)
+                    y[0] = q_m[j]
+                    if measure_speed:
+                        y[1] = w_m[j]
+                    z[j] = z[j] + obs_m[j] @ (y - obs_c[j] @ z[j])
+                last_torque[j] = torque_m[j]
+                tau[j] = (-(k_x[j, 0] * z[j, 0] + k_x[j, 1] * z[j, 1]) - k_w1[j] * z[j, 2]
+                          - (k_w2[j, 0] * reference[k, j, 0] + k_w2[j, 1] * reference[k, j, 1]
+                             + k_w2[j, 2] * reference[k, j, 2]))
+            initialised = True
         elif law == 1:
-            # eq. 9 with the nominal M and h (hydro_controller.baselines)
-            hl = dyn.heel_angle(t, heel)
-            sgn = math.tanh(w_m / nominal_h[6])
-            coulomb = 0.5 * (nominal_h[2] + nominal_h[3]) + 0.5 * (nominal_h[2] - nominal_h[3]) * sgn
-            r = w_m / nominal_h[5]
-            friction = (coulomb + (nominal_h[4] - coulomb) * math.exp(-r * r)) * sgn + nominal_h[7] * w_m
-            h = nominal_h[1] * math.sin(q_m - hl) + friction + nominal_h[8] * w_m * abs(w_m)
-            tau = nominal_h[0] * (a_d + k_v * (w_d - w_m) + k_p * (q_d - q_m)) + h
+            accel = np.empty(n)
+            for j in range(n):
+                e, e_dot = reference[k, j, 0] - q_m[j], reference[k, j, 1] - w_m[j]
+                accel[j] = reference[k, j, 2] + k_v * e_dot + k_p * e
+            tau[:] = _nominal_torques(kind, nominal_mech, nominal_cs, q_m, w_m, hl, accel)
         else:
-            tau = m0 * k_p * (q_d - q_m) + m0 * k_v * (w_d - w_m)
-        # --- inner torque loop (hydro_controller.torque_loop)
-        tau_lim = min(max(tau, -tl[6]), tl[6])
-        p_des = tau_lim / tl[0]
-        q_des = tl[0] * w_m + tl[4] * p_l + tl[5] / tl[1] * (p_des - p_l)
-        sign = 1.0 if q_des >= 0.0 else -1.0
-        gain = max(tl[2] - tl[3] * sign * p_l, 0.1 * tl[2])
-        volts = q_des / gain
-        if abs(volts) > tl[7]:
-            volts = sign * tl[7]
+            for j in range(n):            # baselines.pd_torque with M0_j (w_c^2, 2 w_c), as laws.ControlLaw
+                tau[j] = (m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
+                          + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
+        # --- each joint's inner torque loop (hydro_controller.torque_loop)
+        for j in range(n):
+            c = tl[j]
+            tau_lim = min(max(tau[j], -c[6]), c[6])
+            p_des = tau_lim / c[0]
+            q_des = c[0] * w_m[j] + c[4] * p_l[j] + c[5] / c[1] * (p_des - p_l[j])
+            sign = 1.0 if q_des >= 0.0 else -1.0
+            gain = max(c[2] - c[3] * sign * p_l[j], 0.1 * c[2])
+            volts[j] = q_des / gain
+            if abs(volts[j]) > c[7]:
+                volts[j] = sign * c[7]
         # --- figures at this step (true state, as closed_loop.run logs it)
-        e = q_d - x[0]
-        sum_e2 += e * e
-        max_e = max(max_e, abs(e))
-        p_err = 2.0 * bulb_arm * abs(math.sin(0.5 * e))
-        sum_p2 += p_err * p_err
-        max_p = max(max_p, p_err)
         if law == 0:
-            dyn.rhs(x, 0.0, t, c, heel, impacts, dx)
-            n_true = c.disp * (x[2] - x[3]) - m0 * dx[1]
-            sum_n2 += (z[2] - n_true) ** 2
-        if abs(volts) >= tl[7]:
-            saturated_steps += 1
-        max_pressure = max(max_pressure, x[2], x[3])
-        min_q = min(min_q, x[0])
-        max_q = max(max_q, x[0])
+            system_rhs(x, u0, t, kind, mech, cs, zeros, heel, impacts, dx)
+        for j in range(n):
+            b = 6 * j
+            q_true[j] = x[b]
+            e = reference[k, j, 0] - x[b]
+            sums[j, 0] += e * e
+            sums[j, 1] = max(sums[j, 1], abs(e))
+            if law == 0:
+                n_true = cs[j].disp * (x[b + 2] - x[b + 3]) - m0[j] * dx[b + 1]
+                sums[j, 2] += (z[j, 2] - n_true) ** 2
+            if abs(volts[j]) >= tl[j, 7]:
+                sums[j, 3] += 1.0
+            sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
+            sums[j, 5] = min(sums[j, 5], x[b])
+            sums[j, 6] = max(sums[j, 6], x[b])
+        d = _end_point(kind, mech, bulb_arm, reference[k, :, 0].copy()) - _end_point(kind, mech, bulb_arm, q_true)
+        norm2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        point[0] += norm2
+        point[1] = max(point[1], math.sqrt(norm2))
+        for i in range(3):
+            point[2 + i] += d[i] * d[i]
+            point[5 + i] = max(point[5 + i], abs(d[i]))
         # --- the truth plant over one period
-        x = dyn.advance(x, volts, t, dt, substeps, c, heel, impacts)
-    out = np.empty(9)
-    out[0] = math.sqrt(sum_e2 / steps)
-    out[1] = max_e
-    out[2] = math.sqrt(sum_p2 / steps)
-    out[3] = max_p
-    out[4] = math.sqrt(sum_n2 / steps) if law == 0 else np.nan
-    out[5] = saturated_steps / steps
-    out[6] = max_pressure
-    out[7] = min_q
-    out[8] = max_q
-    return out
+        x = advance(x, volts, t, dt, substeps, kind, mech, cs, zeros, heel, impacts)
+    axes = np.empty((n, 7))
+    for j in range(n):
+        axes[j, 0] = math.sqrt(sums[j, 0] / steps)
+        axes[j, 1] = sums[j, 1]
+        axes[j, 2] = math.sqrt(sums[j, 2] / steps) if law == 0 else np.nan
+        axes[j, 3] = sums[j, 3] / steps
+        axes[j, 4] = sums[j, 4]
+        axes[j, 5] = sums[j, 5]
+        axes[j, 6] = sums[j, 6]
+    out = np.empty(8)
+    out[0] = math.sqrt(point[0] / steps)
+    out[1] = point[1]
+    for i in range(3):
+        out[2 + i] = math.sqrt(point[2 + i] / steps)
+        out[5 + i] = point[5 + i]
+    return axes, out
 
 
 @dataclass
@@ -153,59 +204,68 @@ class Prepared:
     """Everything a kernel call needs, built from the Python objects closed_loop.run uses."""
 
     args: tuple
-
-
-def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = None) -> Prepared:
-    """The kernel's arguments for one scenario and law (reference: the sampled trajectory,
-    shared by scenarios that differ only in their truth)."""
-    if controller not in LAWS:
-        raise ValueError(f"the compiled loop runs {', '.join(LAWS)}, not {controller!r}")
-    check_one_joint(scenario)
-    plant = HydrostaticPlant.for_scenario(scenario)
-    steps = scenario.steps
-    if reference is None:
-        reference = sampled_reference(scenario)
-    sensors = plant.sensors[0]
-    noise, noise_std, resolution = sensors.draw_noise(steps), sensors.noise_std, sensors.resolution
-    law = ControlLaw(controller, scenario)
-    obs = make_observers("nec", scenario)[0]
-    core = obs.core
-    if controller == "nec":
-        gains = law.gains[0]
-        k_x, k_w1, k_w2 = gains.K_x[0], float(gains.K_w1[0, 0]), gains.K_w2[0]
-    else:
-        k_x, k_w1, k_w2 = np.zeros(2), 0.0, np.zeros(3)
-    t = law.torque_loops[0]
-    tl = np.array([t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth, t.torque_limit, t.volt_limit])
-    p = scenario.nominal.drives[0]
-    nominal_h = np.array([p.inertia, p.gravity_moment, p.coulomb_friction_positive, p.coulomb_friction_negative,
-                          p.static_friction, p.stribeck_velocity, p.friction_smoothing_velocity, p.viscous_friction,
-                          p.hydro_damping])
-    w = law.omega_c
-    return Prepared((plant.state.copy(), plant.constants[0], plant.heel, plant.impacts, plant.substeps,
-                     scenario.control_period, np.ascontiguousarray(reference), noise, noise_std, resolution,
-                     _LAW_CODE[controller], np.ascontiguousarray(core.Phi), np.ascontiguousarray(core.Gamma),
-                     np.ascontiguousarray(core.M), np.ascontiguousarray(core.C),
-                     obs.B[:, 0].copy(), bool(obs.config.measure_speed), np.ascontiguousarray(k_x), k_w1,
-                     np.ascontiguousarray(k_w2), tl, nominal_h, w * w, 2 * w, p.inertia, p.bulb_arm))
-
-
-def check_one_joint(scenario: Scenario) -> None:
-    """The compiled loop is the one-joint keel's; refuse a system of several joints in one line."""
-    if scenario.axes != 1:
-        raise ValueError(f"the compiled loop runs one joint; {scenario.name!r} has {scenario.axes} "
-                         f"({', '.join(scenario.joint_names)}): use the python engine")
+    joints: list[str]
 
 
 def sampled_reference(scenario: Scenario) -> np.ndarray:
-    """(steps, 3) of [q_d, q_dot_d, q_ddot_d] of the one joint at every control step."""
-    ref = joint_references(scenario)[0]
-    return np.array([ref.sample(k * scenario.control_period) for k in range(scenario.steps)])
+    """(steps, joints, 3) of [q_d, q_dot_d, q_ddot_d] of every joint at every control step."""
+    refs = joint_references(scenario)
+    return np.array([[r.sample(k * scenario.control_period) for r in refs] for k in range(scenario.steps)])
+
+
+def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = None) -> Prepared:
+    """The kernel's arguments for one scenario and law (reference: the sampled trajectories,
+    shared by scenarios that differ only in their truth)."""
+    if controller not in LAWS:
+        raise ValueError(f"the compiled loop runs {', '.join(LAWS)}, not {controller!r}")
+    check_law(controller, scenario)
+    plant = HydrostaticPlant.for_scenario(scenario)
+    steps, n = scenario.steps, scenario.axes
+    if reference is None:
+        reference = sampled_reference(scenario)
+    noise = np.stack([s.draw_noise(steps) for s in plant.sensors], axis=1)
+    noise_std = np.array([s.noise_std for s in plant.sensors])
+    resolution = np.array([s.resolution for s in plant.sensors])
+    law = ControlLaw(controller, scenario)
+    observers = make_observers("nec", scenario)
+    cores = [o.core for o in observers]
+    if controller == "nec":
+        k_x = np.array([g.K_x[0] for g in law.gains])
+        k_w1 = np.array([float(g.K_w1[0, 0]) for g in law.gains])
+        k_w2 = np.array([g.K_w2[0] for g in law.gains])
+    else:
+        k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
+    tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth, t.torque_limit,
+                    t.volt_limit] for t in law.torque_loops])
+    nominal = scenario.nominal
+    w = law.omega_c
+    bulb_arm = scenario.truth.drives[0].bulb_arm
+    return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros, plant.heel,
+                          plant.impacts, plant.substeps, scenario.control_period, np.ascontiguousarray(reference),
+                          np.ascontiguousarray(noise), noise_std, resolution,
+                          np.array([d.displacement for d in nominal.drives]), _LAW_CODE[controller],
+                          np.array([c.Phi for c in cores]), np.array([c.Gamma for c in cores]),
+                          np.array([c.M for c in cores]), np.array([c.C for c in cores]),
+                          np.array([o.B[:, 0] for o in observers]), bool(observers[0].config.measure_speed),
+                          np.ascontiguousarray(k_x), k_w1, np.ascontiguousarray(k_w2), tl,
+                          np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
+                          tuple(dyn.constants(d) for d in nominal.drives), w * w, 2 * w, w, law.m0, bulb_arm),
+                    joints=scenario.joint_names)
 
 
 def figures(prepared: Prepared) -> dict:
-    out = _closed_loop(*prepared.args)
-    return {name: (None if math.isnan(v) else float(v)) for name, v in zip(FIGURES, out)}
+    """The kernel's figures in the shape of `closed_loop.metrics` (no observer settle time)."""
+    axes, point = _closed_loop(*prepared.args)
+    value = lambda v: None if math.isnan(v) else float(v)   # noqa: E731
+    per_axis = {name: {f: value(v) for f, v in zip(AXIS_FIGURES, row)} for name, row in zip(prepared.joints, axes)}
+    out = {"rms_position_error_m": float(point[0]), "max_position_error_m": float(point[1])}
+    if len(prepared.joints) == 1:
+        out.update(next(iter(per_axis.values())))
+    else:
+        out.update(rms_position_error_xyz_m=[float(v) for v in point[2:5]],
+                   max_position_error_xyz_m=[float(v) for v in point[5:8]])
+    out["axes"] = per_axis
+    return out
 
 
 def warm_up(scenario: Scenario, controller: str) -> None:

@@ -86,7 +86,7 @@ def _variants(scenario, ranges: list[tuple[str, float, float]], count: int, seed
 def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256, seed: int = 1,
         controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
         progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> SweepResult:
-    """Run every controller on every sample of the truth factors."""
+    """Run every controller on every sample of the truth factors, on the compiled loop (`batch`)."""
     names, factors, variants = _variants(scenario, ranges, count, seed, grid)
     total = len(variants) * len(controllers)
     figures = {}
@@ -94,39 +94,8 @@ def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int =
         base = i * len(variants)
         figures[c] = batch.run_many(variants, c, threads=threads, progress=None if progress is None else
                                     (lambda done, n, base=base: progress(base + done, total)))
+    several = scenario.axes > 1           # the crane: the end point's eq. 59 error
     return SweepResult(scenario=scenario.name, names=names, factors=factors, figures=figures,
-                       method="grid" if grid else "monte-carlo", seed=None if grid else seed)
-
-
-def _joints_run(job: tuple) -> dict:
-    from . import closed_loop
-
-    scenario, controller = job
-    return closed_loop.run(scenario, controller).metrics
-
-
-def run_arm(scenario, ranges: list[tuple[str, float, float]], count: int = 32, seed: int = 1,
-            controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
-            progress: Callable[[int, int], None] | None = None, processes: int | None = None) -> SweepResult:
-    """The sweep of a several-axis scenario: each sample runs the offline loop (`closed_loop.run`),
-    one process per core; the figure is the end point's eq. 59 error."""
-    import multiprocessing
-    import os
-
-    from .laws import check_law
-
-    for c in controllers:
-        check_law(c, scenario)
-    names, factors, variants = _variants(scenario, ranges, count, seed, grid)
-    jobs = [(v, c) for c in controllers for v in variants]
-    results = []
-    with multiprocessing.get_context("fork").Pool(processes or os.cpu_count() or 1) as pool:
-        for done, figures in enumerate(pool.imap(_joints_run, jobs), 1):
-            results.append(figures)
-            if progress is not None:
-                progress(done, len(jobs))
-    n = len(variants)
-    return SweepResult(scenario=scenario.name, names=names, factors=factors,
-                       figures={c: results[i * n:(i + 1) * n] for i, c in enumerate(controllers)},
                        method="grid" if grid else "monte-carlo", seed=None if grid else seed,
-                       rms_figure="rms_position_error_m", peak_figure="max_position_error_m")
+                       rms_figure="rms_position_error_m" if several else "rms_error_rad",
+                       peak_figure="max_position_error_m" if several else "max_error_rad")

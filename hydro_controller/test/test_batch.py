@@ -21,6 +21,7 @@ def test_compiled_loop_equals_the_reference_loop(scenario, controller):
     import dataclasses
 
     got = batch.figures(batch.prepare(dataclasses.replace(sc, duration=3.0), controller))
+    got.pop("axes")
     for name, value in got.items():
         if reference[name] is None:
             assert value is None, name
@@ -63,3 +64,24 @@ def test_monte_carlo_samples_are_seeded_and_within_the_ranges():
         sweep.parse_range("stribeck=0:1")
     with pytest.raises(ValueError, match="LOW <= HIGH"):
         sweep.parse_range("payload_factor=2:1")
+
+
+@pytest.mark.parametrize("scenario", ["multi_axis"])
+@pytest.mark.parametrize("controller", batch.LAWS)
+def test_compiled_loop_equals_the_reference_loop_for_the_crane(scenario, controller):
+    """The same kernel for three coupled joints: every joint's figures and the end point's."""
+    import dataclasses
+
+    sc = dataclasses.replace(resolve(scenario), duration=2.0)
+    reference = run(sc, controller).metrics
+    got = batch.figures(batch.prepare(sc, controller))
+    for name in ("rms_position_error_m", "max_position_error_m"):
+        assert got[name] == pytest.approx(reference[name], rel=1e-9), name
+    assert got["rms_position_error_xyz_m"] == pytest.approx(reference["rms_position_error_xyz_m"], rel=1e-9)
+    for joint, figures in got["axes"].items():
+        for name, value in figures.items():
+            want = reference["axes"][joint][name]
+            if want is None:
+                assert value is None, (joint, name)
+            else:
+                assert value == pytest.approx(want, rel=1e-9, abs=1e-12), (joint, name)

@@ -45,7 +45,7 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
         raise UserError("--engine compiled runs NEC with the nec observer only")
     if args.controller == "all":
         names = list(batch.LAWS)
-    elif args.controller not in batch.LAWS:
+    elif any(name not in batch.LAWS for name in names):
         raise UserError(f"--engine compiled runs {', '.join(batch.LAWS)}, not {args.controller}")
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
@@ -86,9 +86,6 @@ def run(args: argparse.Namespace) -> int:
         except ValueError as exc:
             raise UserError(str(exc)) from None
     if args.engine == "compiled":
-        if scenario.axes > 1:
-            raise UserError(f"scenario {scenario.name} has {scenario.axes} joints: the compiled engine runs one "
-                            f"joint (use --engine python)")
         runs = _compiled_runs(scenario, names, args)
     else:
         runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]

@@ -1,12 +1,12 @@
 """Robustness sweep: vary truth factors of a scenario and run every controller on each sample.
 
 Monte-Carlo (uniform samples in each --vary range, seeded) or a full grid (--grid K points
-per factor). A several-axis scenario (multi_axis: payload_factor, friction_factor) runs each
-sample through the offline loop (`hydro sim`'s), one process per core, and compares the end point's
-eq. 59 error [mm]. Each sample runs the whole scenario through the compiled closed loop
+per factor). Each sample runs the whole scenario through the compiled closed loop
 (hydro_controller.batch, equal to `hydro sim`'s loop to ~1e-13 in the figures), all
-cores in parallel. Prints the median, 95th percentile and worst RMS tracking error per
-controller; --json has every sample, --plot the RMS error against each varied factor.
+cores in parallel, for the keel and the crane alike. Prints the median, 95th percentile and
+worst RMS tracking error per controller (the crane, with several joints: the end point's
+eq. 59 error [mm]; its truth factors are payload_factor, friction_factor); --json has every
+sample, --plot the RMS error against each varied factor.
 """
 from __future__ import annotations
 
@@ -80,14 +80,9 @@ def run(args: argparse.Namespace) -> int:
     count = args.grid or args.samples
     started = time.monotonic()
     try:
-        if arm:
-            result = sweep.run_arm(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
-                                   grid=args.grid is not None, processes=args.threads,
-                                   progress=Progress(f"sweep {scenario.name}"))
-        else:
-            result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
-                               grid=args.grid is not None, threads=args.threads,
-                               progress=Progress(f"sweep {scenario.name}"))
+        result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
+                           grid=args.grid is not None, threads=args.threads,
+                           progress=Progress(f"sweep {scenario.name}"))
     except ValueError as exc:
         raise UserError(str(exc)) from None
     wall = time.monotonic() - started
