@@ -48,15 +48,18 @@ class ArmControllerNode(Node):
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         topics = [ri.JOINT_STATES, ri.REFERENCE] + ([ri.ESTIMATE] if self.law.needs_observer else [])
-        self.sync = ri.StampSync(topics, self.period, self._on_inputs, self._republish)
+        self.sync = ri.StampSync(topics, self._on_inputs, self._republish)
         kinds = {ri.JOINT_STATES: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState}
         for topic in topics:
-            self.create_subscription(kinds[topic], topic, lambda m, t=topic: self.sync.add(t, m), ri.LOOP_QOS)
+            self.create_subscription(kinds[topic], topic, lambda m, t=topic: self._on_input(t, m), ri.LOOP_QOS)
         self.last_message: JointState | None = None
         self.last_step = -1
         self.commands = 0
         self.rejections = ri.BurstLog(self.get_logger(), "steps with non-finite inputs (valves at null)")
         self.create_timer(1.0, self._publish_diagnostics)
+
+    def _on_input(self, topic: str, msg) -> None:
+        self.sync.add(topic, ri.step_of_stamp(msg.header.stamp, self.period), msg)
 
     def _on_inputs(self, step: int, msgs: dict) -> None:
         n = len(self.names)

@@ -113,7 +113,7 @@ class ControllerNode(Node):
             inputs.append((ri.HEEL, Imu))
         # lockstep waits for every input of t_k; realtime runs on each measurement with the newest rest
         synced = [t for t, _ in inputs] if self.mode == "lockstep" else [ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B]
-        self.sync = ri.StampSync(synced, self.period, self._on_inputs, self._republish)
+        self.sync = ri.StampSync(synced, self._on_inputs, self._republish)
         self.last_command: JointState | None = None
         self.last_inputs: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
@@ -228,7 +228,7 @@ class ControllerNode(Node):
         # an estimate of this step from the new observer may already be waiting in `latest`
         msg = self.latest.get(("estimate", name))
         if msg is not None and self.mode == "lockstep":
-            self.sync.add(ri.ESTIMATE, msg)
+            self.sync.add(ri.ESTIMATE, ri.step_of_stamp(msg.header.stamp, self.period), msg)
 
     def _apply_schedule(self, step: int) -> None:
         while self.schedule and self.schedule[0][0] <= step:
@@ -246,8 +246,7 @@ class ControllerNode(Node):
         if not self.active_seen and not self.switches:
             return
         if self.mode == "lockstep":
-            waiting = [s for s, slot in self.sync.pending.items()
-                       if ri.ESTIMATE not in slot and len(slot) == len(self.sync.topics) - 1]
+            waiting = self.sync.waiting_for(ri.ESTIMATE)
             if not waiting:
                 self.waiting_since = None
                 return
@@ -295,11 +294,8 @@ class ControllerNode(Node):
             self.safe_state = True
             self.get_logger().error(f"no observer publishes '{ri.ESTIMATE}': safe state, valve to null "
                                     f"(hold) from step {step}")
-        if self.mode == "lockstep":
-            pending = self.sync.pending.pop(step, None)
-            if pending is not None and step > self.sync.last_completed:
-                self.sync.last_completed = step
-                self._publish_command(step, 0.0, safe=True)
+        if self.mode == "lockstep" and self.sync.complete_without(step, ri.ESTIMATE):
+            self._publish_command(step, 0.0, safe=True)
         self.waiting_since = None
 
     # --- inputs
@@ -323,24 +319,14 @@ class ControllerNode(Node):
             if self.safe_state:
                 self.safe_state = False
         self.latest[topic] = msg
-        if topic in self.sync.topics:
-            if self.safe_state and self.mode == "lockstep" and topic != ri.ESTIMATE:
-                self._safe_step_if_complete(topic, msg)
-                return
-            self.sync.add(topic, msg)
-
-    def _safe_step_if_complete(self, topic: str, msg) -> None:
-        """In the safe state, a step needs everything but the estimate: hold with the valve at null."""
-        step = ri.step_of_stamp(msg.header.stamp, self.period)
-        if step <= self.sync.last_completed:
-            self._republish(step)
+        if topic not in self.sync.topics:
             return
-        slot = self.sync.pending.setdefault(step, {})
-        slot[topic] = msg
-        if all(t in slot for t in self.sync.topics if t != ri.ESTIMATE):
-            del self.sync.pending[step]
-            self.sync.last_completed = step
-            self._publish_command(step, 0.0, safe=True)
+        if self.safe_state and self.mode == "lockstep" and topic != ri.ESTIMATE:
+            # in the safe state a step needs everything but the estimate: hold, valve at null
+            if self.sync.store(topic, step, msg) and self.sync.complete_without(step, ri.ESTIMATE):
+                self._publish_command(step, 0.0, safe=True)
+            return
+        self.sync.add(topic, step, msg)
 
     def _on_inputs(self, step: int, msgs: dict) -> None:
         self.last_input_wall = time.monotonic()
@@ -416,7 +402,7 @@ class ControllerNode(Node):
             "swaps": len(self.swaps_done), "last_swap": self.swaps_done[-1] if self.swaps_done else "",
             "commands": self.commands, "command_rate_hz": f"{rate:.1f}", "safe_commands": self.safe_commands,
             "saturated_commands": self.saturated, "missing_inputs": self.missing, "inputs_stale": stale,
-            "pending_steps": len(self.sync.pending)}))
+            "pending_steps": self.sync.pending_steps}))
 
 
 def main(args: list[str] | None = None) -> int:

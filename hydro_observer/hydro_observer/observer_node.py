@@ -122,12 +122,11 @@ class ObserverNode(LifecycleNode):
     # --- lifecycle
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
-        self.sync = ri.StampSync(MEASUREMENT_TOPICS, self.period, self._on_measurement, self._republish)
+        self.sync = ri.StampSync(MEASUREMENT_TOPICS, self._on_measurement, self._republish)
         qos = ri.subscription_qos(self.mode)
         self.subs = [
-            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self.sync.add(ri.JOINT_STATES, m), qos),
-            self.create_subscription(FluidPressure, ri.PRESSURE_A, lambda m: self.sync.add(ri.PRESSURE_A, m), qos),
-            self.create_subscription(FluidPressure, ri.PRESSURE_B, lambda m: self.sync.add(ri.PRESSURE_B, m), qos),
+            *(self.create_subscription(kind, topic, lambda m, t=topic: self._on_input(t, m), qos)
+              for topic, kind in zip(MEASUREMENT_TOPICS, (JointState, FluidPressure, FluidPressure))),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
@@ -172,6 +171,9 @@ class ObserverNode(LifecycleNode):
         return self.on_cleanup(state)
 
     # --- inputs
+    def _on_input(self, topic: str, msg) -> None:
+        self.sync.add(topic, ri.step_of_stamp(msg.header.stamp, self.period), msg)
+
     def _on_estimate(self, msg: JointState) -> None:
         """Remember the other observers' estimates (for a state handover on activation)."""
         if msg.header.frame_id != self.get_name():

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import math
 import sys
-import time
 
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -31,12 +30,12 @@ from std_srvs.srv import Trigger
 
 from . import ros_interface as ri
 from .arm import CoupledDrive
-from .plant_node import LockstepStepping
+from .lockstep import LockstepStepping
 from .scenario import resolve_arm
 
 
-class ArmPlantNode(LockstepStepping, Node):
-    mode = "lockstep"                  # the arm plant has no realtime mode
+class ArmPlantNode(Node):
+    """Lockstep only: the arm plant has no realtime mode."""
 
     def __init__(self) -> None:
         super().__init__("plant")
@@ -44,14 +43,14 @@ class ArmPlantNode(LockstepStepping, Node):
                                   read_only=True)
         duration = ri.declare(self, "duration", 0.0, "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
                               read_only=True)
-        self.command_timeout = ri.declare(self, "command_timeout", 0.05,
-                                          "valves to null when the newest valid command is older [s of sim time]",
-                                          1e-3, 10.0, read_only=True)
-        self.command_wait = ri.declare(self, "command_wait", 1.0, "step without a command after this wall time [s]",
-                                       1e-3, 60.0, read_only=True)
+        command_timeout = ri.declare(self, "command_timeout", 0.05,
+                                     "valves to null when the newest valid command is older [s of sim time]",
+                                     1e-3, 10.0, read_only=True)
+        command_wait = ri.declare(self, "command_wait", 1.0, "step without a command after this wall time [s]",
+                                  1e-3, 60.0, read_only=True)
         resend = ri.declare(self, "resend_period", 0.5, "republish the waiting measurement after this wall time [s]",
                             0.01, 10.0, read_only=True)
-        self.holding = ri.declare(self, "hold", False, "do not step until ~/start is called", read_only=True)
+        holding = ri.declare(self, "hold", False, "do not step until ~/start is called", read_only=True)
         scenario = resolve_arm(scenario_ref, "plant_node")
         self.scenario = scenario
         self.names = scenario.nominal.joint_names
@@ -62,7 +61,7 @@ class ArmPlantNode(LockstepStepping, Node):
                                   seed=scenario.seed)
         self.m0 = scenario.nominal_inertias
         self.period = self.plant.control_period
-        self.final_step = int(round((duration or scenario.duration) / self.period))
+        final_step = int(round((duration or scenario.duration) / self.period))
         self.volt_limits = [j.drive.input_voltage_limit for j in scenario.truth.joints]
 
         self.pub_joints = self.create_publisher(JointState, ri.JOINT_STATES, ri.LOOP_QOS)
@@ -71,20 +70,18 @@ class ArmPlantNode(LockstepStepping, Node):
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
         self.create_service(Trigger, "~/start", self._on_start)
-        self.null_command = [0.0] * len(self.names)
-        self.command = self.null_command
-        self.command_step = -1
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
-        self.timeout_log = ri.BurstLog(self.get_logger(), "command timeouts (valves at null)")
-        self.timeouts = self.missing = 0
-        self.published_wall = time.monotonic()
+        self.stepping = LockstepStepping(
+            self.plant, self._step, final_step=final_step, period=self.period, null_command=[0.0] * len(self.names),
+            command_wait=command_wait, command_timeout=command_timeout, holding=holding,
+            timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valves at null)"))
         self.measurement = self.plant.measure()
-        self.create_timer(min(max(self.command_wait / 4, 0.002), 0.05), self._watch_command)
+        self.create_timer(min(max(command_wait / 4, 0.002), 0.05), self.stepping.watch)
         self.create_timer(resend, self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"arm scenario '{scenario.name}' ({scenario.truth.name}): {len(self.names)} joints "
                                f"({', '.join(self.names)}), lockstep, {self.period * 1e3:g} ms, "
-                               f"{self.plant.substeps} RK4 sub-steps, {self.final_step * self.period:g} s")
+                               f"{self.plant.substeps} RK4 sub-steps, {final_step * self.period:g} s")
         self._publish()
 
     def _on_command(self, msg: JointState) -> None:
@@ -92,21 +89,18 @@ class ArmPlantNode(LockstepStepping, Node):
         step = ri.step_of_stamp(msg.header.stamp, self.period)
         if not all(math.isfinite(v) and abs(v) <= lim for v, lim in zip(volts, self.volt_limits)):
             self.rejections.reject(f"{volts!r} V at step {step} (each must be finite and within its valve's limit)")
-            if step == self.plant.steps and self._may_step():
-                self._step_without_command()
+            self.stepping.reject(step)
             return
         self.rejections.accept()
-        if step < self.command_step:
-            return
-        self.command, self.command_step = volts, step
-        if step == self.plant.steps and self._may_step():
-            self.timeout_log.accept()
-            self._step(volts)
+        self.stepping.accept(step, volts)
+
+    def _on_start(self, request, response):
+        response.success, response.message = True, self.stepping.start()
+        return response
 
     def _step(self, volts) -> None:
         self.plant.step(volts)
         self.measurement = self.plant.measure()
-        self.published_wall = time.monotonic()
         self._publish()
 
     def _publish(self) -> None:
@@ -122,12 +116,13 @@ class ArmPlantNode(LockstepStepping, Node):
             list(x[:, 1]) + nan, list(p.disturbance_torques(self.m0)) + nan))
 
     def _publish_diagnostics(self) -> None:
-        level = ri.OK if not (self.rejections.total or self.timeouts) else ri.WARN
-        message = "finished" if self.finished else ("holding for ~/start" if self.holding else "lockstep")
+        st = self.stepping
+        level = ri.OK if not (self.rejections.total or st.timeouts) else ri.WARN
+        message = "finished" if st.finished else ("holding for ~/start" if st.holding else "lockstep")
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "joints": ",".join(self.names),
-            "command_timeouts": self.timeouts, "rejected_commands": self.rejections.total,
-            "steps_without_command": self.missing, "substeps": self.plant.substeps, "mode": "lockstep"}))
+            "command_timeouts": st.timeouts, "rejected_commands": self.rejections.total,
+            "steps_without_command": st.missing, "substeps": self.plant.substeps, "mode": "lockstep"}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -46,54 +46,12 @@ from sensor_msgs.msg import FluidPressure, Imu, JointState
 from std_srvs.srv import Trigger
 
 from . import ros_interface as ri
+from .lockstep import LockstepStepping
 from .plant import HydrostaticDrive
 from .scenario import resolve_one_axis
 
 
-class LockstepStepping:
-    """Stepping that the one-axis and the arm plant node share: ~/start releasing a held plant,
-    and the lockstep fail-safe for a command that does not come. The node provides plant,
-    period, final_step, mode, holding, published_wall, command, command_step, command_wait,
-    command_timeout, missing, timeouts, timeout_log, null_command (the valve(s) at null) and _step."""
-
-    def _on_start(self, request, response):
-        was = self.holding
-        self.holding = False
-        self.published_wall = time.monotonic()
-        response.success, response.message = True, "started" if was else "already running"
-        if was and self.mode == "lockstep" and self.command_step == self.plant.steps and not self.finished:
-            self._step(self.command)                # the command for the held step is already in
-        return response
-
-    @property
-    def finished(self) -> bool:
-        return self.plant.steps >= self.final_step
-
-    def _may_step(self) -> bool:
-        return not self.finished and not self.holding
-
-    def _watch_command(self) -> None:
-        """Lockstep: the command of the current step is `command_wait` s overdue: step without it.
-        Armed from the first valid command on (before it, nothing is connected yet)."""
-        if self.command_step >= 0 and self._may_step() and time.monotonic() - self.published_wall > self.command_wait:
-            self._step_without_command()
-
-    def _step_without_command(self) -> None:
-        """A step with no valid command of its own: the newest valid one while it is younger than
-        `command_timeout` (sim time), else the valve(s) at null."""
-        self.missing += 1
-        age = (self.plant.steps - self.command_step) * self.period
-        if self.command_step >= 0 and age <= self.command_timeout:
-            self._step(self.command)
-            return
-        self.timeouts += 1
-        self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step {self.plant.steps}")
-        self._step(self.null_command)
-
-
-class PlantNode(LockstepStepping, Node):
-    null_command = 0.0
-
+class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__("plant")
         scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or scenario YAML path",
@@ -101,16 +59,16 @@ class PlantNode(LockstepStepping, Node):
         self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
         duration = ri.declare(self, "duration", 0.0, "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
                               read_only=True)
-        self.command_timeout = ri.declare(self, "command_timeout", 0.05,
-                                          "valve to null when the newest valid command is older [s] "
-                                          "(lockstep: sim time, realtime: wall time)", 1e-3, 10.0)
-        self.command_wait = ri.declare(self, "command_wait", 1.0,
-                                       "lockstep: step without a command after this wall time [s]", 1e-3, 60.0)
+        command_timeout = ri.declare(self, "command_timeout", 0.05,
+                                     "valve to null when the newest valid command is older [s] "
+                                     "(lockstep: sim time, realtime: wall time)", 1e-3, 10.0)
+        command_wait = ri.declare(self, "command_wait", 1.0,
+                                  "lockstep: step without a command after this wall time [s]", 1e-3, 60.0)
         resend = ri.declare(self, "resend_period", 0.5,
                             "lockstep: republish the waiting measurement after this wall time [s]", 0.01, 10.0,
                             read_only=True)
-        self.holding = ri.declare(self, "hold", False, "do not step until ~/start is called (e.g. by a recorder)",
-                                  read_only=True)
+        holding = ri.declare(self, "hold", False, "do not step until ~/start is called (e.g. by a recorder)",
+                             read_only=True)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -118,7 +76,7 @@ class PlantNode(LockstepStepping, Node):
         self.scenario = resolve_one_axis(scenario_ref, "the plant node")
         self.plant = HydrostaticDrive.for_scenario(self.scenario)
         self.period = self.plant.control_period
-        self.final_step = int(round((duration or self.scenario.duration) / self.period))
+        final_step = int(round((duration or self.scenario.duration) / self.period))
         self.p_atm = self.scenario.truth.atmospheric_pressure
         self.pressure_variance = self.scenario.truth.pressure_noise ** 2
         self.nominal_inertia = self.scenario.nominal.inertia
@@ -132,38 +90,40 @@ class PlantNode(LockstepStepping, Node):
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.subscription_qos(self.mode))
         self.create_service(Trigger, "~/start", self._on_start)
 
-        self.command = 0.0
-        self.command_step = -1                 # step the newest valid command was computed for
-        self.command_wall = None
         self.volt_limit = self.scenario.truth.input_voltage_limit
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
-        self.timeout_log = ri.BurstLog(self.get_logger(), "command timeouts (valve at null)")
-        self.late = self.timeouts = self.missing = 0
-        self.published_wall = time.monotonic()       # when the current step's measurement went out
+        self.stepping = LockstepStepping(
+            self.plant, self._step, final_step=final_step, period=self.period, null_command=0.0,
+            command_wait=command_wait, command_timeout=command_timeout, holding=holding, mode=self.mode,
+            timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valve at null)"))
         # loop latency: wall time from a step's measurement going out to its command coming in
         self.step_walls: dict[int, float] = {}
         self.latencies: collections.deque = collections.deque(maxlen=20000)
         self._diag_steps, self._diag_wall = 0, time.monotonic()
         self.measurement = self.plant.measure()       # sampled once per step, republished as is
         if self.mode == "realtime":
-            self.create_timer(self.period, self._realtime_tick)
+            self.create_timer(self.period, self.stepping.tick)
         else:
-            self.create_timer(min(max(self.command_wait / 4, 0.002), 0.05), self._watch_command)
+            self.create_timer(min(max(command_wait / 4, 0.002), 0.05), self.stepping.watch)
         self.create_timer(resend, self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
             f"scenario '{self.scenario.name}' ({self.scenario.truth.name}) in {self.mode} mode, "
             f"{self.period * 1e3:g} ms period, {self.plant.substeps} RK4 sub-steps, "
-            f"{self.final_step * self.period:g} s")
+            f"{final_step * self.period:g} s")
         self._publish()
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         for p in changes:
             if p.name == "command_timeout":
-                self.command_timeout = p.value          # the descriptor's range is enforced by rclpy
+                self.stepping.command_timeout = p.value    # the descriptor's range is enforced by rclpy
             elif p.name == "command_wait":
-                self.command_wait = p.value
+                self.stepping.command_wait = p.value
         return SetParametersResult(successful=True)
+
+    def _on_start(self, request, response):
+        response.success, response.message = True, self.stepping.start()
+        return response
 
     # --- input
     def _on_command(self, msg: JointState) -> None:
@@ -172,39 +132,18 @@ class PlantNode(LockstepStepping, Node):
         if not math.isfinite(volts) or abs(volts) > self.volt_limit:
             self.rejections.reject(f"{volts!r} V at step {step} (must be finite and within "
                                    f"+/-{self.volt_limit:g} V)")
-            if self.mode == "lockstep" and step == self.plant.steps and self._may_step():
-                self._step_without_command()        # it will not come: fail safe now, do not wait
+            self.stepping.reject(step)
             return
         self.rejections.accept()
         sent = self.step_walls.pop(step, None)
         if sent is not None:
             self.latencies.append(time.monotonic() - sent)
-        if step < self.command_step:
-            return                                  # older than one we already have
-        self.command, self.command_step, self.command_wall = volts, step, time.monotonic()
-        if self.mode == "lockstep" and step == self.plant.steps and self._may_step():
-            self.timeout_log.accept()
-            self._step(volts)
-
-    def _realtime_tick(self) -> None:
-        if self.finished or self.command_wall is None or self.holding:
-            return                                  # realtime starts with the first command: the loop is up
-        volts = self.command
-        if time.monotonic() - self.command_wall > self.command_timeout:
-            self.timeouts += 1
-            self.timeout_log.reject(f"newest command {time.monotonic() - self.command_wall:.3f} s old")
-            volts = 0.0                             # fail-safe: valve to null
-        else:
-            self.timeout_log.accept()
-            if self.command_step < self.plant.steps:
-                self.late += 1                      # not computed from the latest measurement
-        self._step(volts)
+        self.stepping.accept(step, volts)
 
     def _step(self, volts: float) -> None:
         self.plant.step(volts)
         self.measurement = self.plant.measure()
-        self.published_wall = time.monotonic()
-        self.step_walls[self.plant.steps] = self.published_wall
+        self.step_walls[self.plant.steps] = time.monotonic()
         if len(self.step_walls) > 5000:              # a command that never came: forget the oldest
             del self.step_walls[next(iter(self.step_walls))]      # (steps are inserted in order)
         self._publish()
@@ -227,20 +166,21 @@ class PlantNode(LockstepStepping, Node):
         now = time.monotonic()
         rate = (self.plant.steps - self._diag_steps) / max(now - self._diag_wall, 1e-9)
         self._diag_steps, self._diag_wall = self.plant.steps, now
-        stale = self.command_wall is None or now - self.command_wall > max(self.command_timeout, 1.0)
-        level = ri.OK if not (self.rejections.total or self.timeouts) else ri.WARN
-        message = "finished" if self.finished else ("holding for ~/start" if self.holding else (
+        st = self.stepping
+        stale = st.command_wall is None or now - st.command_wall > max(st.command_timeout, 1.0)
+        level = ri.OK if not (self.rejections.total or st.timeouts) else ri.WARN
+        message = "finished" if st.finished else ("holding for ~/start" if st.holding else (
             "waiting for valve_command" if stale else self.mode))
-        if self.timeout_log.in_burst and not self.finished:
-            level, message = ri.ERROR, f"COMMAND TIMEOUT: valve at null for {self.timeout_log.in_burst} steps"
+        if st.timeout_log.in_burst and not st.finished:
+            level, message = ri.ERROR, f"COMMAND TIMEOUT: valve at null for {st.timeout_log.in_burst} steps"
         lat = sorted(self.latencies)
         p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
         p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
             "command_latency_p50_ms": p50, "command_latency_p99_ms": p99, "latency_samples": len(lat),
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
-            "late_commands": self.late, "command_timeouts": self.timeouts, "rejected_commands": self.rejections.total,
-            "steps_without_command": self.missing,
+            "late_commands": st.late, "command_timeouts": st.timeouts, "rejected_commands": self.rejections.total,
+            "steps_without_command": st.missing,
             "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode}))
 
 

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -18,6 +17,8 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from .lockstep import BurstLog, StampSync  # noqa: F401  (the nodes' lockstep bookkeeping, ROS-free)
 
 JOINT = "keel_cant"
 
@@ -216,61 +217,6 @@ def joints_reference_values(msg: JointTrajectory, count: int) -> list[tuple[floa
     p = msg.points[0]
     get = lambda values, i: float(values[i]) if i < len(values) else nan   # noqa: E731
     return [(get(p.positions, i), get(p.velocities, i), get(p.accelerations, i)) for i in range(count)]
-
-
-class StampSync:
-    """Collects messages of several topics by stamp; calls back once all topics of a step arrived.
-
-    Steps complete in any order; entries older than the last completed step are dropped
-    (`dropped` counts them), so memory stays bounded. A message for the step completed
-    last is a resend (the plant republishes while it waits, e.g. before every subscriber
-    matched): `on_repeat(step)` lets the node republish its own output for that step,
-    so the loop recovers from a message lost during discovery.
-    """
-
-    def __init__(self, topics: list[str], control_period: float, callback: Callable[[int, dict], None],
-                 on_repeat: Callable[[int], None] | None = None) -> None:
-        self.topics, self.period, self.callback, self.on_repeat = list(topics), control_period, callback, on_repeat
-        self.pending: dict[int, dict] = {}
-        self.last_completed = -1
-        self.dropped = 0
-
-    def add(self, topic: str, msg) -> None:
-        step = step_of_stamp(msg.header.stamp, self.period)
-        if step <= self.last_completed:
-            if step == self.last_completed and topic == self.topics[0] and self.on_repeat is not None:
-                self.on_repeat(step)
-            return
-        slot = self.pending.setdefault(step, {})
-        slot[topic] = msg
-        if len(slot) == len(self.topics):
-            del self.pending[step]
-            for old in [s for s in self.pending if s < step]:
-                del self.pending[old]
-                self.dropped += 1
-            self.last_completed = step
-            self.callback(step, slot)
-
-
-class BurstLog:
-    """Counts rejected inputs and logs once per burst: at the first rejection of a burst, and
-    when the burst ends (the next accepted input), with how many it held."""
-
-    def __init__(self, logger, what: str) -> None:
-        self.logger, self.what = logger, what
-        self.total = 0
-        self.in_burst = 0
-
-    def reject(self, reason: str) -> None:
-        self.total += 1
-        self.in_burst += 1
-        if self.in_burst == 1:
-            self.logger.warning(f"{self.what}: {reason} (logged once per burst)")
-
-    def accept(self) -> None:
-        if self.in_burst:
-            self.logger.warning(f"burst of {self.in_burst} {self.what} ended ({self.total} in all)")
-            self.in_burst = 0
 
 
 def declare(node, name: str, default, description: str, low: float | None = None, high: float | None = None,
