@@ -18,9 +18,11 @@ latest estimate on activation), the previous one deactivated.
 Failover: if the selected observer's estimate of a step is missing
 `estimate_timeout_periods` control periods (wall time in lockstep, at least 0.5 s;
 realtime: sim time, and the observer silent for as long in wall time, at least 0.5 s,
-so a merely late observer on a loaded machine is not failed) after everything else of that step, a standby (another node
-offering `estimate`) is activated; with none, the valve goes to null (hold) and
-/diagnostics says so until an observer is available again.
+so a merely late observer on a loaded machine is not failed) after everything else of
+that step, a standby (another node offering `estimate`) is activated; with none, the
+valve goes to null (hold) and /diagnostics says so until an observer is available again.
+These decisions are `supervision.ObserverSupervisor`'s (ROS-free, unit tested); this
+node asks the graph for the observers and executes them through lifecycle services.
 
 Bad input: a step whose measurement, reference or estimate holds NaN or inf (or a
 missing field) is rejected (counted, logged once per burst) and answered with the valve
@@ -51,26 +53,10 @@ from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import resolve_one_axis
 
 from .closed_loop import CONTROLLERS, ControlLaw
+from .supervision import ObserverSupervisor, Switch
 from .trajectory import Reference
 
 TUNABLE = ("controller_bandwidth", "pressure_bandwidth")
-MIN_FAILOVER_WALL = 0.5       # s: lockstep failover never fires faster than this (wall time; a
-                              # Python node on a loaded 2-core machine can stall for a quarter second)
-ACTIVATION_GRACE = 2.0        # s: a just-activated observer gets this long before another failover
-
-
-def parse_schedule(text: str) -> list[tuple[float, str]]:
-    """'t:node;t:node' -> [(t, node), ...] sorted by time; raises ValueError naming the bad item."""
-    out = []
-    for item in filter(None, (part.strip() for part in text.split(";"))):
-        try:
-            t, name = item.split(":", 1)
-            out.append((float(t), name.strip()))
-        except ValueError:
-            raise ValueError(f"swap_schedule item {item!r} is not 'time:node'") from None
-        if not out[-1][1] or out[-1][0] < 0:
-            raise ValueError(f"swap_schedule item {item!r} needs a time >= 0 and a node name")
-    return sorted(out)
 
 
 class ControllerNode(Node):
@@ -90,19 +76,20 @@ class ControllerNode(Node):
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
         ri.declare(self, "pressure_bandwidth", float(c["pressure_bandwidth"]),
                    "inner load-pressure loop bandwidth [rad/s]", 1.0, 2000.0)
-        self.active_observer = ri.declare(self, "active_observer", "nec_observer",
-                                          "node whose estimates are used; set it to swap observers")
+        active = ri.declare(self, "active_observer", "nec_observer",
+                            "node whose estimates are used; set it to swap observers")
         ri.declare(self, "swap_at", -1.0, "sim time [s] of a swap set through active_observer; <0: next step",
                    -1.0, 1e6)
         schedule = ri.declare(self, "swap_schedule", "", "planned swaps 't:node;t:node' [s]", read_only=True)
-        self.timeout_periods = ri.declare(self, "estimate_timeout_periods", 50,
-                                          "failover when the estimate is this many control periods late", 1, 100000)
+        timeout_periods = ri.declare(self, "estimate_timeout_periods", 50,
+                                     "failover when the estimate is this many control periods late", 1, 100000)
         self.measurement_timeout = ri.declare(self, "measurement_timeout", 0.1,
                                               "realtime: safe state (valve to null) when no measurement "
                                               "arrived for this wall time [s]", 1e-3, 60.0)
         self.law = ControlLaw(self.law_name, self.scenario, **self._tuning())
         self.period = self.scenario.control_period
-        self.schedule = [(int(round(t / self.period)), name) for t, name in parse_schedule(schedule)]
+        self.supervisor = ObserverSupervisor(active, self.period, self.mode, timeout_periods, time.monotonic(),
+                                             ri.ESTIMATE, schedule)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         inputs = [(ri.JOINT_STATES, JointState), (ri.PRESSURE_A, FluidPressure), (ri.PRESSURE_B, FluidPressure),
@@ -117,8 +104,6 @@ class ControllerNode(Node):
         self.last_command: JointState | None = None
         self.last_inputs: tuple[int, dict] | None = None
         self.latest: dict[str, object] = {}
-        self.latest_estimate_step = -1
-        self.last_estimate_wall: float | None = None
         qos = ri.subscription_qos(self.mode)
         for topic, kind in inputs:
             self.create_subscription(kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
@@ -130,13 +115,6 @@ class ControllerNode(Node):
         self.stale = False                       # realtime: measurements stale, safe state
         self.last_measurement_wall: float | None = None
         self.last_measurement_step = -1
-        self.failovers: list[str] = []
-        self.swaps_done: list[str] = []
-        self.safe_state = False
-        self.waiting_since: float | None = None
-        self.active_seen = False               # the selected observer has delivered since the switch
-        self.switch_wall = time.monotonic()
-        self.switches = 0
         self.last_input_wall: float | None = None
         self.last_step = -1
         self._diag_commands, self._diag_wall = 0, time.monotonic()
@@ -146,7 +124,7 @@ class ControllerNode(Node):
         if self.mode == "realtime":
             self.create_timer(0.01, self._watch_measurements)
         self.get_logger().info(f"law {self.law_name} in {self.mode} mode, scenario '{self.scenario.name}', "
-                               f"observer '{self.active_observer}'")
+                               f"observer '{active}'")
 
     # --- parameters
     def _tuning(self) -> dict:
@@ -164,17 +142,13 @@ class ControllerNode(Node):
                 swap_at = p.value
             elif p.name == "measurement_timeout":
                 self.measurement_timeout = p.value
-        if swap_target is not None and swap_target != self.active_observer:
-            offering = self._observers_on_graph()
-            if swap_target not in offering:
-                return SetParametersResult(successful=False, reason=(
-                    f"no observer node '{swap_target}' offers '{ri.ESTIMATE}'; on the graph: "
-                    f"{', '.join(sorted(offering)) or 'none'}"))
-            step = int(round(swap_at / self.period)) if swap_at >= 0 else self.last_step + 1
-            if step <= self.last_step:
-                return SetParametersResult(successful=False, reason=f"swap_at {swap_at:g} s is already past "
-                                                                    f"(sim time {self.last_step * self.period:g} s)")
-            self.schedule = sorted(self.schedule + [(step, swap_target)])
+        step = None
+        if swap_target is not None:
+            try:
+                step = self.supervisor.plan(swap_target, swap_at, self._observers_on_graph(), self.last_step)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        if step is not None:
             self.get_logger().info(f"swap to '{swap_target}' planned at step {step} "
                                    f"(t = {step * self.period:.3f} s)")
         if touched:
@@ -209,67 +183,37 @@ class ControllerNode(Node):
         else:
             self.get_logger().warning(f"lifecycle service of '{node_name}' is not available")
 
-    def _switch_to(self, name: str, step: int, reason: str) -> None:
-        old = self.active_observer
-        if name == old:
-            return
-        self._change_state(name, Transition.TRANSITION_ACTIVATE)
-        if old and old in self._observers_on_graph():
-            self._change_state(old, Transition.TRANSITION_DEACTIVATE)
-        self.active_observer = name
-        self.safe_state = False
-        self.waiting_since = None
-        self.active_seen = False
-        self.switch_wall = time.monotonic()
-        self.switches += 1
-        event = f"step {step} (t = {step * self.period:.3f} s): {old or 'none'} -> {name} ({reason})"
-        (self.failovers if reason.startswith("failover") else self.swaps_done).append(event)
-        self.get_logger().warning(f"observer {event}")
+    def _execute(self, switch: Switch) -> None:
+        """Activate the new observer, deactivate the old one, and use a waiting estimate."""
+        self._change_state(switch.activate, Transition.TRANSITION_ACTIVATE)
+        if switch.deactivate is not None:
+            self._change_state(switch.deactivate, Transition.TRANSITION_DEACTIVATE)
+        self.get_logger().warning(f"observer {switch.event}")
         # an estimate of this step from the new observer may already be waiting in `latest`
-        msg = self.latest.get(("estimate", name))
+        msg = self.latest.get(("estimate", switch.activate))
         if msg is not None and self.mode == "lockstep":
             self.sync.add(ri.ESTIMATE, ri.step_of_stamp(msg.header.stamp, self.period), msg)
 
-    def _apply_schedule(self, step: int) -> None:
-        while self.schedule and self.schedule[0][0] <= step:
-            s, name = self.schedule.pop(0)
-            self._switch_to(name, max(s, step), "scheduled swap")
-
     def _watch_estimate(self) -> None:
-        """Failover: the selected observer's estimate is late while everything else is in.
-
-        Armed only once the selected observer has delivered (an observer that never starts
-        is a start-up failure, which the launcher reports), and not within the activation
-        grace after a switch."""
-        if not self.active_seen and time.monotonic() - self.switch_wall < ACTIVATION_GRACE:
-            return
-        if not self.active_seen and not self.switches:
-            return
+        """Failover when the active observer's estimate is late while everything else is in."""
+        now = time.monotonic()
         if self.mode == "lockstep":
-            waiting = self.sync.waiting_for(ri.ESTIMATE)
-            if not waiting:
-                self.waiting_since = None
-                return
-            now = time.monotonic()
-            if self.waiting_since is None:
-                self.waiting_since = now
-                return
-            if now - self.waiting_since < max(self.timeout_periods * self.period, MIN_FAILOVER_WALL):
-                return
-            step = min(waiting)
+            step = self.supervisor.failover_step(now, waiting=self.sync.waiting_for(ri.ESTIMATE))
         else:
             m = self.latest.get(ri.JOINT_STATES)
-            if m is None:
-                return
-            step = ri.step_of_stamp(m.header.stamp, self.period)
-            if step - self.latest_estimate_step <= self.timeout_periods:
-                return
-            # a loaded machine delays estimates without any observer failing: also require the
-            # active observer to have been silent (not just late) for a while of wall time
-            silent = time.monotonic() - (self.last_estimate_wall or self.switch_wall)
-            if silent < max(self.timeout_periods * self.period, MIN_FAILOVER_WALL):
-                return
-        self._fail_over(step)
+            measured = ri.step_of_stamp(m.header.stamp, self.period) if m is not None else None
+            step = self.supervisor.failover_step(now, measured_step=measured)
+        if step is None:
+            return
+        decision = self.supervisor.fail_over(step, now, self._observers_on_graph())
+        if isinstance(decision, Switch):
+            self._execute(decision)
+            return
+        if decision.entered:
+            self.get_logger().error(f"no observer publishes '{ri.ESTIMATE}': safe state, valve to null "
+                                    f"(hold) from step {step}")
+        if self.mode == "lockstep" and self.sync.complete_without(step, ri.ESTIMATE):
+            self._publish_command(step, 0.0, safe=True)
 
     def _watch_measurements(self) -> None:
         """Realtime: no measurement for `measurement_timeout` s: safe state, valve to null."""
@@ -285,23 +229,12 @@ class ControllerNode(Node):
         step = self.last_measurement_step + int(age / self.period)
         self._publish_command(max(step, self.last_step + 1), 0.0, safe=True)
 
-    def _fail_over(self, step: int) -> None:
-        standby = sorted(self._observers_on_graph() - {self.active_observer})
-        if standby:
-            self._switch_to(standby[0], step, f"failover: no estimate from '{self.active_observer}'")
-            return
-        if not self.safe_state:
-            self.safe_state = True
-            self.get_logger().error(f"no observer publishes '{ri.ESTIMATE}': safe state, valve to null "
-                                    f"(hold) from step {step}")
-        if self.mode == "lockstep" and self.sync.complete_without(step, ri.ESTIMATE):
-            self._publish_command(step, 0.0, safe=True)
-        self.waiting_since = None
-
     # --- inputs
     def _on_message(self, topic: str, msg) -> None:
         step = ri.step_of_stamp(msg.header.stamp, self.period)
-        self._apply_schedule(step)
+        if self.supervisor.swap_due(step):
+            for switch in self.supervisor.scheduled(step, time.monotonic(), self._observers_on_graph()):
+                self._execute(switch)
         if topic == ri.JOINT_STATES and step > self.last_measurement_step:     # a new one, not a resend
             self.last_measurement_wall = time.monotonic()
             self.last_measurement_step = step
@@ -311,17 +244,12 @@ class ControllerNode(Node):
         if topic == ri.ESTIMATE:
             source = msg.header.frame_id
             self.latest[("estimate", source)] = msg
-            if source != self.active_observer:
+            if not self.supervisor.delivered(source, step, time.monotonic()):
                 return                                   # a shadow or a just-deactivated observer
-            self.active_seen = True
-            self.last_estimate_wall = time.monotonic()
-            self.latest_estimate_step = max(self.latest_estimate_step, step)
-            if self.safe_state:
-                self.safe_state = False
         self.latest[topic] = msg
         if topic not in self.sync.topics:
             return
-        if self.safe_state and self.mode == "lockstep" and topic != ri.ESTIMATE:
+        if self.supervisor.safe_state and self.mode == "lockstep" and topic != ri.ESTIMATE:
             # in the safe state a step needs everything but the estimate: hold, valve at null
             if self.sync.store(topic, step, msg) and self.sync.complete_without(step, ri.ESTIMATE):
                 self._publish_command(step, 0.0, safe=True)
@@ -331,11 +259,11 @@ class ControllerNode(Node):
     def _on_inputs(self, step: int, msgs: dict) -> None:
         self.last_input_wall = time.monotonic()
         self.last_inputs = (step, msgs)
-        self.waiting_since = None
+        self.supervisor.step_complete()
         get = msgs.get if self.mode == "lockstep" else (lambda t: msgs.get(t, self.latest.get(t)))
         m = ri.measured_state(msgs[ri.JOINT_STATES], msgs[ri.PRESSURE_A], msgs[ri.PRESSURE_B], self.period)
         ref_msg, est_msg, heel_msg = get(ri.REFERENCE), get(ri.ESTIMATE), get(ri.HEEL)
-        if self.law.needs_observer and self.safe_state:
+        if self.law.needs_observer and self.supervisor.safe_state:
             self._publish_command(step, 0.0, safe=True)
             return
         if ref_msg is None or (self.law.needs_observer and est_msg is None):
@@ -379,9 +307,9 @@ class ControllerNode(Node):
         observers = self._observers_on_graph() if self.law.needs_observer else set()
         for name in observers:
             self._lifecycle_client(name)
-        standby = sorted(observers - {self.active_observer})
-        if self.safe_state and standby:
-            self._switch_to(standby[0], self.last_step + 1, "failover: an observer is available again")
+        switch = self.supervisor.recover(observers, self.last_step + 1, time.monotonic())
+        if switch is not None:
+            self._execute(switch)
 
     def _publish_diagnostics(self) -> None:
         self._supervise()
@@ -389,17 +317,18 @@ class ControllerNode(Node):
         rate = (self.commands - self._diag_commands) / max(now - self._diag_wall, 1e-9)
         self._diag_commands, self._diag_wall = self.commands, now
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
-        level = ri.ERROR if self.safe_state or self.stale else (
-            ri.WARN if stale or self.failovers or self.rejections.in_burst else ri.OK)
-        message = ("SAFE STATE: no observer, valve at null" if self.safe_state else
+        sv = self.supervisor
+        level = ri.ERROR if sv.safe_state or self.stale else (
+            ri.WARN if stale or sv.failovers or self.rejections.in_burst else ri.OK)
+        message = ("SAFE STATE: no observer, valve at null" if sv.safe_state else
                    "SAFE STATE: measurements stale, valve at null" if self.stale else
-                   f"{self.law_name}, observer {self.active_observer}" + (", inputs stale" if stale else ""))
+                   f"{self.law_name}, observer {sv.active}" + (", inputs stale" if stale else ""))
         self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: nec_controller", level, message, {
-            "law": self.law_name, "active_observer": self.active_observer,
-            "safe_state": self.safe_state or self.stale, "measurements_stale": self.stale,
+            "law": self.law_name, "active_observer": sv.active,
+            "safe_state": sv.safe_state or self.stale, "measurements_stale": self.stale,
             "rejected_inputs": self.rejections.total,
-            "failovers": len(self.failovers), "last_failover": self.failovers[-1] if self.failovers else "",
-            "swaps": len(self.swaps_done), "last_swap": self.swaps_done[-1] if self.swaps_done else "",
+            "failovers": len(sv.failovers), "last_failover": sv.failovers[-1] if sv.failovers else "",
+            "swaps": len(sv.swaps), "last_swap": sv.swaps[-1] if sv.swaps else "",
             "commands": self.commands, "command_rate_hz": f"{rate:.1f}", "safe_commands": self.safe_commands,
             "saturated_commands": self.saturated, "missing_inputs": self.missing, "inputs_stale": stale,
             "pending_steps": self.sync.pending_steps}))
