@@ -25,7 +25,7 @@ from hydro_plant import ros_interface as ri
 from hydro_plant.arm import joint_readings
 from hydro_plant.scenario import resolve_arm
 
-from .factory import OBSERVERS, make_arm_observers, observe
+from .factory import OBSERVERS, make_arm_observers
 
 
 class ArmObserverNode(Node):
@@ -84,7 +84,7 @@ class ArmObserverNode(Node):
             self.rejections.reject(f"step {step}; those axes coast on their model")
         else:
             self.rejections.accept()
-        estimates = [observe(o, r, v) for o, r, v in zip(self.observers, readings, volts)]
+        estimates = [o.update(r, v) for o, r, v in zip(self.observers, readings, volts)]
         self.last_step, self.updates = step, self.updates + 1
         self.last_message = ri.joints_message(ri.stamp_of_step(step, self.period), self.names,
                                               [e.angle for e in estimates], [e.speed for e in estimates],

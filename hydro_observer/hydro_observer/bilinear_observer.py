@@ -22,6 +22,7 @@ from hydro_plant.bilinear import BilinearModel
 
 from .estimate import DiscreteObserver, Estimate
 from .linear_design import lqe, observer_gain
+from .protocol import ObserverState, Reading, finite
 
 DESIGNS = ("lqe", "bandwidth")
 STATE_SCALE = np.array([1e-3, 1e-2, 1e6, 1e4])     # rad, rad/s, Pa, N*m: conditions the design
@@ -51,7 +52,8 @@ class BilinearObserverConfig:
 
 
 class BilinearObserver:
-    """Discrete bilinear observer: `update(...)` returns the estimate for that step."""
+    """Discrete bilinear observer (an `Observer`): `update(reading, previous_volts)` returns the
+    estimate for that step; it uses the reading's angle, speed and load pressure."""
 
     name = "bilinear"
 
@@ -124,8 +126,16 @@ class BilinearObserver:
         self.core.set_state(x)
         self.initialised = True
 
-    def update(self, angle: float, speed: float, load_pressure: float, valve_volts: float) -> Estimate:
-        """One control period with the measurements of this step and the valve voltage applied over it.
+    def update(self, reading: Reading, previous_volts: float) -> Estimate:
+        """One control period with this step's reading and the valve voltage applied over it; a
+        reading that is not finite is not used: the observer coasts on its model."""
+        if not finite(reading):
+            return self.coast(previous_volts)
+        return self.step(reading.angle, reading.speed, reading.load_pressure, previous_volts)
+
+    def step(self, angle: float, speed: float, load_pressure: float, valve_volts: float) -> Estimate:
+        """One control period with q [rad], omega [rad/s], p_L [Pa] of this step and the valve
+        voltage [V] applied over it.
 
         The bilinear term over the last period uses the mean of its two end measurements.
         """
@@ -156,15 +166,27 @@ class BilinearObserver:
         n_hat = c.displacement * self._last_load_pressure - c.inertia * omega_dot_model + d
         return Estimate(angle=float(x[0]), speed=float(x[1]), disturbance=float(n_hat))
 
-    def get_state(self) -> np.ndarray:
-        return self.core.get_state()
+    @property
+    def latest(self) -> Estimate:
+        return self.estimate()
 
-    def set_state(self, x: np.ndarray) -> None:
-        self.core.set_state(x)
+    def get_state(self) -> ObserverState:
+        """The estimator state [q, omega, p_L, d] and the last measurement (y, p_L)."""
+        y = None if self._last_y is None else self._last_y.copy()
+        return ObserverState(kind=self.name, x=self.core.get_state(), held=(y, self._last_load_pressure))
+
+    def set_state(self, state: ObserverState) -> None:
+        state.check(self.name)
+        self.core.set_state(state.x)
+        y, self._last_load_pressure = state.held
+        self._last_y = None if y is None else np.array(y, dtype=float)
         self.initialised = True
 
-    def handover(self, estimate: Estimate, load_pressure: float) -> None:
-        """Take over from another observer: its (q_hat, omega_hat, n_hat) and the measured p_L."""
+    def handover(self, estimate: Estimate, load_pressure: float | None = None) -> None:
+        """Take over from another observer: its (q_hat, omega_hat, n_hat) and the measured p_L
+        [Pa] (default: the last one this observer measured)."""
+        if load_pressure is None:
+            load_pressure = self._last_load_pressure
         self.reset(estimate.angle, estimate.speed, load_pressure)
         self._last_load_pressure = load_pressure
         if self.config.estimate_disturbance:

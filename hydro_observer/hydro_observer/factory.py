@@ -15,13 +15,28 @@ from hydro_plant.scenario import Scenario
 from .bilinear_observer import BilinearObserver, BilinearObserverConfig
 from .estimate import Estimate
 from .nec_observer import NECObserver, NECObserverConfig
+from .protocol import Observer, Reading
 
-OBSERVERS = ("nec", "bilinear")
+
+def _nec(p: PlantParameters, common: dict, torque_noise: float) -> NECObserver:
+    return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise, **common))
 
 
-def make_observer(kind: str, scenario: Scenario, **overrides):
+def _bilinear(p: PlantParameters, common: dict, torque_noise: float) -> BilinearObserver:
+    return BilinearObserver(bilinear.analytic(p), BilinearObserverConfig(
+        inertia=p.inertia, displacement=p.displacement, torque_noise=torque_noise,
+        pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
+
+
+BUILDERS = {"nec": _nec, "bilinear": _bilinear}
+OBSERVERS = tuple(BUILDERS)
+
+
+def make_observer(kind: str, scenario: Scenario, **overrides) -> Observer:
     """The observer `kind` (nec | bilinear) from the nominal parameters and the scenario's observer
     section; `overrides` replace entries of that section (design, observer_bandwidth, ...)."""
+    if kind not in BUILDERS:
+        raise ValueError(f"observer must be one of {', '.join(OBSERVERS)}, got {kind!r}")
     p = scenario.nominal
     o = {**scenario.observer, **overrides}
     common = dict(control_period=scenario.control_period, design=o["design"],
@@ -30,13 +45,7 @@ def make_observer(kind: str, scenario: Scenario, **overrides):
                   speed_noise=max(p.speed_noise, p.speed_resolution / math.sqrt(12)),
                   disturbance_intensity=o["disturbance_intensity"])
     torque_noise = p.displacement * math.sqrt(2.0) * max(p.pressure_noise, 1.0)
-    if kind == "nec":
-        return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise, **common))
-    if kind == "bilinear":
-        return BilinearObserver(bilinear.analytic(p), BilinearObserverConfig(
-            inertia=p.inertia, displacement=p.displacement, torque_noise=torque_noise,
-            pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
-    raise ValueError(f"observer must be one of {', '.join(OBSERVERS)}, got {kind!r}")
+    return BUILDERS[kind](p, common, torque_noise)
 
 
 @dataclass(frozen=True)
@@ -59,16 +68,12 @@ def axis_views(scenario) -> list[AxisView]:
             for j, m in zip(scenario.nominal.joints, scenario.nominal_inertias)]
 
 
-def make_arm_observers(kind: str, scenario) -> list:
+def make_arm_observers(kind: str, scenario) -> list[Observer]:
     """One observer `kind` per axis of an arm (decentralised, eq. 22-24)."""
     return [make_observer(kind, view) for view in axis_views(scenario)]
 
 
-def observe(observer, m, previous_volts: float) -> Estimate:
-    """Feed one measurement (anything with angle, speed, motor_torque, load_pressure) to either kind;
-    a measurement that is not finite is not used: the observer coasts on its model for the step."""
-    if not all(map(math.isfinite, (m.angle, m.speed, m.motor_torque, m.load_pressure))):
-        return observer.coast(previous_volts)
-    if isinstance(observer, BilinearObserver):
-        return observer.update(m.angle, m.speed, m.load_pressure, previous_volts)
-    return observer.update(m.angle, m.speed, m.motor_torque, previous_volts)
+def observe(observer: Observer, m: Reading, previous_volts: float) -> Estimate:
+    """Feed one reading to an observer of any kind (`Observer.update`): a reading that is not
+    finite is not used, the observer coasts on its model for the step."""
+    return observer.update(m, previous_volts)

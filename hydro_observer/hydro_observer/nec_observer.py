@@ -16,8 +16,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from .estimate import DiscreteObserver, Estimate
 from .linear_design import lqe, observer_gain
+from .protocol import ObserverState, Reading, finite
 
 DESIGNS = ("lqe", "bandwidth")
 STATE_SCALE = np.array([1e-3, 1e-2, 1e4])     # rad, rad/s, N*m: conditions the Riccati equations
@@ -57,7 +59,8 @@ def extended_model(nominal_inertia: float, measure_speed: bool) -> tuple[np.ndar
 
 
 class NECObserver:
-    """Discrete NEC observer: `update(measurement, valve_volts)` returns the estimate for that step."""
+    """Discrete NEC observer (an `Observer`): `update(reading, previous_volts)` returns the
+    estimate for that step; it uses the reading's angle, speed and motor torque."""
 
     name = "nec"
 
@@ -93,8 +96,15 @@ class NECObserver:
         self.core.set_state(np.array([angle, speed, disturbance]))
         self.initialised = True
 
-    def update(self, angle: float, speed: float, motor_torque: float, valve_volts: float = 0.0) -> Estimate:
-        """One control period with the measurements of this step (the valve input is not needed).
+    def update(self, reading: Reading, previous_volts: float = 0.0) -> Estimate:
+        """One control period with this step's reading (the valve input is not needed); a reading
+        that is not finite is not used: the observer coasts on its model."""
+        if not finite(reading):
+            return self.coast(previous_volts)
+        return self.step(reading.angle, reading.speed, reading.motor_torque)
+
+    def step(self, angle: float, speed: float, motor_torque: float) -> Estimate:
+        """One control period with the measurements q [rad], omega [rad/s], tau [N*m] of this step.
 
         The torque over the last period is taken as the mean of its two end samples.
         """
@@ -117,16 +127,24 @@ class NECObserver:
         q, w, n = self.core.x
         return Estimate(angle=float(q), speed=float(w), disturbance=float(n))
 
-    def get_state(self) -> np.ndarray:
-        return self.core.get_state()
+    @property
+    def latest(self) -> Estimate:
+        return self.estimate()
 
-    def set_state(self, x: np.ndarray) -> None:
-        self.core.set_state(x)
+    def get_state(self) -> ObserverState:
+        """The estimator state [q, omega, n] and the last measured torque."""
+        return ObserverState(kind=self.name, x=self.core.get_state(), held=(self._last_torque,))
+
+    def set_state(self, state: ObserverState) -> None:
+        state.check(self.name)
+        self.core.set_state(state.x)
+        (self._last_torque,) = state.held
         self.initialised = True
 
     def handover(self, estimate: Estimate) -> None:
         """Take over from another observer: start from its (q_hat, omega_hat, n_hat)."""
-        self.set_state(estimate.as_array())
+        self.core.set_state(estimate.as_array())
+        self.initialised = True
 
 
 class TrajectoryObserver:

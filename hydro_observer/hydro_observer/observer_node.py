@@ -37,7 +37,8 @@ from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import resolve_one_axis
 
 from .estimate import Estimate
-from .factory import make_observer, observe
+from .factory import make_observer
+from .protocol import Observer
 
 TUNABLE = ("design", "observer_bandwidth", "disturbance_intensity")
 MEASUREMENT_TOPICS = [ri.JOINT_STATES, ri.PRESSURE_A, ri.PRESSURE_B]
@@ -78,7 +79,6 @@ class ObserverNode(LifecycleNode):
         self.command_rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.last_step = -1
         self.last_message: JointState | None = None
-        self.last_load_pressure = 0.0
         self.foreign_estimates: dict[int, tuple] = {}
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
@@ -93,7 +93,7 @@ class ObserverNode(LifecycleNode):
     def _tuning(self) -> dict:
         return {name: self.get_parameter(name).value for name in TUNABLE}
 
-    def _build(self, tuning: dict):
+    def _build(self, tuning: dict) -> Observer:
         if tuning["design"] not in ("lqe", "bandwidth"):
             raise ValueError(f"parameter 'design' must be lqe or bandwidth, got {tuning['design']!r}")
         return make_observer(self.kind, self.scenario, **tuning)
@@ -111,10 +111,6 @@ class ObserverNode(LifecycleNode):
             return SetParametersResult(successful=False, reason=f"observer redesign failed: {exc}")
         if self.observer.initialised:
             new.set_state(self.observer.get_state())
-            if hasattr(self.observer, "_last_torque"):
-                new._last_torque = self.observer._last_torque
-            if hasattr(self.observer, "_last_y"):
-                new._last_y, new._last_load_pressure = self.observer._last_y, self.observer._last_load_pressure
         self.observer = new
         self.get_logger().info(f"observer redesigned: {tuning}; poles {self.observer.poles.round(1).tolist()} 1/s")
         return SetParametersResult(successful=True)
@@ -141,10 +137,7 @@ class ObserverNode(LifecycleNode):
         foreign = self.foreign_estimates.get(self.last_step)
         if self.get_parameter("handover").value and foreign is not None and self.last_message is not None:
             est = Estimate(*foreign)
-            if self.kind == "bilinear":
-                self.observer.handover(est, self.last_load_pressure)
-            else:
-                self.observer.handover(est)
+            self.observer.handover(est)
             self.last_message = ri.estimate(self.last_message.header.stamp, est.angle, est.speed, est.disturbance,
                                             self.get_name())
             handed = f", state handed over at step {self.last_step}"
@@ -223,13 +216,11 @@ class ObserverNode(LifecycleNode):
             skipped = m.step - self.last_step - 1 if self.last_step >= 0 else 0
             for _ in range(min(max(skipped, 0), 1000)):          # bounded: a long gap costs no more
                 self.observer.coast(volts)
-        est = observe(self.observer, m, volts)
+        est = self.observer.update(m, volts)
         self.updates += 1
         self.last_step = m.step
         self.last_message = ri.estimate(ri.stamp_of_step(m.step, self.period), est.angle, est.speed,
                                         est.disturbance, self.get_name())
-        if m.finite:
-            self.last_load_pressure = m.load_pressure
         if self.active and self.pub is not None:
             self.pub.publish(self.last_message)
 

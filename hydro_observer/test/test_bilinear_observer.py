@@ -4,6 +4,7 @@ import pytest
 from scipy.linalg import expm
 
 from hydro_observer.bilinear_observer import BilinearObserver, BilinearObserverConfig
+from hydro_observer.protocol import ObserverState
 from hydro_plant import bilinear, parameters
 from hydro_plant.excitation import valve_doublets
 from hydro_plant.plant import HydrostaticDrive
@@ -70,7 +71,7 @@ def test_discrete_observer_tracks_the_truth_plant_and_its_disturbance():
     prev, errors = 0.0, []
     for k, uk in enumerate(u):
         m = plant.measure()
-        est = obs.update(m.angle, m.speed, m.load_pressure, prev)
+        est = obs.step(m.angle, m.speed, m.load_pressure, prev)
         if k * 1e-3 > 1.0:
             errors.append((est.angle - plant.state[0], est.disturbance - plant.disturbance_torque(KEEL.inertia)))
         plant.step(uk)
@@ -84,11 +85,11 @@ def test_discrete_observer_tracks_the_truth_plant_and_its_disturbance():
 def test_state_can_be_saved_and_restored():
     a, b = make(), make()
     for obs in (a, b):
-        obs.update(0.1, 0.0, 5.0e6, 0.0)
-        obs.update(0.1, 0.01, 5.1e6, 1.0)
+        obs.step(0.1, 0.0, 5.0e6, 0.0)
+        obs.step(0.1, 0.01, 5.1e6, 1.0)
     b.set_state(a.get_state())
     for step in range(5):
-        ea, eb = a.update(0.1, 0.01 * step, 5.0e6, 1.0), b.update(0.1, 0.01 * step, 5.0e6, 1.0)
+        ea, eb = a.step(0.1, 0.01 * step, 5.0e6, 1.0), b.step(0.1, 0.01 * step, 5.0e6, 1.0)
         assert ea == eb
     with pytest.raises(ValueError):
-        a.set_state(np.array([1.0, np.nan, 0.0, 0.0]))
+        a.set_state(ObserverState("bilinear", np.array([1.0, np.nan, 0.0, 0.0]), a.get_state().held))

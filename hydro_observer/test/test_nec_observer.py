@@ -25,13 +25,13 @@ def test_n_hat_reaches_90_percent_of_a_step_in_the_designed_time(design):
     obs = NECObserver(NECObserverConfig(nominal_inertia=M0, design=design))
     dt, n_step, tau = 1e-3, 5.0e4, 1.0e5
     q, w = 0.0, 0.0
-    obs.update(q, w, tau)
+    obs.step(q, w, tau)
     t90 = None
     for k in range(1, 2000):
         n = n_step if k >= 100 else 0.0                 # the step arrives at 0.1 s
         acc = (tau - n) / M0                            # the exact model M0 q_ddot = tau - n
         q, w = q + w * dt + 0.5 * acc * dt * dt, w + acc * dt
-        est = obs.update(q, w, tau)
+        est = obs.step(q, w, tau)
         if t90 is None and k >= 100 and est.disturbance >= 0.9 * n_step:
             t90 = (k - 100) * dt
     designed = obs.disturbance_rise_time()
