@@ -7,7 +7,9 @@ nec) and arm_controller instead, in lockstep.
 The launcher waits until every node is on the graph, runs to the end of the scenario,
 stops everything (SIGINT, then SIGTERM and SIGKILL after timeouts; also on Ctrl-C) and
 prints the same summary as `hydro sim` (--json in the same shape). It exits non-zero
-naming the node if one dies or the loop stalls.
+naming the node if one dies or the loop stalls. With several laws (--controller nec pd,
+or all) it runs the suite once per law in turn, each with fresh nodes, and reports each;
+--json then has every law under "controllers" and each run's own figures under "runs".
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ import json
 import signal
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 
@@ -23,20 +26,25 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.closed_loop import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
+    from ..laws import add_controller_argument
+
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="active observer (default nec)")
-    p.add_argument("--controller", default="nec", choices=CONTROLLERS, help="control law (default nec)")
+    add_controller_argument(p, CONTROLLERS, ["nec"], "control laws, one suite run each")
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
                    help="lockstep: deterministic, equal to hydro sim; realtime: 1 kHz wall clock (default lockstep)")
     p.add_argument("--no-standby", action="store_true", help="do not start the other observer as shadow standby")
     p.add_argument("--swap", nargs="*", default=[], metavar="T:NODE",
-                   help="swap the active observer to NODE at sim time T [s] (repeatable)")
-    p.add_argument("--record", metavar="DIR", help="record every topic of the run to this bag directory")
+                   help="swap the active observer to NODE (nec, bilinear or a node name, as for "
+                        "hydro swap-observer) at sim time T [s] (repeatable)")
+    p.add_argument("--record", metavar="DIR",
+                   help="record every topic of the run to this bag directory; one law only")
     p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES", help="with --record: split size")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
-    p.add_argument("--log", metavar="OUT.npz", help="write the per-step log (truth, reference, estimate, command)")
+    p.add_argument("--log", metavar="OUT.npz",
+                   help="write the per-step log (truth, reference, estimate, command); one law only")
     p.add_argument("--inject", nargs="*", default=[], metavar="FAULT",
                    help="inject faults (repeatable): nan|inf|overrange|dropout:START:DURATION corrupt or drop the "
                         "valve command on its way to the plant (through a fault_injector node); kill:START:NODE "
@@ -45,7 +53,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--command-wait", type=float, metavar="S",
                    help="lockstep: the plant steps without a command after this wall time [s] (default 1.0; "
                         "0.02 when a dropout is injected)")
-    p.add_argument("--node-logs", metavar="DIR", help="directory for each node's output (default: a temp dir)")
+    p.add_argument("--node-logs", metavar="DIR", help="directory for each node's output (default: a temp dir; "
+                                                      "with several laws a subdirectory per law)")
 
 
 def _number(text) -> float | None:
@@ -60,32 +69,53 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
-def _write_json(path: str, report: dict) -> None:
-    with open(path, "w") as fh:
-        json.dump(report, fh, indent=2)
+@dataclass
+class Outcome:
+    """One suite run: its figures, its --json report and the error it ended with (None: clean)."""
+
+    run: object                 # hydro_controller.closed_loop.RunResult
+    report: dict
+    error: str | None = None
 
 
-def _write_outputs(args: argparse.Namespace, run, plot, title: str) -> None:
-    """--plot, --log and the note where --record wrote the bag."""
+COMMON = ("scenario", "duration_s", "control_period_s", "observer", "mode", "joints")
+
+
+def _combined(outcomes: list[Outcome]) -> dict:
+    """The --json of several runs: what they share, every law's figures, and each run's own."""
+    first = outcomes[0].report
+    common = {k: first[k] for k in COMMON if k in first}
+    return {**common, "controllers": {o.run.controller: o.run.metrics for o in outcomes},
+            "runs": {o.run.controller: {k: v for k, v in o.report.items() if k not in common and k != "controllers"}
+                     for o in outcomes}}
+
+
+def _report(args: argparse.Namespace, outcomes: list[Outcome], table, plot, title: str) -> int:
+    """--json, --plot, --log and the note where --record wrote the bag; the exit code."""
     import numpy as np
 
+    runs = [o.run for o in outcomes]
+    if len(outcomes) > 1:
+        print(f"all {len(runs)} laws:")
+        print(table(runs))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(outcomes[0].report if len(outcomes) == 1 else _combined(outcomes), fh, indent=2)
     if args.plot:
-        plot([run], args.plot, title=title)
+        plot(runs, args.plot, title=title)
     if args.log:
-        np.savez(args.log, **run.log)
+        np.savez(args.log, **runs[0].log)
     if args.record:
         print(f"recorded to {args.record}")
+    errors = [o.error for o in outcomes if o.error]
+    for error in errors:
+        print(f"hydro launch: error: {error}", file=sys.stderr)
+    return 1 if errors else 0
 
 
-def _launch_arm(scenario, args: argparse.Namespace) -> int:
-    """Several axes: arm_plant, arm_trajectory, arm_observer and arm_controller, lockstep."""
-
-    from hydro_controller.arm_loop import ARM_CONTROLLERS
-
-    from ..arm_suite import ArmSuiteConfig, run_arm_suite
+def _check_arm(scenario, args: argparse.Namespace) -> None:
+    """Refuse what the arm suite does not do, before anything starts."""
     from ..errors import UserError
-    from ..launcher import LaunchError
-    from ..plots import format_arm_table, plot_arm_runs
 
     refused = [flag for flag, used in (("--mode realtime", args.mode != "lockstep"), ("--swap", bool(args.swap)),
                                        ("--inject", bool(args.inject)), ("--command-wait", args.command_wait is not None),
@@ -93,49 +123,57 @@ def _launch_arm(scenario, args: argparse.Namespace) -> int:
     if refused:
         raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: the arm suite runs in lockstep "
                         f"without {', '.join(refused)} (those are built for one axis)")
-    if args.controller not in ARM_CONTROLLERS:
-        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: --controller must be one of "
-                        f"{', '.join(ARM_CONTROLLERS)}")
-    cfg = ArmSuiteConfig(scenario=scenario, controller=args.controller, observer=args.observer,
-                         duration=args.duration, log_dir=args.node_logs,
+
+
+def _launch_arm(scenario, args: argparse.Namespace, law: str, log_dir) -> Outcome | None:
+    """Several axes: arm_plant, arm_trajectory, arm_observer and arm_controller, lockstep; None
+    if the suite failed (said on stderr)."""
+    from ..arm_suite import ArmSuiteConfig, run_arm_suite
+    from ..launcher import LaunchError
+    from ..plots import format_arm_table
+
+    cfg = ArmSuiteConfig(scenario=scenario, controller=law, observer=args.observer,
+                         duration=args.duration, log_dir=log_dir,
                          record=Path(args.record).resolve() if args.record else None)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         run, wall, diag, codes = run_arm_suite(cfg)
     except LaunchError as exc:
         print(f"hydro launch: error: {exc}", file=sys.stderr)
-        return 1
+        return None
     duration = args.duration or scenario.duration
     print(f"scenario {scenario.name}: {scenario.axes} axes ({', '.join(run.joints)}), {duration:g} s at "
           f"{scenario.control_period * 1e3:g} ms over DDS (lockstep), observer {args.observer}, {wall:.1f} s wall "
           f"({duration / wall:.2f}x real time); plant: {diag.get('steps_without_command', '?')} steps without a "
           f"command, {diag.get('rejected_commands', '?')} commands rejected")
     print(format_arm_table([run]))
-    if args.json:
-        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-                  "observer": args.observer, "mode": "lockstep", "wall_time_s": wall, "joints": run.joints,
-                  "node_exit_codes": codes, "controllers": {run.controller: run.metrics}}
-        _write_json(args.json, report)
-    _write_outputs(args, run, plot_arm_runs, f"{scenario.name} over DDS (lockstep)")
+    report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+              "observer": args.observer, "mode": "lockstep", "wall_time_s": wall, "joints": run.joints,
+              "node_exit_codes": codes, "controllers": {run.controller: run.metrics}}
     bad = {name: code for name, code in codes.items() if code not in (0, None)}
-    if bad:
-        print(f"hydro launch: error: node(s) did not exit cleanly: {bad}", file=sys.stderr)
-        return 1
-    return 0
+    return Outcome(run, report, f"node(s) did not exit cleanly: {bad}" if bad else None)
 
 
 def run(args: argparse.Namespace) -> int:
-
+    from hydro_controller.arm_loop import ARM_CONTROLLERS
+    from hydro_controller.closed_loop import CONTROLLERS
     from hydro_plant.scenario import resolve
 
     from ..errors import UserError
-    from ..launcher import LaunchError
-    from ..plots import format_table, plot_runs
-    from ..suite import SuiteConfig, run_suite
+    from ..laws import chosen_laws
+    from ..plots import format_arm_table, format_table, plot_arm_runs, plot_runs
 
     if args.duration is not None and not args.duration > 0:
         raise UserError("--duration must be > 0 s")
     scenario = resolve(args.scenario)
+    arm = hasattr(scenario, "axes")
+    if arm:
+        _check_arm(scenario, args)
+        laws = chosen_laws(args.controller, ARM_CONTROLLERS, f"scenario {scenario.name} has {scenario.axes} axes: ")
+    else:
+        laws = chosen_laws(args.controller, CONTROLLERS)
+    if len(laws) > 1 and (args.log or args.record):
+        raise UserError(f"--log and --record keep one run: give one law, not {' '.join(laws)} "
+                        f"(several laws run the suite once each)")
     if args.record:
         from ..bag.writer import BagError, prepare_directory
 
@@ -144,17 +182,33 @@ def run(args: argparse.Namespace) -> int:
             Path(args.record).rmdir()
         except BagError as exc:
             raise UserError(str(exc)) from None
-    if hasattr(scenario, "axes"):
-        return _launch_arm(scenario, args)
+    launch = _launch_arm if arm else _one_axis_launcher(scenario, args)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    outcomes = []
+    for law in laws:
+        log_dir = Path(args.node_logs) / law if args.node_logs and len(laws) > 1 else args.node_logs
+        outcome = launch(scenario, args, law, log_dir)
+        if outcome is None:
+            return 1
+        outcomes.append(outcome)
+    if arm:
+        return _report(args, outcomes, format_arm_table, plot_arm_runs, f"{scenario.name} over DDS (lockstep)")
+    return _report(args, outcomes, format_table, plot_runs, f"{scenario.name} over DDS ({args.mode})")
+
+
+def _one_axis_launcher(scenario, args: argparse.Namespace):
+    """Check the one-axis options; returns the function that runs the suite for one law."""
+    from ..errors import UserError
+    from ..faults import parse_fault
+    from .swap_observer import observer_node
+
     swaps = []
     for item in args.swap:
         try:
             t, node = item.split(":", 1)
-            swaps.append((float(t), node))
+            swaps.append((float(t), observer_node(node)))
         except ValueError:
             raise UserError(f"--swap takes T:NODE (e.g. 3.0:bilinear_observer), got {item!r}") from None
-    from ..faults import parse_fault
-
     try:
         faults = [parse_fault(item) for item in args.inject]
     except ValueError as exc:
@@ -164,11 +218,25 @@ def run(args: argparse.Namespace) -> int:
         command_wait = 0.02
     if command_wait is not None and not 1e-3 <= command_wait <= 60.0:
         raise UserError("--command-wait must be in [0.001, 60] s")
-    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, observer=args.observer, controller=args.controller, mode=args.mode, swaps=swaps,
-                      duration=args.duration, standby=not args.no_standby, log_dir=args.node_logs,
+
+    def launch(scenario, args: argparse.Namespace, law: str, log_dir) -> Outcome | None:
+        return _launch_one_axis(scenario, args, law, log_dir, swaps, faults, command_wait)
+
+    return launch
+
+
+def _launch_one_axis(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list, faults: list,
+                     command_wait: float | None) -> Outcome | None:
+    """One axis: the suite for law `law`; None if it failed (said on stderr)."""
+    from ..launcher import LaunchError
+    from ..plots import format_table
+    from ..suite import SuiteConfig, run_suite
+
+    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, observer=args.observer,
+                      controller=law, mode=args.mode, swaps=swaps,
+                      duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
                       record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size else [])
-    signal.signal(signal.SIGTERM, _raise_interrupt)
     last_print = [0.0]
 
     def progress(step: int, final: int) -> None:
@@ -182,7 +250,7 @@ def run(args: argparse.Namespace) -> int:
         result = run_suite(cfg, progress)
     except LaunchError as exc:
         print(f"hydro launch: error: {exc}", file=sys.stderr)
-        return 1
+        return None
     if sys.stderr.isatty():
         print(file=sys.stderr)
     run, diag = result.run, result.plant_diagnostics
@@ -203,7 +271,7 @@ def run(args: argparse.Namespace) -> int:
     # a step without an estimate: the controller commanded it from none (or not at all). Read
     # from the commands, which name the estimate they used: an estimate the controller got may
     # still never reach the launcher, when its observer is SIGKILLed in mid-publish
-    uncovered = [k for k in range(steps) if not result.command_sources.get(k)] if args.controller == "nec" else []
+    uncovered = [k for k in range(steps) if not result.command_sources.get(k)] if law == "nec" else []
     if ctl.get("swaps", "0") != "0" or ctl.get("failovers", "0") != "0" or result.observer_exits:
         print(f"observer: {ctl.get('swaps', 0)} swap(s), last {ctl.get('last_swap') or '-'}; "
               f"{ctl.get('failovers', 0)} failover(s), last {ctl.get('last_failover') or '-'}; "
@@ -213,25 +281,20 @@ def run(args: argparse.Namespace) -> int:
               f"{'failed over' if ctl.get('failovers', '0') != '0' else 'held the keel (safe state)'}")
     bad = {name: code for name, code in result.exit_codes.items()
            if code not in (0, None) and name not in result.observer_exits}
-    if args.json:
-        report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-                  "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
-                  "late_commands": int(late) if str(late).isdigit() else None,
-                  "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
-                  "rejected_commands": int(diag["rejected_commands"]) if "rejected_commands" in diag else None,
-                  "steps_without_command": int(diag["steps_without_command"])
-                  if "steps_without_command" in diag else None,
-                  "injected_faults": [str(f) for f in faults],
-                  "command_latency_p50_ms": _number(diag.get("command_latency_p50_ms")),
-                  "command_latency_p99_ms": _number(diag.get("command_latency_p99_ms")),
-                  "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
-                  "observer_swaps": int(ctl.get("swaps", 0)), "observer_failovers": int(ctl.get("failovers", 0)),
-                  "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
-                  "active_observer_at_end": ctl.get("active_observer"), "steps_without_estimate": len(uncovered),
-                  "controllers": {run.controller: run.metrics}}
-        _write_json(args.json, report)
-    _write_outputs(args, run, plot_runs, f"{scenario.name} over DDS ({args.mode})")
-    if bad:
-        print(f"hydro launch: error: node(s) did not exit cleanly: {bad} (logs in {result.log_dir})", file=sys.stderr)
-        return 1
-    return 0
+    report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+              "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
+              "late_commands": int(late) if str(late).isdigit() else None,
+              "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
+              "rejected_commands": int(diag["rejected_commands"]) if "rejected_commands" in diag else None,
+              "steps_without_command": int(diag["steps_without_command"])
+              if "steps_without_command" in diag else None,
+              "injected_faults": [str(f) for f in faults],
+              "command_latency_p50_ms": _number(diag.get("command_latency_p50_ms")),
+              "command_latency_p99_ms": _number(diag.get("command_latency_p99_ms")),
+              "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
+              "observer_swaps": int(ctl.get("swaps", 0)), "observer_failovers": int(ctl.get("failovers", 0)),
+              "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
+              "active_observer_at_end": ctl.get("active_observer"), "steps_without_estimate": len(uncovered),
+              "controllers": {run.controller: run.metrics}}
+    error = f"node(s) did not exit cleanly: {bad} (logs in {result.log_dir})" if bad else None
+    return Outcome(run, report, error)

@@ -17,9 +17,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.closed_loop import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
+    from ..laws import add_controller_argument
+
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
-    p.add_argument("--controller", default="all", choices=[*CONTROLLERS, "all"],
-                   help="control law, or all of them (default all)")
+    add_controller_argument(p, CONTROLLERS, ["all"], "control laws to run")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="observer feeding NEC (default nec)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
@@ -43,10 +44,6 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
         raise UserError("--engine compiled keeps no per-step log: no --plot (use the python engine)")
     if args.observer != "nec":
         raise UserError("--engine compiled runs NEC with the nec observer only")
-    if args.controller == "all":
-        names = list(batch.LAWS)
-    elif args.controller not in batch.LAWS:
-        raise UserError(f"--engine compiled runs {', '.join(batch.LAWS)}, not {args.controller}")
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     runs = []
@@ -68,18 +65,17 @@ def _run_arm(scenario, args: argparse.Namespace) -> int:
     from hydro_controller import arm_loop
 
     from ..errors import UserError
+    from ..laws import chosen_laws
     from ..plots import format_arm_table, plot_arm_runs
 
     if args.engine != "python":
         raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: the compiled engine runs one axis only")
-    if args.controller not in (*arm_loop.ARM_CONTROLLERS, "all"):
-        raise UserError(f"scenario {scenario.name} has {scenario.axes} axes: --controller must be one of "
-                        f"{', '.join(arm_loop.ARM_CONTROLLERS)} or all")
+    names = chosen_laws(args.controller, arm_loop.ARM_CONTROLLERS,
+                        f"scenario {scenario.name} has {scenario.axes} axes: ")
     try:
         arm_loop.joint_references(scenario)
     except ValueError as exc:
         raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
-    names = list(arm_loop.ARM_CONTROLLERS) if args.controller == "all" else [args.controller]
     runs = [arm_loop.run(scenario, name, observer=args.observer, duration=args.duration) for name in names]
     duration = args.duration or scenario.duration
     m0 = scenario.nominal_inertias
@@ -106,6 +102,7 @@ def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import CONTROLLERS, run as run_loop
 
     from ..errors import UserError
+    from ..laws import chosen_laws
     from ..plots import format_table, plot_runs
     from hydro_plant.scenario import resolve
 
@@ -120,10 +117,12 @@ def run(args: argparse.Namespace) -> int:
         make_trajectory(scenario.trajectory)
     except ValueError as exc:
         raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
-    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
     if args.engine == "compiled":
-        runs = _compiled_runs(scenario, names, args)
+        from hydro_controller.batch import LAWS
+
+        runs = _compiled_runs(scenario, chosen_laws(args.controller, LAWS, "--engine compiled: "), args)
     else:
+        names = chosen_laws(args.controller, CONTROLLERS)
         runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
     duration = args.duration or scenario.duration
     print(f"scenario {scenario.name}: {duration:g} s at {scenario.control_period * 1e3:g} ms, "

@@ -3,8 +3,10 @@
 Sets the controller's parameters `swap_at` (with --at) and `active_observer` through its
 standard set_parameters service; the controller activates TARGET (a lifecycle observer
 node that has been shadowing as standby) and deactivates the previous one at a step
-boundary: the next step, or the step of sim time --at. Any observer node offering the
-`estimate` topic can be the target, e.g. one started while the loop runs:
+boundary: the next step, or the step of sim time --at. TARGET is an observer as
+`hydro launch --observer` names it (nec, bilinear: the nodes nec_observer,
+bilinear_observer) or any observer node offering the `estimate` topic, e.g. one started
+while the loop runs:
   ros2 run hydro_observer nec_observer --ros-args -r __node:=nec_fast -p autostart:=inactive \\
       -p design:=bandwidth -p observer_bandwidth:=40.0 -p scenario:=demo
 """
@@ -14,10 +16,19 @@ import argparse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("target", metavar="TARGET", help="observer node to activate (e.g. bilinear_observer)")
+    p.add_argument("target", metavar="TARGET", type=observer_node,
+                   help="observer to activate: nec, bilinear (as in hydro launch --observer) or an observer "
+                        "node name (e.g. bilinear_observer, or one started by hand)")
     p.add_argument("--at", type=float, metavar="S", help="sim time of the switch [s] (default: the next step)")
     p.add_argument("--controller", default="/nec_controller", metavar="NODE", help="controller node (default /nec_controller)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="wait this long for the controller")
+
+
+def observer_node(target: str) -> str:
+    """The node name of TARGET: nec and bilinear are the suite's observer nodes; a name is itself."""
+    from ..suite import OBSERVER_NODES
+
+    return OBSERVER_NODES.get(target, target)
 
 
 def run(args: argparse.Namespace) -> int:

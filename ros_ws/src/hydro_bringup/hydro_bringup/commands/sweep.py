@@ -19,14 +19,15 @@ import time
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.batch import LAWS
 
+    from ..laws import add_controller_argument
+
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
     p.add_argument("--vary", action="append", required=True, metavar="NAME=LOW:HIGH",
                    help="a truth factor and its range, e.g. payload_factor=0.6:1.6 (repeatable)")
     p.add_argument("--samples", type=int, default=256, metavar="N", help="Monte-Carlo samples (default 256)")
     p.add_argument("--grid", type=int, metavar="K", help="instead: a full grid of K values per factor")
     p.add_argument("--seed", type=int, default=1, metavar="S", help="seed of the Monte-Carlo samples (default 1)")
-    p.add_argument("--controller", nargs="+", default=["nec", "exact_linearization"], choices=LAWS,
-                   help="controllers to compare (default nec exact_linearization)")
+    add_controller_argument(p, LAWS, ["nec", "exact_linearization"], "controllers to compare")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time per sample [s] (default: the scenario's)")
     p.add_argument("--threads", type=int, metavar="N", help="parallel threads (default: one per core)")
     p.add_argument("--json", metavar="OUT", help="write every sample's figures as JSON")
@@ -58,11 +59,14 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hydro_controller import sweep
+    from hydro_controller.batch import LAWS
     from hydro_plant.arm_scenario import ARM_TRUTH
     from hydro_plant.scenario import SECTIONS, resolve
 
     from ..errors import UserError
+    from ..laws import chosen_laws
 
+    laws = tuple(chosen_laws(args.controller, LAWS))
     scenario = resolve(args.scenario)
     arm = hasattr(scenario, "axes")
     try:
@@ -81,11 +85,11 @@ def run(args: argparse.Namespace) -> int:
     started = time.monotonic()
     try:
         if arm:
-            result = sweep.run_arm(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
+            result = sweep.run_arm(scenario, ranges, count=count, seed=args.seed, controllers=laws,
                                    grid=args.grid is not None, processes=args.threads,
                                    progress=Progress(f"sweep {scenario.name}"))
         else:
-            result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=tuple(args.controller),
+            result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=laws,
                                grid=args.grid is not None, threads=args.threads,
                                progress=Progress(f"sweep {scenario.name}"))
     except ValueError as exc:
@@ -94,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
     n = len(result.factors)
     varied = ", ".join(f"{name} {lo:g}..{hi:g}" for name, lo, hi in ranges)
     print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; {scenario.duration:g} s each; "
-          f"{len(args.controller)} controllers; {wall:.1f} s wall ({n * len(args.controller) / wall:.1f} runs/s)")
+          f"{len(laws)} controllers; {wall:.1f} s wall ({n * len(laws) / wall:.1f} runs/s)")
     summary = result.summary()
     what, unit = ("P_err", "[mm]") if arm else ("err", "[mrad]")       # both figures x 1e3
     print(f"{'controller':<22}{f'rms {what} median':>16}{'p95':>10}{'worst':>10}{f'max {what} worst':>17}")

@@ -1,0 +1,31 @@
+"""`--controller` in every command that takes it: one or several control laws, or `all`."""
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from .errors import UserError
+
+ALL = "all"
+
+
+def add_controller_argument(p: argparse.ArgumentParser, laws: Sequence[str], default: list[str],
+                            what: str) -> None:
+    """--controller LAW [LAW ...] | all, `laws` the ones the command knows."""
+    p.add_argument("--controller", nargs="+", default=default, choices=[*laws, ALL], metavar="LAW",
+                   help=f"{what}: one or several of {', '.join(laws)}, or {ALL} "
+                        f"(default {' '.join(default)})")
+
+
+def chosen_laws(requested: list[str], available: Sequence[str], context: str = "") -> list[str]:
+    """The laws asked for, in the order given and each once; `all`: every law `available`.
+    UserError (one line, after `context`) for a law not available there, or `all` with others."""
+    if ALL in requested:
+        if len(requested) > 1:
+            raise UserError(f"--controller {ALL} stands alone, got {' '.join(requested)}")
+        return list(available)
+    unknown = [law for law in requested if law not in available]
+    if unknown:
+        raise UserError(f"{context}--controller must be one of {', '.join(available)} (or several, or "
+                        f"{ALL}), got {', '.join(unknown)}")
+    return list(dict.fromkeys(requested))
