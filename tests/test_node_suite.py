@@ -3,7 +3,8 @@
 (1) a lockstep run through topics equals `hydro sim` of the same scenario (|dq| <= 1e-9 rad);
 (2) a realtime run at 1 kHz completes and reports its late-command count;
 (3) Ctrl-C on the launcher leaves no process behind;
-(4) a node killed mid-run makes the launcher exit non-zero, naming the node.
+(4) a node killed mid-run makes the launcher exit non-zero, naming the node;
+(5) several laws run the suite once each, each equal to `hydro sim` of that law.
 """
 from __future__ import annotations
 
@@ -86,6 +87,27 @@ def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
     limit = resolve("nominal").truth.cant_limit
     nec = report["controllers"]["nec"]
     assert -limit - 0.01 < nec["min_angle_rad"] and nec["max_angle_rad"] < limit + 0.01
+
+
+def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path):
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    laws = ["pd", "exact_linearization"]
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby", "--controller", *laws,
+                 "--json", str(tmp_path / "laws.json"), "--node-logs", str(tmp_path / "logs"))
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    report = json.loads((tmp_path / "laws.json").read_text())
+    assert list(report["controllers"]) == laws and list(report["runs"]) == laws
+    assert report["scenario"] == "nominal" and report["mode"] == "lockstep"
+    for law in laws:
+        offline = run(resolve("nominal"), law, duration=0.3).metrics
+        assert report["controllers"][law]["max_error_rad"] > 0
+        assert abs(report["controllers"][law]["max_error_rad"] - offline["max_error_rad"]) <= 1e-9, law
+        assert all(code == 0 for code in report["runs"][law]["node_exit_codes"].values()), law
+        assert (tmp_path / "logs" / law / "nec_controller.log").exists()
+    assert out.count("over DDS (lockstep)") == 2 and "all 2 laws:" in out
 
 
 def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(ros_node):
