@@ -94,8 +94,9 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
     from hydro_plant.scenario import resolve
 
     laws = ["pd", "exact_linearization"]
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby", "--controller", *laws,
-                 "--json", str(tmp_path / "laws.json"), "--node-logs", str(tmp_path / "logs"))
+    proc = hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby",
+                 "--controller", *laws, "--json", str(tmp_path / "laws.json"),
+                 "--node-logs", str(tmp_path / "logs"))
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     report = json.loads((tmp_path / "laws.json").read_text())
@@ -103,8 +104,8 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
     assert report["scenario"] == "nominal" and report["mode"] == "lockstep"
     for law in laws:
         offline = run(resolve("nominal"), law, duration=0.3).metrics
-        assert report["controllers"][law]["max_error_rad"] > 0
-        assert abs(report["controllers"][law]["max_error_rad"] - offline["max_error_rad"]) <= 1e-9, law
+        got = report["controllers"][law]["max_error_rad"]
+        assert got > 0 and abs(got - offline["max_error_rad"]) <= 1e-9, law
         assert all(code == 0 for code in report["runs"][law]["node_exit_codes"].values()), law
         assert (tmp_path / "logs" / law / "nec_controller.log").exists()
     assert out.count("over DDS (lockstep)") == 2 and "all 2 laws:" in out

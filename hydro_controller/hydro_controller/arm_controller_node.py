@@ -51,7 +51,8 @@ class ArmControllerNode(Node):
         self.sync = ri.StampSync(topics, self._on_inputs, self._republish)
         kinds = {ri.JOINT_STATES: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState}
         for topic in topics:
-            self.create_subscription(kinds[topic], topic, lambda m, t=topic: self._on_input(t, m), ri.LOOP_QOS)
+            self.create_subscription(kinds[topic], topic, lambda m, t=topic: self._on_input(t, m),
+                                     ri.LOOP_QOS)
         self.last_message: JointState | None = None
         self.last_step = -1
         self.commands = 0

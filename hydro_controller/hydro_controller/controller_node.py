@@ -82,14 +82,15 @@ class ControllerNode(Node):
                    -1.0, 1e6)
         schedule = ri.declare(self, "swap_schedule", "", "planned swaps 't:node;t:node' [s]", read_only=True)
         timeout_periods = ri.declare(self, "estimate_timeout_periods", 50,
-                                     "failover when the estimate is this many control periods late", 1, 100000)
+                                     "failover when the estimate is this many control periods "
+                                     "late", 1, 100000)
         self.measurement_timeout = ri.declare(self, "measurement_timeout", 0.1,
                                               "realtime: safe state (valve to null) when no measurement "
                                               "arrived for this wall time [s]", 1e-3, 60.0)
         self.law = ControlLaw(self.law_name, self.scenario, **self._tuning())
         self.period = self.scenario.control_period
-        self.supervisor = ObserverSupervisor(active, self.period, self.mode, timeout_periods, time.monotonic(),
-                                             ri.ESTIMATE, schedule)
+        self.supervisor = ObserverSupervisor(active, self.period, self.mode, timeout_periods,
+                                             time.monotonic(), ri.ESTIMATE, schedule)
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         inputs = [(ri.JOINT_STATES, JointState), (ri.PRESSURE_A, FluidPressure), (ri.PRESSURE_B, FluidPressure),
@@ -145,7 +146,8 @@ class ControllerNode(Node):
         step = None
         if swap_target is not None:
             try:
-                step = self.supervisor.plan(swap_target, swap_at, self._observers_on_graph(), self.last_step)
+                step = self.supervisor.plan(swap_target, swap_at, self._observers_on_graph(),
+                                            self.last_step)
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         if step is not None:
@@ -210,8 +212,8 @@ class ControllerNode(Node):
             self._execute(decision)
             return
         if decision.entered:
-            self.get_logger().error(f"no observer publishes '{ri.ESTIMATE}': safe state, valve to null "
-                                    f"(hold) from step {step}")
+            self.get_logger().error(f"no observer publishes '{ri.ESTIMATE}': safe state, valve to "
+                                    f"null (hold) from step {step}")
         if self.mode == "lockstep" and self.sync.complete_without(step, ri.ESTIMATE):
             self._publish_command(step, 0.0, safe=True)
 
@@ -233,7 +235,8 @@ class ControllerNode(Node):
     def _on_message(self, topic: str, msg) -> None:
         step = ri.step_of_stamp(msg.header.stamp, self.period)
         if self.supervisor.swap_due(step):
-            for switch in self.supervisor.scheduled(step, time.monotonic(), self._observers_on_graph()):
+            now, observers = time.monotonic(), self._observers_on_graph()
+            for switch in self.supervisor.scheduled(step, now, observers):
                 self._execute(switch)
         if topic == ri.JOINT_STATES and step > self.last_measurement_step:     # a new one, not a resend
             self.last_measurement_wall = time.monotonic()
@@ -327,7 +330,8 @@ class ControllerNode(Node):
             "law": self.law_name, "active_observer": sv.active,
             "safe_state": sv.safe_state or self.stale, "measurements_stale": self.stale,
             "rejected_inputs": self.rejections.total,
-            "failovers": len(sv.failovers), "last_failover": sv.failovers[-1] if sv.failovers else "",
+            "failovers": len(sv.failovers),
+            "last_failover": sv.failovers[-1] if sv.failovers else "",
             "swaps": len(sv.swaps), "last_swap": sv.swaps[-1] if sv.swaps else "",
             "commands": self.commands, "command_rate_hz": f"{rate:.1f}", "safe_commands": self.safe_commands,
             "saturated_commands": self.saturated, "missing_inputs": self.missing, "inputs_stale": stale,

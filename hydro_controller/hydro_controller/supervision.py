@@ -21,13 +21,13 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-MIN_FAILOVER_WALL = 0.5       # s: failover never fires faster than this (wall time; a Python node on
-                              # a loaded 2-core machine can stall for a quarter second)
+MIN_FAILOVER_WALL = 0.5       # s: failover never fires faster than this (wall time; a Python
+                              # node on a loaded 2-core machine can stall for a quarter second)
 ACTIVATION_GRACE = 2.0        # s: a just-activated observer gets this long before another failover
 
 
 def parse_schedule(text: str) -> list[tuple[float, str]]:
-    """'t:node;t:node' -> [(t [s], node), ...] sorted by time; raises ValueError naming the bad item."""
+    """'t:node;t:node' -> [(t [s], node), ...] sorted by time; ValueError names a bad item."""
     out = []
     for item in filter(None, (part.strip() for part in text.split(";"))):
         try:
@@ -42,7 +42,7 @@ def parse_schedule(text: str) -> list[tuple[float, str]]:
 
 @dataclass(frozen=True)
 class Switch:
-    """Activate observer `activate` and deactivate `deactivate` (None: none on the graph) at `step`."""
+    """At `step`, activate observer `activate` and deactivate `deactivate` (None: none)."""
 
     activate: str
     deactivate: str | None
@@ -53,7 +53,7 @@ class Switch:
 
 @dataclass(frozen=True)
 class SafeState:
-    """No observer to fail over to: answer `step` with the valve at null; `entered`: it just began."""
+    """No observer to fail over to: answer `step` with the valve at null; `entered`: it began."""
 
     step: int
     entered: bool
@@ -66,14 +66,16 @@ class ObserverSupervisor:
     while no observer delivers and none is available to fail over to.
     """
 
-    def __init__(self, active: str, control_period: float, mode: str, timeout_periods: int, now: float,
-                 estimate_topic: str, schedule: str = "") -> None:
-        """`active`: the observer node selected at start; `schedule`: planned swaps 't:node;t:node' [s]."""
+    def __init__(self, active: str, control_period: float, mode: str, timeout_periods: int,
+                 now: float, estimate_topic: str, schedule: str = "") -> None:
+        """`active`: the observer node selected at start; `control_period` T [s]; `schedule`:
+        planned swaps 't:node;t:node' [s]; `estimate_topic` for messages."""
         if mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
-        self.active, self.period, self.mode, self.topic = active, control_period, mode, estimate_topic
-        self.timeout_periods = timeout_periods
-        self._schedule = sorted((int(round(t / control_period)), name) for t, name in parse_schedule(schedule))
+        self.active, self.period, self.mode = active, control_period, mode
+        self.topic, self.timeout_periods = estimate_topic, timeout_periods
+        self._schedule = sorted((int(round(t / control_period)), name)
+                                for t, name in parse_schedule(schedule))
         self.failovers: list[str] = []
         self.swaps: list[str] = []
         self.safe_state = False
@@ -93,7 +95,8 @@ class ObserverSupervisor:
     def plan(self, target: str, swap_at: float, observers: set[str], last_step: int) -> int | None:
         """Plan a swap to `target` at sim time `swap_at` [s] (< 0: the step after `last_step`, the
         last one commanded); returns its step, None if `target` is already active. Raises
-        ValueError (the reason, one line) if `target` is not among `observers` or the time is past."""
+        ValueError (the reason, one line) if `target` is not among `observers` or the time is
+        past."""
         if target == self.active:
             return None
         if target not in observers:
@@ -101,7 +104,8 @@ class ObserverSupervisor:
                              f"{', '.join(sorted(observers)) or 'none'}")
         step = int(round(swap_at / self.period)) if swap_at >= 0 else last_step + 1
         if step <= last_step:
-            raise ValueError(f"swap_at {swap_at:g} s is already past (sim time {last_step * self.period:g} s)")
+            raise ValueError(f"swap_at {swap_at:g} s is already past "
+                             f"(sim time {last_step * self.period:g} s)")
         self._schedule = sorted(self._schedule + [(step, target)])
         return step
 
@@ -120,7 +124,7 @@ class ObserverSupervisor:
 
     # --- estimates and failover
     def delivered(self, source: str, step: int, now: float) -> bool:
-        """An estimate of `step` from observer `source`; True if it is the active one's (to be used)."""
+        """An estimate of `step` from observer `source`; True if it is the active one's."""
         if source != self.active:
             return False                      # a shadow or a just-deactivated observer
         self._active_seen = True
@@ -137,8 +141,9 @@ class ObserverSupervisor:
                       measured_step: int | None = None) -> int | None:
         """The step to fail over at now, or None. Lockstep: `waiting`, the steps that have every
         input but the estimate; realtime: `measured_step`, the newest measurement's step."""
-        if not self._active_seen and (not self._switches or now - self._switch_wall < ACTIVATION_GRACE):
-            return None                       # not armed: a start-up failure is the launcher's to report
+        in_grace = not self._switches or now - self._switch_wall < ACTIVATION_GRACE
+        if not self._active_seen and in_grace:
+            return None        # not armed: a start-up failure is the launcher's to report
         if self.mode == "lockstep":
             if not waiting:
                 self._waiting_since = None
@@ -147,9 +152,12 @@ class ObserverSupervisor:
                 self._waiting_since = now
                 return None
             return min(waiting) if now - self._waiting_since >= self.failover_wall else None
-        if measured_step is None or measured_step - self._latest_estimate_step <= self.timeout_periods:
+        if measured_step is None:
             return None
-        silent = now - (self._switch_wall if self._last_estimate_wall is None else self._last_estimate_wall)
+        if measured_step - self._latest_estimate_step <= self.timeout_periods:
+            return None
+        heard = self._switch_wall if self._last_estimate_wall is None else self._last_estimate_wall
+        silent = now - heard
         return measured_step if silent >= self.failover_wall else None
 
     def fail_over(self, step: int, now: float, observers: set[str]) -> Switch | SafeState:
@@ -158,7 +166,8 @@ class ObserverSupervisor:
         self._waiting_since = None
         standby = sorted(observers - {self.active})
         if standby:
-            return self._switch(standby[0], step, f"failover: no estimate from '{self.active}'", now, observers)
+            reason = f"failover: no estimate from '{self.active}'"
+            return self._switch(standby[0], step, reason, now, observers)
         entered, self.safe_state = not self.safe_state, True
         return SafeState(step, entered)
 
@@ -167,9 +176,11 @@ class ObserverSupervisor:
         standby = sorted(observers - {self.active})
         if not (self.safe_state and standby):
             return None
-        return self._switch(standby[0], step, "failover: an observer is available again", now, observers)
+        reason = "failover: an observer is available again"
+        return self._switch(standby[0], step, reason, now, observers)
 
-    def _switch(self, name: str, step: int, reason: str, now: float, observers: set[str]) -> Switch | None:
+    def _switch(self, name: str, step: int, reason: str, now: float,
+                observers: set[str]) -> Switch | None:
         old = self.active
         if name == old:
             return None
@@ -180,7 +191,8 @@ class ObserverSupervisor:
         self._switch_wall = now
         self._switches += 1
         failover = reason.startswith("failover")
-        event = f"step {step} (t = {step * self.period:.3f} s): {old or 'none'} -> {name} ({reason})"
+        event = (f"step {step} (t = {step * self.period:.3f} s): {old or 'none'} -> {name} "
+                 f"({reason})")
         (self.failovers if failover else self.swaps).append(event)
-        return Switch(activate=name, deactivate=old if old and old in observers else None, step=step,
-                      event=event, failover=failover)
+        return Switch(activate=name, deactivate=old if old and old in observers else None,
+                      step=step, event=event, failover=failover)

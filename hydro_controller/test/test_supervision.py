@@ -15,8 +15,8 @@ def supervisor(mode="lockstep", periods=50, schedule="", now=100.0, active="nec_
 
 
 def test_schedule_parsing_sorts_by_time_and_strips_names():
-    assert parse_schedule(" 3.0:bilinear_observer ; 1.5: nec_observer;;") == [(1.5, "nec_observer"),
-                                                                           (3.0, "bilinear_observer")]
+    assert parse_schedule(" 3.0:bilinear_observer ; 1.5: nec_observer;;") == [
+        (1.5, "nec_observer"), (3.0, "bilinear_observer")]
     assert parse_schedule("") == []
     assert parse_schedule("0:a:b") == [(0.0, "a:b")]
 
@@ -26,8 +26,8 @@ def test_schedule_parsing_sorts_by_time_and_strips_names():
     ("soon:nec_observer", "swap_schedule item 'soon:nec_observer' is not 'time:node'"),
     ("-1:nec_observer", "swap_schedule item '-1:nec_observer' needs a time >= 0 and a node name"),
     ("2.0: ", "swap_schedule item '2.0:' needs a time >= 0 and a node name"),
-    ("nan:nec_observer", "swap_schedule item 'nan:nec_observer' needs a time >= 0 and a node name"),
-    ("inf:nec_observer", "swap_schedule item 'inf:nec_observer' needs a time >= 0 and a node name"),
+    ("nan:nec", "swap_schedule item 'nan:nec' needs a time >= 0 and a node name"),
+    ("inf:nec", "swap_schedule item 'inf:nec' needs a time >= 0 and a node name"),
 ])
 def test_bad_schedule_items_are_refused_naming_the_item(text, message):
     with pytest.raises(ValueError, match="^" + message.replace("(", r"\(").replace(")", r"\)")):
@@ -39,21 +39,21 @@ def test_a_scheduled_swap_happens_at_its_step_and_deactivates_the_old_observer()
     assert not sv.swap_due(1499)
     assert sv.swap_due(1500)
     (switch,) = sv.scheduled(1500, 101.0, BOTH)
+    event = "step 1500 (t = 1.500 s): nec_observer -> bilinear_observer (scheduled swap)"
     assert switch == Switch(activate="bilinear_observer", deactivate="nec_observer", step=1500,
-                            event="step 1500 (t = 1.500 s): nec_observer -> bilinear_observer (scheduled swap)",
-                            failover=False)
+                            event=event, failover=False)
     assert sv.active == "bilinear_observer" and sv.swaps == [switch.event] and sv.failovers == []
     # a step jumped over (realtime) still swaps, at the step it is seen
     (back,) = sv.scheduled(3007, 102.0, {"nec_observer"})
-    assert back.step == 3007 and back.deactivate is None            # the old one is gone from the graph
+    assert back.step == 3007 and back.deactivate is None      # the old one is gone from the graph
     assert not sv.swap_due(10 ** 6)
 
 
 def test_a_planned_swap_needs_an_observer_on_the_graph_and_a_time_not_past():
     sv = supervisor()
     assert sv.plan("nec_observer", -1.0, BOTH, last_step=10) is None     # already active: nothing
-    with pytest.raises(ValueError, match=r"^no observer node 'nec_fast' offers 'estimate'; on the graph: "
-                                         r"bilinear_observer, nec_observer$"):
+    with pytest.raises(ValueError, match=r"^no observer node 'nec_fast' offers 'estimate'; "
+                                         r"on the graph: bilinear_observer, nec_observer$"):
         sv.plan("nec_fast", 2.0, BOTH, last_step=10)
     with pytest.raises(ValueError, match="on the graph: none"):
         sv.plan("nec_fast", 2.0, set(), last_step=10)
@@ -81,7 +81,8 @@ def test_lockstep_failover_after_exactly_the_timeout_and_not_before():
     assert sv.failover_step(100.74, waiting=[7]) is None
     assert sv.failover_step(100.75, waiting=[7, 8]) == 7       # 0.5 s: the oldest waiting step
     decision = sv.fail_over(7, 100.75, BOTH)
-    assert isinstance(decision, Switch) and decision.failover and decision.activate == "bilinear_observer"
+    assert isinstance(decision, Switch) and decision.failover
+    assert decision.activate == "bilinear_observer"
     assert sv.failovers == ["step 7 (t = 0.007 s): nec_observer -> bilinear_observer "
                             "(failover: no estimate from 'nec_observer')"]
 
@@ -109,7 +110,7 @@ def test_the_timeout_is_k_periods_when_that_is_longer_than_half_a_second():
 
 def test_failover_is_armed_only_once_the_active_observer_delivered():
     sv = supervisor()
-    for t in (100.0, 101.0, 200.0):                            # never delivered: a start-up failure
+    for t in (100.0, 101.0, 200.0):                       # never delivered: a start-up failure
         assert sv.failover_step(t, waiting=[0]) is None
     assert not sv.delivered("bilinear_observer", 0, 200.0)     # a shadow does not count
     assert sv.failover_step(200.5, waiting=[0]) is None
@@ -125,7 +126,7 @@ def test_no_failover_within_the_activation_grace_of_a_new_observer():
     assert switch.activate == "bilinear_observer"
     # the new observer has not delivered yet: within the grace nothing, not even the wait starts
     assert sv.failover_step(100.5 + ACTIVATION_GRACE - 0.01, waiting=[5]) is None
-    assert sv.failover_step(100.5 + ACTIVATION_GRACE, waiting=[5]) is None       # armed: the wait starts
+    assert sv.failover_step(100.5 + ACTIVATION_GRACE, waiting=[5]) is None    # armed: wait starts
     assert sv.failover_step(100.5 + ACTIVATION_GRACE + 0.5, waiting=[5]) == 5
     back = sv.fail_over(5, 103.0, BOTH)
     assert back.activate == "nec_observer" and len(sv.failovers) == 2
@@ -142,11 +143,13 @@ def test_with_no_standby_the_safe_state_until_an_observer_returns():
     assert sv.fail_over(step, 100.5, {"nec_observer"}) == SafeState(step=9, entered=True)
     assert sv.safe_state and sv.failovers == []
     sv.failover_step(100.6, waiting=[10])
-    assert sv.fail_over(sv.failover_step(101.1, waiting=[10]), 101.1, set()) == SafeState(10, entered=False)
+    step = sv.failover_step(101.1, waiting=[10])
+    assert sv.fail_over(step, 101.1, set()) == SafeState(10, entered=False)
     assert sv.recover(set(), 11, 101.5) is None and sv.safe_state
     switch = sv.recover({"bilinear_observer"}, 12, 102.0)
-    assert switch.activate == "bilinear_observer" and switch.deactivate is None and switch.step == 12
-    assert not sv.safe_state and sv.failovers[-1].endswith("(failover: an observer is available again)")
+    assert (switch.activate, switch.deactivate, switch.step) == ("bilinear_observer", None, 12)
+    assert not sv.safe_state
+    assert sv.failovers[-1].endswith("(failover: an observer is available again)")
     assert sv.recover(BOTH, 13, 103.0) is None                 # not in the safe state: no switch
 
 
@@ -164,10 +167,10 @@ def test_realtime_failover_needs_k_periods_of_sim_time_and_silence_of_wall_time(
     sv.delivered("nec_observer", 100, 100.0)
     assert sv.failover_step(100.2, measured_step=None) is None       # no measurement yet
     assert sv.failover_step(100.6, measured_step=150) is None        # 50 periods behind: not more
-    assert sv.failover_step(100.49, measured_step=151) is None       # 51 behind, silent 0.49 s only
+    assert sv.failover_step(100.49, measured_step=151) is None   # 51 behind, silent 0.49 s only
     assert sv.failover_step(100.5, measured_step=151) == 151         # and 0.5 s silent
     sv.delivered("nec_observer", 151, 100.6)                         # late but alive
-    assert sv.failover_step(101.0, measured_step=400) is None        # silent 0.4 s: a loaded machine
+    assert sv.failover_step(101.0, measured_step=400) is None    # silent 0.4 s: a loaded machine
     assert sv.failover_step(101.1, measured_step=400) == 400
 
 

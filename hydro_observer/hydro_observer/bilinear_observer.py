@@ -133,7 +133,8 @@ class BilinearObserver:
             return self.coast(previous_volts)
         return self.step(reading.angle, reading.speed, reading.load_pressure, previous_volts)
 
-    def step(self, angle: float, speed: float, load_pressure: float, valve_volts: float) -> Estimate:
+    def step(self, angle: float, speed: float, load_pressure: float,
+             valve_volts: float) -> Estimate:
         """One control period with q [rad], omega [rad/s], p_L [Pa] of this step and the valve
         voltage [V] applied over it.
 
@@ -173,7 +174,8 @@ class BilinearObserver:
     def get_state(self) -> ObserverState:
         """The estimator state [q, omega, p_L, d] and the last measurement (y, p_L)."""
         y = None if self._last_y is None else self._last_y.copy()
-        return ObserverState(kind=self.name, x=self.core.get_state(), held=(y, self._last_load_pressure))
+        return ObserverState(kind=self.name, x=self.core.get_state(),
+                             held=(y, self._last_load_pressure))
 
     def set_state(self, state: ObserverState) -> None:
         state.check(self.name)

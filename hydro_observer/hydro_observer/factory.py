@@ -19,7 +19,8 @@ from .protocol import Observer, Reading
 
 
 def _nec(p: PlantParameters, common: dict, torque_noise: float) -> NECObserver:
-    return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise, **common))
+    return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise,
+                                         **common))
 
 
 def _bilinear(p: PlantParameters, common: dict, torque_noise: float) -> BilinearObserver:

@@ -122,7 +122,8 @@ class ObserverNode(LifecycleNode):
         qos = ri.subscription_qos(self.mode)
         self.subs = [
             *(self.create_subscription(kind, topic, lambda m, t=topic: self._on_input(t, m), qos)
-              for topic, kind in zip(MEASUREMENT_TOPICS, (JointState, FluidPressure, FluidPressure))),
+              for topic, kind in zip(MEASUREMENT_TOPICS,
+                                     (JointState, FluidPressure, FluidPressure))),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]

@@ -18,7 +18,7 @@ from .estimate import Estimate
 
 
 class Reading(Protocol):
-    """One step's measurements: ros_interface.MeasuredState, the plant's Measurement, an arm joint's."""
+    """One step's measurements: ros_interface.MeasuredState, the plant's Measurement, a joint's."""
 
     @property
     def angle(self) -> float: ...            # q [rad]
@@ -35,7 +35,8 @@ class Reading(Protocol):
 
 def finite(reading: Reading) -> bool:
     """Every field of the reading is a finite number (else the observer coasts for the step)."""
-    return all(map(math.isfinite, (reading.angle, reading.speed, reading.motor_torque, reading.load_pressure)))
+    values = (reading.angle, reading.speed, reading.motor_torque, reading.load_pressure)
+    return all(map(math.isfinite, values))
 
 
 @dataclass(frozen=True)
@@ -50,7 +51,8 @@ class ObserverState:
     def check(self, kind: str) -> None:
         """Refuse a state of another kind of observer (ValueError)."""
         if self.kind != kind:
-            raise ValueError(f"a {self.kind} observer's state cannot be given to a {kind} observer")
+            raise ValueError(f"a {self.kind} observer's state cannot be given to a {kind} "
+                             f"observer")
 
 
 @runtime_checkable

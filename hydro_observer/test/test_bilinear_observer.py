@@ -92,4 +92,5 @@ def test_state_can_be_saved_and_restored():
         ea, eb = a.step(0.1, 0.01 * step, 5.0e6, 1.0), b.step(0.1, 0.01 * step, 5.0e6, 1.0)
         assert ea == eb
     with pytest.raises(ValueError):
-        a.set_state(ObserverState("bilinear", np.array([1.0, np.nan, 0.0, 0.0]), a.get_state().held))
+        held = a.get_state().held
+        a.set_state(ObserverState("bilinear", np.array([1.0, np.nan, 0.0, 0.0]), held))

@@ -44,7 +44,7 @@ def test_every_kind_implements_the_observer_protocol(kind):
 
 
 def run(kind: str, ms: list[Reading], volts: float = 1.5) -> Observer:
-    """A new observer of `kind` after the readings `ms` (each with `volts` [V] over the last period)."""
+    """A new observer of `kind` after the readings `ms` (`volts` [V] over each last period)."""
     obs = make_observer(kind, SCENARIO)
     for m in ms:
         obs.update(m, volts)
@@ -70,7 +70,7 @@ def test_a_state_copied_into_a_redesigned_observer_continues_bit_for_bit(kind):
 def test_a_reading_that_is_not_finite_is_a_coast(kind):
     ms = readings(60)
     a, b = run(kind, ms[:50]), run(kind, ms[:50])
-    for field in ("angle", "speed", "motor_torque", "load_pressure"):   # any field: the kind does not matter
+    for field in ("angle", "speed", "motor_torque", "load_pressure"):   # any, whatever the kind
         broken = dataclasses.replace(ms[50], **{field: math.nan})
         assert observe(a, broken, 1.5) == b.coast(1.5), field
     assert all(map(math.isfinite, (a.latest.angle, a.latest.speed, a.latest.disturbance)))
@@ -88,7 +88,7 @@ def test_handover_starts_from_the_other_observers_estimate(kind):
 def test_a_state_of_another_kind_is_refused():
     nec, bil = make_observer("nec", SCENARIO), make_observer("bilinear", SCENARIO)
     nec.update(readings(1)[0], 0.0)
-    with pytest.raises(ValueError, match="a nec observer's state cannot be given to a bilinear observer"):
+    with pytest.raises(ValueError, match="a nec observer's state cannot be given to a bilinear"):
         bil.set_state(nec.get_state())
     with pytest.raises(ValueError, match="observer must be one of nec, bilinear"):
         make_observer("psychic", SCENARIO)

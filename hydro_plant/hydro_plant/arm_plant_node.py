@@ -44,13 +44,15 @@ class ArmPlantNode(Node):
         duration = ri.declare(self, "duration", 0.0, "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
                               read_only=True)
         command_timeout = ri.declare(self, "command_timeout", 0.05,
-                                     "valves to null when the newest valid command is older [s of sim time]",
-                                     1e-3, 10.0, read_only=True)
-        command_wait = ri.declare(self, "command_wait", 1.0, "step without a command after this wall time [s]",
+                                     "valves to null when the newest valid command is older "
+                                     "[s of sim time]", 1e-3, 10.0, read_only=True)
+        command_wait = ri.declare(self, "command_wait", 1.0,
+                                  "step without a command after this wall time [s]",
                                   1e-3, 60.0, read_only=True)
         resend = ri.declare(self, "resend_period", 0.5, "republish the waiting measurement after this wall time [s]",
                             0.01, 10.0, read_only=True)
-        holding = ri.declare(self, "hold", False, "do not step until ~/start is called", read_only=True)
+        holding = ri.declare(self, "hold", False, "do not step until ~/start is called",
+                             read_only=True)
         scenario = resolve_arm(scenario_ref, "plant_node")
         self.scenario = scenario
         self.names = scenario.nominal.joint_names
@@ -72,8 +74,9 @@ class ArmPlantNode(Node):
         self.create_service(Trigger, "~/start", self._on_start)
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.stepping = LockstepStepping(
-            self.plant, self._step, final_step=final_step, period=self.period, null_command=[0.0] * len(self.names),
-            command_wait=command_wait, command_timeout=command_timeout, holding=holding,
+            self.plant, self._step, final_step=final_step, period=self.period,
+            null_command=[0.0] * len(self.names), command_wait=command_wait,
+            command_timeout=command_timeout, holding=holding,
             timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valves at null)"))
         self.measurement = self.plant.measure()
         self.create_timer(min(max(command_wait / 4, 0.002), 0.05), self.stepping.watch)
@@ -81,7 +84,8 @@ class ArmPlantNode(Node):
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"arm scenario '{scenario.name}' ({scenario.truth.name}): {len(self.names)} joints "
                                f"({', '.join(self.names)}), lockstep, {self.period * 1e3:g} ms, "
-                               f"{self.plant.substeps} RK4 sub-steps, {final_step * self.period:g} s")
+                               f"{self.plant.substeps} RK4 sub-steps, "
+                               f"{final_step * self.period:g} s")
         self._publish()
 
     def _on_command(self, msg: JointState) -> None:
@@ -118,11 +122,13 @@ class ArmPlantNode(Node):
     def _publish_diagnostics(self) -> None:
         st = self.stepping
         level = ri.OK if not (self.rejections.total or st.timeouts) else ri.WARN
-        message = "finished" if st.finished else ("holding for ~/start" if st.holding else "lockstep")
+        message = ("finished" if st.finished else
+                   "holding for ~/start" if st.holding else "lockstep")
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "joints": ",".join(self.names),
             "command_timeouts": st.timeouts, "rejected_commands": self.rejections.total,
-            "steps_without_command": st.missing, "substeps": self.plant.substeps, "mode": "lockstep"}))
+            "steps_without_command": st.missing, "substeps": self.plant.substeps,
+            "mode": "lockstep"}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -46,7 +46,8 @@ class StampSync:
         """Keep `msg` as step's input on `topic`; False (and nothing kept) for a step already
         completed, calling `on_repeat` for a resend of the last one."""
         if step <= self._last_completed:
-            if step == self._last_completed and topic == self.topics[0] and self.on_repeat is not None:
+            resend = step == self._last_completed and topic == self.topics[0]
+            if resend and self.on_repeat is not None:
                 self.on_repeat(step)
             return False
         self._pending.setdefault(step, {})[topic] = msg
@@ -104,7 +105,8 @@ class BurstLog:
 
     def accept(self) -> None:
         if self.in_burst:
-            self.logger.warning(f"burst of {self.in_burst} {self.what} ended ({self.total} in all)")
+            self.logger.warning(f"burst of {self.in_burst} {self.what} ended "
+                                f"({self.total} in all)")
             self.in_burst = 0
 
 
@@ -129,12 +131,15 @@ class LockstepStepping(Generic[Command]):
     `command_wait` and `command_timeout` may be changed while running.
     """
 
-    def __init__(self, plant: Stepped, advance: Callable[[Command], None], *, final_step: int, period: float,
-                 null_command: Command, command_wait: float, command_timeout: float, holding: bool,
-                 timeout_log: BurstLog, mode: str = "lockstep", clock: Callable[[], float] = time.monotonic) -> None:
-        """`advance(command)`: step the plant one control period `period` [s] and publish."""
+    def __init__(self, plant: Stepped, advance: Callable[[Command], None], *, final_step: int,
+                 period: float, null_command: Command, command_wait: float, command_timeout: float,
+                 holding: bool, timeout_log: BurstLog, mode: str = "lockstep",
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        """`advance(command)`: step the plant one control period `period` [s] and publish;
+        `clock`: wall time [s]."""
         self.plant, self.advance, self.clock = plant, advance, clock
-        self.final_step, self.period, self.null_command, self.mode = final_step, period, null_command, mode
+        self.final_step, self.period, self.mode = final_step, period, mode
+        self.null_command = null_command
         self.command_wait, self.command_timeout = command_wait, command_timeout
         self.holding, self.timeout_log = holding, timeout_log
         self.command: Command = null_command
@@ -155,12 +160,13 @@ class LockstepStepping(Generic[Command]):
         was = self.holding
         self.holding = False
         self.published_wall = self.clock()
-        if was and self.mode == "lockstep" and self.command_step == self.plant.steps and not self.finished:
+        in_already = self.command_step == self.plant.steps
+        if was and self.mode == "lockstep" and in_already and not self.finished:
             self._advance(self.command)
         return "started" if was else "already running"
 
     def accept(self, step: int, command: Command) -> None:
-        """A valid command computed for `step`; lockstep steps on it if it is the current step's."""
+        """A valid command computed for `step`; lockstep steps on it if it is the current one's."""
         if step < self.command_step:
             return                                  # older than one we already have
         self.command, self.command_step, self.command_wall = command, step, self.clock()
@@ -175,8 +181,10 @@ class LockstepStepping(Generic[Command]):
             self.step_without_command()
 
     def watch(self) -> None:
-        """Lockstep timer: the current step's command is `command_wait` s overdue: step without it."""
-        if self.command_step >= 0 and self.may_step() and self.clock() - self.published_wall > self.command_wait:
+        """Lockstep timer: the current step's command is `command_wait` s overdue: step without
+        it (armed from the first valid command on: before it, nothing is connected yet)."""
+        overdue = self.clock() - self.published_wall > self.command_wait
+        if self.command_step >= 0 and self.may_step() and overdue:
             self.step_without_command()
 
     def step_without_command(self) -> None:
@@ -188,7 +196,8 @@ class LockstepStepping(Generic[Command]):
             self._advance(self.command)
             return
         self.timeouts += 1
-        self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step {self.plant.steps}")
+        self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step "
+                                f"{self.plant.steps}")
         self._advance(self.null_command)
 
     def tick(self) -> None:

@@ -63,11 +63,13 @@ class PlantNode(Node):
                                      "valve to null when the newest valid command is older [s] "
                                      "(lockstep: sim time, realtime: wall time)", 1e-3, 10.0)
         command_wait = ri.declare(self, "command_wait", 1.0,
-                                  "lockstep: step without a command after this wall time [s]", 1e-3, 60.0)
+                                  "lockstep: step without a command after this wall time [s]",
+                                  1e-3, 60.0)
         resend = ri.declare(self, "resend_period", 0.5,
                             "lockstep: republish the waiting measurement after this wall time [s]", 0.01, 10.0,
                             read_only=True)
-        holding = ri.declare(self, "hold", False, "do not step until ~/start is called (e.g. by a recorder)",
+        holding = ri.declare(self, "hold", False,
+                             "do not step until ~/start is called (e.g. by a recorder)",
                              read_only=True)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
@@ -94,7 +96,8 @@ class PlantNode(Node):
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.stepping = LockstepStepping(
             self.plant, self._step, final_step=final_step, period=self.period, null_command=0.0,
-            command_wait=command_wait, command_timeout=command_timeout, holding=holding, mode=self.mode,
+            command_wait=command_wait, command_timeout=command_timeout, holding=holding,
+            mode=self.mode,
             timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valve at null)"))
         # loop latency: wall time from a step's measurement going out to its command coming in
         self.step_walls: dict[int, float] = {}
@@ -116,7 +119,7 @@ class PlantNode(Node):
     def _on_set_parameters(self, changes) -> SetParametersResult:
         for p in changes:
             if p.name == "command_timeout":
-                self.stepping.command_timeout = p.value    # the descriptor's range is enforced by rclpy
+                self.stepping.command_timeout = p.value    # rclpy enforces the descriptor's range
             elif p.name == "command_wait":
                 self.stepping.command_wait = p.value
         return SetParametersResult(successful=True)
@@ -172,14 +175,16 @@ class PlantNode(Node):
         message = "finished" if st.finished else ("holding for ~/start" if st.holding else (
             "waiting for valve_command" if stale else self.mode))
         if st.timeout_log.in_burst and not st.finished:
-            level, message = ri.ERROR, f"COMMAND TIMEOUT: valve at null for {st.timeout_log.in_burst} steps"
+            level = ri.ERROR
+            message = f"COMMAND TIMEOUT: valve at null for {st.timeout_log.in_burst} steps"
         lat = sorted(self.latencies)
         p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
         p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
             "command_latency_p50_ms": p50, "command_latency_p99_ms": p99, "latency_samples": len(lat),
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
-            "late_commands": st.late, "command_timeouts": st.timeouts, "rejected_commands": self.rejections.total,
+            "late_commands": st.late, "command_timeouts": st.timeouts,
+            "rejected_commands": self.rejections.total,
             "steps_without_command": st.missing,
             "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode}))
 

@@ -18,7 +18,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .lockstep import BurstLog, StampSync  # noqa: F401  (the nodes' lockstep bookkeeping, ROS-free)
+# the nodes' lockstep bookkeeping, ROS-free (hydro_plant.lockstep), here for the nodes' use
+from .lockstep import BurstLog, StampSync  # noqa: F401
 
 JOINT = "keel_cant"
 

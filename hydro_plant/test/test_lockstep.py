@@ -14,7 +14,8 @@ class Recorder:
     def __init__(self, topics=TOPICS, **kw) -> None:
         self.done: list[tuple[int, dict]] = []
         self.repeats: list[int] = []
-        self.sync = StampSync(topics, lambda step, msgs: self.done.append((step, msgs)), self.repeats.append, **kw)
+        self.sync = StampSync(topics, lambda step, msgs: self.done.append((step, msgs)),
+                              self.repeats.append, **kw)
 
     def give(self, step: int, *topics: str) -> None:
         for t in topics:
@@ -68,7 +69,7 @@ def test_waiting_for_and_complete_without_one_topic():
     r.give(7, "joint_states", "reference")
     r.give(8, "joint_states")
     assert r.sync.waiting_for("estimate") == [7] and r.sync.waiting_for("reference") == []
-    assert not r.sync.complete_without(8, "estimate")          # the reference of 8 is still missing
+    assert not r.sync.complete_without(8, "estimate")        # the reference of 8 is still missing
     assert r.sync.complete_without(7, "estimate")
     assert r.done == [] and r.sync.last_completed == 7           # no callback: the caller answers
     assert r.sync.waiting_for("estimate") == [] and r.sync.pending_steps == 1
@@ -164,9 +165,11 @@ def test_a_missing_command_holds_the_last_one_while_it_is_young_then_the_valve_g
     # the command of step 0 is 1, 2, 3 ms old at steps 1..3 (<= 3 ms: held), then null
     assert plant.applied == [4.0, 4.0, 4.0, 4.0, 0.0, 0.0]
     assert st.missing == 5 and st.timeouts == 2
-    assert log.lines == ["command timeouts: no valid command for 4 ms of sim time at step 4 (logged once per burst)"]
+    assert log.lines == ["command timeouts: no valid command for 4 ms of sim time at step 4 "
+                         "(logged once per burst)"]
     st.accept(6, -1.0)                          # the loop is back: the burst ends
-    assert plant.applied[-1] == -1.0 and log.lines[-1] == "burst of 2 command timeouts ended (2 in all)"
+    assert plant.applied[-1] == -1.0
+    assert log.lines[-1] == "burst of 2 command timeouts ended (2 in all)"
 
 
 def test_a_rejected_command_of_the_current_step_fails_safe_at_once():
@@ -214,8 +217,9 @@ def test_realtime_steps_every_tick_on_the_newest_command_and_nulls_a_stale_one()
 @pytest.mark.parametrize("null", [0.0, [0.0, 0.0, 0.0]])
 def test_the_null_command_is_whatever_the_plant_takes(null):
     plant, clock = FakePlant(), Clock()
-    st = LockstepStepping(plant, plant.step, final_step=10, period=1e-3, null_command=null, command_wait=0.02,
-                          command_timeout=0.001, holding=False, timeout_log=BurstLog(Log(), "t"), clock=clock)
+    st = LockstepStepping(plant, plant.step, final_step=10, period=1e-3, null_command=null,
+                          command_wait=0.02, command_timeout=0.001, holding=False,
+                          timeout_log=BurstLog(Log(), "t"), clock=clock)
     assert st.command == null
     st.accept(0, "first")
     for _ in range(3):

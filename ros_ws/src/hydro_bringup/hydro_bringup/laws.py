@@ -26,6 +26,6 @@ def chosen_laws(requested: list[str], available: Sequence[str], context: str = "
         return list(available)
     unknown = [law for law in requested if law not in available]
     if unknown:
-        raise UserError(f"{context}--controller must be one of {', '.join(available)} (or several, or "
-                        f"{ALL}), got {', '.join(unknown)}")
+        raise UserError(f"{context}--controller must be one of {', '.join(available)} (or "
+                        f"several, or {ALL}), got {', '.join(unknown)}")
     return list(dict.fromkeys(requested))

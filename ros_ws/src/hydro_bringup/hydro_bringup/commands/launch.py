@@ -44,7 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--log", metavar="OUT.npz",
-                   help="write the per-step log (truth, reference, estimate, command); one law only")
+                   help="write the per-step log (truth, reference, estimate, command); "
+                        "one law only")
     p.add_argument("--inject", nargs="*", default=[], metavar="FAULT",
                    help="inject faults (repeatable): nan|inf|overrange|dropout:START:DURATION corrupt or drop the "
                         "valve command on its way to the plant (through a fault_injector node); kill:START:NODE "
@@ -53,8 +54,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--command-wait", type=float, metavar="S",
                    help="lockstep: the plant steps without a command after this wall time [s] (default 1.0; "
                         "0.02 when a dropout is injected)")
-    p.add_argument("--node-logs", metavar="DIR", help="directory for each node's output (default: a temp dir; "
-                                                      "with several laws a subdirectory per law)")
+    p.add_argument("--node-logs", metavar="DIR",
+                   help="directory for each node's output (default: a temp dir; with several laws "
+                        "a subdirectory per law)")
 
 
 def _number(text) -> float | None:
@@ -85,9 +87,10 @@ def _combined(outcomes: list[Outcome]) -> dict:
     """The --json of several runs: what they share, every law's figures, and each run's own."""
     first = outcomes[0].report
     common = {k: first[k] for k in COMMON if k in first}
+    own = [{k: v for k, v in o.report.items() if k not in common and k != "controllers"}
+           for o in outcomes]
     return {**common, "controllers": {o.run.controller: o.run.metrics for o in outcomes},
-            "runs": {o.run.controller: {k: v for k, v in o.report.items() if k not in common and k != "controllers"}
-                     for o in outcomes}}
+            "runs": {o.run.controller: figures for o, figures in zip(outcomes, own)}}
 
 
 def _report(args: argparse.Namespace, outcomes: list[Outcome], table, plot, title: str) -> int:
@@ -100,7 +103,8 @@ def _report(args: argparse.Namespace, outcomes: list[Outcome], table, plot, titl
         print(table(runs))
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump(outcomes[0].report if len(outcomes) == 1 else _combined(outcomes), fh, indent=2)
+            report = outcomes[0].report if len(outcomes) == 1 else _combined(outcomes)
+            json.dump(report, fh, indent=2)
     if args.plot:
         plot(runs, args.plot, title=title)
     if args.log:
@@ -146,8 +150,9 @@ def _launch_arm(scenario, args: argparse.Namespace, law: str, log_dir) -> Outcom
           f"({duration / wall:.2f}x real time); plant: {diag.get('steps_without_command', '?')} steps without a "
           f"command, {diag.get('rejected_commands', '?')} commands rejected")
     print(format_arm_table([run]))
-    report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-              "observer": args.observer, "mode": "lockstep", "wall_time_s": wall, "joints": run.joints,
+    report = {"scenario": scenario.name, "duration_s": duration,
+              "control_period_s": scenario.control_period, "observer": args.observer,
+              "mode": "lockstep", "wall_time_s": wall, "joints": run.joints,
               "node_exit_codes": codes, "controllers": {run.controller: run.metrics}}
     bad = {name: code for name, code in codes.items() if code not in (0, None)}
     return Outcome(run, report, f"node(s) did not exit cleanly: {bad}" if bad else None)
@@ -168,7 +173,8 @@ def run(args: argparse.Namespace) -> int:
     arm = hasattr(scenario, "axes")
     if arm:
         _check_arm(scenario, args)
-        laws = chosen_laws(args.controller, ARM_CONTROLLERS, f"scenario {scenario.name} has {scenario.axes} axes: ")
+        laws = chosen_laws(args.controller, ARM_CONTROLLERS,
+                           f"scenario {scenario.name} has {scenario.axes} axes: ")
     else:
         laws = chosen_laws(args.controller, CONTROLLERS)
     if len(laws) > 1 and (args.log or args.record):
@@ -186,14 +192,17 @@ def run(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _raise_interrupt)
     outcomes = []
     for law in laws:
-        log_dir = Path(args.node_logs) / law if args.node_logs and len(laws) > 1 else args.node_logs
+        log_dir = args.node_logs
+        if log_dir and len(laws) > 1:
+            log_dir = Path(log_dir) / law
         outcome = launch(scenario, args, law, log_dir)
         if outcome is None:
             return 1
         outcomes.append(outcome)
+    title = f"{scenario.name} over DDS ({args.mode})"
     if arm:
-        return _report(args, outcomes, format_arm_table, plot_arm_runs, f"{scenario.name} over DDS (lockstep)")
-    return _report(args, outcomes, format_table, plot_runs, f"{scenario.name} over DDS ({args.mode})")
+        return _report(args, outcomes, format_arm_table, plot_arm_runs, title)
+    return _report(args, outcomes, format_table, plot_runs, title)
 
 
 def _one_axis_launcher(scenario, args: argparse.Namespace):
@@ -225,15 +234,15 @@ def _one_axis_launcher(scenario, args: argparse.Namespace):
     return launch
 
 
-def _launch_one_axis(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list, faults: list,
-                     command_wait: float | None) -> Outcome | None:
+def _launch_one_axis(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
+                     faults: list, command_wait: float | None) -> Outcome | None:
     """One axis: the suite for law `law`; None if it failed (said on stderr)."""
     from ..launcher import LaunchError
     from ..plots import format_table
     from ..suite import SuiteConfig, run_suite
 
-    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, observer=args.observer,
-                      controller=law, mode=args.mode, swaps=swaps,
+    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait,
+                      observer=args.observer, controller=law, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
                       record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size else [])
@@ -271,7 +280,8 @@ def _launch_one_axis(scenario, args: argparse.Namespace, law: str, log_dir, swap
     # a step without an estimate: the controller commanded it from none (or not at all). Read
     # from the commands, which name the estimate they used: an estimate the controller got may
     # still never reach the launcher, when its observer is SIGKILLed in mid-publish
-    uncovered = [k for k in range(steps) if not result.command_sources.get(k)] if law == "nec" else []
+    uncovered = [k for k in range(steps) if not result.command_sources.get(k)] \
+        if law == "nec" else []
     if ctl.get("swaps", "0") != "0" or ctl.get("failovers", "0") != "0" or result.observer_exits:
         print(f"observer: {ctl.get('swaps', 0)} swap(s), last {ctl.get('last_swap') or '-'}; "
               f"{ctl.get('failovers', 0)} failover(s), last {ctl.get('last_failover') or '-'}; "
@@ -281,20 +291,25 @@ def _launch_one_axis(scenario, args: argparse.Namespace, law: str, log_dir, swap
               f"{'failed over' if ctl.get('failovers', '0') != '0' else 'held the keel (safe state)'}")
     bad = {name: code for name, code in result.exit_codes.items()
            if code not in (0, None) and name not in result.observer_exits}
-    report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
-              "observer": args.observer, "mode": args.mode, "wall_time_s": result.wall_time_s,
+    def count(key: str) -> int | None:
+        return int(diag[key]) if key in diag else None
+
+    report = {"scenario": scenario.name, "duration_s": duration,
+              "control_period_s": scenario.control_period, "observer": args.observer,
+              "mode": args.mode, "wall_time_s": result.wall_time_s,
               "late_commands": int(late) if str(late).isdigit() else None,
-              "command_timeouts": int(diag["command_timeouts"]) if "command_timeouts" in diag else None,
-              "rejected_commands": int(diag["rejected_commands"]) if "rejected_commands" in diag else None,
-              "steps_without_command": int(diag["steps_without_command"])
-              if "steps_without_command" in diag else None,
+              "command_timeouts": count("command_timeouts"),
+              "rejected_commands": count("rejected_commands"),
+              "steps_without_command": count("steps_without_command"),
               "injected_faults": [str(f) for f in faults],
               "command_latency_p50_ms": _number(diag.get("command_latency_p50_ms")),
               "command_latency_p99_ms": _number(diag.get("command_latency_p99_ms")),
               "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
-              "observer_swaps": int(ctl.get("swaps", 0)), "observer_failovers": int(ctl.get("failovers", 0)),
+              "observer_swaps": int(ctl.get("swaps", 0)),
+              "observer_failovers": int(ctl.get("failovers", 0)),
               "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
-              "active_observer_at_end": ctl.get("active_observer"), "steps_without_estimate": len(uncovered),
+              "active_observer_at_end": ctl.get("active_observer"),
+              "steps_without_estimate": len(uncovered),
               "controllers": {run.controller: run.metrics}}
     error = f"node(s) did not exit cleanly: {bad} (logs in {result.log_dir})" if bad else None
     return Outcome(run, report, error)

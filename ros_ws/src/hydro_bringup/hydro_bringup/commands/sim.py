@@ -120,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
     if args.engine == "compiled":
         from hydro_controller.batch import LAWS
 
-        runs = _compiled_runs(scenario, chosen_laws(args.controller, LAWS, "--engine compiled: "), args)
+        names = chosen_laws(args.controller, LAWS, "--engine compiled: ")
+        runs = _compiled_runs(scenario, names, args)
     else:
         names = chosen_laws(args.controller, CONTROLLERS)
         runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]

@@ -17,15 +17,16 @@ import argparse
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("target", metavar="TARGET", type=observer_node,
-                   help="observer to activate: nec, bilinear (as in hydro launch --observer) or an observer "
-                        "node name (e.g. bilinear_observer, or one started by hand)")
+                   help="observer to activate: nec, bilinear (as in hydro launch --observer) "
+                        "or an observer node name (e.g. bilinear_observer, or one started by "
+                        "hand)")
     p.add_argument("--at", type=float, metavar="S", help="sim time of the switch [s] (default: the next step)")
     p.add_argument("--controller", default="/nec_controller", metavar="NODE", help="controller node (default /nec_controller)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="wait this long for the controller")
 
 
 def observer_node(target: str) -> str:
-    """The node name of TARGET: nec and bilinear are the suite's observer nodes; a name is itself."""
+    """The node of TARGET: nec and bilinear are the suite's observer nodes; a name is itself."""
     from ..suite import OBSERVER_NODES
 
     return OBSERVER_NODES.get(target, target)
