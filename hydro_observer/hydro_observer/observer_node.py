@@ -41,6 +41,7 @@ from hydro_plant.scenario import resolve
 
 from .estimate import Estimate
 from .factory import make_observers, observe
+from .protocol import Observer
 
 TUNABLE = ("design", "observer_bandwidth", "disturbance_intensity")
 MEASUREMENT_TOPICS = [ri.JOINT_STATES]
@@ -82,7 +83,6 @@ class ObserverNode(LifecycleNode):
         self.command_rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.last_step = -1
         self.last_message: JointState | None = None
-        self.last_load_pressures = [0.0] * len(self.names)
         self.foreign_estimates: dict[int, tuple] = {}
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
@@ -97,7 +97,7 @@ class ObserverNode(LifecycleNode):
     def _tuning(self) -> dict:
         return {name: self.get_parameter(name).value for name in TUNABLE}
 
-    def _build(self, tuning: dict):
+    def _build(self, tuning: dict) -> list[Observer]:
         if tuning["design"] not in ("lqe", "bandwidth"):
             raise ValueError(f"parameter 'design' must be lqe or bandwidth, got {tuning['design']!r}")
         return make_observers(self.kind, self.scenario, **tuning)
@@ -116,10 +116,6 @@ class ObserverNode(LifecycleNode):
         for old, fresh in zip(self.observers, new):
             if old.initialised:
                 fresh.set_state(old.get_state())
-                if hasattr(old, "_last_torque"):
-                    fresh._last_torque = old._last_torque
-                if hasattr(old, "_last_y"):
-                    fresh._last_y, fresh._last_load_pressure = old._last_y, old._last_load_pressure
         self.observers = new
         self.get_logger().info(f"observer redesigned: {tuning}; poles "
                                f"{[o.poles.round(1).tolist() for o in self.observers]} 1/s")
@@ -128,10 +124,10 @@ class ObserverNode(LifecycleNode):
     # --- lifecycle
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
-        self.sync = ri.StampSync(MEASUREMENT_TOPICS, self.period, self._on_measurement, self._republish)
+        self.sync = ri.StampSync(MEASUREMENT_TOPICS, self._on_measurement, self._republish)
         qos = ri.subscription_qos(self.mode)
         self.subs = [
-            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self.sync.add(ri.JOINT_STATES, m), qos),
+            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self._on_input(ri.JOINT_STATES, m), qos),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
@@ -146,11 +142,8 @@ class ObserverNode(LifecycleNode):
         foreign = self.foreign_estimates.get(self.last_step)
         if self.get_parameter("handover").value and foreign is not None and self.last_message is not None:
             estimates = [Estimate(*values) for values in zip(*foreign)]
-            for observer, est, p_l in zip(self.observers, estimates, self.last_load_pressures):
-                if self.kind == "bilinear":
-                    observer.handover(est, p_l)
-                else:
-                    observer.handover(est)
+            for observer, est in zip(self.observers, estimates):
+                observer.handover(est)
             self.last_message = self._estimate_message(self.last_message.header.stamp, estimates)
             handed = f", state handed over at step {self.last_step}"
         self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'{handed}")
@@ -176,6 +169,9 @@ class ObserverNode(LifecycleNode):
         return self.on_cleanup(state)
 
     # --- inputs
+    def _on_input(self, topic: str, msg) -> None:
+        self.sync.add(topic, ri.step_of_stamp(msg.header.stamp, self.period), msg)
+
     def _on_estimate(self, msg: JointState) -> None:
         """Remember the other observers' estimates (for a state handover on activation)."""
         if msg.header.frame_id != self.get_name():
@@ -236,8 +232,6 @@ class ObserverNode(LifecycleNode):
         self.updates += 1
         self.last_step = step
         self.last_message = self._estimate_message(ri.stamp_of_step(step, self.period), estimates)
-        self.last_load_pressures = [r.load_pressure if r.finite else p
-                                    for r, p in zip(readings, self.last_load_pressures)]
         if self.active and self.pub is not None:
             self.pub.publish(self.last_message)
 

@@ -17,9 +17,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.laws import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
+    from ..laws import add_controller_argument
+
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
-    p.add_argument("--controller", default="all", choices=[*CONTROLLERS, "all"],
-                   help="control law, or all of them (default all)")
+    add_controller_argument(p, CONTROLLERS, ["all"], "control laws to run")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="observer feeding NEC (default nec)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
@@ -43,10 +44,6 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
         raise UserError("--engine compiled keeps no per-step log: no --plot (use the python engine)")
     if args.observer != "nec":
         raise UserError("--engine compiled runs NEC with the nec observer only")
-    if args.controller == "all":
-        names = list(batch.LAWS)
-    elif any(name not in batch.LAWS for name in names):
-        raise UserError(f"--engine compiled runs {', '.join(batch.LAWS)}, not {args.controller}")
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     runs = []
@@ -65,11 +62,12 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
 
 def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import run as run_loop
-    from hydro_controller.laws import check_law, decentralisation_margin, laws_for
+    from hydro_controller.laws import decentralisation_margin, laws_for
     from hydro_controller.trajectory import joint_references
     from hydro_plant.scenario import resolve
 
     from ..errors import UserError
+    from ..laws import chosen_laws
     from ..plots import format_table, plot_runs
 
     if args.duration is not None and not args.duration > 0:
@@ -79,15 +77,15 @@ def run(args: argparse.Namespace) -> int:
         joint_references(scenario)
     except ValueError as exc:
         raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
-    names = list(laws_for(scenario)) if args.controller == "all" else [args.controller]
-    for name in names:
-        try:
-            check_law(name, scenario)
-        except ValueError as exc:
-            raise UserError(str(exc)) from None
+    joints = f"scenario {scenario.name} has {scenario.axes} joints: " if scenario.axes > 1 else ""
     if args.engine == "compiled":
+        from hydro_controller.batch import LAWS
+
+        names = chosen_laws(args.controller, [law for law in LAWS if law in laws_for(scenario)],
+                            f"{joints}--engine compiled: ")
         runs = _compiled_runs(scenario, names, args)
     else:
+        names = chosen_laws(args.controller, laws_for(scenario), joints)
         runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
     duration = args.duration or scenario.duration
     n = scenario.axes
