@@ -157,8 +157,10 @@ def load(name_or_path: str | Path) -> ArmParameters:
     path = Path(name_or_path)
     if not path.suffix and not path.exists():
         path = ARMS_DIR / f"{name_or_path}.yaml"
+    from .safe_yaml import load_yaml
+
     try:
-        document = yaml.safe_load(path.read_text())
+        document = load_yaml(path, "arm parameter file")
     except OSError as exc:
         raise ParameterError(f"cannot read arm parameter file {path}: {exc.strerror}; "
                              f"shipped: {', '.join(available())}") from None

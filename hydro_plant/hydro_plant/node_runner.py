@@ -52,12 +52,13 @@ def _check_params_files(argv: list[str]) -> None:
     accepts a file that is valid YAML of another shape."""
     import yaml
 
+    from .safe_yaml import load_yaml
+
     ros_args = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
     paths = [ros_args[i + 1] for i, a in enumerate(ros_args[:-1]) if a == "--params-file"]
     for path in paths:
         try:
-            with open(path) as fh:
-                doc = yaml.safe_load(fh)
+            doc = load_yaml(path, "parameter file")
         except OSError as exc:
             raise ValueError(f"parameter file {path!r} cannot be read: {exc.strerror}") from None
         except yaml.YAMLError as exc:

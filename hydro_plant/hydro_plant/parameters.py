@@ -165,11 +165,7 @@ class PlantParameters:
 
 def check_number(where: str, value: Any, unit: str, low: float, high: float, meaning: str = "") -> float:
     """`value` as a float in [low, high] `unit`; ParameterError starting with `where` otherwise."""
-    if isinstance(value, str):  # YAML 1.1 reads 1.0e6 (no exponent sign) as a string
-        try:
-            value = float(value)
-        except ValueError:
-            pass
+    # a quoted number ("7000.0") is a string, refused (safe_yaml reads 1.0e6 as a number)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where} must be a number in {unit}, got {value!r}")
     value = float(value)
@@ -258,12 +254,12 @@ def load(name_or_path: str | Path) -> PlantParameters:
         path = PARAMS_DIR / f"{name_or_path}.yaml"
         if not path.exists():
             raise ParameterError(f"no parameter set named {str(name_or_path)!r}; shipped: {', '.join(available())}")
+    from .safe_yaml import load_yaml
+
     try:
-        text = path.read_text()
+        document = load_yaml(path, "parameter file")
     except OSError as exc:
         raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}") from None
-    try:
-        document = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise ParameterError(f"parameter file {path} is not valid YAML: {exc}") from None
     try:

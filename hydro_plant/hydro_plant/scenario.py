@@ -32,7 +32,9 @@ from typing import Any
 import yaml
 
 from . import parameters
+from .durations import check_duration
 from .parameters import ParameterError, PlantParameters
+from .safe_yaml import load_yaml
 
 DEFAULT_IMPACT_RISE = 0.005  # s
 SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -112,11 +114,7 @@ def _number(where: str, value: Any, kind: type, low: float, high: float) -> Any:
         if not isinstance(value, str):
             raise ScenarioError(f"'{where}' must be a string, got {value!r}")
         return value
-    if isinstance(value, str):
-        try:
-            value = float(value)
-        except ValueError:
-            pass
+    # a quoted number ("0.2") is a string, refused as any other (safe_yaml reads 1e9 as a number)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise ScenarioError(f"'{where}' must be a number, got {value!r}")
     if kind is int and float(value) != int(value):
@@ -159,8 +157,8 @@ def _common(doc: dict, top_level: set, ref_key: str, what: str, base_dir: Path |
         raise ScenarioError(f"'{ref_key}' must be {what} name or path, got {ref!r}")
     if base_dir is not None and (base_dir / ref).is_file():
         ref = str(base_dir / ref)
-    duration = _number("duration", doc["duration"], float, 1e-3, 1e5)
     control_period = _number("control_period", doc.get("control_period", 0.001), float, 1e-4, 0.05)
+    duration = check_duration("'duration'", doc["duration"], control_period)
     return ref, duration, control_period
 
 
@@ -211,7 +209,7 @@ def load(path: str | Path) -> Scenario:
     ``arm:`` instead of ``params:`` is a several-axis scenario (`arm_scenario.ArmScenario`)."""
     path = Path(path)
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = load_yaml(path, "scenario file")
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario file {path}: {exc.strerror}") from None
     except yaml.YAMLError as exc:
