@@ -27,7 +27,9 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 def build_parser() -> argparse.ArgumentParser:
     import importlib
 
-    parser = argparse.ArgumentParser(
+    from .arguments import OneLineParser
+
+    parser = OneLineParser(
         prog="hydro", description="Simulate, control, record and replay the hydrostatic keel drive.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, helptext) in SUBCOMMANDS.items():

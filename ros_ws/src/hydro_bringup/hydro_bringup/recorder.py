@@ -146,6 +146,8 @@ def _info(info, key: str) -> int:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
+    from .arguments import duration_or_zero
+
     p.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record (default with -a: all)")
     p.add_argument("-a", "--all", action="store_true", help="record every topic (hidden ones excepted)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="bag directory to create (must not exist)")
@@ -156,7 +158,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
     p.add_argument("--flush-period", type=float, default=0.25, metavar="S",
                    help="close the open chunk this often: the most a SIGKILL can lose (default 0.25 s)")
-    p.add_argument("--duration", type=float, default=0.0, metavar="S", help="stop after this many seconds (0: run)")
+    p.add_argument("--duration", type=duration_or_zero, default=0.0, metavar="S",
+                   help="stop after this many seconds (0: run until stopped)")
     p.add_argument("--custom", nargs="*", default=[], metavar="KEY=VALUE",
                    help="entries for the bag's custom_data (metadata.yaml)")
 
@@ -239,7 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
     argv = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
-    parser = argparse.ArgumentParser(prog="recorder", description=__doc__,
+    from .arguments import OneLineParser
+
+    parser = OneLineParser(prog="recorder", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)
     from .errors import UserError

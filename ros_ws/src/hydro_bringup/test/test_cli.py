@@ -1,5 +1,6 @@
 """The hydro command line: help on every subcommand, clear one-line errors, real figures."""
 import json
+import re
 import subprocess
 import sys
 
@@ -131,3 +132,112 @@ def test_sweep_writes_every_sample_and_the_figure(tmp_path):
 def test_sweep_refuses_bad_ranges_in_one_line(args, message):
     res = hydro("sweep", "--scenario", "mismatch", *args)
     assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+
+
+# --- issue 22: outputs checked before any work, durations and counts checked as they are parsed
+
+def one_line_refusal(res, *needles):
+    err = res.stderr.strip()
+    assert res.returncode == 2 and "Traceback" not in err and len(err.splitlines()) == 1, err
+    for needle in needles:
+        assert needle in err, err
+
+
+@pytest.mark.parametrize("kind, target, message", [
+    ("file", "missing/x.json", "does not exist (a typo? create it first)"),
+    ("file", ".", "is a directory; give a file name"),
+    ("file", "/proc/hydro.json", "cannot be created there: No such file or directory"),
+    ("file", "/sys/hydro.json", "cannot be created there: Permission denied"),
+    ("figure", "fig.bmp", "has the suffix .bmp; matplotlib writes"),
+    ("figure", "fig", "has no suffix (matplotlib would add .png)"),
+    ("figure", ".", "is a directory"),
+    ("npz", "log.txt", "does not end in .npz"),
+    ("directory", "missing/logs", "does not exist"),
+    ("directory", "a_file", "exists and is not a directory"),
+    ("directory", "/proc/hydro_logs", "cannot be created"),
+])
+def test_every_kind_of_unwritable_output_is_refused(tmp_path, monkeypatch, kind, target, message):
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.outputs import check_output
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "a_file").write_text("x")
+    before = sorted(p.name for p in tmp_path.iterdir())
+    with pytest.raises(UserError, match=re.escape(message)):
+        check_output("--x", target, kind)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before         # no probe left behind
+    for kind, ok in (("file", "new.json"), ("figure", "new.pdf"), ("npz", "a.npz"),
+                     ("directory", "logs"), ("directory", "."), ("file", "a_file")):
+        check_output("--x", ok, kind)
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert (tmp_path / "a_file").read_text() == "x"
+
+
+SIM = ["sim", "--scenario", "nominal", "--duration", "0.05"]
+SWEEP = ["sweep", "--scenario", "mismatch", "--duration", "0.05", "--vary", "payload_factor=1:2",
+         "--samples", "1"]
+LAUNCH = ["launch", "--scenario", "nominal", "--duration", "0.05"]
+
+
+@pytest.mark.parametrize("args", [
+    [*SIM, "--json", "/proc/x.json"], [*SIM, "--plot", "/proc/x.png"],
+    [*SWEEP, "--json", "/proc/x.json"], [*SWEEP, "--plot", "/proc/x.png"],
+    [*LAUNCH, "--json", "/proc/x.json"], [*LAUNCH, "--plot", "/proc/x.png"],
+    [*LAUNCH, "--log", "/proc/x.npz"], [*LAUNCH, "--node-logs", "/proc/x_logs"],
+    ["evaluate", "no_such_bag", "--json", "/proc/x.json"],
+    ["plot", "no_such_bag", "-o", "/proc/x.png"],
+    ["bilinearize", "--identification-duration", "1", "--json", "/proc/x.json"],
+])
+def test_results_that_cannot_be_written_are_refused_before_any_work(args):
+    """Today each ran to the end (launch: the whole suite) and lost its results in a
+    traceback."""
+    res = hydro(*args)
+    one_line_refusal(res, f"'{args[-1]}' cannot be created there")
+    assert "scenario " not in res.stdout                                   # nothing ran
+
+
+def test_a_plot_into_an_existing_directory_is_refused_not_renamed(tmp_path):
+    res = hydro(*SIM, "--controller", "pd", "--plot", str(tmp_path))
+    one_line_refusal(res, "is a directory")
+    assert not tmp_path.with_suffix(".png").exists()
+
+
+NOMINAL = ["--scenario", "nominal"]
+VARY = ["--vary", "payload_factor=1:2"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (["sim", *NOMINAL, "--duration", "inf"], "argument --duration: inf s is out of range"),
+    (["sim", *NOMINAL, "--duration", "1e-9"], "argument --duration: 1e-09 s is out of range"),
+    (["sim", *NOMINAL, "--duration", "1e9"], "argument --duration: 1e+09 s is out of range"),
+    (["sim", *NOMINAL, "--duration", "50000"], "--duration = 50000 s is 5e+07 control steps"),
+    (["launch", *NOMINAL, "--duration", "1e-9"], "argument --duration: 1e-09 s is out of range"),
+    (["launch", "--scenario", "multi_axis", "--duration", "inf"], "argument --duration: inf s"),
+    (["sweep", "--scenario", "mismatch", *VARY, "--duration", "1e9"],
+     "argument --duration: 1e+09 s"),
+    (["sweep", "--scenario", "mismatch", *VARY, "--threads", "0"],
+     "argument --threads: must be a whole number >= 1, got '0'"),
+    (["sweep", "--scenario", "multi_axis", *VARY, "--threads", "-1"],
+     "argument --threads: must be a whole number >= 1, got '-1'"),
+    (["bilinearize", "--identification-duration", "inf"],
+     "argument --identification-duration: inf s"),
+    (["record", "-a", "-o", "never_written", "--duration", "-1"],
+     "argument --duration: -1 s is out of range"),
+    (["replay", "no_such_bag", "--start-offset", "inf"],
+     "argument --start-offset: must be a finite number"),
+])
+def test_numbers_out_of_range_are_refused_naming_the_option(args, message, tmp_path):
+    res = subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True,
+                         text=True, timeout=60, cwd=tmp_path)
+    one_line_refusal(res, message)
+    assert not (tmp_path / "never_written").exists()
+
+
+def test_a_yaml_bomb_scenario_is_one_line_at_once(tmp_path):
+    path = tmp_path / "laughs.yaml"
+    levels = 'l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n' + "".join(
+        f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]\n" for i in range(1, 9))
+    path.write_text(levels + "params: keel_vo70\nduration: 1\n"
+                    "trajectory: {kind: step, end_deg: 5}\ndescription: *l8\n")
+    res = hydro("sim", "--scenario", str(path), "--duration", "0.1")
+    one_line_refusal(res, f"scenario file {path}: its aliases expand it beyond")

@@ -11,12 +11,14 @@ from __future__ import annotations
 import argparse
 import json
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--params", default="keel_vo70", help="parameter set name or YAML path (default keel_vo70)")
     p.add_argument("--working-load-pressure", type=float, default=None, metavar="PA",
                    help="load pressure the orifice law is linearised at [Pa] (default (p_S - p_T)/3)")
-    p.add_argument("--identification-duration", type=float, default=20.0, metavar="S",
+    p.add_argument("--identification-duration", type=arguments.duration, default=20.0, metavar="S",
                    help="length of the identification run [s] (default 20)")
     p.add_argument("--seed", type=int, default=1, help="seed of the identification input and noise (default 1)")
     p.add_argument("--json", metavar="OUT", help="also write the matrices and figures as JSON")
@@ -26,10 +28,15 @@ def run(args: argparse.Namespace) -> int:
     from hydro_plant import bilinear, parameters
     from hydro_plant.excitation import run_open_loop, step_experiments, valve_doublets
 
-    from ..errors import UserError
+    from hydro_plant.durations import check_duration
 
+    from ..errors import UserError
+    from ..outputs import check_outputs
+
+    check_outputs({"--json": args.json})
     if not args.identification_duration >= 1.0:
         raise UserError("--identification-duration must be at least 1 s")
+    check_duration("--identification-duration", args.identification_duration, 1e-3)
     params = parameters.load(args.params)
     dt = 1e-3
     validation = step_experiments(params, dt)

@@ -32,7 +32,9 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.series import load_run
     from ..bag.writer import BagError
     from ..errors import UserError
+    from ..outputs import check_outputs
 
+    check_outputs({"--json": args.json})
     try:
         bag, scenario, log = load_run(args.bag, args.scenario)
     except BagError as exc:

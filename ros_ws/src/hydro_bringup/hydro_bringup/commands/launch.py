@@ -18,13 +18,16 @@ import sys
 import time
 from pathlib import Path
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.closed_loop import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--duration", type=arguments.duration, metavar="S",
+                   help="simulated time [s] (default: the scenario's)")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="active observer (default nec)")
     p.add_argument("--controller", default="nec", choices=CONTROLLERS, help="control law (default nec)")
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
@@ -126,16 +129,20 @@ def _launch_arm(scenario, args: argparse.Namespace) -> int:
 
 def run(args: argparse.Namespace) -> int:
 
+    from hydro_plant.durations import check_duration
     from hydro_plant.scenario import resolve
 
     from ..errors import UserError
     from ..launcher import LaunchError
+    from ..outputs import check_outputs
     from ..plots import format_table, plot_runs
     from ..suite import SuiteConfig, run_suite
 
-    if args.duration is not None and not args.duration > 0:
-        raise UserError("--duration must be > 0 s")
+    check_outputs({"--json": args.json, "--plot": args.plot, "--log": args.log,
+                   "--node-logs": args.node_logs})
     scenario = resolve(args.scenario)
+    if args.duration is not None:
+        check_duration("--duration", args.duration, scenario.control_period)
     if args.record:
         from ..bag.writer import BagError, prepare_directory
 

@@ -18,8 +18,10 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.series import load_arm_run, scenario_of, step_log
     from ..bag.writer import BagError
     from ..errors import UserError
+    from ..outputs import check_outputs
     from ..plots import _pyplot, plot_arm_runs
 
+    check_outputs({"--output": args.output})
     try:
         bag = require_intact(open_bag(args.bag))
         scenario = scenario_of(bag, args.scenario, one_axis=False)

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import signal
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", metavar="BAG", help="bag directory or .mcap file")
@@ -16,7 +18,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--loop", action="store_true", help="play again and again until stopped")
     p.add_argument("--topics", nargs="*", default=[], metavar="T", help="only these topics")
     p.add_argument("--exclude", nargs="*", default=[], metavar="T", help="not these topics")
-    p.add_argument("--start-offset", type=float, default=0.0, metavar="S", help="skip the first S seconds")
+    p.add_argument("--start-offset", type=arguments.finite, default=0.0, metavar="S",
+                   help="skip the first S seconds (0 <= S <= the bag's duration)")
     p.add_argument("--clock", nargs="?", const=40.0, type=float, metavar="HZ",
                    help="publish /clock with the bag time (default 40 Hz)")
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="publish FROM on TO")

@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.closed_loop import CONTROLLERS
@@ -21,7 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="all", choices=[*CONTROLLERS, "all"],
                    help="control law, or all of them (default all)")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="observer feeding NEC (default nec)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--duration", type=arguments.duration, metavar="S",
+                   help="simulated time [s] (default: the scenario's)")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--engine", default="python", choices=("python", "compiled"),
@@ -105,13 +108,17 @@ def _run_arm(scenario, args: argparse.Namespace) -> int:
 def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import CONTROLLERS, run as run_loop
 
-    from ..errors import UserError
-    from ..plots import format_table, plot_runs
+    from hydro_plant.durations import check_duration
     from hydro_plant.scenario import resolve
 
-    if args.duration is not None and not args.duration > 0:
-        raise UserError("--duration must be > 0 s")
+    from ..errors import UserError
+    from ..outputs import check_outputs
+    from ..plots import format_table, plot_runs
+
+    check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
+    if args.duration is not None:
+        check_duration("--duration", args.duration, scenario.control_period)
     if hasattr(scenario, "axes"):
         return _run_arm(scenario, args)
     try:

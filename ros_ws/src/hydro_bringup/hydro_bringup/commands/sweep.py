@@ -15,6 +15,8 @@ import json
 import sys
 import time
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.batch import LAWS
@@ -27,8 +29,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=1, metavar="S", help="seed of the Monte-Carlo samples (default 1)")
     p.add_argument("--controller", nargs="+", default=["nec", "exact_linearization"], choices=LAWS,
                    help="controllers to compare (default nec exact_linearization)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time per sample [s] (default: the scenario's)")
-    p.add_argument("--threads", type=int, metavar="N", help="parallel threads (default: one per core)")
+    p.add_argument("--duration", type=arguments.duration, metavar="S",
+                   help="simulated time per sample [s] (default: the scenario's)")
+    p.add_argument("--threads", type=arguments.count, metavar="N",
+                   help="parallel threads (default: one per core)")
     p.add_argument("--json", metavar="OUT", help="write every sample's figures as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="plot RMS tracking error against each varied factor")
 
@@ -59,10 +63,13 @@ def run(args: argparse.Namespace) -> int:
 
     from hydro_controller import sweep
     from hydro_plant.arm_scenario import ARM_TRUTH
+    from hydro_plant.durations import check_duration
     from hydro_plant.scenario import SECTIONS, resolve
 
     from ..errors import UserError
+    from ..outputs import check_outputs
 
+    check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
     arm = hasattr(scenario, "axes")
     try:
@@ -73,8 +80,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError("--grid K needs 2 <= K <= 100")
     if args.samples < 1:
         raise UserError("--samples must be >= 1")
-    if args.duration is not None and not args.duration > 0:
-        raise UserError("--duration must be > 0 s")
+    if args.duration is not None:
+        check_duration("--duration", args.duration, scenario.control_period)
     if args.duration:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     count = args.grid or args.samples
