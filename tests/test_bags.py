@@ -431,3 +431,122 @@ def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, t
     assert "writing the bag" in err and "File too large" in err and "recording stopped after" in err
     info = hydro("bag", "info", str(bag))
     assert "Traceback" not in info.stderr and info.returncode in (0, 1)
+
+
+# --- issue 22: recover only repairs; files outside the bag; YAML bombs; the recorded scenario
+
+def _stat_all(directory: Path) -> dict:
+    """Every file's bytes and modification time, and the directory listing."""
+    return {p.name: (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(directory.iterdir())}
+
+
+def _writable_copy(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    for p in [dst, *dst.iterdir()]:
+        p.chmod(0o755 if p.is_dir() else 0o644)          # the reference bags are read-only
+    return dst
+
+
+def _rewrite_metadata(bag: Path, change) -> None:
+    doc = yaml.safe_load((bag / "metadata.yaml").read_text())
+    change(doc["rosbag2_bagfile_information"])
+    (bag / "metadata.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+
+
+@pytest.mark.parametrize("which", ["suite", "cdr_test"])
+def test_recover_leaves_an_intact_bag_untouched(which, suite_bag, tmp_path):
+    """Today it said "nothing to recover" and rewrote metadata.yaml (cdr_test: version 7 -> 9,
+    ros_distro added) without a backup."""
+    source = suite_bag if which == "suite" else REFERENCE / "cdr_test"
+    bag = _writable_copy(source, tmp_path / "bag")
+    before = _stat_all(bag)
+    time.sleep(0.01)                                     # a rewrite would show in the mtime
+    res = hydro("bag", "recover", str(bag))
+    assert res.returncode == 0 and "nothing to recover" in res.stdout, res.stderr
+    assert _stat_all(bag) == before
+
+
+def test_a_second_recover_keeps_the_first_backup(suite_bag, tmp_path):
+    bag = _writable_copy(suite_bag, tmp_path / "bag")
+    mcap = bag / "bag_0.mcap"
+    whole = mcap.read_bytes()
+    first = whole[: len(whole) // 2]
+    mcap.write_bytes(first)
+    res = hydro("bag", "recover", str(bag))
+    assert res.returncode == 0 and "kept as bag_0.mcap.damaged" in res.stdout, res.stderr
+    repaired = mcap.read_bytes()
+    second = repaired[: len(repaired) // 3]                    # the repaired file, damaged again
+    mcap.write_bytes(second)
+    res = hydro("bag", "recover", str(bag))
+    assert res.returncode == 0 and "kept as bag_0.mcap.2.damaged" in res.stdout, res.stderr
+    assert (bag / "bag_0.mcap.damaged").read_bytes() == first
+    assert (bag / "bag_0.mcap.2.damaged").read_bytes() == second
+    assert "Damaged" not in hydro("bag", "info", str(bag)).stdout
+
+
+def test_a_file_outside_the_bag_is_refused_by_every_bag_command(suite_bag, tmp_path, capsys):
+    """A metadata.yaml whose relative_file_paths leaves the bag: today `bag recover` rewrote the
+    file outside it (here a damaged one, which recover would repair)."""
+    from hydro_bringup.cli import main
+
+    victim = tmp_path / "victim"
+    victim.mkdir()
+    data = (suite_bag / "bag_0.mcap").read_bytes()
+    (victim / "victim_0.mcap").write_bytes(data[: len(data) // 2])
+    evil = _writable_copy(suite_bag, tmp_path / "evil")
+    (evil / "bag_0.mcap").unlink()
+    outside = "../victim/victim_0.mcap"
+    _rewrite_metadata(evil, lambda info: info.update(relative_file_paths=[outside]))
+    before = _stat_all(victim)
+    for args in (["bag", "info"], ["bag", "recover"], ["replay"], ["evaluate"], ["plot"]):
+        capsys.readouterr()
+        extra = ["-o", str(tmp_path / "x.png")] if args == ["plot"] else []
+        code = main([*args, str(evil), *extra])
+        err = capsys.readouterr().err
+        assert code == 2, (args, err)
+        assert f"lists the file '{outside}', which is not inside the bag directory" in err, args
+    assert _stat_all(victim) == before
+    _rewrite_metadata(evil, lambda info: info.update(relative_file_paths=["/etc/passwd"]))
+    assert main(["bag", "info", str(evil)]) == 2
+
+
+def test_a_yaml_bomb_in_bag_metadata_is_one_line(tmp_path):
+    """Today `bag info` printed the expanded custom_data (hundreds of MB for this one)."""
+    bag = _writable_copy(REFERENCE / "cdr_test", tmp_path / "bomb")
+    text = (bag / "metadata.yaml").read_text()
+    laughs = 'l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n' + "".join(
+        f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]\n" for i in range(1, 8))
+    assert text.rstrip().endswith("custom_data: ~")
+    custom = "\n    " + laughs.replace("\n", "\n    ") + "payload: *l7\n"
+    (bag / "metadata.yaml").write_text(text.rstrip()[: -len("~")] + custom)
+    res = hydro("bag", "info", str(bag))
+    assert res.returncode == 2 and "its aliases expand it beyond" in res.stderr, res.stderr
+    assert len(res.stdout) == 0 and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(suite_bag, tmp_path):
+    """Today they rebuilt the scenario from the edited file and judged the run against it."""
+    from hydro_bringup.bag.series import DIGEST_KEY, scenario_digest
+    from hydro_plant.scenario import SCENARIO_DIR, resolve
+
+    meta = yaml.safe_load((suite_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["custom_data"][DIGEST_KEY] == scenario_digest(resolve("impact"))
+    scenario = tmp_path / "impact.yaml"                # the bag, pointed at a copy we may edit
+    scenario.write_text((SCENARIO_DIR / "impact.yaml").read_text() + "# comments do not count\n")
+    bag = _writable_copy(suite_bag, tmp_path / "bag")
+    _rewrite_metadata(bag, lambda info: info["custom_data"].update(hydro_scenario=str(scenario)))
+    assert hydro("evaluate", str(bag)).returncode == 0
+    scenario.write_text(scenario.read_text().replace("params: keel_vo70", "params: bench_rig"))
+    png = tmp_path / "x.png"
+    for args in (["evaluate", str(bag)], ["plot", str(bag), "-o", str(png)]):
+        res = hydro(*args)
+        assert res.returncode == 2 and "Traceback" not in res.stderr, res.stderr
+        assert f"scenario {scenario} has changed since '{bag}' was recorded" in res.stderr
+        assert "--force" in res.stderr and len(res.stderr.strip().splitlines()) == 1
+    assert not png.exists()
+    forced = hydro("evaluate", str(bag), "--force")
+    assert forced.returncode == 0 and "using it as it is now (--force)" in forced.stderr
+    # a bag recorded before digests still reads, with a warning
+    _rewrite_metadata(bag, lambda info: info["custom_data"].pop(DIGEST_KEY))
+    old = hydro("evaluate", str(bag))
+    assert old.returncode == 0 and "recorded without a scenario digest" in old.stderr

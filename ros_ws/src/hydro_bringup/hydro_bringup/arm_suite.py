@@ -14,6 +14,7 @@ from hydro_plant import crane
 from hydro_plant import ros_interface as ri
 from hydro_plant.arm_scenario import ArmScenario
 
+from .bag.series import DIGEST_KEY, scenario_digest
 from .launcher import LaunchError, NodeProcess
 from .suite import (RawMonitor, _check_alive, _start_when_ready, _wait_for_graph, open_monitor_node, spin_to_end,
                     stop_suite)
@@ -88,6 +89,7 @@ def arm_node_processes(cfg: ArmSuiteConfig, scenario_path: str, log_dir: Path) -
     if cfg.record:
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
             "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}", "hydro_mode=lockstep",
+            f"{DIGEST_KEY}={scenario_digest(cfg.scenario)}",
             f"hydro_observer={cfg.observer}", f"hydro_controller={cfg.controller}"]))
     nodes += [NodeProcess("plant", "hydro_plant", "arm_plant",
                           {"scenario": scenario_path, "duration": duration, "hold": True}, log_dir),

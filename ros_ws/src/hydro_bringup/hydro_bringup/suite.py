@@ -16,6 +16,7 @@ import numpy as np
 from hydro_controller.closed_loop import RunResult, metrics
 from hydro_plant.scenario import Scenario
 
+from .bag.series import DIGEST_KEY, scenario_digest
 from .bag.writer import recorded_counts
 from .launcher import LaunchError, NodeProcess, stop_all
 from .steplog import StepLog
@@ -170,6 +171,7 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
     if cfg.record:
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
             "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}",
+            f"{DIGEST_KEY}={scenario_digest(cfg.scenario)}",
             f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}", f"hydro_controller={cfg.controller}",
             *cfg.record_args]))
     nodes += [NodeProcess("plant", "hydro_plant", "plant_node", plant, log_dir, extra_args=plant_args),

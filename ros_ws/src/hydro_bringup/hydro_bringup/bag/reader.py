@@ -20,6 +20,8 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 
+from hydro_plant.safe_yaml import YamlLimitError, load_yaml
+
 from .writer import BagError, FileStats, Topic, bag_metadata, write_metadata
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -121,9 +123,11 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None]:
     metadata = None
     if meta_path.is_file():
         try:
-            metadata = yaml.safe_load(meta_path.read_text())
+            metadata = load_yaml(meta_path, "bag metadata")
             info = metadata["rosbag2_bagfile_information"]
             names = info.get("relative_file_paths") or [f["path"] for f in info.get("files", [])]
+        except YamlLimitError as exc:
+            raise BagError(str(exc)) from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             raise BagError(f"'{meta_path}' is not rosbag2 metadata: not valid YAML"
@@ -131,6 +135,7 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None]:
         except (KeyError, TypeError, AttributeError):
             raise BagError(f"'{meta_path}' is not rosbag2 metadata: no rosbag2_bagfile_information "
                            f"with the bag's files") from None
+        _refuse_outside(path, names)
         files = [path / n for n in names]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
@@ -142,6 +147,17 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None]:
     if not files:
         raise BagError(f"'{path}' holds no metadata.yaml and no .mcap file: not a bag")
     return files, None
+
+
+def _refuse_outside(path: Path, names: list) -> None:
+    """BagError for a file entry of metadata.yaml that is not a relative path inside the bag
+    directory (`../victim/victim_0.mcap`, an absolute path): no bag command reads or rewrites
+    a file outside the bag."""
+    for name in names:
+        parts = Path(os.path.normpath(name)).parts if isinstance(name, str) and name else ("..",)
+        if Path(str(name)).is_absolute() or not parts or parts[0] == "..":
+            raise BagError(f"metadata.yaml of '{path}' lists the file {name!r}, which is not "
+                           f"inside the bag directory; refusing to read or write it")
 
 
 def open_bag(path: str | Path) -> Bag:
@@ -225,19 +241,32 @@ def _summary_problem(path: Path) -> str:
         return "no summary or footer (the writer did not close the file)"
 
 
-def recover(path: str | Path) -> list[tuple[Path, int]]:
+def _backup_name(src: Path) -> Path:
+    """Where the damaged original of `src` goes: ``<file>.damaged``, or, when an earlier
+    recovery left that, ``<file>.2.damaged``, ``<file>.3.damaged``, ... (never overwritten)."""
+    candidate, n = src.with_name(src.name + ".damaged"), 1
+    while candidate.exists() or candidate.is_symlink():
+        n += 1
+        candidate = src.with_name(f"{src.name}.{n}.damaged")
+    return candidate
+
+
+def recover(path: str | Path) -> list[tuple[Path, int, Path]]:
     """Rewrite every damaged file of a bag as a whole MCAP file holding all readable messages,
-    keep the original as ``<file>.damaged``, and regenerate metadata.yaml. Returns
-    (file, messages recovered) for each rewritten file."""
+    keep the original beside it (`_backup_name`), and regenerate metadata.yaml. Returns
+    (file, messages recovered, backup) for each rewritten file; a bag without a damaged file
+    is left untouched (not a byte, not a timestamp) and gives []."""
     from mcap.writer import CompressionType, Writer
 
     path = Path(path)
     bag = open_bag(path)
+    if not bag.damaged:
+        return []
     repaired = []
     for report in bag.damaged:
         src = report.path
-        damaged = src.with_suffix(src.suffix + ".damaged")
-        os.replace(src, damaged)
+        damaged = _backup_name(src)
+        os.rename(src, damaged)
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
         count = 0
@@ -260,7 +289,7 @@ def recover(path: str | Path) -> list[tuple[Path, int]]:
                                   record.sequence)
                     count += 1
             w.finish()
-        repaired.append((src, count))
+        repaired.append((src, count, damaged))
     if path.is_dir():
         bag = open_bag(path)
         files = [FileStats(path=r.path.name, start_ns=r.start_ns, end_ns=r.end_ns, message_count=r.message_count)

@@ -1,7 +1,11 @@
 """A recorded run as the suite's per-step log: decode the loop's topics from a bag."""
 from __future__ import annotations
 
-from typing import Iterator
+import dataclasses
+import hashlib
+import json
+import sys
+from typing import Any, Iterator
 
 from ..steplog import LOGGED_TOPICS, StepLog
 from .definitions import message_class
@@ -9,9 +13,58 @@ from .reader import Bag
 from .writer import BagError
 
 
-def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True):
+DIGEST_KEY = "hydro_scenario_digest"
+
+
+def _canonical(value: Any) -> Any:
+    """`value` as plain JSON data, the same for the same content (dataclasses by field,
+    mappings sorted, floats exactly)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in sorted(value.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if hasattr(value, "tolist"):                  # numpy arrays and scalars
+        return _canonical(value.tolist())
+    if isinstance(value, float):
+        return repr(value)
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return repr(value)
+
+
+def scenario_digest(scenario) -> str:
+    """sha256 of what a scenario is, as loaded: every value of it and of its parameter set (or
+    arm set and drives), not its name or path, nor the file's comments or layout. The launcher
+    records it in a bag's custom_data (`DIGEST_KEY`); evaluate and plot compare it."""
+    content = _canonical(scenario)
+    for key in ("name", "source"):
+        content.pop(key, None)
+    return "sha256:" + hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
+
+
+def _check_digest(bag: Bag, scenario, ref: str, force: bool) -> None:
+    """Refuse (BagError) to judge a run against a scenario file that changed since it was
+    recorded; with `force`, or for a bag recorded before digests, warn and go on."""
+    custom = (bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {}
+    recorded = custom.get(DIGEST_KEY)
+    if recorded is None:
+        print(f"warning: '{bag.path}' was recorded without a scenario digest; cannot check that "
+              f"{ref} is what it ran with", file=sys.stderr)
+    elif recorded != scenario_digest(scenario):
+        if not force:
+            raise BagError(f"scenario {ref} has changed since '{bag.path}' was recorded (its "
+                           f"digest differs); restore it, give --scenario, or --force to judge "
+                           f"the run against it as it is now")
+        print(f"warning: scenario {ref} has changed since '{bag.path}' was recorded; using it as "
+              f"it is now (--force)", file=sys.stderr)
+
+
+def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True, force: bool = False):
     """The scenario a bag was recorded with (its custom_data), or `override`; with `one_axis`,
-    a several-axis scenario is refused in one line."""
+    a several-axis scenario is refused in one line. The recorded scenario must still be what
+    the run used (`_check_digest`, unless `force`)."""
     from hydro_plant.scenario import resolve, resolve_one_axis
 
     ref = override
@@ -21,7 +74,10 @@ def scenario_of(bag: Bag, override: str | None = None, one_axis: bool = True):
     if not ref:
         raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in custom_data); "
                        f"give --scenario")
-    return resolve_one_axis(ref, "hydro evaluate") if one_axis else resolve(ref)
+    scenario = resolve_one_axis(ref, "hydro evaluate") if one_axis else resolve(ref)
+    if override is None:
+        _check_digest(bag, scenario, ref, force)
+    return scenario
 
 
 def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
@@ -54,12 +110,12 @@ def step_log(bag: Bag, control_period: float) -> StepLog:
     return log
 
 
-def load_run(path: str, scenario_override: str | None = None):
+def load_run(path: str, scenario_override: str | None = None, force: bool = False):
     """(bag, scenario, StepLog) of a recorded run; BagError for anything that is not one."""
     from .reader import open_bag, require_intact
 
     bag = require_intact(open_bag(path))
-    scenario = scenario_of(bag, scenario_override)
+    scenario = scenario_of(bag, scenario_override, force=force)
     return bag, scenario, step_log(bag, scenario.control_period)
 
 

@@ -3,7 +3,8 @@
   hydro bag info BAG       files, size, duration, start and end, messages per topic with
                            type and serialization format (what `ros2 bag info` shows)
   hydro bag recover BAG    rewrite files a crashed recorder left without summary, keep the
-                           originals as *.damaged, regenerate metadata.yaml
+                           originals as *.damaged (never overwriting an earlier backup),
+                           regenerate metadata.yaml; an intact bag is left untouched
 """
 from __future__ import annotations
 
@@ -77,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     if not repaired:
         print(f"{args.bag}: every file is intact; nothing to recover")
-    for path, count in repaired:
-        print(f"recovered {count} messages into {path} (the damaged original is kept as {path.name}.damaged)")
+    for path, count, backup in repaired:
+        print(f"recovered {count} messages into {path} (the damaged original is kept as "
+              f"{backup.name})")
     return 0

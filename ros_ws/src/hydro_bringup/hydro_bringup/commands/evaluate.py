@@ -19,6 +19,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--design", choices=("lqe", "bandwidth"), help="override the observer design")
     p.add_argument("--observer-bandwidth", type=float, metavar="RAD_S", help="override the bandwidth [rad/s]")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
+    p.add_argument("--force", action="store_true",
+                   help="use the recorded scenario file even if it changed since the recording")
 
 
 def rms(x: np.ndarray) -> float:
@@ -36,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
 
     check_outputs({"--json": args.json})
     try:
-        bag, scenario, log = load_run(args.bag, args.scenario)
+        bag, scenario, log = load_run(args.bag, args.scenario, force=args.force)
     except BagError as exc:
         raise UserError(str(exc)) from None
     overrides = {k: v for k, v in (("design", args.design), ("observer_bandwidth", args.observer_bandwidth)) if v}

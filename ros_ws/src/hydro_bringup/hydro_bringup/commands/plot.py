@@ -9,6 +9,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", metavar="BAG", help="a bag recorded by hydro launch --record")
     p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="figure to write")
     p.add_argument("--scenario", metavar="NAME_OR_PATH", help="scenario (default: the one the bag was recorded with)")
+    p.add_argument("--force", action="store_true",
+                   help="use the recorded scenario file even if it changed since the recording")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -24,7 +26,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs({"--output": args.output})
     try:
         bag = require_intact(open_bag(args.bag))
-        scenario = scenario_of(bag, args.scenario, one_axis=False)
+        scenario = scenario_of(bag, args.scenario, one_axis=False, force=args.force)
         if hasattr(scenario, "axes"):                     # several axes: the paper's Fig. 4-5 for the arm
             from hydro_controller.arm_loop import ArmRunResult, metrics
 
