@@ -433,7 +433,8 @@ def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, t
     assert "Traceback" not in info.stderr and info.returncode in (0, 1)
 
 
-# --- issue 22: recover only repairs; files outside the bag; YAML bombs; the recorded scenario
+# --- issue 22: recover only repairs; files outside the bag; YAML bombs; the recorded scenario;
+# replay
 
 def _stat_all(directory: Path) -> dict:
     """Every file's bytes and modification time, and the directory listing."""
@@ -550,3 +551,46 @@ def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(suite_b
     _rewrite_metadata(bag, lambda info: info["custom_data"].pop(DIGEST_KEY))
     old = hydro("evaluate", str(bag))
     assert old.returncode == 0 and "recorded without a scenario digest" in old.stderr
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--topics", "/nosuch"], "--topics /nosuch: no such topic in"),
+    (["--start-offset", "-1"], "--start-offset -1 s is before the start of"),
+    (["--start-offset", "5"], "--start-offset 5 s is beyond the end of"),
+])
+def test_replay_says_when_nothing_matches(args, message):
+    """Today: "replayed 0 messages", exit 0."""
+    res = hydro("replay", str(REFERENCE / "cdr_test"), *args)
+    assert res.returncode == 2 and message in res.stderr and "nothing" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and res.stdout == ""
+
+
+def test_replay_waits_for_subscribers_that_already_exist(ros_node, tmp_path):
+    """A listener running before replay starts gets every message, the first included, without
+    --wait-for-subscribers (today it missed the ones published before discovery matched it)."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from hydro_bringup.bag.definitions import qos_profiles_yaml
+    from hydro_bringup.bag.writer import BagWriter, Topic
+    from hydro_plant import ros_interface as ri
+
+    bag = tmp_path / "talker"
+    writer = BagWriter(bag)
+    start = time.time_ns()
+    writer.add_topic(Topic(name="/hydro_talker", type="std_msgs/msg/String",
+                           offered_qos_profiles=qos_profiles_yaml([ri.LOOP_QOS])))
+    for i in range(10):
+        t = start + i * 10_000_000                     # 10 ms apart, the first at the start
+        writer.write("/hydro_talker", serialize_message(String(data=f"hello {i}")), t, t)
+    writer.close()
+    got = []
+    sub = ros_node.create_subscription(String, "/hydro_talker", lambda m: got.append(m.data),
+                                       ri.LOOP_QOS)
+    try:
+        res = hydro("replay", str(bag), timeout=60)
+        assert res.returncode == 0 and "replayed 10 messages" in res.stdout, res.stderr
+        spin_until(ros_node, lambda: len(got) == 10, 5.0, f"all 10 messages (got {len(got)})")
+    finally:
+        ros_node.destroy_subscription(sub)
+    assert got == [f"hello {i}" for i in range(10)]

@@ -28,11 +28,57 @@ def parse_remaps(remaps: list[str]) -> dict[str, str]:
     return out
 
 
+DISCOVERY_WAIT = 2.0       # s: the most replay waits for subscribers that already exist
+DISCOVERY_QUIET = 0.25     # s: ... once every one the graph shows is matched and no new one came
+
+
+def check_selection(bag, topics: list[str] | None, exclude: list[str] | None,
+                    start_offset: float) -> None:
+    """ValueError, saying what was asked, when the selection leaves nothing to replay: no
+    --topics in the bag, --exclude of every topic, a negative --start-offset or one beyond
+    the end of the bag."""
+    names = sorted(t.name for t in bag.topics.values())
+    selected = [n for n in names if (not topics or n in topics) and n not in set(exclude or [])]
+    if topics and not set(topics) & set(names):
+        raise ValueError(f"--topics {' '.join(topics)}: no such topic in '{bag.path}' (it has "
+                         f"{', '.join(names) or 'none'}); nothing to replay")
+    if names and not selected:
+        raise ValueError(f"--topics/--exclude leave no topic of '{bag.path}' to replay")
+    span = (bag.end_ns - bag.start_ns) / 1e9 if bag.message_count else 0.0
+    if not 0 <= start_offset <= span:
+        where = "before the start" if start_offset < 0 else "beyond the end"
+        raise ValueError(f"--start-offset {start_offset:g} s is {where} of '{bag.path}' (offsets "
+                         f"run from 0 to {span:.3f} s); nothing to replay")
+
+
+def _await_discovery(node, publishers: dict, limit: float, spin) -> None:
+    """Give subscribers that already exist the time to be matched before the first message
+    (a volatile publisher's first messages are lost for a subscriber it has not matched):
+    wait until every publisher has matched as many subscribers as the graph shows on its
+    topic, at least one was seen, and none came for DISCOVERY_QUIET s; at most `limit` s."""
+    start = time.monotonic()
+    last, changed = None, start
+    while time.monotonic() - start < limit:
+        graph = {name: node.count_subscribers(pub.topic_name) for name, pub in publishers.items()}
+        matched = {name: pub.get_subscription_count() for name, pub in publishers.items()}
+        now = time.monotonic()
+        if (graph, matched) != last:
+            last, changed = (graph, matched), now
+        settled = all(matched[n] >= graph[n] for n in graph) and now - changed >= DISCOVERY_QUIET
+        if settled and any(graph.values()):
+            return
+        spin(0.02) if spin else time.sleep(0.02)
+
+
 def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
          exclude: list[str] | None = None, start_offset: float = 0.0, clock_hz: float | None = None,
-         remap: dict[str, str] | None = None, wait_for_subscribers: float = 0.0, spin=None,
+         remap: dict[str, str] | None = None, wait_for_subscribers: float | None = None, spin=None,
          should_stop=lambda: False, log=print) -> PlayReport:
-    """Publish the bag's messages on `node`; returns what was published and skipped."""
+    """Publish the bag's messages on `node`; returns what was published and skipped.
+
+    `wait_for_subscribers` None: wait up to DISCOVERY_WAIT for the subscribers that already
+    exist (`_await_discovery`); S > 0: up to S s for every topic to have a subscriber; 0: not
+    at all."""
     from builtin_interfaces.msg import Time
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
@@ -58,7 +104,9 @@ def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | N
         publishers[t.name] = node.create_publisher(cls, remap.get(t.name, t.name), qos_from_yaml(t.offered_qos_profiles))
         report.published[t.name] = 0
     clock_pub = node.create_publisher(Clock, "/clock", 10) if clock_hz else None
-    if wait_for_subscribers > 0 and publishers:
+    if wait_for_subscribers is None and publishers:
+        _await_discovery(node, publishers, DISCOVERY_WAIT, spin)
+    elif wait_for_subscribers and publishers:
         deadline = time.monotonic() + wait_for_subscribers
         while time.monotonic() < deadline and not all(p.get_subscription_count() for p in publishers.values()):
             if spin:

@@ -23,8 +23,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--clock", nargs="?", const=40.0, type=float, metavar="HZ",
                    help="publish /clock with the bag time (default 40 Hz)")
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="publish FROM on TO")
-    p.add_argument("--wait-for-subscribers", type=float, default=0.0, metavar="S",
-                   help="before playing, wait up to S seconds for every topic to have a subscriber")
+    p.add_argument("--wait-for-subscribers", type=arguments.finite, default=None, metavar="S",
+                   help="before playing, wait up to S seconds for every topic to have a "
+                        "subscriber (default: up to 2 s for the subscribers that already exist "
+                        "to be matched; 0: do not wait)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -33,13 +35,14 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.reader import open_bag, require_intact
     from ..bag.writer import BagError
     from ..errors import UserError
-    from ..player import parse_remaps, play
+    from ..player import check_selection, parse_remaps, play
 
     if args.clock is not None and not args.clock > 0:
         raise UserError("--clock HZ must be > 0")
     try:
         bag = require_intact(open_bag(args.bag))
         remap = parse_remaps(args.remap)
+        check_selection(bag, args.topics, args.exclude, args.start_offset)
     except (BagError, ValueError) as exc:
         raise UserError(str(exc)) from None
     stop = {"requested": False}
