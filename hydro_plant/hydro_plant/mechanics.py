@@ -17,6 +17,8 @@ selects the branch of `joint_accelerations` (numba has no dynamic dispatch on ob
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -29,15 +31,15 @@ KEEL, CRANE = 0, 1
 KEEL_JOINT = "keel_cant"
 
 
+@dataclass(frozen=True)
 class KeelMechanics:
     """One joint: the keel about its cant axis. J, m g l and c_h come from the drive's set."""
 
-    kind = KEEL
-    joint_names = (KEEL_JOINT,)
-    impact_unit = "torque"            # impacts act as a torque about the cant axis [N*m]
+    kind: ClassVar[int] = KEEL
+    joint_names: ClassVar[tuple[str, ...]] = (KEEL_JOINT,)
+    impact_unit: ClassVar[str] = "torque"     # impacts act as a torque about the cant axis [N*m]
 
-    def __init__(self, drive: PlantParameters) -> None:
-        self.drive = drive
+    drive: PlantParameters
 
     def packed(self) -> np.ndarray:
         """Kernel form: nothing beyond the drive constants (which carry J, m g l, c_h)."""
@@ -75,15 +77,15 @@ class KeelMechanics:
         return KeelMechanics(drive)
 
 
+@dataclass(frozen=True)
 class CraneMechanics:
     """Three joints (slew, boom, jib): the rigid-body crane of `crane`."""
 
-    kind = CRANE
-    joint_names = crane.JOINTS
-    impact_unit = "force"             # impacts act as a vertical force at the jib tip [N]
+    kind: ClassVar[int] = CRANE
+    joint_names: ClassVar[tuple[str, ...]] = crane.JOINTS
+    impact_unit: ClassVar[str] = "force"      # impacts act as a vertical force at the jib tip [N]
 
-    def __init__(self, geometry: crane.CraneGeometry) -> None:
-        self.geometry = geometry
+    geometry: crane.CraneGeometry
 
     def packed(self) -> np.ndarray:
         return self.geometry.packed()

@@ -26,6 +26,7 @@ from . import parameters
 from .crane import GEOMETRY_RANGES, GEOMETRY_UNITS, JOINTS, CraneGeometry
 from .mechanics import CraneMechanics, KeelMechanics
 from .parameters import ParameterError, PlantParameters
+from .safe_yaml import load_yaml
 
 ARMS_DIR = Path(__file__).resolve().parent / "arms"
 TRUTH_FACTORS = ("payload_factor", "inertia_factor", "friction_factor", "stribeck", "hydro_damping_factor")
@@ -190,7 +191,7 @@ def load(name_or_path: str | Path) -> DriveSystem:
         else:
             return keel(parameters.load(name_or_path))      # names the shipped sets when unknown
     try:
-        document = yaml.safe_load(path.read_text())
+        document = load_yaml(path, "parameter file")
     except OSError as exc:
         raise ParameterError(f"cannot read parameter file {path}: {exc.strerror}; "
                              f"shipped: {', '.join(available())}") from None

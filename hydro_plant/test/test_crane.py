@@ -177,9 +177,10 @@ def test_a_load_snatch_and_the_ship_roll_move_the_crane_as_their_physics_says():
     """Held at null: a 2 kN downward snatch at the tip for 0.3 s sinks the boom (the knuckle's
     torque about the boom is the force times the horizontal reach); a 5 deg roll across the slew
     axis makes the slew drive carry gravity, which it holds against its friction."""
+    from hydro_plant.safe_yaml import load_yaml
     from hydro_plant.scenario import SCENARIO_DIR, parse
 
-    doc = yaml.safe_load((SCENARIO_DIR / "multi_axis_nominal.yaml").read_text())
+    doc = load_yaml(SCENARIO_DIR / "multi_axis_nominal.yaml", "scenario file")
     doc["noise"] = {"enabled": False, "seed": 1}
     quiet = parse(doc)
     doc["impacts"] = [{"time": 0.1, "force": -2000.0, "duration": 0.3, "rise": 0.01}]

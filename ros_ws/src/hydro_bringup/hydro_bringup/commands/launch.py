@@ -20,6 +20,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.laws import CONTROLLERS
@@ -28,7 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     from ..laws import add_controller_argument
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--duration", type=arguments.duration, metavar="S",
+                   help="simulated time [s] (default: the scenario's)")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="active observer (default nec)")
     add_controller_argument(p, CONTROLLERS, ["nec"], "control laws, one suite run each")
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
@@ -118,15 +121,19 @@ def _report(args: argparse.Namespace, outcomes: list[Outcome], table, plot, titl
 
 def run(args: argparse.Namespace) -> int:
     from hydro_controller.laws import laws_for
+    from hydro_plant.durations import check_duration
     from hydro_plant.scenario import resolve
 
     from ..errors import UserError
     from ..laws import chosen_laws
+    from ..outputs import check_outputs
     from ..plots import format_table, plot_runs
 
-    if args.duration is not None and not args.duration > 0:
-        raise UserError("--duration must be > 0 s")
+    check_outputs({"--json": args.json, "--plot": args.plot, "--log": args.log,
+                   "--node-logs": args.node_logs})
     scenario = resolve(args.scenario)
+    if args.duration is not None:
+        check_duration("--duration", args.duration, scenario.control_period)
     laws = chosen_laws(args.controller, laws_for(scenario),
                        f"scenario {scenario.name} has {scenario.axes} joints: " if scenario.axes > 1 else "")
     if len(laws) > 1 and (args.log or args.record):

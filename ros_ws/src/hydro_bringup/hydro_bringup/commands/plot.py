@@ -9,6 +9,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", metavar="BAG", help="a bag recorded by hydro launch --record")
     p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="figure to write")
     p.add_argument("--scenario", metavar="NAME_OR_PATH", help="scenario (default: the one the bag was recorded with)")
+    p.add_argument("--force", action="store_true",
+                   help="use the recorded scenario file even if it changed since the recording")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -20,11 +22,13 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.series import scenario_of, step_log
     from ..bag.writer import BagError
     from ..errors import UserError
+    from ..outputs import check_outputs
     from ..plots import _pyplot, plot_arm_runs
 
+    check_outputs({"--output": args.output})
     try:
         bag = require_intact(open_bag(args.bag))
-        scenario = scenario_of(bag, args.scenario)
+        scenario = scenario_of(bag, args.scenario, force=args.force)
         log = step_log(bag, scenario)
     except BagError as exc:
         raise UserError(str(exc)) from None

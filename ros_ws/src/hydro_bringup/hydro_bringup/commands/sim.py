@@ -12,6 +12,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from .. import arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.laws import CONTROLLERS
@@ -22,7 +24,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
     add_controller_argument(p, CONTROLLERS, ["all"], "control laws to run")
     p.add_argument("--observer", default="nec", choices=OBSERVERS, help="observer feeding NEC (default nec)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--duration", type=arguments.duration, metavar="S",
+                   help="simulated time [s] (default: the scenario's)")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--engine", default="python", choices=("python", "compiled"),
@@ -66,13 +69,17 @@ def run(args: argparse.Namespace) -> int:
     from hydro_controller.trajectory import joint_references
     from hydro_plant.scenario import resolve
 
+    from hydro_plant.durations import check_duration
+
     from ..errors import UserError
     from ..laws import chosen_laws
+    from ..outputs import check_outputs
     from ..plots import format_table, plot_runs
 
-    if args.duration is not None and not args.duration > 0:
-        raise UserError("--duration must be > 0 s")
+    check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
+    if args.duration is not None:
+        check_duration("--duration", args.duration, scenario.control_period)
     try:
         joint_references(scenario)
     except ValueError as exc:
