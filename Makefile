@@ -7,7 +7,7 @@ PACKAGES := hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
 PKG_SOURCES := $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
 TESTS := $(wildcard hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
 
-.PHONY: venv demo experiments test build bench soak clean
+.PHONY: venv demo experiments test test-fast build bench soak clean
 
 venv: $(STAMP)
 
@@ -36,8 +36,14 @@ experiments: venv
 	for s in nominal mismatch impact multi_axis_nominal multi_axis; do \
 		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done
 
+# Every test: what CI's .ci/run calls.
 test: venv
 	$(PY) -m pytest -q $(TESTS)
+
+# The fast tier, in under 2 minutes: no test that starts ROS 2 nodes or DDS (marked dds), nor the
+# colcon build and the long simulations (marked slow).
+test-fast: venv
+	$(PY) -m pytest -q -m "not dds and not slow" $(TESTS)
 
 build: venv
 	cd ros_ws && ../$(VENV)/bin/colcon build --base-paths src --event-handlers console_cohesion-

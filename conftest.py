@@ -25,6 +25,14 @@ def spin_until(node, predicate, timeout: float, what: str):
     raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
 
+def pytest_collection_modifyitems(config, items):
+    """The ros_node fixture talks DDS: a test that takes it and is not marked dds would slip into make test-fast."""
+    unmarked = [item.nodeid for item in items
+                if "ros_node" in getattr(item, "fixturenames", ()) and item.get_closest_marker("dds") is None]
+    if unmarked:
+        raise pytest.UsageError("tests that take ros_node must be marked dds: " + ", ".join(unmarked))
+
+
 @pytest.fixture(scope="session")
 def ros_node():
     """One rclpy node for the test process, in the test run's domain."""

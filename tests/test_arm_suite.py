@@ -23,6 +23,7 @@ def arm_run(tmp_path_factory):
     return out, res
 
 
+@pytest.mark.dds
 def test_the_arm_suite_over_dds_equals_hydro_sim_number_for_number(arm_run):
     """Lockstep through topics: every joint's angle, every n_hat and every valve command of the
     DDS run equal the offline loop's exactly (1000 steps, three joints)."""
@@ -39,6 +40,7 @@ def test_the_arm_suite_over_dds_equals_hydro_sim_number_for_number(arm_run):
     assert np.ptp(dds["angle"][:, 1]) > 1e-4          # the boom moved (rad)
 
 
+@pytest.mark.dds
 def test_the_arm_bag_holds_every_joint_in_one_message(arm_run):
     """A second reader (rosbags) decodes the recorded bag: one JointState per step with all three
     joints, one reference point per step with all three, and the commands name their observer."""
@@ -59,6 +61,7 @@ def test_the_arm_bag_holds_every_joint_in_one_message(arm_run):
             assert check(reader.deserialize(raw, conns[topic].msgtype)), topic
 
 
+@pytest.mark.dds
 def test_an_arm_bag_plots_and_evaluate_refuses_it_in_one_line(arm_run):
     out, _ = arm_run
     res = hydro("plot", str(out / "bag"), "-o", str(out / "arm.png"))
@@ -76,6 +79,7 @@ def test_arm_launch_refuses_what_it_does_not_run():
         assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
 
 
+@pytest.mark.dds
 def test_arm_nodes_take_the_params_file_and_refuse_bad_parameters(ros_node, tmp_path):
     """arm.yaml configures the arm nodes (here the controller's law); a bad value or a one-axis
     scenario ends a node at start with one line and exit 2."""

@@ -74,6 +74,7 @@ def suite_bag(tmp_path_factory):
     return out
 
 
+@pytest.mark.dds
 def test_recorded_run_has_rosbag2_structure(suite_bag):
     from mcap.reader import make_reader
 
@@ -106,6 +107,7 @@ def test_recorded_run_has_rosbag2_structure(suite_bag):
         assert "topics_with_message_count" in yaml.safe_load(records[0].metadata["serialized_metadata"])
 
 
+@pytest.mark.dds
 def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -137,6 +139,7 @@ def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag
     assert all(truth[k] == log["angle"][k] for k in range(len(log["angle"])))
 
 
+@pytest.mark.dds
 def test_recorded_counts_equal_what_was_published(ros_node, tmp_path):
     bag = tmp_path / "counted"
     rec = start_recorder(bag, "/hydro_count_a", "/hydro_count_b")
@@ -154,6 +157,7 @@ def test_recorded_counts_equal_what_was_published(ros_node, tmp_path):
     assert "Count: 150" in info
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     from sensor_msgs.msg import JointState
@@ -204,6 +208,7 @@ def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     assert np.median(np.abs(np.diff(log_times) * 1e-9 - 0.02)) < 3e-3
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("name, played, skipped", [("wbag", 6074, 0), ("cdr_test", 0, 2),
                                                    ("test_bag_for_seek", 0, 1),
                                                    ("cdr_test/cdr_test_0.mcap", 0, 2)])
@@ -224,6 +229,7 @@ def test_bag_info_reads_every_reference_bag():
     assert "Count: 3" in bare and "Count: 4" in bare and "Duration:          0.151137181s" in bare
 
 
+@pytest.mark.dds
 def test_sigkill_of_the_recorder_loses_nothing_older_than_a_flush(ros_node, tmp_path):
     bag = tmp_path / "killed"
     rec = start_recorder(bag, "/hydro_crash", "--flush-period", "0.25")
@@ -249,6 +255,7 @@ def test_sigkill_of_the_recorder_loses_nothing_older_than_a_flush(ros_node, tmp_
         assert sum(1 for _ in reader.messages()) == 400
 
 
+@pytest.mark.dds
 def test_split_bags_are_written_and_read_as_one(ros_node, tmp_path):
     bag = tmp_path / "split"
     rec = start_recorder(bag, "/hydro_split", "--max-bag-size", "4096", "--flush-period", "0.05")
@@ -268,6 +275,7 @@ def test_split_bags_are_written_and_read_as_one(ros_node, tmp_path):
     assert len(values) == 400
 
 
+@pytest.mark.dds
 def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
     out = hydro("evaluate", str(suite_bag), "--observer", "nec", "--json", str(tmp_path / "e.json"))
     assert out.returncode == 0, out.stderr
@@ -293,6 +301,7 @@ def test_bad_bag_inputs_are_clear_errors(args, message, tmp_path):
     assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.dds
 def test_a_recorded_suite_run_holds_every_step_of_every_loop_topic(suite_bag):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -339,6 +348,7 @@ def _damage(kind: str, good: Path, where: Path) -> Path:
     return bag
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("kind, message", [
     ("truncated", "damaged"), ("corrupt", "damaged"), ("not_mcap", "is not an MCAP file"),
     ("bad_metadata", "is not rosbag2 metadata"), ("text_file", "is not a bag"),
@@ -359,6 +369,7 @@ def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, 
     assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.dds
 def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(suite_bag, tmp_path):
     """Chunk, data-section and summary CRCs together cover the whole file: 32 zeroed bytes at
     any of 64 places spread over it (chunks, the rosbag2 Metadata record, schemas in the
@@ -397,6 +408,7 @@ def test_recording_where_it_cannot_fails_at_once(where, message, tmp_path):
     assert not (tmp_path / "missing_parent").exists()
 
 
+@pytest.mark.dds
 def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, tmp_path):
     """A full disk, simulated with a file-size limit on the recorder process (EFBIG, as ENOSPC
     would be): the recorder exits non-zero at once, saying so; what it flushed stays readable."""

@@ -21,6 +21,8 @@ REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 
 # (package, executable, node name it brings up); grows as the nodes land
+pytestmark = pytest.mark.slow     # every test here needs the colcon build of ros_ws (about a minute)
+
 EXECUTABLES = [
     ("hydro_plant", "plant_node", "plant"),
     ("hydro_observer", "bilinear_observer", "bilinear_observer"),
@@ -71,6 +73,7 @@ def test_every_package_is_in_the_ament_index(workspace_env):
         assert (install / package / "share" / package / "package.xml").is_file()
 
 
+@pytest.mark.dds
 def test_ros2_run_starts_every_node_and_sigint_stops_it(workspace_env, ros_node):
     """Every executable, resolved as `ros2 run` does, started at once (one by one this took a
     minute of the test run): each node comes up on the graph, and SIGINT ends each with exit 0."""

@@ -14,8 +14,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from conftest import spin_until
+
+pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 
 def start_node(module: str, ns: str, *params: str) -> subprocess.Popen:

@@ -10,6 +10,8 @@ import pytest
 
 from conftest import spin_until
 
+pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
+
 CONFIG = Path(__file__).resolve().parents[1] / "ros_ws/src/hydro_bringup/hydro_bringup/config/hydro.yaml"
 
 

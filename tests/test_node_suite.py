@@ -16,8 +16,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from conftest import spin_until
+
+pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 
 def hydro(*args, **kw):

@@ -20,8 +20,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from conftest import spin_until
+
+pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 SWAP_ON, SWAP_OFF, DURATION = 1.5, 3.0, 4.0
 

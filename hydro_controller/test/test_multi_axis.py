@@ -14,6 +14,8 @@ from hydro_controller import arm_loop
 from hydro_plant import crane
 from hydro_plant.scenario import resolve
 
+pytestmark = pytest.mark.slow     # closed-loop runs of the three-axis arm: about 10 s in all
+
 
 @pytest.fixture(scope="module")
 def mismatch():

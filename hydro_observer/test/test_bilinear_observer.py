@@ -16,6 +16,7 @@ def make(design="lqe", measure_speed=True, model=None):
         inertia=KEEL.inertia, displacement=KEEL.displacement, design=design, measure_speed=measure_speed))
 
 
+@pytest.mark.slow                  # 20 000 RK4 steps with a matrix exponential each: 2-20 s per case
 @pytest.mark.parametrize("design, measure_speed", [("lqe", True), ("bandwidth", False)])
 def test_estimation_error_follows_linear_dynamics_whatever_the_input(design, measure_speed):
     obs = make(design, measure_speed)

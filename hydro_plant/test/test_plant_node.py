@@ -9,6 +9,8 @@ from conftest import spin_until
 
 pytest.importorskip("rclpy")
 
+pytestmark = pytest.mark.dds      # both tests start the plant node and talk to it over DDS
+
 
 def start_plant(ns: str, *params: str) -> subprocess.Popen:
     """plant_node on the impact scenario in namespace ns, with extra `name:=value` parameters."""

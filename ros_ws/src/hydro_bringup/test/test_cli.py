@@ -66,6 +66,7 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
     assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, multi_axis, multi_axis_nominal, nominal, soak" in out.stderr
 
 
+@pytest.mark.slow                  # three-axis closed-loop runs
 def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp_path):
     out_json, out_png = tmp_path / "arm.json", tmp_path / "arm.png"
     res = hydro("sim", "--scenario", "multi_axis", "--duration", "2", "--json", str(out_json), "--plot", str(out_png))
@@ -88,6 +89,7 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
     assert out.returncode == 2 and "--controller must be one of nec, exact_linearization, pd" in out.stderr
 
 
+@pytest.mark.slow                  # three-axis closed-loop runs
 def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):
     out_json = tmp_path / "arm_sweep.json"
     res = hydro("sweep", "--scenario", "multi_axis", "--duration", "2", "--vary", "payload_factor=0.6:1.6",
