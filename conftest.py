@@ -1,8 +1,10 @@
-"""Shared test set-up: an isolated DDS domain per test run and helpers that wait on events."""
+"""Shared test set-up: an isolated DDS domain per test run, the rclpy node fixture, the dds-mark check.
+
+Helpers that tests import (spin_until, the hydro command, process trees) are in hydro_testing/.
+"""
 from __future__ import annotations
 
 import os
-import time
 
 import pytest
 
@@ -10,19 +12,6 @@ import pytest
 os.environ["ROS_DOMAIN_ID"] = os.environ.get("HYDRO_TEST_DOMAIN_ID", str(100 + os.getpid() % 100))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
-
-
-def spin_until(node, predicate, timeout: float, what: str):
-    """Spin `node` until predicate() is truthy; fail naming `what` after `timeout` s."""
-    import rclpy
-
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        rclpy.spin_once(node, timeout_sec=0.05)
-    raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
 
 def pytest_collection_modifyitems(config, items):

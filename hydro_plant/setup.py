@@ -17,6 +17,7 @@ setup(
         ("share/" + package_name + "/scenarios", glob("hydro_plant/scenarios/*.yaml")),
     ],
     install_requires=["setuptools"],
+    tests_require=["pytest"],
     zip_safe=False,
     maintainer="hydro developers",
     maintainer_email="dev@hydro.local",

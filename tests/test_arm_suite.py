@@ -8,10 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-
-def hydro(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
+from hydro_testing import hydro
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +86,7 @@ def test_arm_nodes_take_the_params_file_and_refuse_bad_parameters(ros_node, tmp_
     from rcl_interfaces.srv import GetParameters
     from rclpy.parameter import parameter_value_to_python
 
-    from conftest import spin_until
+    from hydro_testing import spin_until
 
     config = Path(__file__).resolve().parents[1] / "ros_ws/src/hydro_bringup/hydro_bringup/config/arm.yaml"
     params = tmp_path / "arm.yaml"

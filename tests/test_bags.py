@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import spin_until
+from hydro_testing import hydro, spin_until
 
 # rosbag2's own bags: ../shared/rosbag2_reference beside the repository (as in CI), or $HYDRO_SHARED
 REFERENCE = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents[2] / "shared")) / "rosbag2_reference"
@@ -29,10 +29,6 @@ REFERENCE = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents
 def _reference_bags_present():
     assert REFERENCE.is_dir(), f"the reference bags are missing: expected {REFERENCE} (set HYDRO_SHARED)"
 
-
-def hydro(*args, timeout=240):
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
 
 
 def start_recorder(out: Path, *args) -> subprocess.Popen:

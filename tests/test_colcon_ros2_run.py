@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import spin_until
+from hydro_testing import spin_until
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import spin_until
+from hydro_testing import spin_until
 
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import spin_until
+from hydro_testing import spin_until
 
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 

@@ -10,48 +10,15 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import spin_until
+from hydro_testing import alive, descendants, spin_until, start_hydro
 
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
-
-
-def hydro(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
-
-
-def descendants(pid: int) -> set[int]:
-    """Every live process whose parent chain leads to pid."""
-    parents = {}
-    for entry in Path("/proc").iterdir():
-        if entry.name.isdigit():
-            try:
-                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
-                parents[int(entry.name)] = int(fields[1])
-            except (OSError, IndexError, ValueError):
-                pass
-    found, frontier = set(), {pid}
-    while frontier:
-        children = {p for p, parent in parents.items() if parent in frontier} - found
-        found |= children
-        frontier = children
-    return found
-
-
-def alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        return state != "Z"
-    except OSError:
-        return False
 
 
 def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
@@ -59,8 +26,8 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
     from hydro_plant.scenario import resolve
 
     log = tmp_path / "run.npz"
-    proc = hydro("launch", "--scenario", "mismatch", "--duration", "1.0", "--log", str(log),
-                 "--json", str(tmp_path / "run.json"))
+    proc = start_hydro("launch", "--scenario", "mismatch", "--duration", "1.0", "--log", str(log),
+                       "--json", str(tmp_path / "run.json"))
     out, err = proc.communicate(timeout=240)
     assert proc.returncode == 0, err
     dds = np.load(log)
@@ -75,8 +42,8 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
 
 
 def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "1.0", "--mode", "realtime", "--no-standby",
-                 "--json", str(tmp_path / "rt.json"))
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "1.0", "--mode", "realtime", "--no-standby",
+                       "--json", str(tmp_path / "rt.json"))
     out, err = proc.communicate(timeout=240)
     assert proc.returncode == 0, err
     report = json.loads((tmp_path / "rt.json").read_text())
@@ -97,7 +64,7 @@ def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(r
     seen: dict[str, dict] = {}
     sub = ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: seen.update(
         {s.name: {kv.key: kv.value for kv in s.values} for s in m.status}), 50)
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "60")
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "60")
     try:
         spin_until(ros_node, lambda: {"plant", "nec_controller", "nec_observer"} <= set(ros_node.get_node_names()),
                    90.0, "the suite's nodes on the graph")
@@ -129,7 +96,7 @@ def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node):
 
     steps = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: steps.append(m.clock.nanosec), ri.LOOP_QOS)
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "60")
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "60")
     try:
         spin_until(ros_node, lambda: len(steps) > 50, 120.0, "the loop running")
         controller = [p for p in descendants(proc.pid)

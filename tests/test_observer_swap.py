@@ -17,21 +17,15 @@ import os
 import signal
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import spin_until
+from hydro_testing import descendants, executable, spin_until, start_hydro
 
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 SWAP_ON, SWAP_OFF, DURATION = 1.5, 3.0, 4.0
-
-
-def hydro(*args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
 
 
 def finish(proc, timeout=300):
@@ -71,11 +65,11 @@ def test_swapping_bilinear_to_nec_and_back_mid_tack_is_bumpless(tmp_path):
     from rosbags.typesys import Stores, get_typestore
 
     common = ["launch", "--scenario", "nominal", "--observer", "bilinear", "--duration", str(DURATION)]
-    swapped = hydro(*common, "--swap", f"{SWAP_ON}:nec_observer", f"{SWAP_OFF}:bilinear_observer",
-                    "--log", str(tmp_path / "swap.npz"), "--json", str(tmp_path / "swap.json"),
-                    "--record", str(tmp_path / "bag"))
+    swapped = start_hydro(*common, "--swap", f"{SWAP_ON}:nec_observer", f"{SWAP_OFF}:bilinear_observer",
+                          "--log", str(tmp_path / "swap.npz"), "--json", str(tmp_path / "swap.json"),
+                          "--record", str(tmp_path / "bag"))
     finish(swapped)
-    plain = hydro(*common, "--log", str(tmp_path / "plain.npz"))
+    plain = start_hydro(*common, "--log", str(tmp_path / "plain.npz"))
     finish(plain)
     report = json.loads((tmp_path / "swap.json").read_text())
     assert report["observer_swaps"] == 2 and report["observer_failovers"] == 0
@@ -108,8 +102,8 @@ def test_sigkill_of_the_active_observer_fails_over_and_the_run_finishes(ros_node
     clock = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
                                        ri.LOOP_QOS)
-    proc = hydro("launch", "--scenario", "impact", "--duration", "2.5", "--json", str(tmp_path / "f.json"),
-                 "--log", str(tmp_path / "f.npz"))
+    proc = start_hydro("launch", "--scenario", "impact", "--duration", "2.5", "--json", str(tmp_path / "f.json"),
+                       "--log", str(tmp_path / "f.npz"))
     try:
         spin_until(ros_node, lambda: clock and clock[-1] > 600, 120.0, "the loop past 0.6 s")
         victims = [p for p in descendants(proc.pid) if executable(p).endswith("/nec_observer")]
@@ -142,8 +136,8 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
                                          ri.LOOP_QOS),
             ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diag.update(
                 {s.name: (s.level, s.message) for s in m.status}), 50)]
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "2.0", "--no-standby",
-                 "--log", str(tmp_path / "s.npz"))
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "2.0", "--no-standby",
+                       "--log", str(tmp_path / "s.npz"))
     try:
         spin_until(ros_node, lambda: clock and clock[-1] > 300, 120.0, "the loop past 0.3 s")
         victim = [p for p in descendants(proc.pid) if executable(p).endswith("/nec_observer")]
@@ -173,8 +167,8 @@ def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_nod
     clock = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
                                        ri.LOOP_QOS)
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "13.0", "--no-standby",
-                 "--json", str(tmp_path / "j.json"))
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "13.0", "--no-standby",
+                       "--json", str(tmp_path / "j.json"))
     late = None
     late_log = open(tmp_path / "nec_fast.log", "w")
     try:
@@ -207,21 +201,3 @@ def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_nod
     assert report["observer_swaps"] == 1 and "nec_observer -> nec_fast" in report["last_swap"]
     assert f"step {int(round(at * 1000))} " in report["last_swap"]      # at the step boundary asked for
     assert report["steps_without_estimate"] == 0 and report["active_observer_at_end"] == "nec_fast"
-
-
-def executable(pid: int) -> str:
-    """The program a process runs: its first argument, or the script a python interpreter runs."""
-    try:
-        args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return ""
-    first = args[0].decode(errors="replace")
-    if "python" in Path(first).name and len(args) > 1:
-        return args[1].decode(errors="replace")
-    return first
-
-
-def descendants(pid: int) -> set[int]:
-    from test_node_suite import descendants as walk
-
-    return walk(pid)

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from conftest import spin_until
+from hydro_testing import spin_until
 
 pytest.importorskip("rclpy")
 

@@ -14,6 +14,7 @@ setup(
         ("share/" + package_name + "/config", ["hydro_bringup/config/hydro.yaml", "hydro_bringup/config/arm.yaml"]),
     ],
     install_requires=["setuptools"],
+    tests_require=["pytest"],
     zip_safe=False,
     maintainer="hydro developers",
     maintainer_email="dev@hydro.local",

@@ -1,17 +1,11 @@
 """The hydro command line: help on every subcommand, clear one-line errors, real figures."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from hydro_bringup.cli import SUBCOMMANDS, main
-
-
-def hydro(*args):
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=300)
+from hydro_testing import hydro
 
 
 @pytest.mark.parametrize("command", sorted(SUBCOMMANDS))

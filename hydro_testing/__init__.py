@@ -1,0 +1,78 @@
+"""Helpers shared by the hydro tests: waiting on ROS events, running the hydro command, process trees.
+
+Importable from every package's test/ and from tests/ (pytest.ini puts the repository root on
+sys.path), under any import mode and under colcon test. Fixtures and the environment stay in
+conftest.py.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["spin_until", "hydro", "start_hydro", "descendants", "alive", "executable"]
+
+
+def spin_until(node, predicate, timeout: float, what: str):
+    """Spin `node` until predicate() is truthy; fail naming `what` after `timeout` s."""
+    import rclpy
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = predicate()
+        if value:
+            return value
+        rclpy.spin_once(node, timeout_sec=0.05)
+    raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+
+
+def hydro(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    """Run `hydro ARGS...` (this interpreter's hydro_bringup.cli) to its end; its output as text."""
+    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def start_hydro(*args: str, **kw) -> subprocess.Popen:
+    """Start `hydro ARGS...` in the background, stdout and stderr piped as text."""
+    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+def descendants(pid: int) -> set[int]:
+    """Every live process whose parent chain leads to pid."""
+    parents = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+                parents[int(entry.name)] = int(fields[1])
+            except (OSError, IndexError, ValueError):
+                pass
+    found, frontier = set(), {pid}
+    while frontier:
+        children = {p for p, parent in parents.items() if parent in frontier} - found
+        found |= children
+        frontier = children
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Whether pid runs (a zombie, exited but not yet reaped, does not)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        return state != "Z"
+    except OSError:
+        return False
+
+
+def executable(pid: int) -> str:
+    """The program a process runs: its first argument, or the script a python interpreter runs."""
+    try:
+        args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return ""
+    first = args[0].decode(errors="replace")
+    if "python" in Path(first).name and len(args) > 1:
+        return args[1].decode(errors="replace")
+    return first
