@@ -21,8 +21,6 @@ REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 
 # (package, executable, node name it brings up); grows as the nodes land
-pytestmark = pytest.mark.slow     # every test here needs the colcon build of ros_ws (about a minute)
-
 EXECUTABLES = [
     ("hydro_plant", "plant_node", "plant"),
     ("hydro_observer", "bilinear_observer", "bilinear_observer"),
