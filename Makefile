@@ -41,7 +41,7 @@ test: venv
 	$(PY) -m pytest -q $(TESTS)
 
 # The fast tier, in under 2 minutes: no test that starts ROS 2 nodes or DDS (marked dds), nor the
-# long simulations (marked slow).
+# long simulations and the tests that start many hydro processes (marked slow).
 test-fast: venv
 	$(PY) -m pytest -q -m "not dds and not slow" $(TESTS)
 

@@ -215,6 +215,7 @@ def test_every_reference_bag_plays(name, played, skipped):
     assert res.stdout.count("skipped") == skipped and "Traceback" not in res.stderr
 
 
+@pytest.mark.slow                  # three hydro processes: 7-8 s
 def test_bag_info_reads_every_reference_bag():
     split = hydro("bag", "info", str(REFERENCE / "wbag")).stdout
     assert "wbag_4.mcap" in split and "Messages:          6074" in split
@@ -387,6 +388,7 @@ def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(suite_bag, tmp_path
     assert not missed, f"damage at bytes {missed} of {len(good)} went unnoticed"
 
 
+@pytest.mark.slow                  # six hydro processes: 9-15 s
 @pytest.mark.parametrize("where, message", [
     ("missing_parent/bag", "its parent directory"),
     ("/proc/hydro_cannot_write", "cannot record into"),

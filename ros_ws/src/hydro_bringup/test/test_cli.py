@@ -8,6 +8,7 @@ from hydro_bringup.cli import SUBCOMMANDS, main
 from hydro_testing import hydro
 
 
+@pytest.mark.slow                  # one hydro process per subcommand: 1-2 s each, 15-20 s in all
 @pytest.mark.parametrize("command", sorted(SUBCOMMANDS))
 def test_every_subcommand_has_help(command):
     out = hydro(command, "--help")
