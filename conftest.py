@@ -1,10 +1,12 @@
-"""Shared test set-up: an isolated DDS domain per test run, the rclpy node fixture, the dds-mark check.
+"""
+Shared test set-up: a DDS domain per test run, the rclpy node, the dds mark, the linters' cwd.
 
 Helpers that tests import (spin_until, the hydro command, process trees) are in hydro_testing/.
 """
 from __future__ import annotations
 
 import os
+import sys
 
 import pytest
 
@@ -14,12 +16,24 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
 
 
+def pytest_collect_file(file_path, parent):
+    """
+    Import each package's test_flake8.py and test_pep257.py afresh in one run over all packages.
+
+    They share their names, as in every ROS 2 package (colcon test runs each package on its
+    own); without a package around them, pytest would take the second for the first and stop.
+    """
+    if file_path.suffix == ".py" and file_path.stem in ("test_flake8", "test_pep257"):
+        sys.modules.pop(file_path.stem, None)
+
+
 def pytest_collection_modifyitems(config, items):
-    """The ros_node fixture talks DDS: a test that takes it and is not marked dds would slip into make test-fast."""
-    unmarked = [item.nodeid for item in items
-                if "ros_node" in getattr(item, "fixturenames", ()) and item.get_closest_marker("dds") is None]
+    """Refuse a test that takes ros_node (DDS) unmarked dds: it would slip into make test-fast."""
+    unmarked = [item.nodeid for item in items if "ros_node" in getattr(item, "fixturenames", ())
+                and item.get_closest_marker("dds") is None]
     if unmarked:
-        raise pytest.UsageError("tests that take ros_node must be marked dds: " + ", ".join(unmarked))
+        raise pytest.UsageError("tests that take ros_node must be marked dds: "
+                                + ", ".join(unmarked))
 
 
 @pytest.fixture(scope="session")
@@ -32,3 +46,10 @@ def ros_node():
     yield node
     node.destroy_node()
     rclpy.shutdown()
+
+
+@pytest.fixture(autouse=True)
+def _linters_run_in_their_package(request, monkeypatch):
+    """Run the ament linter tests, which check ".", in their package's directory, as colcon test does."""
+    if request.node.get_closest_marker("linter") is not None:
+        monkeypatch.chdir(request.path.parent.parent)

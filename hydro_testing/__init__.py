@@ -1,8 +1,9 @@
-"""Helpers shared by the hydro tests: waiting on ROS events, running the hydro command, process trees.
+"""
+Helpers shared by the hydro tests.
 
-Importable from every package's test/ and from tests/ (pytest.ini puts the repository root on
-sys.path), under any import mode and under colcon test. Fixtures and the environment stay in
-conftest.py.
+Waiting on ROS events, running the hydro command, walking process trees. Importable from every
+package's test/ and from tests/, also under colcon test: pytest.ini puts the repository root on
+sys.path. Fixtures and the environment stay in conftest.py.
 """
 from __future__ import annotations
 
@@ -28,19 +29,19 @@ def spin_until(node, predicate, timeout: float, what: str):
 
 
 def hydro(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run `hydro ARGS...` (this interpreter's hydro_bringup.cli) to its end; its output as text."""
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
+    """Run `hydro ARGS...` (this interpreter's hydro_bringup.cli) to its end, output as text."""
+    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args],
+                          capture_output=True, text=True, timeout=timeout)
 
 
 def start_hydro(*args: str, **kw) -> subprocess.Popen:
     """Start `hydro ARGS...` in the background, stdout and stderr piped as text."""
-    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
 def descendants(pid: int) -> set[int]:
-    """Every live process whose parent chain leads to pid."""
+    """Return every live process whose parent chain leads to pid."""
     parents = {}
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
@@ -58,7 +59,7 @@ def descendants(pid: int) -> set[int]:
 
 
 def alive(pid: int) -> bool:
-    """Whether pid runs (a zombie, exited but not yet reaped, does not)."""
+    """Tell whether pid runs (a zombie, exited but not yet reaped, does not)."""
     try:
         state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
         return state != "Z"
@@ -67,7 +68,7 @@ def alive(pid: int) -> bool:
 
 
 def executable(pid: int) -> str:
-    """The program a process runs: its first argument, or the script a python interpreter runs."""
+    """Return the program a process runs: its first argument, or a python interpreter's script."""
     try:
         args = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
     except OSError:

@@ -1,0 +1,13 @@
+"""flake8 over this package with ament's configuration, as in ros2/examples."""
+from ament_flake8.main import main_with_errors
+import pytest
+
+
+@pytest.mark.lint  # fails until the lint pass (with the refactor): make test leaves it out
+@pytest.mark.flake8
+@pytest.mark.linter
+def test_flake8():
+    rc, errors = main_with_errors(argv=[])
+    assert rc == 0, \
+        "Found %d code style errors / warnings:\n" % len(errors) + \
+        "\n".join(errors)
