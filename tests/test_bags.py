@@ -200,7 +200,7 @@ def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     intervals = np.diff([t for t, _ in got])
     error = np.abs(intervals - np.diff(log_times) * 1e-9 / rate)
     assert np.median(error) < 3e-3 and np.percentile(error, 95) < 8e-3
-    # and the recording kept the publisher's 20 ms spacing (its take time, see the README)
+    # and the recording kept the publisher's 20 ms spacing (its take time, see docs/bags.md)
     assert np.median(np.abs(np.diff(log_times) * 1e-9 - 0.02)) < 3e-3
 
 

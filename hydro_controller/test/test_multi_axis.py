@@ -1,6 +1,6 @@
 """Several coupled axes (paper eq. 3, 22-24, 54, 59; Fig. 4-5 for the three-axis crane).
 
-Margins: each bound is 2-5x the figure measured with seed 1 (README, "Several coupled
+Margins: each bound is 2-5x the figure measured with seed 1 (docs/results.md, "Several coupled
 axes"); the order of the controllers and the stability condition are what the tests hold.
 """
 from __future__ import annotations
