@@ -1,8 +1,12 @@
-"""Shared test set-up: an isolated DDS domain per test run and helpers that wait on events."""
+"""
+Shared test set-up: a DDS domain per test run, the rclpy node, the dds mark, the linters' cwd.
+
+Helpers that tests import (spin_until, the hydro command, process trees) are in hydro_testing/.
+"""
 from __future__ import annotations
 
 import os
-import time
+import sys
 
 import pytest
 
@@ -12,17 +16,24 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
 
 
-def spin_until(node, predicate, timeout: float, what: str):
-    """Spin `node` until predicate() is truthy; fail naming `what` after `timeout` s."""
-    import rclpy
+def pytest_collect_file(file_path, parent):
+    """
+    Import each package's test_flake8.py and test_pep257.py afresh in one run over all packages.
 
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        value = predicate()
-        if value:
-            return value
-        rclpy.spin_once(node, timeout_sec=0.05)
-    raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+    They share their names, as in every ROS 2 package (colcon test runs each package on its
+    own); without a package around them, pytest would take the second for the first and stop.
+    """
+    if file_path.suffix == ".py" and file_path.stem in ("test_flake8", "test_pep257"):
+        sys.modules.pop(file_path.stem, None)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Refuse a test that takes ros_node (DDS) unmarked dds: it would slip into make test-fast."""
+    unmarked = [item.nodeid for item in items if "ros_node" in getattr(item, "fixturenames", ())
+                and item.get_closest_marker("dds") is None]
+    if unmarked:
+        raise pytest.UsageError("tests that take ros_node must be marked dds: "
+                                + ", ".join(unmarked))
 
 
 @pytest.fixture(scope="session")
@@ -35,3 +46,10 @@ def ros_node():
     yield node
     node.destroy_node()
     rclpy.shutdown()
+
+
+@pytest.fixture(autouse=True)
+def _linters_run_in_their_package(request, monkeypatch):
+    """Run the ament linter tests, which check ".", in their package's directory, as colcon test does."""
+    if request.node.get_closest_marker("linter") is not None:
+        monkeypatch.chdir(request.path.parent.parent)

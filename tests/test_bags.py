@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import spin_until
+from hydro_testing import hydro, spin_until
 
 # rosbag2's own bags: ../shared/rosbag2_reference beside the repository (as in CI), or $HYDRO_SHARED
 REFERENCE = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents[2] / "shared")) / "rosbag2_reference"
@@ -29,10 +29,6 @@ REFERENCE = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents
 def _reference_bags_present():
     assert REFERENCE.is_dir(), f"the reference bags are missing: expected {REFERENCE} (set HYDRO_SHARED)"
 
-
-def hydro(*args, timeout=240):
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
 
 
 def start_recorder(out: Path, *args) -> subprocess.Popen:
@@ -74,6 +70,7 @@ def suite_bag(tmp_path_factory):
     return out
 
 
+@pytest.mark.dds
 def test_recorded_run_has_rosbag2_structure(suite_bag):
     from mcap.reader import make_reader
 
@@ -106,6 +103,7 @@ def test_recorded_run_has_rosbag2_structure(suite_bag):
         assert "topics_with_message_count" in yaml.safe_load(records[0].metadata["serialized_metadata"])
 
 
+@pytest.mark.dds
 def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
@@ -137,6 +135,7 @@ def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag
     assert all(truth[k] == log["angle"][k] for k in range(len(log["angle"])))
 
 
+@pytest.mark.dds
 def test_recorded_counts_equal_what_was_published(ros_node, tmp_path):
     bag = tmp_path / "counted"
     rec = start_recorder(bag, "/hydro_count_a", "/hydro_count_b")
@@ -154,6 +153,7 @@ def test_recorded_counts_equal_what_was_published(ros_node, tmp_path):
     assert "Count: 150" in info
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("rate", [1.0, 2.0])
 def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     from sensor_msgs.msg import JointState
@@ -200,10 +200,11 @@ def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     intervals = np.diff([t for t, _ in got])
     error = np.abs(intervals - np.diff(log_times) * 1e-9 / rate)
     assert np.median(error) < 3e-3 and np.percentile(error, 95) < 8e-3
-    # and the recording kept the publisher's 20 ms spacing (its take time, see the README)
+    # and the recording kept the publisher's 20 ms spacing (its take time, see docs/bags.md)
     assert np.median(np.abs(np.diff(log_times) * 1e-9 - 0.02)) < 3e-3
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("name, played, skipped", [("wbag", 6074, 0), ("cdr_test", 0, 2),
                                                    ("test_bag_for_seek", 0, 1),
                                                    ("cdr_test/cdr_test_0.mcap", 0, 2)])
@@ -214,6 +215,7 @@ def test_every_reference_bag_plays(name, played, skipped):
     assert res.stdout.count("skipped") == skipped and "Traceback" not in res.stderr
 
 
+@pytest.mark.slow                  # three hydro processes: 7-8 s
 def test_bag_info_reads_every_reference_bag():
     split = hydro("bag", "info", str(REFERENCE / "wbag")).stdout
     assert "wbag_4.mcap" in split and "Messages:          6074" in split
@@ -224,6 +226,7 @@ def test_bag_info_reads_every_reference_bag():
     assert "Count: 3" in bare and "Count: 4" in bare and "Duration:          0.151137181s" in bare
 
 
+@pytest.mark.dds
 def test_sigkill_of_the_recorder_loses_nothing_older_than_a_flush(ros_node, tmp_path):
     bag = tmp_path / "killed"
     rec = start_recorder(bag, "/hydro_crash", "--flush-period", "0.25")
@@ -249,6 +252,7 @@ def test_sigkill_of_the_recorder_loses_nothing_older_than_a_flush(ros_node, tmp_
         assert sum(1 for _ in reader.messages()) == 400
 
 
+@pytest.mark.dds
 def test_split_bags_are_written_and_read_as_one(ros_node, tmp_path):
     bag = tmp_path / "split"
     rec = start_recorder(bag, "/hydro_split", "--max-bag-size", "4096", "--flush-period", "0.05")
@@ -268,6 +272,7 @@ def test_split_bags_are_written_and_read_as_one(ros_node, tmp_path):
     assert len(values) == 400
 
 
+@pytest.mark.dds
 def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
     out = hydro("evaluate", str(suite_bag), "--observer", "nec", "--json", str(tmp_path / "e.json"))
     assert out.returncode == 0, out.stderr
@@ -293,6 +298,7 @@ def test_bad_bag_inputs_are_clear_errors(args, message, tmp_path):
     assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.dds
 def test_a_recorded_suite_run_holds_every_step_of_every_loop_topic(suite_bag):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -339,6 +345,7 @@ def _damage(kind: str, good: Path, where: Path) -> Path:
     return bag
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("kind, message", [
     ("truncated", "damaged"), ("corrupt", "damaged"), ("not_mcap", "is not an MCAP file"),
     ("bad_metadata", "is not rosbag2 metadata"), ("text_file", "is not a bag"),
@@ -359,6 +366,7 @@ def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, 
     assert not (tmp_path / "x.png").exists()
 
 
+@pytest.mark.dds
 def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(suite_bag, tmp_path):
     """Chunk, data-section and summary CRCs together cover the whole file: 32 zeroed bytes at
     any of 64 places spread over it (chunks, the rosbag2 Metadata record, schemas in the
@@ -380,6 +388,7 @@ def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(suite_bag, tmp_path
     assert not missed, f"damage at bytes {missed} of {len(good)} went unnoticed"
 
 
+@pytest.mark.slow                  # six hydro processes: 9-15 s
 @pytest.mark.parametrize("where, message", [
     ("missing_parent/bag", "its parent directory"),
     ("/proc/hydro_cannot_write", "cannot record into"),
@@ -397,6 +406,7 @@ def test_recording_where_it_cannot_fails_at_once(where, message, tmp_path):
     assert not (tmp_path / "missing_parent").exists()
 
 
+@pytest.mark.dds
 def test_a_disk_that_fills_while_recording_stops_the_recorder_loudly(ros_node, tmp_path):
     """A full disk, simulated with a file-size limit on the recorder process (EFBIG, as ENOSPC
     would be): the recorder exits non-zero at once, saying so; what it flushed stays readable."""
@@ -454,6 +464,7 @@ def _rewrite_metadata(bag: Path, change) -> None:
     (bag / "metadata.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
+@pytest.mark.dds
 @pytest.mark.parametrize("which", ["suite", "cdr_test"])
 def test_recover_leaves_an_intact_bag_untouched(which, suite_bag, tmp_path):
     """Today it said "nothing to recover" and rewrote metadata.yaml (cdr_test: version 7 -> 9,
@@ -467,6 +478,7 @@ def test_recover_leaves_an_intact_bag_untouched(which, suite_bag, tmp_path):
     assert _stat_all(bag) == before
 
 
+@pytest.mark.dds
 def test_a_second_recover_keeps_the_first_backup(suite_bag, tmp_path):
     bag = _writable_copy(suite_bag, tmp_path / "bag")
     mcap = bag / "bag_0.mcap"
@@ -485,6 +497,7 @@ def test_a_second_recover_keeps_the_first_backup(suite_bag, tmp_path):
     assert "Damaged" not in hydro("bag", "info", str(bag)).stdout
 
 
+@pytest.mark.dds
 def test_a_file_outside_the_bag_is_refused_by_every_bag_command(suite_bag, tmp_path, capsys):
     """A metadata.yaml whose relative_file_paths leaves the bag: today `bag recover` rewrote the
     file outside it (here a damaged one, which recover would repair)."""
@@ -525,6 +538,7 @@ def test_a_yaml_bomb_in_bag_metadata_is_one_line(tmp_path):
     assert len(res.stdout) == 0 and len(res.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.dds
 def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(suite_bag, tmp_path):
     """Today they rebuilt the scenario from the edited file and judged the run against it."""
     from hydro_bringup.bag.series import DIGEST_KEY, scenario_digest
@@ -553,6 +567,7 @@ def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(suite_b
     assert old.returncode == 0 and "recorded without a scenario digest" in old.stderr
 
 
+@pytest.mark.dds                   # hydro replay processes
 @pytest.mark.parametrize("args, message", [
     (["--topics", "/nosuch"], "--topics /nosuch: no such topic in"),
     (["--start-offset", "-1"], "--start-offset -1 s is before the start of"),
@@ -565,6 +580,7 @@ def test_replay_says_when_nothing_matches(args, message):
     assert len(res.stderr.strip().splitlines()) == 1 and res.stdout == ""
 
 
+@pytest.mark.dds
 def test_replay_waits_for_subscribers_that_already_exist(ros_node, tmp_path):
     """A listener running before replay starts gets every message, the first included, without
     --wait-for-subscribers (today it missed the ones published before discovery matched it)."""

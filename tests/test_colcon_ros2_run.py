@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import spin_until
+from hydro_testing import spin_until
 
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -67,6 +67,7 @@ def test_every_package_is_in_the_ament_index(workspace_env):
         assert (install / package / "share" / package / "package.xml").is_file()
 
 
+@pytest.mark.dds
 def test_ros2_run_starts_every_node_and_sigint_stops_it(workspace_env, ros_node):
     """Every executable, resolved as `ros2 run` does, started at once (one by one this took a
     minute of the test run): each node comes up on the graph, and SIGINT ends each with exit 0."""

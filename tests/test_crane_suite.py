@@ -11,14 +11,9 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import spin_until
+from hydro_testing import hydro, spin_until, swap_bound
 
 SWAP_AT, NAN_AT, DROP_AT, KILL_AT, RUN_FOR = 0.5, 0.8, 1.0, 1.3, 2.0
-
-
-def hydro(*args, timeout=300):
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=timeout)
 
 
 @pytest.fixture(scope="module")
@@ -31,6 +26,7 @@ def crane_run(tmp_path_factory):
     return out, res
 
 
+@pytest.mark.dds
 def test_the_crane_over_dds_equals_hydro_sim_number_for_number(crane_run):
     """Lockstep through topics: every joint's angle, every n_hat and every valve command of the
     DDS run equal the offline loop's exactly (1000 steps, three joints)."""
@@ -49,6 +45,7 @@ def test_the_crane_over_dds_equals_hydro_sim_number_for_number(crane_run):
     assert report["joints"] == ["slew", "boom", "jib"] and report["steps_without_estimate"] == 0
 
 
+@pytest.mark.dds
 def test_the_crane_bag_holds_every_joint_in_one_message(crane_run):
     """A second reader (rosbags) decodes the recorded bag: one JointState per step with all three
     joints, one reference point per step with all three, a chamber pressure per joint named by its
@@ -77,6 +74,7 @@ def test_the_crane_bag_holds_every_joint_in_one_message(crane_run):
         assert frames == {"slew", "boom", "jib"}
 
 
+@pytest.mark.dds
 def test_a_crane_bag_plots_and_evaluates(crane_run):
     """hydro evaluate feeds the recorded readings and commands through the observers offline: the
     same design as the run's active one reproduces its recorded estimates exactly."""
@@ -100,14 +98,13 @@ def test_crane_launch_refuses_a_one_joint_law_in_one_line():
     assert "Traceback" not in res.stderr
 
 
+@pytest.mark.dds
 def test_swap_faults_and_failover_on_the_crane(crane_run, tmp_path):
     """One lockstep crane run: swap bilinear -> nec at 0.5 s, a NaN command burst at 0.8 s, a 100 ms
     command drop-out at 1.0 s, and a SIGKILL of the active (nec) observer at 1.3 s. The swap is
     bumpless (until the burst the tracking error differs from the unswapped run by at most 1.5x
     the observers' torque-equivalent difference), every NaN is rejected, the controller fails over
     to the bilinear standby with no step without an estimate, and every joint stays in its range."""
-    from test_observer_swap import swap_bound
-
     from hydro_plant.scenario import resolve
 
     res = hydro("launch", "--scenario", "multi_axis", "--duration", str(RUN_FOR), "--observer", "bilinear",
@@ -132,6 +129,7 @@ def test_swap_faults_and_failover_on_the_crane(crane_run, tmp_path):
     assert report["controllers"]["nec"]["max_position_error_m"] < 0.05
 
 
+@pytest.mark.dds
 def test_the_crane_runs_in_realtime(tmp_path):
     """Realtime at 1 kHz on the wall clock: the run completes and every joint stays in its range
     (timing, not tracking, is load-dependent here)."""
@@ -148,6 +146,7 @@ def test_the_crane_runs_in_realtime(tmp_path):
         assert joint.lower < a["min_angle_rad"] and a["max_angle_rad"] < joint.upper, joint.name
 
 
+@pytest.mark.dds
 def test_the_nodes_take_the_crane_params_file_and_refuse_bad_parameters(ros_node, tmp_path):
     """crane.yaml configures the same nodes for the crane (here the controller's law); a law that
     does not apply to three joints ends the controller at start with one line and exit 2."""

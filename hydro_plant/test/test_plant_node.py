@@ -5,9 +5,11 @@ import sys
 
 import pytest
 
-from conftest import spin_until
+from hydro_testing import spin_until
 
 pytest.importorskip("rclpy")
+
+pytestmark = pytest.mark.dds      # both tests start the plant node and talk to it over DDS
 
 
 def start_plant(ns: str, *params: str) -> subprocess.Popen:

@@ -8,13 +8,10 @@ import numpy as np
 import pytest
 
 from hydro_bringup.cli import SUBCOMMANDS, main
+from hydro_testing import hydro
 
 
-def hydro(*args):
-    return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args], capture_output=True, text=True,
-                          timeout=300)
-
-
+@pytest.mark.slow                  # one hydro process per subcommand: 1-2 s each, 15-20 s in all
 @pytest.mark.parametrize("command", sorted(SUBCOMMANDS))
 def test_every_subcommand_has_help(command):
     out = hydro(command, "--help")
@@ -67,6 +64,7 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
     assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, multi_axis, multi_axis_nominal, nominal, soak" in out.stderr
 
 
+@pytest.mark.slow                  # three-axis closed-loop runs
 def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp_path):
     out_json, out_png = tmp_path / "arm.json", tmp_path / "arm.png"
     res = hydro("sim", "--scenario", "multi_axis", "--duration", "2", "--json", str(out_json), "--plot", str(out_png))
@@ -89,6 +87,7 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
     assert out.returncode == 2 and "has 3 joints: --controller must be one of nec, exact_linearization, pd" in out.stderr
 
 
+@pytest.mark.slow                  # three-axis closed-loop runs
 def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):
     out_json = tmp_path / "arm_sweep.json"
     res = hydro("sweep", "--scenario", "multi_axis", "--duration", "2", "--vary", "payload_factor=0.6:1.6",
