@@ -222,7 +222,7 @@ def rhs(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
 
 
 @njit(cache=True)
-def _limit_spool(x: np.ndarray) -> None:
+def limit_spool(x: np.ndarray) -> None:
     """Spool travel stop: position held in [-1, 1], speed into the stop removed."""
     if x[S] > 1.0:
         x[S] = 1.0
@@ -257,7 +257,7 @@ def advance(x: np.ndarray, u: float, t0: float, dt: float, substeps: int, c: Pla
         rhs(tmp, u, t + h, c, heel, impacts, k4)
         for j in range(6):
             y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        _limit_spool(y)
+        limit_spool(y)
     return y
 
 

@@ -78,7 +78,7 @@ def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, k
         for j in range(size):
             y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         for j in range(size // 6):
-            dyn._limit_spool(y[6 * j: 6 * j + 6])
+            dyn.limit_spool(y[6 * j: 6 * j + 6])
     return y
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -21,7 +21,7 @@ def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
     and true n against n_hat (the paper's Fig. 3); for several, `plot_arm_runs` (Fig. 4-5)."""
     if len(runs[0].joints) > 1:
         return plot_arm_runs(runs, path, title)
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(10, 10), sharex=True)
     ax_err, ax_q, ax_n = axes
     for r in runs:
@@ -61,7 +61,7 @@ def _save(plt, fig, axes, title: str, path: str | Path, dpi: int) -> Path:
 def plot_arm_runs(runs: list, path: str | Path, title: str = "") -> Path:
     """The paper's Fig. 4-5 for several axes: end-point error in x and in y per controller, the
     eq. 59 error, and n against n_hat of every axis (NEC)."""
-    plt = _pyplot()
+    plt = pyplot()
     joints = runs[0].joints
     fig, axes = plt.subplots(3 + len(joints), 1, figsize=(10, 4 + 2.6 * (2 + len(joints))), sharex=True)
     for r in runs:
@@ -133,7 +133,7 @@ def format_table(runs: list) -> str:
 
 def plot_sweep(result, path: str | Path) -> Path:
     """RMS tracking error of each controller against each varied factor (one panel per factor)."""
-    plt = _pyplot()
+    plt = pyplot()
     names = result.names
     fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 4.5), squeeze=False)
     for ax, (j, name) in zip(axes[0], enumerate(names)):

@@ -23,7 +23,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.writer import BagError
     from ..errors import UserError
     from ..outputs import check_outputs
-    from ..plots import _pyplot, plot_arm_runs
+    from ..plots import pyplot, plot_arm_runs
 
     check_outputs({"--output": args.output})
     try:
@@ -42,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     data = joint_columns(log.log(steps, scenario), 0)
     t = data["time"]
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
     ax[0].plot(t, 1e3 * (data["angle_ref"] - data["angle"]), lw=1)
     ax[0].set_ylabel("tracking error q_d - q [mrad]")
