@@ -64,9 +64,9 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
     from hydro_plant.scenario import resolve
 
     laws = ["pd", "exact_linearization"]
-    proc = hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby",
-                 "--controller", *laws, "--json", str(tmp_path / "laws.json"),
-                 "--node-logs", str(tmp_path / "logs"))
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby",
+                       "--controller", *laws, "--json", str(tmp_path / "laws.json"),
+                       "--node-logs", str(tmp_path / "logs"))
     out, err = proc.communicate(timeout=300)
     assert proc.returncode == 0, err
     report = json.loads((tmp_path / "laws.json").read_text())

@@ -28,7 +28,7 @@ def parse_remaps(remaps: list[str]) -> dict[str, str]:
     return out
 
 
-DISCOVERY_WAIT = 2.0       # s: the most replay waits for subscribers that already exist
+DISCOVERY_WAIT = 3.0       # s: the most replay waits for subscribers that already exist
 DISCOVERY_QUIET = 0.25     # s: ... once every one the graph shows is matched and no new one came
 
 

@@ -25,7 +25,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="publish FROM on TO")
     p.add_argument("--wait-for-subscribers", type=arguments.finite, default=None, metavar="S",
                    help="before playing, wait up to S seconds for every topic to have a "
-                        "subscriber (default: up to 2 s for the subscribers that already exist "
+                        "subscriber (default: up to 3 s for the subscribers that already exist "
                         "to be matched; 0: do not wait)")
 
 
