@@ -1,4 +1,5 @@
-"""hydro_plant: the truth plant (a valve-controlled hydrostatic rotary drive) and its bilinear model.
+"""
+hydro_plant: the truth plant (a valve-controlled hydrostatic rotary drive) and its bilinear model.
 
 The numerics (`parameters`, `dynamics`, `plant`, `sensors`, `bilinear`, `excitation`)
 import no ROS; `plant_node` is the thin ROS 2 adapter.

@@ -1,4 +1,5 @@
-"""The bilinear model of the drive (paper §3.2, eq. 11; DESIGN.md §2).
+"""
+The bilinear model of the drive (paper §3.2, eq. 11; DESIGN.md §2).
 
 ``x_dot = A x + (N_s x + b) u``, ``y = C x`` with ``x = [q, omega, p_L]`` (rad, rad/s, Pa)
 and ``u`` the valve voltage [V]. The orifice flow is bilinearised about a working load
@@ -66,14 +67,16 @@ class BilinearModel:
         n_y = n_y.T
         residual = np.abs(n_y @ self.C - self.N).max()
         if residual > tol * max(1.0, np.abs(self.N).max()):
-            raise ValueError("N x is not a function of the measured outputs (N != N_y C): the bilinear "
-                             "term needs states that C does not measure")
+            raise ValueError("N x is not a function of the measured outputs (N != N_y C): the "
+                             "bilinear term needs states that C does not measure")
         return n_y
 
     def describe(self) -> str:
-        """The matrices with their units, for printing."""
-        lines = [f"bilinear model ({self.source}), x = [q rad, omega rad/s, p_L Pa], u = valve voltage V",
-                 "  x_dot = A x + (sign(u) N x + b) u" if self.sign_switched else "  x_dot = A x + (N x + b) u"]
+        """Return the matrices with their units, for printing."""
+        lines = [f"bilinear model ({self.source}), x = [q rad, omega rad/s, p_L Pa], u = valve "
+                 "voltage V",
+                 "  x_dot = A x + (sign(u) N x + b) u" if self.sign_switched
+                 else "  x_dot = A x + (N x + b) u"]
         for name, mat in (("A", self.A), ("N", self.N), ("b", self.b[:, None]), ("C", self.C)):
             lines.append(f"  {name} =")
             for row in np.atleast_2d(mat):
@@ -93,8 +96,10 @@ def load_pressure_gain(params: PlantParameters, angle: float = 0.0) -> float:
     return beta * (1.0 / params.volume_a(angle) + 1.0 / params.volume_b(angle))
 
 
-def valve_coefficients(params: PlantParameters, working_load_pressure: float) -> tuple[float, float]:
-    """(k_q [m^3/(s*V)], k_qp [m^3/(s*V*Pa)]): Q_L ~ (k_q - k_qp sign(u) p_L) u.
+def valve_coefficients(params: PlantParameters,
+                       working_load_pressure: float) -> tuple[float, float]:
+    """
+    (k_q [m^3/(s*V)], k_qp [m^3/(s*V*Pa)]): Q_L ~ (k_q - k_qp sign(u) p_L) u.
 
     From Q_L = K s sqrt((p_S - p_T - sign(s) p_L)/2) linearised in p_L at the working
     load pressure (DESIGN.md §2), with s = k_u u (spool dynamics neglected: 30 Hz
@@ -112,7 +117,8 @@ def valve_coefficients(params: PlantParameters, working_load_pressure: float) ->
 
 
 def null_flow_pressure_coefficient(params: PlantParameters) -> float:
-    """K_c0 = -dQ_L/dp_L at valve null [m^3/(s*Pa)]: the damping the underlap gives.
+    """
+    K_c0 = -dQ_L/dp_L at valve null [m^3/(s*Pa)]: the damping the underlap gives.
 
     At null all four lands are open by the underlap; with both chambers near the mean
     pressure each land passes k ul sqrt(dp), so dQ_L/dp_L = k ul / (2 sqrt(dp_mean)).
@@ -125,7 +131,8 @@ def null_flow_pressure_coefficient(params: PlantParameters) -> float:
 
 def analytic(params: PlantParameters, working_load_pressure: float | None = None,
              angle: float = 0.0) -> BilinearModel:
-    """A, N, b, C from the physical parameters at an operating point.
+    """
+    Compute A, N, b, C from the physical parameters at an operating point.
 
     Gravity is linearised about zero cant (``m g l sin q ~ m g l q``), friction enters as
     its viscous part only, the valve's underlap enters as a flow-pressure coefficient at
@@ -146,13 +153,16 @@ def analytic(params: PlantParameters, working_load_pressure: float | None = None
     N = np.zeros((3, 3))
     N[2, 2] = -k_h * k_qp
     b = np.array([0.0, 0.0, k_h * k_q])
-    notes = {"working_load_pressure_Pa": f"{working_load_pressure:.4g}", "k_h_Pa_per_m3": f"{k_h:.4g}",
+    notes = {"working_load_pressure_Pa": f"{working_load_pressure:.4g}",
+             "k_h_Pa_per_m3": f"{k_h:.4g}",
              "k_q_m3_per_s_V": f"{k_q:.4g}", "k_qp_m3_per_s_V_Pa": f"{k_qp:.4g}"}
     return BilinearModel(A=A, N=N, b=b, C=np.eye(3), source="analytic", notes=notes)
 
 
-def identify(u: np.ndarray, states: np.ndarray, dt: float, smoothing_window: float = 0.021) -> BilinearModel:
-    """Least-squares fit of A, N, b from samples of u [V] and x = [q, omega, p_L].
+def identify(u: np.ndarray, states: np.ndarray, dt: float,
+             smoothing_window: float = 0.021) -> BilinearModel:
+    """
+    Least-squares fit of A, N, b from samples of u [V] and x = [q, omega, p_L].
 
     The structure is the physical one (q_dot = omega; omega_dot from q, omega, p_L;
     p_L_dot from omega, p_L, u and the bilinear |u| p_L); derivatives come from a
@@ -192,14 +202,24 @@ def identify(u: np.ndarray, states: np.ndarray, dt: float, smoothing_window: flo
 
 
 def nrmse(estimate: np.ndarray, truth: np.ndarray) -> float:
-    """||estimate - truth|| / ||truth - mean(truth)||: 0 is perfect, 1 is no better than the mean."""
+    """
+    ||estimate - truth|| / ||truth - mean(truth)||.
+
+    0 is perfect, 1 is no better than the mean.
+    """
     truth = np.asarray(truth, dtype=float)
     spread = np.linalg.norm(truth - truth.mean())
-    return float(np.linalg.norm(np.asarray(estimate) - truth) / spread) if spread > 0 else float("nan")
+    return (float(np.linalg.norm(np.asarray(estimate) - truth) / spread) if spread > 0
+            else float("nan"))
 
 
-def validate(model: BilinearModel, runs: list[tuple[np.ndarray, np.ndarray]], dt: float) -> dict[str, float]:
-    """NRMSE of q, omega, p_L of `model` over experiments (each simulated from its measured start)."""
+def validate(model: BilinearModel, runs: list[tuple[np.ndarray, np.ndarray]],
+             dt: float) -> dict[str, float]:
+    """
+    Compute the NRMSE of q, omega, p_L of `model` over experiments.
+
+    Each experiment is simulated from its measured start.
+    """
     sims, truths = [], []
     for u, x in runs:
         sims.append(model.simulate(u, x[0], dt))

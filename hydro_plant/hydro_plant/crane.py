@@ -1,4 +1,5 @@
-"""Rigid-body mechanics of a knuckle-boom crane: slew, main boom and jib (paper eq. 3, 54).
+"""
+Rigid-body mechanics of a knuckle-boom crane: slew, main boom and jib (paper eq. 3, 54).
 
 Joint angles ``theta = [theta_1, theta_2, theta_3]`` [rad]: slew about the vertical axis,
 main-boom elevation above the horizontal, jib angle relative to the main boom. The main
@@ -27,7 +28,8 @@ import numpy as np
 from numba import njit
 
 JOINTS = ("slew", "boom", "jib")
-GEOMETRY_UNITS = {"slew_inertia": "kg*m^2", "boom_mass": "kg", "boom_length": "m", "jib_mass": "kg",
+GEOMETRY_UNITS = {"slew_inertia": "kg*m^2", "boom_mass": "kg", "boom_length": "m",
+                  "jib_mass": "kg",
                   "jib_length": "m", "payload_mass": "kg", "pivot_height": "m", "gravity": "m/s^2"}
 GEOMETRY_RANGES = {"slew_inertia": (0.0, 1e7), "boom_mass": (1.0, 1e5), "boom_length": (0.1, 50.0),
                    "jib_mass": (1.0, 1e5), "jib_length": (0.1, 50.0), "payload_mass": (0.0, 1e5),
@@ -48,14 +50,17 @@ class CraneGeometry:
     gravity: float
 
     def with_payload(self, factor: float) -> "CraneGeometry":
-        """The same crane with the payload mass times `factor` (a payload mismatch)."""
+        """Return the same crane with the payload mass times `factor` (a payload mismatch)."""
         return replace(self, payload_mass=self.payload_mass * factor)
 
     def packed(self) -> np.ndarray:
-        """The form the compiled kernels take: [I1, S2, I2, M3, S3, I3, l2, l3, h0, g]."""
-        m2, l2, m3, l3, mp = self.boom_mass, self.boom_length, self.jib_mass, self.jib_length, self.payload_mass
-        return np.array([self.slew_inertia, 0.5 * m2 * l2, m2 * l2 ** 2 / 3.0, m3 + mp, 0.5 * m3 * l3 + mp * l3,
-                         m3 * l3 ** 2 / 3.0 + mp * l3 ** 2, l2, l3, self.pivot_height, self.gravity])
+        """Return the form the compiled kernels take: [I1, S2, I2, M3, S3, I3, l2, l3, h0, g]."""
+        m2, l2, m3, l3, mp = (self.boom_mass, self.boom_length, self.jib_mass, self.jib_length,
+                              self.payload_mass)
+        return np.array([self.slew_inertia, 0.5 * m2 * l2, m2 * l2 ** 2 / 3.0, m3 + mp,
+                         0.5 * m3 * l3 + mp * l3,
+                         m3 * l3 ** 2 / 3.0 + mp * l3 ** 2, l2, l3, self.pivot_height,
+                         self.gravity])
 
 
 @njit(cache=True)
@@ -73,21 +78,25 @@ def mass_matrix(theta: np.ndarray, g: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def bias_torques(theta: np.ndarray, theta_dot: np.ndarray, g: np.ndarray, roll: float = 0.0) -> np.ndarray:
-    """h(theta, theta_dot) of eq. 3 [N*m]: Coriolis, centrifugal and gravity torques.
+def bias_torques(theta: np.ndarray, theta_dot: np.ndarray, g: np.ndarray,
+                 roll: float = 0.0) -> np.ndarray:
+    """
+    h(theta, theta_dot) of eq. 3 [N*m]: Coriolis, centrifugal and gravity torques.
 
     `roll` [rad] tilts the deck about the slew's x axis (a ship's roll, quasi-static): gravity
     then has the deck component ``g sin(roll)`` along -y, so the potential energy is
     ``V = g (cos(roll) (A s2 + B s23) - sin(roll) s1 (A c2 + B c23))`` with
-    ``A = S2 + M3 l2``, ``B = S3``, and h holds dV/dtheta."""
-    _, s2, i2, m3, s3, i3, l2, _, _, grav = g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8], g[9]
+    ``A = S2 + M3 l2``, ``B = S3``, and h holds dV/dtheta.
+    """
+    _, s2, i2, m3, s3, i3, l2, _, _, grav = (g[0], g[1], g[2], g[3], g[4], g[5], g[6], g[7], g[8],
+                                             g[9])
     t2, t23 = theta[1], theta[1] + theta[2]
     w1, w2, w3 = theta_dot[0], theta_dot[1], theta_dot[2]
     cr, sr = math.cos(roll), math.sin(roll)
     s1, c1 = math.sin(theta[0]), math.cos(theta[0])
     # partial derivatives of I_z
-    d2 = -(i2 + m3 * l2 * l2) * math.sin(2.0 * t2) - 2.0 * s3 * l2 * math.sin(2.0 * t2 + theta[2]) \
-        - i3 * math.sin(2.0 * t23)
+    d2 = -(i2 + m3 * l2 * l2) * math.sin(2.0 * t2) \
+        - 2.0 * s3 * l2 * math.sin(2.0 * t2 + theta[2]) - i3 * math.sin(2.0 * t23)
     d3 = -2.0 * s3 * l2 * math.cos(t2) * math.sin(t23) - i3 * math.sin(2.0 * t23)
     k = s3 * l2 * math.sin(theta[2])
     reach = (s2 + m3 * l2) * math.cos(t2) + s3 * math.cos(t23)       # A c2 + B c23
@@ -96,13 +105,18 @@ def bias_torques(theta: np.ndarray, theta_dot: np.ndarray, g: np.ndarray, roll: 
     h[0] = (d2 * w2 + d3 * w3) * w1 - grav * sr * c1 * reach
     h[1] = -k * (2.0 * w2 * w3 + w3 * w3) - 0.5 * d2 * w1 * w1 \
         + grav * (cr * reach + sr * s1 * height)
-    h[2] = k * w2 * w2 - 0.5 * d3 * w1 * w1 + grav * s3 * (cr * math.cos(t23) + sr * s1 * math.sin(t23))
+    h[2] = k * w2 * w2 - 0.5 * d3 * w1 * w1 + grav * s3 * (cr * math.cos(t23) + sr * s1
+                                                           * math.sin(t23))
     return h
 
 
 @njit(cache=True)
 def tip_height_gradient(theta: np.ndarray, g: np.ndarray) -> np.ndarray:
-    """dz_tip/dtheta [m/rad]: a vertical force F at the jib tip acts as the joint torques F dz/dtheta."""
+    """
+    dz_tip/dtheta [m/rad].
+
+    A vertical force F at the jib tip acts as the joint torques F dz/dtheta.
+    """
     l2, l3 = g[6], g[7]
     c23 = math.cos(theta[1] + theta[2])
     out = np.empty(3)
@@ -124,7 +138,8 @@ def end_point(theta: np.ndarray, g: np.ndarray) -> np.ndarray:
 def end_points(theta: np.ndarray, geometry: CraneGeometry) -> np.ndarray:
     """End points (steps, 3) [m] of joint angles (steps, 3)."""
     g = geometry.packed()
-    return np.array([end_point(np.ascontiguousarray(row), g) for row in np.asarray(theta, dtype=float)])
+    return np.array([end_point(np.ascontiguousarray(row), g)
+                     for row in np.asarray(theta, dtype=float)])
 
 
 def kinetic_energy(theta: np.ndarray, theta_dot: np.ndarray, geometry: CraneGeometry) -> float:
@@ -134,10 +149,14 @@ def kinetic_energy(theta: np.ndarray, theta_dot: np.ndarray, geometry: CraneGeom
 
 
 def potential_energy(theta: np.ndarray, geometry: CraneGeometry, roll: float = 0.0) -> float:
-    """Gravitational potential energy of boom, jib and payload above the boom foot [J], with
-    the deck rolled by `roll` [rad] (see `bias_torques`)."""
+    """
+    Compute the gravitational potential energy of boom, jib and payload [J].
+
+    It is taken above the boom foot, with the deck rolled by `roll` [rad] (see `bias_torques`).
+    """
     g = geometry.packed()
     s2, m3, s3, l2 = g[1], g[3], g[4], g[6]
     height = (s2 + m3 * l2) * math.sin(theta[1]) + s3 * math.sin(theta[1] + theta[2])
     reach = (s2 + m3 * l2) * math.cos(theta[1]) + s3 * math.cos(theta[1] + theta[2])
-    return geometry.gravity * (math.cos(roll) * height - math.sin(roll) * math.sin(theta[0]) * reach)
+    return geometry.gravity * (math.cos(roll) * height - math.sin(roll) * math.sin(theta[0])
+                               * reach)

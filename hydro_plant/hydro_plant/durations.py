@@ -1,6 +1,8 @@
-"""The one range rule for how long a run lasts: a scenario's `duration` and every
-command line's `--duration` (sim, launch, sweep, record, bilinearize) are checked by it
-before anything starts.
+"""
+The one range rule for how long a run lasts.
+
+A scenario's `duration` and every command line's `--duration` (sim, launch, sweep, record,
+bilinearize) are checked by it before anything starts.
 
 A run lasts from `MIN_DURATION` (1 ms) to `MAX_DURATION` (1e5 s, about 28 h), and, with
 its control period T, at least one step and at most `MAX_STEPS` (1e7) steps: the offline
@@ -21,9 +23,13 @@ MAX_STEPS = 10_000_000
 
 
 def check_duration(where: str, value: Any, control_period: float | None = None) -> float:
-    """`value` [s] as a float within the rule above (the step bounds only when the control
-    period [s] is given); ParameterError otherwise, starting with `where` ("'duration'",
-    "--duration") unless that is empty (an argparse type, which names the option itself)."""
+    """
+    Return `value` [s] as a float within the rule above.
+
+    The step bounds apply only when the control period [s] is given. ParameterError otherwise,
+    starting with `where` ("'duration'", "--duration") unless that is empty (an argparse type,
+    which names the option itself).
+    """
     named = f"{where} = " if where else ""
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where + ' ' if where else ''}must be a number of seconds, "

@@ -1,4 +1,5 @@
-"""Right-hand side of the truth plant (DESIGN.md §1, paper eq. 55-58), compiled with numba.
+"""
+Right-hand side of the truth plant (DESIGN.md §1, paper eq. 55-58), compiled with numba.
 
 State ``x = [q, omega, p_A, p_B, s, s_dot]`` (rad, rad/s, Pa gauge, Pa gauge, spool travel
 -1..1, 1/s); input ``u`` the valve voltage [V]. The environment is the heel angle
@@ -148,7 +149,8 @@ STOP_DAMPING_DEPTH = 1e-4  # rad: contact damping ramps in over this penetration
 
 @njit(cache=True)
 def end_stop_torque(q: float, w: float, c: PlantConstants) -> float:
-    """Stiff damped contact at +/-cant_limit; pushes only, never pulls [N*m].
+    """
+    Stiff damped contact at +/-cant_limit; pushes only, never pulls [N*m].
 
     The damping ramps in with penetration (Hunt-Crossley-like) so that the contact
     force is continuous at first touch instead of jumping to c*omega.
@@ -164,7 +166,8 @@ def end_stop_torque(q: float, w: float, c: PlantConstants) -> float:
 
 @njit(cache=True)
 def flows(x: np.ndarray, c: PlantConstants) -> tuple:
-    """Valve land, relief, make-up and leakage flows [m^3/s] at state x.
+    """
+    Valve land, relief, make-up and leakage flows [m^3/s] at state x.
 
     Returns (Q_PA, Q_AT, Q_PB, Q_BT, Q_relief_A, Q_relief_B, Q_makeup_A, Q_makeup_B,
     Q_internal A->B, Q_external_A, Q_external_B). Underlapped four-land valve: at spool
@@ -189,8 +192,12 @@ def flows(x: np.ndarray, c: PlantConstants) -> tuple:
 
 @njit(cache=True)
 def drive_rhs(x: np.ndarray, u: float, c: PlantConstants, dx: np.ndarray) -> tuple:
-    """The drive's part of dx/dt (chambers, spool, dq/dt), written into dx; dx[W] is left to the
-    mechanics. Returns (motor torque D_m p_L, friction torque, end-stop torque) [N*m]."""
+    """
+    Return the drive's part of dx/dt (chambers, spool, dq/dt), written into dx.
+
+    dx[W] is left to the mechanics. Returns (motor torque D_m p_L, friction torque, end-stop
+    torque) [N*m].
+    """
     q, w, pa, pb, s, sd = x[Q], x[W], x[PA], x[PB], x[S], x[SD]
     q_pa, q_at, q_pb, q_bt, q_rva, q_rvb, q_mka, q_mkb, q_int, q_ea, q_eb = flows(x, c)
     va = max(c.va0 + c.disp * q, c.v_min)
@@ -207,7 +214,11 @@ def drive_rhs(x: np.ndarray, u: float, c: PlantConstants, dx: np.ndarray) -> tup
 @njit(cache=True)
 def keel_acceleration(q: float, w: float, t: float, torque: float, friction: float, stop: float,
                       c: PlantConstants, heel: np.ndarray, impacts: np.ndarray) -> float:
-    """The keel's mechanics (eq. 55): J q_ddot = tau - T_fric - m g l sin(q - phi) - c_h w|w| + T_ext + T_stop."""
+    """
+    Return the keel's mechanics (eq. 55).
+
+    J q_ddot = tau - T_fric - m g l sin(q - phi) - c_h w|w| + T_ext + T_stop.
+    """
     gravity = c.gravity_moment * math.sin(q - heel_angle(t, heel))
     load = friction + gravity + c.hydro_c * w * abs(w) - external_torque(t, impacts) - stop
     return (torque - load) / c.inertia
@@ -262,7 +273,8 @@ def advance(x: np.ndarray, u: float, t0: float, dt: float, substeps: int, c: Pla
 
 
 def stiffness_bound(c: PlantConstants) -> float:
-    """Upper estimate of the fastest eigenvalue magnitude of the plant [1/s].
+    """
+    Upper estimate of the fastest eigenvalue magnitude of the plant [1/s].
 
     Pressure modes: beta/V times each flow-pressure coefficient, with beta where that
     path acts (valve lands and relief up to the relief pressure, the make-up valve at
@@ -280,13 +292,18 @@ def stiffness_bound(c: PlantConstants) -> float:
 
 
 def substeps_for(c: PlantConstants, control_period: float, step_factor: float = 0.35) -> int:
-    """Sub-steps per control period so that |lambda_max| h <= step_factor (RK4 stable and accurate)."""
+    """
+    Count the sub-steps per control period so that |lambda_max| h <= step_factor.
+
+    That keeps RK4 stable and accurate.
+    """
     return max(1, math.ceil(control_period * stiffness_bound(c) / step_factor))
 
 
 def power_terms(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
                 impacts: np.ndarray) -> dict[str, float]:
-    """Instantaneous powers [W] for an energy audit of the plant.
+    """
+    Instantaneous powers [W] for an energy audit of the plant.
 
     ``port`` is the hydraulic power the valve delivers at the motor ports
     (p_A Q_A + p_B Q_B_in); it goes into ``motor`` (D_m p_L omega), ``leakage``,
@@ -306,7 +323,8 @@ def power_terms(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.n
         "leakage": q_int * (pa - pb) + q_ea * pa + q_eb * pb,
         "relief": q_rva * pa + q_rvb * pb,
         "makeup": q_mka * pa + q_mkb * pb,
-        "compression": pa * va / bulk_modulus(pa, c) * dx[PA] + pb * vb / bulk_modulus(pb, c) * dx[PB],
+        "compression": pa * va / bulk_modulus(pa, c) * dx[PA] + pb * vb / bulk_modulus(pb, c)
+        * dx[PB],
         "friction": friction_torque(w, c) * w,
         "hydro_damping": c.hydro_c * w * w * abs(w),
         "end_stop": -end_stop_torque(q, w, c) * w,

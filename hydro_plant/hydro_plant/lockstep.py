@@ -1,4 +1,5 @@
-"""The lockstep bookkeeping of the nodes, without ROS: testable with a fake clock and plant.
+"""
+The lockstep bookkeeping of the nodes, without ROS: testable with a fake clock and plant.
 
 `StampSync` collects a step's inputs from several topics (each message given with its
 control step k, i.e. the sim time t_k = k T of its stamp), `BurstLog` logs rejected
@@ -15,7 +16,8 @@ Command = TypeVar("Command")
 
 
 class StampSync:
-    """Collects messages of several topics by step; calls back once all topics of a step arrived.
+    """
+    Collects messages of several topics by step; calls back once all topics of a step arrived.
 
     Steps complete in any order; pending steps older than a completed step are dropped
     (`dropped` counts them), and at most `max_pending` steps are kept, so memory stays
@@ -35,7 +37,7 @@ class StampSync:
 
     @property
     def last_completed(self) -> int:
-        """The newest step that completed (-1 before the first)."""
+        """Return the newest step that completed (-1 before the first)."""
         return self._last_completed
 
     @property
@@ -43,8 +45,12 @@ class StampSync:
         return len(self._pending)
 
     def store(self, topic: str, step: int, msg) -> bool:
-        """Keep `msg` as step's input on `topic`; False (and nothing kept) for a step already
-        completed, calling `on_repeat` for a resend of the last one."""
+        """
+        Keep `msg` as step's input on `topic`.
+
+        False (and nothing kept) for a step already completed, calling `on_repeat` for a resend of
+        the last one.
+        """
         if step <= self._last_completed:
             resend = step == self._last_completed and topic == self.topics[0]
             if resend and self.on_repeat is not None:
@@ -62,13 +68,16 @@ class StampSync:
             self.callback(step, self._complete(step))
 
     def waiting_for(self, topic: str) -> list[int]:
-        """The pending steps that have every input but `topic`, oldest first."""
+        """Return the pending steps that have every input but `topic`, oldest first."""
         return sorted(s for s, slot in self._pending.items()
                       if topic not in slot and len(slot) == len(self.topics) - 1)
 
     def complete_without(self, step: int, topic: str) -> bool:
-        """Complete `step` without its `topic` (no callback: the caller answers it) if every
-        other input of it is in; True if it did."""
+        """
+        Complete `step` without its `topic` if every other input of it is in; True if it did.
+
+        No callback: the caller answers it.
+        """
         slot = self._pending.get(step)
         if slot is None or not all(t in slot for t in self.topics if t != topic):
             return False
@@ -89,8 +98,12 @@ class Logger(Protocol):
 
 
 class BurstLog:
-    """Counts rejected inputs and logs once per burst: at the first rejection of a burst, and
-    when the burst ends (the next accepted input), with how many it held."""
+    """
+    Counts rejected inputs and logs once per burst.
+
+    At the first rejection of a burst, and when the burst ends (the next accepted input), with how
+    many it held.
+    """
 
     def __init__(self, logger: Logger, what: str) -> None:
         self.logger, self.what = logger, what
@@ -117,8 +130,10 @@ class Stepped(Protocol):
 
 
 class LockstepStepping(Generic[Command]):
-    """When a plant node steps, for the one-axis and the arm plant (`Command`: the valve
-    voltage [V], or one per joint).
+    """
+    When a plant node steps, for the one-axis and the arm plant.
+
+    `Command`: the valve voltage [V], or one per joint.
 
     Lockstep: the plant steps when the valid command of its current step arrives. A step
     without a valid command of its own (none within `command_wait` s of wall time after the
@@ -135,8 +150,11 @@ class LockstepStepping(Generic[Command]):
                  period: float, null_command: Command, command_wait: float, command_timeout: float,
                  holding: bool, timeout_log: BurstLog, mode: str = "lockstep",
                  clock: Callable[[], float] = time.monotonic) -> None:
-        """`advance(command)`: step the plant one control period `period` [s] and publish;
-        `clock`: wall time [s]."""
+        """
+        `advance(command)`: step the plant one control period `period` [s] and publish.
+
+        `clock`: wall time [s].
+        """
         self.plant, self.advance, self.clock = plant, advance, clock
         self.final_step, self.period, self.mode = final_step, period, mode
         self.null_command = null_command
@@ -166,7 +184,7 @@ class LockstepStepping(Generic[Command]):
         return "started" if was else "already running"
 
     def accept(self, step: int, command: Command) -> None:
-        """A valid command computed for `step`; lockstep steps on it if it is the current one's."""
+        """Take a valid command for `step`; lockstep steps on it if it is the current one's."""
         if step < self.command_step:
             return                                  # older than one we already have
         self.command, self.command_step, self.command_wall = command, step, self.clock()
@@ -175,21 +193,32 @@ class LockstepStepping(Generic[Command]):
             self._advance(command)
 
     def reject(self, step: int) -> None:
-        """The command of `step` was rejected: if it was the current step's, it will not come:
-        fail safe now rather than wait."""
+        """
+        Note that the command of `step` was rejected.
+
+        If it was the current step's, it will not come: fail safe now rather than wait.
+        """
         if self.mode == "lockstep" and step == self.plant.steps and self.may_step():
             self.step_without_command()
 
     def watch(self) -> None:
-        """Lockstep timer: the current step's command is `command_wait` s overdue: step without
-        it (armed from the first valid command on: before it, nothing is connected yet)."""
+        """
+        Lockstep timer.
+
+        The current step's command is `command_wait` s overdue: step without it (armed from the
+        first valid command on: before it, nothing is connected yet).
+        """
         overdue = self.clock() - self.published_wall > self.command_wait
         if self.command_step >= 0 and self.may_step() and overdue:
             self.step_without_command()
 
     def step_without_command(self) -> None:
-        """A step with no valid command of its own: the newest valid one while it is younger than
-        `command_timeout` (sim time), else `null_command`."""
+        """
+        Step with no valid command of its own.
+
+        The newest valid one while it is younger than `command_timeout` (sim time), else
+        `null_command`.
+        """
         self.missing += 1
         age = (self.plant.steps - self.command_step) * self.period
         if self.command_step >= 0 and age <= self.command_timeout:
@@ -201,8 +230,12 @@ class LockstepStepping(Generic[Command]):
         self._advance(self.null_command)
 
     def tick(self) -> None:
-        """Realtime timer, every control period: step with the newest command (from the first one
-        on, so the loop is connected), null when it is older than `command_timeout` s."""
+        """
+        Realtime timer, every control period.
+
+        Step with the newest command (from the first one on, so the loop is connected), null when
+        it is older than `command_timeout` s.
+        """
         if self.finished or self.command_wall is None or self.holding:
             return
         command, age = self.command, self.clock() - self.command_wall

@@ -1,4 +1,5 @@
-"""The mechanics of N hydrostatic joints, as a strategy: ``M(q) q_ddot + h(q, q_dot, t) = tau``.
+"""
+The mechanics of N hydrostatic joints, as a strategy: ``M(q) q_ddot + h(q, q_dot, t) = tau``.
 
 The drive physics is one (`dynamics.drive_rhs`: chambers, valve, relief and make-up valves,
 spool, friction, end stops, per joint); what the joints move is one of:
@@ -49,8 +50,9 @@ class KeelMechanics:
         """M = [[J]] [kg*m^2]."""
         return np.array([[self.drive.inertia]])
 
-    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray, heel: float = 0.0) -> np.ndarray:
-        """h without external torques [N*m]: gravity about the heeled vertical, fin damping."""
+    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray,
+                     heel: float = 0.0) -> np.ndarray:
+        """Return h without external torques [N*m]: gravity about the heeled vertical, damping."""
         p, q, w = self.drive, float(angles[0]), float(speeds[0])
         return np.array([p.gravity_moment * math.sin(q - heel) + p.hydro_damping * w * abs(w)])
 
@@ -69,11 +71,11 @@ class KeelMechanics:
         return np.array([self.drive.inertia])
 
     def axis_drive(self, drive: PlantParameters, m0: float) -> PlantParameters:
-        """The drive as one axis's observer sees it: the keel's own set."""
+        """Return the drive as one axis's observer sees it: the keel's own set."""
         return drive
 
     def scaled(self, drive: PlantParameters) -> "KeelMechanics":
-        """The keel of a scaled drive set (its mass and inertia live in the drive set)."""
+        """Return the keel of a scaled drive set (its mass and inertia live in the drive set)."""
         return KeelMechanics(drive)
 
 
@@ -93,7 +95,8 @@ class CraneMechanics:
     def mass_matrix(self, angles: np.ndarray) -> np.ndarray:
         return crane.mass_matrix(np.asarray(angles, dtype=float), self.packed())
 
-    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray, heel: float = 0.0) -> np.ndarray:
+    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray,
+                     heel: float = 0.0) -> np.ndarray:
         """Coriolis, centrifugal and gravity torques with the deck rolled by `heel` [N*m]."""
         return crane.bias_torques(np.asarray(angles, dtype=float), np.asarray(speeds, dtype=float),
                                   self.packed(), heel)
@@ -102,8 +105,12 @@ class CraneMechanics:
         return crane.end_points(np.asarray(angles, dtype=float).reshape(-1, 3), self.geometry)
 
     def nominal_inertias(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
-        """M0_j of eq. 22-24: the mean diagonal of M(q) on the straight joint-space path from
-        `start` to `end` [kg*m^2] (201 samples)."""
+        """
+        M0_j of eq. 22-24.
+
+        The mean diagonal of M(q) on the straight joint-space path from `start` to `end` [kg*m^2]
+        (201 samples).
+        """
         g = self.packed()
         return np.mean([np.diag(crane.mass_matrix(start + s * (end - start), g))
                         for s in np.linspace(0.0, 1.0, 201)], axis=0)
@@ -113,11 +120,16 @@ class CraneMechanics:
         g = self.packed()
         grids = [np.linspace(j.lower, j.upper, points) for j in joints]
         mesh = np.array(np.meshgrid(*grids)).reshape(len(joints), -1).T
-        return np.array([np.diag(crane.mass_matrix(np.ascontiguousarray(th), g)) for th in mesh]).min(axis=0)
+        return np.array([np.diag(crane.mass_matrix(np.ascontiguousarray(th), g))
+                         for th in mesh]).min(axis=0)
 
     def axis_drive(self, drive: PlantParameters, m0: float) -> PlantParameters:
-        """One axis as its decentralised observer sees it: inertia M0_j and no gravity of its own
-        (gravity, friction and coupling are all in n_j, eq. 22-24)."""
+        """
+        One axis as its decentralised observer sees it.
+
+        Inertia M0_j and no gravity of its own (gravity, friction and coupling are all in n_j, eq.
+        22-24).
+        """
         from dataclasses import replace
 
         return replace(drive, inertia=float(m0), keel_mass=1.0, cg_distance=0.01)
@@ -127,18 +139,21 @@ class CraneMechanics:
 
 
 @njit(cache=True)
-def joint_accelerations(kind: int, mech: np.ndarray, theta: np.ndarray, omega: np.ndarray, t: float,
+def joint_accelerations(kind: int, mech: np.ndarray, theta: np.ndarray, omega: np.ndarray,
+                        t: float,
                         torque: np.ndarray, friction: np.ndarray, stop: np.ndarray, cs,
                         heel: np.ndarray, impacts: np.ndarray, acc: np.ndarray) -> None:
     """q_ddot of every joint from the drives' torques, written into acc [rad/s^2]."""
     if kind == KEEL:
-        acc[0] = dyn.keel_acceleration(theta[0], omega[0], t, torque[0], friction[0], stop[0], cs[0],
+        acc[0] = dyn.keel_acceleration(theta[0], omega[0], t, torque[0], friction[0], stop[0],
+                                       cs[0],
                                        heel, impacts)
         return
     tau = torque - (friction - stop)
     roll = dyn.heel_angle(t, heel)
     force = dyn.external_torque(t, impacts)
-    rhs = tau - crane.bias_torques(theta, omega, mech, roll) + force * crane.tip_height_gradient(theta, mech)
+    rhs = tau - crane.bias_torques(theta, omega, mech,
+                                   roll) + force * crane.tip_height_gradient(theta, mech)
     sol = np.linalg.solve(crane.mass_matrix(theta, mech), rhs)
     for j in range(acc.shape[0]):
         acc[j] = sol[j]

@@ -1,4 +1,5 @@
-"""Run an rclpy node the way every hydro executable does.
+"""
+Run an rclpy node the way every hydro executable does.
 
 ``--help`` prints the node's module docstring; SIGINT and SIGTERM shut down cleanly
 (exit 0); a bad parameter file or value ends the process with one line naming it and
@@ -24,9 +25,13 @@ def _request_stop(signum, frame) -> None:
 
 
 def make_executor(context=None):
-    """rclpy's EventsExecutor where it exists (Jazzy, experimental; less overhead per callback,
-    which is what bounds the lockstep loop); the SingleThreadedExecutor otherwise or when
-    HYDRO_EXECUTOR=single."""
+    """
+    Make rclpy's EventsExecutor where it exists, else the SingleThreadedExecutor.
+
+    The EventsExecutor (Jazzy, experimental) has less overhead per callback, which is what bounds
+    the lockstep loop; the SingleThreadedExecutor is made otherwise or when
+    HYDRO_EXECUTOR=single.
+    """
     if os.environ.get("HYDRO_EXECUTOR", "events") == "events":
         try:
             from rclpy.experimental import EventsExecutor
@@ -38,18 +43,26 @@ def make_executor(context=None):
 
 
 def _refuse_unknown_parameters(node: Node) -> None:
-    """rclpy ignores overrides (-p, --params-file) of undeclared parameters; a typo would go unnoticed."""
+    """
+    Refuse overrides (-p, --params-file) of undeclared parameters.
+
+    rclpy ignores them: a typo would go unnoticed.
+    """
     declared = set(node._parameters) | {"use_sim_time", "start_type_description_service"}
     unknown = sorted(set(getattr(node, "_parameter_overrides", {})) - declared)
     if unknown:
         raise ValueError(f"unknown parameter(s) {', '.join(unknown)}; this node takes: "
-                         f"{', '.join(sorted(declared - {'use_sim_time', 'start_type_description_service'}))}")
+                         + ", ".join(sorted(declared - {"use_sim_time",
+                                                        "start_type_description_service"})))
 
 
 def _check_params_files(argv: list[str]) -> None:
-    """Every --params-file must be a ROS 2 parameter file: a mapping of node names (or /**) to
-    {ros__parameters: {...}}. rcl alone turns a YAML error into a traceback and silently
-    accepts a file that is valid YAML of another shape."""
+    """
+    Every --params-file must be a ROS 2 parameter file.
+
+    A mapping of node names (or /**) to {ros__parameters: {...}}. rcl alone turns a YAML error into
+    a traceback and silently accepts a file that is valid YAML of another shape.
+    """
     import yaml
 
     from .safe_yaml import load_yaml
@@ -64,12 +77,15 @@ def _check_params_files(argv: list[str]) -> None:
         except yaml.YAMLError as exc:
             where = getattr(exc, "problem_mark", None)
             raise ValueError(f"parameter file {path!r} is not valid YAML"
-                             + (f" (line {where.line + 1}, column {where.column + 1})" if where else "")) from None
+                             + (f" (line {where.line + 1}, column {where.column + 1})" if where
+                                else "")) from None
         if not isinstance(doc, dict) or not doc:
-            raise ValueError(f"parameter file {path!r} must map node names to {{ros__parameters: {{...}}}}")
+            raise ValueError(f"parameter file {path!r} must map node names to {{ros__parameters: "
+                             f"{{...}}}}")
         for node_name, entry in doc.items():
             if not isinstance(entry, dict) or not isinstance(entry.get("ros__parameters"), dict):
-                raise ValueError(f"parameter file {path!r}: entry {node_name!r} needs a 'ros__parameters' mapping")
+                raise ValueError(f"parameter file {path!r}: entry {node_name!r} needs a "
+                                 "'ros__parameters' mapping")
 
 
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
@@ -78,7 +94,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     if "-h" in user_args or "--help" in user_args:
         module = sys.modules.get(getattr(factory, "__module__", ""), None)
         print((module.__doc__ if module is not None else None) or factory.__doc__ or "")
-        print("Run with: ros2 run <package> <executable> --ros-args -p name:=value | --params-file FILE")
+        print("Run with: ros2 run <package> <executable> --ros-args -p name:=value | "
+              "--params-file FILE")
         return 0
     # SIGINT and SIGTERM only set a flag; the spin loop below sees it within 0.1 s and the
     # node shuts down in order (never in the middle of a callback).
@@ -110,7 +127,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
         from .parameters import ParameterError
         from rclpy.exceptions import ParameterException, InvalidParameterValueException
 
-        if isinstance(exc, (ParameterError, ParameterException, InvalidParameterValueException, ValueError)):
+        if isinstance(exc, (ParameterError, ParameterException, InvalidParameterValueException,
+                            ValueError)):
             print(f"{name}: refusing to start: {exc}", file=sys.stderr)
             rclpy.try_shutdown()
             return 2

@@ -1,4 +1,5 @@
-"""Physical parameter sets of the hydrostatic drive, loaded from YAML and validated.
+"""
+Physical parameter sets of the hydrostatic drive, loaded from YAML and validated.
 
 A parameter file lists every key of `SCHEMA` exactly once as
 ``key: {value: ..., unit: ..., source: ...}``. Values are SI; the unit string must
@@ -36,40 +37,56 @@ SCHEMA: dict[str, Spec] = {
     "keel_mass": Spec("kg", 1.0, 1e5, "mass of fin and bulb"),
     "cg_distance": Spec("m", 0.01, 20.0, "pivot to centre of mass of fin and bulb"),
     "bulb_arm": Spec("m", 0.01, 20.0, "pivot to bulb centre, for the position error (eq. 59)"),
-    "inertia": Spec("kg*m^2", 1e-3, 1e7, "moment of inertia about the pivot, added water mass included"),
+    "inertia": Spec("kg*m^2", 1e-3, 1e7,
+                    "moment of inertia about the pivot, added water mass included"),
     "gravity": Spec("m/s^2", 9.0, 10.0, "gravitational acceleration"),
     "cant_limit": Spec("rad", 0.05, 1.5, "cant angle of the mechanical end stops (symmetric)"),
     "end_stop_stiffness": Spec("N*m/rad", 1e2, 1e11, "contact stiffness of the end stops"),
     "end_stop_damping": Spec("N*m*s/rad", 0.0, 1e10, "contact damping of the end stops"),
-    "coulomb_friction_positive": Spec("N*m", 0.0, 1e6, "Coulomb friction level for positive speed (paper f2)"),
-    "coulomb_friction_negative": Spec("N*m", 0.0, 1e6, "Coulomb friction level for negative speed (paper f3)"),
-    "static_friction": Spec("N*m", 0.0, 1e6, "breakaway (Stribeck peak) friction, >= Coulomb levels"),
-    "stribeck_velocity": Spec("rad/s", 1e-6, 10.0, "speed over which friction falls from static to Coulomb"),
+    "coulomb_friction_positive": Spec("N*m", 0.0, 1e6,
+                                      "Coulomb friction level for positive speed (paper f2)"),
+    "coulomb_friction_negative": Spec("N*m", 0.0, 1e6,
+                                      "Coulomb friction level for negative speed (paper f3)"),
+    "static_friction": Spec("N*m", 0.0, 1e6,
+                            "breakaway (Stribeck peak) friction, >= Coulomb levels"),
+    "stribeck_velocity": Spec("rad/s", 1e-6, 10.0,
+                              "speed over which friction falls from static to Coulomb"),
     "viscous_friction": Spec("N*m*s/rad", 0.0, 1e8, "viscous friction coefficient"),
-    "friction_smoothing_velocity": Spec("rad/s", 1e-7, 1.0, "tanh width that makes friction smooth at zero speed"),
-    "hydro_damping": Spec("N*m*s^2/rad^2", 0.0, 1e9, "quadratic hydrodynamic damping of fin and bulb"),
+    "friction_smoothing_velocity": Spec("rad/s", 1e-7, 1.0,
+                                        "tanh width that makes friction smooth at zero speed"),
+    "hydro_damping": Spec("N*m*s^2/rad^2", 0.0, 1e9,
+                          "quadratic hydrodynamic damping of fin and bulb"),
     # --- rotary motor and chambers
     "displacement": Spec("m^3/rad", 1e-8, 1.0, "rotary motor displacement D_m"),
     "chamber_volume_a": Spec("m^3", 1e-7, 10.0, "volume of chamber A with its line at zero angle"),
     "chamber_volume_b": Spec("m^3", 1e-7, 10.0, "volume of chamber B with its line at zero angle"),
-    "oil_bulk_modulus": Spec("Pa", 1e8, 3e9, "bulk modulus of air-free oil (hose compliance included)"),
-    "air_fraction": Spec("1", 0.0, 0.2, "volume fraction of entrained air at atmospheric pressure"),
+    "oil_bulk_modulus": Spec("Pa", 1e8, 3e9,
+                             "bulk modulus of air-free oil (hose compliance included)"),
+    "air_fraction": Spec("1", 0.0, 0.2,
+                         "volume fraction of entrained air at atmospheric pressure"),
     "polytropic_index": Spec("1", 1.0, 1.4, "polytropic index of the entrained air"),
-    "atmospheric_pressure": Spec("Pa", 5e4, 1.2e5, "absolute pressure that gauge pressures refer to"),
+    "atmospheric_pressure": Spec("Pa", 5e4, 1.2e5,
+                                 "absolute pressure that gauge pressures refer to"),
     "oil_density": Spec("kg/m^3", 700.0, 1100.0, "oil density"),
     "internal_leakage": Spec("m^3/(s*Pa)", 0.0, 1e-9, "cross-port leakage coefficient C_i"),
-    "external_leakage": Spec("m^3/(s*Pa)", 0.0, 1e-9, "leakage coefficient to drain C_e, each chamber"),
+    "external_leakage": Spec("m^3/(s*Pa)", 0.0, 1e-9,
+                             "leakage coefficient to drain C_e, each chamber"),
     # --- supply, valve, relief
     "supply_pressure": Spec("Pa", 1e6, 5e7, "supply pressure p_S (gauge)"),
     "tank_pressure": Spec("Pa", 0.0, 2e6, "tank / return pressure p_T (gauge)"),
     "relief_pressure": Spec("Pa", 1e6, 6e7, "cracking pressure of each port relief valve"),
-    "relief_override": Spec("Pa", 1e4, 1e7, "pressure rise over cracking at the relief valve's full flow"),
-    "relief_full_flow": Spec("m^3/s", 1e-7, 1.0, "relief valve flow at cracking pressure plus override"),
-    "makeup_conductance": Spec("m^3/(s*Pa)", 0.0, 1e-6, "anti-cavitation check valve conductance from tank"),
+    "relief_override": Spec("Pa", 1e4, 1e7,
+                            "pressure rise over cracking at the relief valve's full flow"),
+    "relief_full_flow": Spec("m^3/s", 1e-7, 1.0,
+                             "relief valve flow at cracking pressure plus override"),
+    "makeup_conductance": Spec("m^3/(s*Pa)", 0.0, 1e-6,
+                               "anti-cavitation check valve conductance from tank"),
     "valve_rated_flow": Spec("m^3/s", 1e-7, 1.0, "servo valve rated flow at full opening"),
-    "valve_rated_pressure_drop": Spec("Pa", 1e5, 3e7, "total valve pressure drop at rated flow (both lands)"),
+    "valve_rated_pressure_drop": Spec("Pa", 1e5, 3e7,
+                                      "total valve pressure drop at rated flow (both lands)"),
     "valve_underlap": Spec("1", 0.0, 0.2, "land underlap as a fraction of spool travel"),
-    "valve_laminar_pressure": Spec("Pa", 1e2, 1e6, "pressure drop below which orifice flow turns laminar"),
+    "valve_laminar_pressure": Spec("Pa", 1e2, 1e6,
+                                   "pressure drop below which orifice flow turns laminar"),
     "spool_natural_frequency": Spec("rad/s", 10.0, 2000.0, "second-order spool bandwidth omega_v"),
     "spool_damping_ratio": Spec("1", 0.1, 2.0, "spool damping ratio zeta_v"),
     "spool_gain": Spec("1/V", 1e-3, 10.0, "spool position per input volt k_u"),
@@ -145,7 +162,7 @@ class PlantParameters:
 
     @property
     def gravity_moment(self) -> float:
-        """m g l [N*m]: the gravity torque of the keel at 90 degrees."""
+        """Return m g l [N*m]: the gravity torque of the keel at 90 degrees."""
         return self.keel_mass * self.gravity * self.cg_distance
 
     def volume_a(self, angle: float) -> float:
@@ -157,20 +174,22 @@ class PlantParameters:
         return self.chamber_volume_b - self.displacement * angle
 
     def with_changes(self, **changes: float) -> "PlantParameters":
-        """A copy with some values replaced, validated like a loaded file."""
+        """Return a copy with some values replaced, validated like a loaded file."""
         merged = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "name"}
         merged.update(changes)
         return from_values(merged, name=self.name)
 
 
-def check_number(where: str, value: Any, unit: str, low: float, high: float, meaning: str = "") -> float:
+def check_number(where: str, value: Any, unit: str, low: float, high: float,
+                 meaning: str = "") -> float:
     """`value` as a float in [low, high] `unit`; ParameterError starting with `where` otherwise."""
     # a quoted number ("7000.0") is a string, refused (safe_yaml reads 1.0e6 as a number)
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where} must be a number in {unit}, got {value!r}")
     value = float(value)
     if not math.isfinite(value) or not low <= value <= high:
-        raise ParameterError(f"{where} = {value:g} {unit} is out of range [{low:g}, {high:g}] {unit}"
+        raise ParameterError(f"{where} = {value:g} {unit} is out of range [{low:g}, {high:g}] "
+                             f"{unit}"
                              + (f" ({meaning})" if meaning else ""))
     return value
 
@@ -181,9 +200,14 @@ def _check_value(key: str, value: Any) -> float:
 
 
 def entry_value(where: str, entry: Any, unit: str) -> Any:
-    """The value of a ``{value, unit, source}`` entry of a parameter file, once its shape, its
-    unit (which must be the SI `unit`) and its source are checked; messages start with `where`."""
-    if not isinstance(entry, dict) or set(entry) - {"value", "unit", "source"} or "value" not in entry:
+    """
+    Return the value of a ``{value, unit, source}`` entry of a parameter file.
+
+    Its shape, its unit (which must be the SI `unit`) and its source are checked first; messages
+    start with `where`.
+    """
+    if (not isinstance(entry, dict) or set(entry) - {"value", "unit", "source"}
+            or "value" not in entry):
         raise ParameterError(f"{where} must be a mapping with 'value', 'unit' and 'source'")
     if entry.get("unit") != unit:
         raise ParameterError(f"{where} has unit {entry.get('unit')!r}; expected {unit!r} (SI)")
@@ -197,12 +221,14 @@ def _check_consistency(v: Mapping[str, float]) -> None:
         if not cond:
             raise ParameterError(msg)
 
-    need(v["static_friction"] >= max(v["coulomb_friction_positive"], v["coulomb_friction_negative"]),
+    need(v["static_friction"] >= max(v["coulomb_friction_positive"],
+                                     v["coulomb_friction_negative"]),
          "parameter 'static_friction' must be >= both Coulomb friction levels")
     need(v["supply_pressure"] > v["tank_pressure"],
          "parameter 'supply_pressure' must exceed 'tank_pressure'")
     need(v["relief_pressure"] > v["supply_pressure"],
-         "parameter 'relief_pressure' must exceed 'supply_pressure' (the relief must not open in normal use)")
+         "parameter 'relief_pressure' must exceed 'supply_pressure' (the relief must not open in "
+         "normal use)")
     need(v["valve_rated_pressure_drop"] < v["supply_pressure"] - v["tank_pressure"],
          "parameter 'valve_rated_pressure_drop' must be below supply minus tank pressure")
     for side in ("a", "b"):
@@ -232,7 +258,8 @@ def parse(document: Any, name: str = "custom") -> PlantParameters:
         raise ParameterError("a parameter file needs a top-level mapping 'parameters:'")
     extra = sorted(set(document) - {"name", "description", "parameters"})
     if extra:
-        raise ParameterError(f"unknown top-level key(s) {', '.join(map(repr, extra))} in parameter file")
+        raise ParameterError(f"unknown top-level key(s) {', '.join(map(repr, extra))} in "
+                             "parameter file")
     values: dict[str, Any] = {}
     for key, entry in document["parameters"].items():
         if key not in SCHEMA:
@@ -253,7 +280,8 @@ def load(name_or_path: str | Path) -> PlantParameters:
     if not path.suffix and not path.exists():
         path = PARAMS_DIR / f"{name_or_path}.yaml"
         if not path.exists():
-            raise ParameterError(f"no parameter set named {str(name_or_path)!r}; shipped: {', '.join(available())}")
+            raise ParameterError(f"no parameter set named {str(name_or_path)!r}; shipped: "
+                                 f"{', '.join(available())}")
     from .safe_yaml import load_yaml
 
     try:
@@ -271,14 +299,16 @@ def load(name_or_path: str | Path) -> PlantParameters:
 def scaled(params: PlantParameters, *, payload_factor: float = 1.0, inertia_factor: float = 1.0,
            friction_factor: float = 1.0, stribeck: bool = True,
            hydro_damping_factor: float = 1.0) -> PlantParameters:
-    """The truth plant of a mismatch scenario: nominal parameters with factors applied.
+    """
+    Return the truth plant of a mismatch scenario: nominal parameters with factors applied.
 
     ``payload_factor`` scales the keel mass (and so the gravity moment and the point-mass
     share of the inertia); ``inertia_factor`` scales the inertia on top; ``friction_factor``
     scales every friction level; ``stribeck=False`` removes the static peak.
     """
     p = params
-    inertia = p.inertia * (1.0 + (payload_factor - 1.0) * p.keel_mass * p.cg_distance ** 2 / p.inertia)
+    inertia = p.inertia * (1.0 + (payload_factor - 1.0) * p.keel_mass * p.cg_distance ** 2
+                           / p.inertia)
     coulomb_pos = p.coulomb_friction_positive * friction_factor
     coulomb_neg = p.coulomb_friction_negative * friction_factor
     static = p.static_friction * friction_factor if stribeck else max(coulomb_pos, coulomb_neg)

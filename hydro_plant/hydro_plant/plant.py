@@ -1,4 +1,5 @@
-"""The simulated plant: N hydrostatic joints stepped at a fixed control period, and measured.
+"""
+The simulated plant: N hydrostatic joints stepped at a fixed control period, and measured.
 
 State ``x = [q, omega, p_A, p_B, s, s_dot]`` per joint (joint angle rad, rad/s, Pa gauge,
 Pa gauge, spool travel -1..1, 1/s), joints in the system's order; input one valve voltage
@@ -25,7 +26,8 @@ SENSOR_SEED_STRIDE = 7919      # joint j's sensors are seeded with seed + 7919 j
 
 
 @njit(cache=True)
-def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarray, cs, zeros: np.ndarray,
+def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarray, cs,
+               zeros: np.ndarray,
                heel: np.ndarray, impacts: np.ndarray, dx: np.ndarray) -> None:
     """dx/dt of the whole plant: each joint's drive (`dynamics.drive_rhs`), then the mechanics."""
     n = zeros.shape[0]
@@ -46,13 +48,15 @@ def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarr
         torque[j], friction[j], stop[j] = dyn.drive_rhs(xj, u[j], cs[j], dxj)
         for i in range(6):
             dx[6 * j + i] = dxj[i]
-    joint_accelerations(kind, mech, theta, omega, t, torque, friction, stop, cs, heel, impacts, acc)
+    joint_accelerations(kind, mech, theta, omega, t, torque, friction, stop, cs, heel, impacts,
+                        acc)
     for j in range(n):
         dx[6 * j + 1] = acc[j]
 
 
 @njit(cache=True)
-def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, kind: int, mech: np.ndarray, cs,
+def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, kind: int,
+            mech: np.ndarray, cs,
             zeros: np.ndarray, heel: np.ndarray, impacts: np.ndarray) -> np.ndarray:
     """Integrate the plant over one control period with `substeps` classical RK4 steps."""
     h = dt / substeps
@@ -83,7 +87,8 @@ def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, k
 
 
 class HydrostaticPlant:
-    """The truth plant of a system (the keel, the crane) with its environment and sensors.
+    """
+    The truth plant of a system (the keel, the crane) with its environment and sensors.
 
     Parameters are the *true* ones (a scenario may scale them away from the nominal system
     the controllers know). ``heel`` is (mean rad, amplitude rad, period s): the boat's heel
@@ -121,22 +126,34 @@ class HydrostaticPlant:
 
     @classmethod
     def for_scenario(cls, scenario) -> "HydrostaticPlant":
-        """The truth plant of a `hydro_plant.scenario.Scenario` (offline and ROS runs build the same)."""
-        return cls(scenario.truth, control_period=scenario.control_period, initial_angles=scenario.start_angles,
-                   heel=scenario.heel, impacts=scenario.impacts, sensor_noise=scenario.noise, seed=scenario.seed)
+        """
+        Build the truth plant of a `hydro_plant.scenario.Scenario`.
+
+        Offline and ROS runs build the same.
+        """
+        return cls(scenario.truth, control_period=scenario.control_period,
+                   initial_angles=scenario.start_angles,
+                   heel=scenario.heel, impacts=scenario.impacts, sensor_noise=scenario.noise,
+                   seed=scenario.seed)
 
     def rhs(self, x: np.ndarray, volts: np.ndarray, t: float) -> np.ndarray:
         """dx/dt at state x, valve voltages `volts` and time t."""
         dx = np.empty(x.size)
-        system_rhs(x, np.asarray(volts, dtype=float), t, self.kind, self.mech, self.constants, self.zeros,
+        system_rhs(x, np.asarray(volts, dtype=float), t, self.kind, self.mech, self.constants,
+                   self.zeros,
                    self.heel, self.impacts, dx)
         return dx
 
     def hold_state(self, angles: np.ndarray) -> np.ndarray:
-        """The state at rest at `angles` [rad] with every valve at null (pressures balanced)."""
+        """
+        Return the state at rest at `angles` [rad] with every valve at null.
+
+        The pressures are balanced.
+        """
         n = self.axes
         angles = np.asarray(angles, dtype=float)
-        gravity = self.system.mechanics.bias_torques(angles, np.zeros(n), dyn.heel_angle(0.0, self.heel))
+        gravity = self.system.mechanics.bias_torques(angles, np.zeros(n),
+                                                     dyn.heel_angle(0.0, self.heel))
         guess, scale = [], []
         for j, c in enumerate(self.constants):
             mid = 0.5 * (c.p_supply + c.p_tank)
@@ -165,7 +182,8 @@ class HydrostaticPlant:
         u = np.atleast_1d(np.asarray(volts, dtype=float))
         if u.shape != (self.axes,) or not np.all(np.isfinite(u)):
             raise ValueError(f"need {self.axes} finite valve command(s), got {volts!r}")
-        self.state = advance(self.state, u, self.time, self.control_period, self.substeps, self.kind, self.mech,
+        self.state = advance(self.state, u, self.time, self.control_period, self.substeps,
+                             self.kind, self.mech,
                              self.constants, self.zeros, self.heel, self.impacts)
         self.steps += 1
         self.time = self.steps * self.control_period
@@ -197,22 +215,27 @@ class HydrostaticPlant:
 
     # --- true signals, for evaluation
     def heel_angle(self) -> float:
-        """The boat's heel (the keel) or the ship's roll (the crane) now [rad]."""
+        """Return the boat's heel (the keel) or the ship's roll (the crane) now [rad]."""
         return dyn.heel_angle(self.time, self.heel)
 
     def motor_torques(self) -> np.ndarray:
         """D_m (p_A - p_B) per joint [N*m]."""
         x = self.state.reshape(self.axes, 6)
-        return np.array([c.disp * (x[j, dyn.PA] - x[j, dyn.PB]) for j, c in enumerate(self.constants)])
+        return np.array([c.disp * (x[j, dyn.PA] - x[j, dyn.PB]) for j,
+                         c in enumerate(self.constants)])
 
     def accelerations(self) -> np.ndarray:
-        """True joint accelerations now [rad/s^2]."""
+        """Return true joint accelerations now [rad/s^2]."""
         return self.rhs(self.state, np.zeros(self.axes), self.time)[1::6].copy()
 
     def disturbance_torques(self, nominal_inertias: Sequence[float]) -> np.ndarray:
-        """True lumped nonlinearity per joint n_j = tau_j - M0_j q_ddot_j (eq. 23-24) [N*m]:
-        gravity, friction, damping, impacts, end stops, coupling and the inertia mismatch."""
-        return self.motor_torques() - np.asarray(nominal_inertias, dtype=float) * self.accelerations()
+        """
+        Return true lumped nonlinearity per joint n_j = tau_j - M0_j q_ddot_j (eq. 23-24) [N*m].
+
+        gravity, friction, damping, impacts, end stops, coupling and the inertia mismatch.
+        """
+        return self.motor_torques() - np.asarray(nominal_inertias,
+                                                 dtype=float) * self.accelerations()
 
 
 def is_finite_command(volts: Sequence[float], limits: Sequence[float]) -> bool:
@@ -221,8 +244,13 @@ def is_finite_command(volts: Sequence[float], limits: Sequence[float]) -> bool:
 
 
 def keel_plant(params, initial_angle: float = 0.0, **kwargs) -> HydrostaticPlant:
-    """The one-joint keel plant of a drive parameter set, starting at rest at `initial_angle` [rad];
-    `kwargs` as `HydrostaticPlant` (control_period, heel, impacts, sensor_noise, seed, substeps)."""
+    """
+    Return the one-joint keel plant of a drive parameter set.
+
+    It starts at rest at `initial_angle` [rad].
+
+    `kwargs` as `HydrostaticPlant` (control_period, heel, impacts, sensor_noise, seed, substeps).
+    """
     from .system import keel
 
     return HydrostaticPlant(keel(params), initial_angles=[initial_angle], **kwargs)

@@ -1,17 +1,22 @@
-"""ROS 2 adapter of the truth plant, for any number of joints: measurements out, valve commands in.
+"""
+ROS 2 adapter of the truth plant, for any number of joints: measurements out, valve commands in.
 
 Topics (one entry per joint in the system's joint order: keel_cant for the keel; slew,
 boom, jib for the crane; see hydro_plant.ros_interface and docs/nodes.md):
-  out  joint_states   sensor_msgs/JointState     q [rad], omega [rad/s], motor torque D_m (p_A - p_B) [N*m]
-  out  pressure_a/_b  sensor_msgs/FluidPressure  chamber pressures, absolute [Pa]; one message per joint,
-                                                 header.frame_id = the joint
-  out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1]; per joint
+  out  joint_states   sensor_msgs/JointState     q [rad], omega [rad/s],
+                                                 motor torque D_m (p_A - p_B) [N*m]
+  out  pressure_a/_b  sensor_msgs/FluidPressure  chamber pressures, absolute [Pa];
+                                                 one message per joint, header.frame_id = the joint
+  out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1];
+                                                 per joint
   out  heel           sensor_msgs/Imu            the boat's heel (keel) or the ship's roll (crane)
-  out  truth          sensor_msgs/JointState     the joints: true q, omega, n_j [N*m] as effort; then
-                                                 <joint>_chamber_a/_b: true gauge pressure [Pa] as position
+  out  truth          sensor_msgs/JointState     the joints: true q, omega, n_j [N*m] as effort;
+                                                 then <joint>_chamber_a/_b: true gauge pressure
+                                                 [Pa] as position
   out  /clock         rosgraph_msgs/Clock        sim time
   out  /diagnostics   diagnostic_msgs/DiagnosticArray, 1 Hz wall
-  in   valve_command  sensor_msgs/JointState     effort[j] = joint j's valve voltage [V], stamped t_k
+  in   valve_command  sensor_msgs/JointState     effort[j] = joint j's valve voltage [V],
+                                                 stamped t_k
   srv  ~/start        std_srvs/Trigger           with hold:=true, stepping begins only when called
 
 Modes: ``lockstep`` advances one control period when the command stamped with the
@@ -55,10 +60,12 @@ from .scenario import resolve
 class PlantNode(Node):
     def __init__(self) -> None:
         super().__init__("plant")
-        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or scenario YAML path",
+        scenario_ref = ri.declare(self, "scenario", "nominal",
+                                  "shipped scenario name or scenario YAML path",
                                   read_only=True)
         self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
-        duration = ri.declare(self, "duration", 0.0, "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
+        duration = ri.declare(self, "duration", 0.0,
+                              "simulated time to run [s]; 0: the scenario's", 0.0, 1e6,
                               read_only=True)
         command_timeout = ri.declare(self, "command_timeout", 0.05,
                                      "valve to null when the newest valid command is older [s] "
@@ -67,7 +74,8 @@ class PlantNode(Node):
                                   "lockstep: step without a command after this wall time [s]",
                                   1e-3, 60.0)
         resend = ri.declare(self, "resend_period", 0.5,
-                            "lockstep: republish the waiting measurement after this wall time [s]", 0.01, 10.0,
+                            "lockstep: republish the waiting measurement after this wall time [s]",
+                            0.01, 10.0,
                             read_only=True)
         holding = ri.declare(self, "hold", False,
                              "do not step until ~/start is called (e.g. by a recorder)",
@@ -93,13 +101,15 @@ class PlantNode(Node):
             (ri.PRESSURE_B, FluidPressure), (ri.VALVE_FLOW, Vector3Stamped), (ri.HEEL, Imu))}
         self.pub_clock = self.create_publisher(Clock, ri.CLOCK, qos)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
-        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.subscription_qos(self.mode))
+        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command,
+                                 ri.subscription_qos(self.mode))
         self.create_service(Trigger, "~/start", self._on_start)
 
         self.volt_limits = [d.input_voltage_limit for d in drives]
         self.rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.stepping = LockstepStepping(
-            self.plant, self._step, final_step=final_step, period=self.period, null_command=[0.0] * len(self.names),
+            self.plant, self._step, final_step=final_step, period=self.period,
+            null_command=[0.0] * len(self.names),
             command_wait=command_wait, command_timeout=command_timeout, holding=holding,
             mode=self.mode,
             timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valves at null)"))
@@ -115,8 +125,8 @@ class PlantNode(Node):
         self.create_timer(resend, self._publish)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(
-            f"scenario '{self.scenario.name}' ({self.scenario.truth.name}): {len(self.names)} joint(s) "
-            f"({', '.join(self.names)}) in {self.mode} mode, "
+            f"scenario '{self.scenario.name}' ({self.scenario.truth.name}): {len(self.names)} "
+            f"joint(s) ({', '.join(self.names)}) in {self.mode} mode, "
             f"{self.period * 1e3:g} ms period, {self.plant.substeps} RK4 sub-steps, "
             f"{final_step * self.period:g} s")
         self._publish()
@@ -138,8 +148,8 @@ class PlantNode(Node):
         _, _, volts = ri.joints_values(msg, len(self.names))
         step = ri.step_of_stamp(msg.header.stamp, self.period)
         if not is_finite_command(volts, self.volt_limits):
-            self.rejections.reject(f"{volts!r} V at step {step} (each must be finite and within its "
-                                   f"valve's limit, +/-{self.volt_limits[0]:g} V)")
+            self.rejections.reject(f"{volts!r} V at step {step} (each must be finite and within "
+                                   f"its valve's limit, +/-{self.volt_limits[0]:g} V)")
             self.stepping.reject(step)
             return
         self.rejections.accept()
@@ -162,12 +172,16 @@ class PlantNode(Node):
         stamp = ri.stamp_of_step(p.steps, self.period)
         # what the loop waits for first (clock drives the trajectory node), the rest after
         self.pub_clock.publish(Clock(clock=stamp))
-        self.pubs[ri.JOINT_STATES].publish(ri.joints_message(stamp, self.names, [m.angle for m in ms],
-                                                             [m.speed for m in ms], [m.motor_torque for m in ms]))
+        self.pubs[ri.JOINT_STATES].publish(ri.joints_message(
+            stamp, self.names, [m.angle for m in ms], [m.speed for m in ms],
+            [m.motor_torque for m in ms]))
         for name, m, atm, var in zip(self.names, ms, self.p_atm, self.pressure_variance):
-            self.pubs[ri.PRESSURE_A].publish(ri.fluid_pressure(stamp, m.pressure_a + atm, var, name))
-            self.pubs[ri.PRESSURE_B].publish(ri.fluid_pressure(stamp, m.pressure_b + atm, var, name))
-            self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool, name))
+            self.pubs[ri.PRESSURE_A].publish(
+                ri.fluid_pressure(stamp, m.pressure_a + atm, var, name))
+            self.pubs[ri.PRESSURE_B].publish(
+                ri.fluid_pressure(stamp, m.pressure_b + atm, var, name))
+            self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool,
+                                                           name))
         self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.heel_angle()))
         x = p.state.reshape(p.axes, 6)
         nan = [float("nan")] * len(self.chamber_names)
@@ -191,8 +205,10 @@ class PlantNode(Node):
         p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
         p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
         self.pub_diag.publish(ri.diagnostics(self, "hydro_plant: plant", level, message, {
-            "command_latency_p50_ms": p50, "command_latency_p99_ms": p99, "latency_samples": len(lat),
-            "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}",
+            "command_latency_p50_ms": p50, "command_latency_p99_ms": p99,
+            "latency_samples": len(lat),
+            "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps,
+            "step_rate_hz": f"{rate:.1f}",
             "late_commands": st.late, "command_timeouts": st.timeouts,
             "rejected_commands": self.rejections.total,
             "steps_without_command": st.missing,

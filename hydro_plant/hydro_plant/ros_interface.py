@@ -1,4 +1,5 @@
-"""The suite's ROS interface in one place: topics, types, QoS, stamps, conversions, helpers.
+"""
+The suite's ROS interface in one place: topics, types, QoS, stamps, conversions, helpers.
 
 Every node of the suite uses these, so a topic's meaning and units are defined once.
 All topic names are relative (a namespace or remap moves them) except /clock and
@@ -8,7 +9,6 @@ header stamp; nodes act on the stamp, never on arrival order (DESIGN.md §6).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -24,29 +24,35 @@ from .lockstep import BurstLog, StampSync  # noqa: F401
 JOINT = "keel_cant"
 
 # topic -> (type, meaning); the README's interface table is this list
-JOINT_STATES = "joint_states"      # JointState: q [rad], omega [rad/s], motor torque [N*m] (every joint of an arm)
+# JointState: q [rad], omega [rad/s], motor torque [N*m] (every joint of an arm)
+JOINT_STATES = "joint_states"
 PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
 PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
 VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
 HEEL = "heel"                      # Imu: orientation = boat roll (heel) quaternion
-TRUTH = "truth"                    # JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
-VALVE_COMMAND = "valve_command"    # JointState: effort[0] = valve voltage [V]; frame_id = observer used
-ESTIMATE = "estimate"              # JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
+# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
+TRUTH = "truth"
+# JointState: effort[0] = valve voltage [V]; frame_id = observer used
+VALVE_COMMAND = "valve_command"
+# JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
+ESTIMATE = "estimate"
 REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q_ddot_d
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 
 # Reliable, deep queues: lockstep never drops a step (and a recorder can fall behind a little).
-LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 # Realtime subscriptions keep only the newest sample: a node that fell behind acts on the
 # present, not on a backlog (which would only grow the loop latency).
-REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
 
 
 def subscription_qos(mode: str) -> QoSProfile:
-    """The QoS of the loop's subscriptions in a mode (publishers always use LOOP_QOS)."""
+    """Return the QoS of the loop's subscriptions in a mode (publishers always use LOOP_QOS)."""
     return REALTIME_QOS if mode == "realtime" else LOOP_QOS
 
 
@@ -56,12 +62,13 @@ def stamp_of_step(step: int, control_period: float) -> Time:
 
 
 def step_of_stamp(stamp: Time, control_period: float) -> int:
-    """The control step k whose sim time t_k = k T the stamp carries."""
+    """Return the control step k whose sim time t_k = k T the stamp carries."""
     ns = stamp.sec * 1_000_000_000 + stamp.nanosec
     return int(round(ns / (control_period * 1e9)))
 
 
-def joint_state(stamp: Time, position: float, velocity: float, effort: float, name: str = JOINT) -> JointState:
+def joint_state(stamp: Time, position: float, velocity: float, effort: float,
+                name: str = JOINT) -> JointState:
     msg = JointState()
     msg.header.stamp = stamp
     msg.name = [name]
@@ -69,8 +76,9 @@ def joint_state(stamp: Time, position: float, velocity: float, effort: float, na
     return msg
 
 
-def fluid_pressure(stamp: Time, absolute_pa: float, variance: float, joint: str = JOINT) -> FluidPressure:
-    """A chamber pressure of `joint` (header.frame_id), absolute [Pa]."""
+def fluid_pressure(stamp: Time, absolute_pa: float, variance: float,
+                   joint: str = JOINT) -> FluidPressure:
+    """Return a chamber pressure of `joint` (header.frame_id), absolute [Pa]."""
     msg = FluidPressure()
     msg.header.stamp = stamp
     msg.header.frame_id = joint
@@ -78,7 +86,8 @@ def fluid_pressure(stamp: Time, absolute_pa: float, variance: float, joint: str 
     return msg
 
 
-def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float, joint: str = JOINT) -> Vector3Stamped:
+def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float,
+               joint: str = JOINT) -> Vector3Stamped:
     """Port flows [m^3/s] and spool [1] of `joint`'s valve (header.frame_id)."""
     msg = Vector3Stamped()
     msg.header.stamp = stamp
@@ -88,7 +97,11 @@ def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float, joint: s
 
 
 def heel_imu(stamp: Time, heel: float) -> Imu:
-    """The boat's roll as an IMU orientation (rotation about x); other fields unknown (-1 covariance)."""
+    """
+    Return the boat's roll as an IMU orientation (rotation about x).
+
+    Other fields unknown (-1 covariance).
+    """
     msg = Imu()
     msg.header.stamp = stamp
     msg.orientation.x, msg.orientation.w = math.sin(0.5 * heel), math.cos(0.5 * heel)
@@ -102,21 +115,28 @@ def heel_of(msg: Imu) -> float:
 
 
 def first(values) -> float:
-    """The first entry of a message's array field, NaN when it is empty (a malformed message is
-    rejected as not finite, never an exception in a callback)."""
+    """
+    Return the first entry of a message's array field, NaN when it is empty.
+
+    A malformed message is rejected as not finite, never an exception in a callback.
+    """
     return float(values[0]) if len(values) else float("nan")
 
 
 def command(stamp: Time, volts: float, source: str = "") -> JointState:
-    """The valve command; header.frame_id names the observer whose estimate it was computed
-    from ("" when none was used: a law without observer, or the valve at null for safety)."""
+    """
+    Return the valve command.
+
+    header.frame_id names the observer whose estimate it was computed from ("" when none was used:
+    a law without observer, or the valve at null for safety).
+    """
     msg = joint_state(stamp, float("nan"), float("nan"), volts, name="keel_valve")
     msg.header.frame_id = source
     return msg
 
 
 def command_volts(msg: JointState) -> float:
-    """The valve voltage of a command message, NaN if it has none."""
+    """Return the valve voltage of a command message, NaN if it has none."""
     return first(msg.effort)
 
 
@@ -125,24 +145,30 @@ def reference(stamp: Time, angle: float, speed: float, acceleration: float) -> J
     msg.header.stamp = stamp
     msg.joint_names = [JOINT]
     point = JointTrajectoryPoint()
-    point.positions, point.velocities, point.accelerations = [float(angle)], [float(speed)], [float(acceleration)]
+    point.positions, point.velocities, point.accelerations = ([float(angle)], [float(speed)],
+                                                              [float(acceleration)])
     msg.points = [point]
     return msg
 
 
-def joints_message(stamp: Time, names: list[str], position, velocity, effort, source: str = "") -> JointState:
-    """A JointState with one entry per joint (arrays in the order of `names`)."""
+def joints_message(stamp: Time, names: list[str], position, velocity, effort,
+                   source: str = "") -> JointState:
+    """Return a JointState with one entry per joint (arrays in the order of `names`)."""
     msg = JointState()
     msg.header.stamp = stamp
     msg.header.frame_id = source
     msg.name = list(names)
-    msg.position, msg.velocity, msg.effort = ([float(v) for v in values] for values in (position, velocity, effort))
+    msg.position, msg.velocity, msg.effort = ([float(v) for v in values]
+                                              for values in (position, velocity, effort))
     return msg
 
 
 def joints_values(msg: JointState, count: int) -> tuple[list[float], list[float], list[float]]:
-    """(position, velocity, effort) of the first `count` entries, NaN where a field is short (a
-    malformed message is then rejected as not finite, never an exception in a callback)."""
+    """
+    Return (position, velocity, effort) of the first `count` entries, NaN where a field is short.
+
+    A malformed message is then rejected as not finite, never an exception in a callback.
+    """
     def pad(values):
         values = list(values)[:count]
         return values + [float("nan")] * (count - len(values))
@@ -169,15 +195,18 @@ def joints_reference_values(msg: JointTrajectory, count: int) -> list[tuple[floa
         return [(nan, nan, nan)] * count
     p = msg.points[0]
     get = lambda values, i: float(values[i]) if i < len(values) else nan   # noqa: E731
-    return [(get(p.positions, i), get(p.velocities, i), get(p.accelerations, i)) for i in range(count)]
+    return [(get(p.positions, i), get(p.velocities, i), get(p.accelerations, i))
+            for i in range(count)]
 
 
-def declare(node, name: str, default, description: str, low: float | None = None, high: float | None = None,
+def declare(node, name: str, default, description: str, low: float | None = None,
+            high: float | None = None,
             read_only: bool = False):
     """Declare a parameter with a descriptor (and range); returns its value."""
     desc = ParameterDescriptor(description=description, read_only=read_only)
     if low is not None and isinstance(default, float):
-        desc.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
+        desc.floating_point_range = [FloatingPointRange(from_value=float(low),
+                                                        to_value=float(high))]
     elif low is not None and isinstance(default, int) and not isinstance(default, bool):
         desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
     return node.declare_parameter(name, default, desc).value
@@ -191,4 +220,5 @@ def diagnostics(node, name: str, level: int, message: str, values: dict) -> Diag
     return arr
 
 
-OK, WARN, ERROR, STALE = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
+                          DiagnosticStatus.STALE)

@@ -1,5 +1,7 @@
-"""Reading YAML files that may be hostile: a size cap, a bound on alias expansion, and
-numbers as YAML 1.2 writes them.
+"""
+Reading YAML files that may be hostile.
+
+A size cap, a bound on alias expansion, and numbers as YAML 1.2 writes them.
 
 Every file the suite reads as YAML (scenarios, parameter and arm sets, node parameter
 files, a bag's metadata.yaml) goes through `load_yaml`:
@@ -47,8 +49,11 @@ Loader.add_implicit_resolver(
 
 
 def _expanded_size(root: yaml.Node, where: str, limit: int) -> int:
-    """Size of the document under `root` with every alias written out (memoised on the node
-    graph, so a billion laughs costs as many steps as it has distinct nodes)."""
+    """
+    Return the size of the document under `root` with every alias written out.
+
+    Memoised on the node graph, so a billion laughs costs as many steps as it has distinct nodes.
+    """
     sizes: dict[int, int] = {}
     open_nodes: set[int] = set()
     stack: list[tuple[yaml.Node, bool]] = [(root, False)]
@@ -82,8 +87,11 @@ def _expanded_size(root: yaml.Node, where: str, limit: int) -> int:
 
 
 def loads(text: str | bytes, where: str = "YAML text", limit: int = MAX_EXPANDED) -> object:
-    """Parse one YAML document with `Loader`, refusing one that expands beyond `limit`.
-    Raises yaml.YAMLError for invalid YAML and YamlLimitError past the bound."""
+    """
+    Parse one YAML document with `Loader`, refusing one that expands beyond `limit`.
+
+    Raises yaml.YAMLError for invalid YAML and YamlLimitError past the bound.
+    """
     loader = Loader(text)
     try:
         node = loader.get_single_node()
@@ -96,11 +104,13 @@ def loads(text: str | bytes, where: str = "YAML text", limit: int = MAX_EXPANDED
 
 
 def load_yaml(path: str | Path, what: str, max_bytes: int = MAX_FILE_BYTES) -> object:
-    """The document of the YAML file `path` (`what` names it in messages: "scenario file").
+    """
+    Return the document of the YAML file `path` (`what` names it in messages: "scenario file").
 
     Raises OSError when it cannot be read, yaml.YAMLError when it is not YAML, and
     YamlLimitError (a ParameterError: one line, exit 2) when it is larger than `max_bytes`
-    or its aliases expand beyond `MAX_EXPANDED`."""
+    or its aliases expand beyond `MAX_EXPANDED`.
+    """
     with open(path, "rb") as fh:
         data = fh.read(max_bytes + 1)       # at most this much, whatever the file claims to be
     if len(data) > max_bytes:

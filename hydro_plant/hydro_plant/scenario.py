@@ -1,7 +1,9 @@
-"""Scenario files: what a run simulates, validated key by key, for any number of joints.
+"""
+Scenario files: what a run simulates, validated key by key, for any number of joints.
 
 ```yaml
-params: keel_vo70          # a system: a drive set (the one-joint keel) or an arm (crane_knuckle_boom), or a path
+params: keel_vo70          # a system: a drive set (the one-joint keel) or an arm
+                           # (crane_knuckle_boom), or a path
 duration: 8.0              # s
 control_period: 0.001      # s
 trajectory: {kind: tack, start_deg: 30, end_deg: -30, start_time: 0.5, move_time: 8.0}
@@ -12,10 +14,13 @@ truth:                     # how the simulated system differs from the nominal m
   friction_factor: 1.0     # every friction level x
   stribeck: true
   hydro_damping_factor: 1.0   # keel only
-heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}   # the boat's heel; the crane: the ship's roll
-impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]   # keel: torque N*m; crane: force N at the jib tip
+heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}
+                           # the boat's heel; the crane: the ship's roll
+impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]
+                           # keel: torque N*m; crane: force N at the jib tip
 noise: {enabled: true, seed: 1}
-observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9, measure_speed: true}
+observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9,
+           measure_speed: true}
 controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, reference: generator}
 ```
 
@@ -52,13 +57,18 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
              "period": (float, 8.0, 0.5, 600.0)},
     "noise": {"enabled": (bool, True, 0, 1), "seed": (int, 1, 0, 2 ** 31 - 1)},
     "observer": {"design": (str, "lqe", 0, 0), "observer_bandwidth": (float, 25.0, 0.1, 1000.0),
-                 "disturbance_intensity": (float, 1e9, 1.0, 1e16), "measure_speed": (bool, True, 0, 1)},
-    "controller": {"controller_bandwidth": (float, 6.0, 0.1, 200.0), "pressure_bandwidth": (float, 150.0, 1.0, 2000.0),
+                 "disturbance_intensity": (float, 1e9, 1.0, 1e16),
+                 "measure_speed": (bool, True, 0, 1)},
+    "controller": {"controller_bandwidth": (float, 6.0, 0.1, 200.0),
+                   "pressure_bandwidth": (float, 150.0, 1.0, 2000.0),
                    "reference": (str, "generator", 0, 0)},
 }
-CHOICES = {("observer", "design"): ("lqe", "bandwidth"), ("controller", "reference"): ("generator", "observer")}
-IMPACT_KEYS = {"time": (0.0, 1e6), "torque": (-1e7, 1e7), "duration": (1e-4, 1e6), "rise": (0.0, 10.0)}
-TOP_LEVEL = {"params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts", "description",
+CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
+           ("controller", "reference"): ("generator", "observer")}
+IMPACT_KEYS = {"time": (0.0, 1e6), "torque": (-1e7, 1e7), "duration": (1e-4, 1e6),
+               "rise": (0.0, 10.0)}
+TOP_LEVEL = {"params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
+             "description",
              *SECTIONS}
 
 
@@ -68,8 +78,12 @@ class ScenarioError(ParameterError):
 
 @dataclass
 class Scenario:
-    """A validated scenario: the nominal system the controllers know, the truth system the plant
-    is, and everything else a run needs. Trajectories map each joint name to its mapping."""
+    """
+    A validated scenario.
+
+    The nominal system the controllers know, the truth system the plant is, and everything else a
+    run needs. Trajectories map each joint name to its mapping.
+    """
 
     name: str
     nominal: DriveSystem              # what the controllers know
@@ -77,8 +91,10 @@ class Scenario:
     duration: float                   # s
     control_period: float             # s
     trajectory: dict                  # joint name -> trajectory mapping (joint angles in degrees)
-    heel: tuple[float, float, float]  # mean rad, amplitude rad, period s (the crane: the ship's roll)
-    impacts: list[tuple[float, float, float, float]]   # start s, torque N*m (crane: force N), duration s, rise s
+    # mean rad, amplitude rad, period s (the crane: the ship's roll)
+    heel: tuple[float, float, float]
+    # start s, torque N*m (crane: force N), duration s, rise s
+    impacts: list[tuple[float, float, float, float]]
     noise: bool
     seed: int
     initial_angles: np.ndarray | None = None   # rad per joint; None: where the trajectories start
@@ -86,7 +102,8 @@ class Scenario:
     controller: dict = field(default_factory=dict)
     description: str = ""
     source: str = ""
-    truth_factors: dict = field(default_factory=dict)   # the `truth:` section the truth plant was made with
+    # the `truth:` section the truth plant was made with
+    truth_factors: dict = field(default_factory=dict)
 
     @property
     def axes(self) -> int:
@@ -97,11 +114,15 @@ class Scenario:
         return self.nominal.joint_names
 
     def with_truth(self, **factors) -> "Scenario":
-        """The same scenario with some truth factors changed (payload_factor=1.4, ...); the
-        nominal model, and so every controller and observer design, stays the same."""
+        """
+        Return the same scenario with some truth factors changed (payload_factor=1.4, ...).
+
+        The nominal model, and so every controller and observer design, stays the same.
+        """
         unknown = sorted(set(factors) - set(SECTIONS["truth"]))
         if unknown:
-            raise ScenarioError(f"unknown truth factor(s) {', '.join(unknown)}; known: {', '.join(SECTIONS['truth'])}")
+            raise ScenarioError(f"unknown truth factor(s) {', '.join(unknown)}; known: "
+                                f"{', '.join(SECTIONS['truth'])}")
         merged = {**self.truth_factors, **factors}
         return dataclasses.replace(self, truth=self.nominal.scaled(**merged), truth_factors=merged)
 
@@ -114,8 +135,8 @@ class Scenario:
         for joint in self.nominal.joints:
             spec = self.trajectory[joint.name]
             if spec.get("kind") == "sine":
-                deg = _degrees(spec.get("offset_deg", 0.0)) + (_degrees(spec.get("amplitude_deg", 0.0))
-                                                               if which == "end" else 0.0)
+                deg = _degrees(spec.get("offset_deg", 0.0)) + (
+                    _degrees(spec.get("amplitude_deg", 0.0)) if which == "end" else 0.0)
             else:
                 deg = _degrees(spec.get(f"{which}_deg", spec.get("start_deg", 0.0)))
             ends.append(math.radians(deg))
@@ -123,18 +144,27 @@ class Scenario:
 
     @property
     def start_angles(self) -> np.ndarray:
-        """Initial joint angles [rad]: `initial_angle_deg`, else where each trajectory starts."""
-        return self._path_end("start") if self.initial_angles is None else np.array(self.initial_angles)
+        """Return the start angles [rad]: `initial_angle_deg`, else each trajectory's start."""
+        return (self._path_end("start") if self.initial_angles is None
+                else np.array(self.initial_angles))
 
     @property
     def nominal_inertias(self) -> np.ndarray:
-        """M0_j of eq. 22-24 [kg*m^2]: the keel's nominal J; for the crane the mean diagonal of
-        the nominal M(q) along the straight joint-space path from the start to the end angles."""
+        """
+        M0_j of eq. 22-24 [kg*m^2].
+
+        The keel's nominal J; for the crane the mean diagonal of the nominal M(q) along the
+        straight joint-space path from the start to the end angles.
+        """
         return self.nominal.mechanics.nominal_inertias(self.start_angles, self._path_end("end"))
 
 
 def _degrees(value: Any) -> float:
-    """A trajectory angle for the start-angle guess (the trajectory builder checks it in full)."""
+    """
+    Return a trajectory angle for the start-angle guess.
+
+    The trajectory builder checks it in full.
+    """
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else 0.0
 
 
@@ -158,7 +188,7 @@ def _number(where: str, value: Any, kind: type, low: float, high: float) -> Any:
 
 
 def _section(doc: dict, name: str, schema: dict | None = None) -> dict:
-    """The section `name` checked against `schema` (default: SECTIONS[name]), defaults filled in."""
+    """Check the section `name` against `schema` (default: SECTIONS[name]), filling in defaults."""
     raw = doc.get(name) or {}
     if not isinstance(raw, dict):
         raise ScenarioError(f"'{name}' must be a mapping")
@@ -172,18 +202,24 @@ def _section(doc: dict, name: str, schema: dict | None = None) -> dict:
         out[key] = _number(f"{name}.{key}", raw.get(key, default), kind, low, high)
         choices = CHOICES.get((name, key))
         if choices and out[key] not in choices:
-            raise ScenarioError(f"'{name}.{key}' must be one of {', '.join(choices)}, got {out[key]!r}")
+            raise ScenarioError(f"'{name}.{key}' must be one of {', '.join(choices)}, got "
+                                f"{out[key]!r}")
     return out
 
 
 def _header(doc: dict, base_dir: Path | None) -> tuple[str, float, float]:
-    """The keys, the system reference (resolved beside the file when it names one), duration and
-    control period."""
+    """
+    Return the keys, the system reference, duration and control period.
+
+    The system reference is resolved beside the file when it names one.
+    """
     if "arm" in doc and "params" not in doc:
-        raise ScenarioError("'arm:' is now 'params:' (one key names the system, a drive set or an arm)")
+        raise ScenarioError("'arm:' is now 'params:' (one key names the system, a drive set or an "
+                            "arm)")
     unknown = sorted(set(doc) - TOP_LEVEL)
     if unknown:
-        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: {', '.join(sorted(TOP_LEVEL))}")
+        raise ScenarioError(f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
+                            f"{', '.join(sorted(TOP_LEVEL))}")
     for key in ("params", "duration", "trajectory"):
         if key not in doc:
             raise ScenarioError(f"missing key '{key}'")
@@ -198,7 +234,7 @@ def _header(doc: dict, base_dir: Path | None) -> tuple[str, float, float]:
 
 
 def trajectory_specs(raw: Any, nominal: DriveSystem) -> dict:
-    """joint name -> trajectory mapping; one joint may give its mapping directly."""
+    """Return the joint name -> trajectory mapping; one joint may give its mapping directly."""
     names = nominal.joint_names
     if isinstance(raw, dict) and "kind" in raw and len(names) == 1:
         raw = {names[0]: raw}
@@ -213,7 +249,8 @@ def trajectory_specs(raw: Any, nominal: DriveSystem) -> dict:
 def _impacts(raw: Any, unit_key: str) -> list[tuple[float, float, float, float]]:
     if not isinstance(raw, list):
         raise ScenarioError(f"'impacts' must be a list of {{time, {unit_key}, duration[, rise]}}")
-    keys = {"time": IMPACT_KEYS["time"], unit_key: IMPACT_KEYS["torque"], "duration": IMPACT_KEYS["duration"],
+    keys = {"time": IMPACT_KEYS["time"], unit_key: IMPACT_KEYS["torque"],
+            "duration": IMPACT_KEYS["duration"],
             "rise": IMPACT_KEYS["rise"]}
     out = []
     for i, imp in enumerate(raw):
@@ -221,13 +258,15 @@ def _impacts(raw: Any, unit_key: str) -> list[tuple[float, float, float, float]]
             raise ScenarioError(f"impacts[{i}] must be a mapping")
         bad = sorted(set(imp) - set(keys))
         if bad:
-            hint = f" (this system's impacts are a {unit_key})" if {"torque", "force"} & set(bad) else ""
+            hint = (f" (this system's impacts are a {unit_key})" if {"torque", "force"} & set(bad)
+                    else "")
             raise ScenarioError(f"unknown key(s) {', '.join(f'impacts[{i}].{k}' for k in bad)}; "
                                 f"allowed: {', '.join(keys)}{hint}")
         for key in ("time", unit_key, "duration"):
             if key not in imp:
                 raise ScenarioError(f"impacts[{i}] needs '{key}'")
-        vals = {k: _number(f"impacts[{i}].{k}", imp.get(k, DEFAULT_IMPACT_RISE if k == "rise" else None), float, *r)
+        vals = {k: _number(f"impacts[{i}].{k}",
+                           imp.get(k, DEFAULT_IMPACT_RISE if k == "rise" else None), float, *r)
                 for k, r in keys.items()}
         if 2 * vals["rise"] > vals["duration"]:
             raise ScenarioError(f"impacts[{i}].rise must be at most half the duration")
@@ -242,13 +281,15 @@ def _initial_angles(raw: Any, nominal: DriveSystem) -> np.ndarray | None:
     if len(names) == 1 and not isinstance(raw, dict):
         raw = {names[0]: raw}
     if not isinstance(raw, dict) or set(raw) - set(names):
-        raise ScenarioError(f"'initial_angle_deg' must be a number of degrees"
-                            f"{'' if len(names) == 1 else ' per joint (' + ', '.join(names) + ')'}")
+        raise ScenarioError(
+            f"'initial_angle_deg' must be a number of degrees"
+            f"{'' if len(names) == 1 else ' per joint (' + ', '.join(names) + ')'}")
     out = []
     for joint in nominal.joints:
         deg = raw.get(joint.name)
         out.append(joint.zero_angle if deg is None else math.radians(
-            _number(f"initial_angle_deg{'' if len(names) == 1 else '.' + joint.name}", deg, float, -180, 180)))
+            _number(f"initial_angle_deg{'' if len(names) == 1 else '.' + joint.name}", deg, float,
+                    -180, 180)))
     return np.array(out)
 
 
@@ -264,24 +305,31 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
     noise = _section(doc, "noise")
     impacts = _impacts(doc.get("impacts") or [], nominal.mechanics.impact_unit)
     initial = _initial_angles(doc.get("initial_angle_deg"), nominal)
-    if initial is not None and nominal.axes == 1 and not -math.radians(60) <= initial[0] <= math.radians(60):
-        raise ScenarioError(f"'initial_angle_deg' = {math.degrees(initial[0]):g} is out of range [-60, 60]")
-    scenario = Scenario(name=name, nominal=nominal, truth=nominal.scaled(**truth), duration=duration,
+    if (initial is not None and nominal.axes == 1
+            and not -math.radians(60) <= initial[0] <= math.radians(60)):
+        raise ScenarioError(f"'initial_angle_deg' = {math.degrees(initial[0]):g} is out of range "
+                            "[-60, 60]")
+    scenario = Scenario(name=name, nominal=nominal, truth=nominal.scaled(**truth),
+                        duration=duration,
                         control_period=control_period, trajectory=trajectory,
-                        heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]), heel["period"]),
-                        impacts=impacts, noise=noise["enabled"], seed=noise["seed"], initial_angles=initial,
+                        heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]),
+                              heel["period"]),
+                        impacts=impacts, noise=noise["enabled"], seed=noise["seed"],
+                        initial_angles=initial,
                         observer=_section(doc, "observer"), controller=_section(doc, "controller"),
                         description=str(doc.get("description", "")), truth_factors=dict(truth))
     if nominal.axes > 1:
         for joint in nominal.joints:
             spec = scenario.trajectory[joint.name]
             for key in ("start_deg", "end_deg", "offset_deg"):
-                if key in spec and isinstance(spec[key], (int, float)) and not isinstance(spec[key], bool):
+                if (key in spec and isinstance(spec[key], (int, float))
+                        and not isinstance(spec[key], bool)):
                     angle = math.radians(spec[key])
                     if not joint.lower < angle < joint.upper:
                         raise ScenarioError(
-                            f"trajectory.{joint.name}.{key} = {spec[key]:g} deg is outside the joint's range "
-                            f"({math.degrees(joint.lower):g} to {math.degrees(joint.upper):g} deg)")
+                            f"trajectory.{joint.name}.{key} = {spec[key]:g} deg is outside the "
+                            f"joint's range ({math.degrees(joint.lower):g} to "
+                            f"{math.degrees(joint.upper):g} deg)")
     return scenario
 
 
@@ -313,6 +361,6 @@ def resolve(name_or_path: str | Path) -> Scenario:
     if not path.exists() and not path.suffix:
         path = SCENARIO_DIR / f"{name_or_path}.yaml"
         if not path.exists():
-            raise ScenarioError(f"no scenario named {str(name_or_path)!r}; shipped: {', '.join(available())} "
-                                f"(or give a path)")
+            raise ScenarioError(f"no scenario named {str(name_or_path)!r}; shipped: "
+                                f"{', '.join(available())} (or give a path)")
     return load(path)

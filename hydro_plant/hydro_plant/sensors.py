@@ -15,8 +15,12 @@ MEASUREMENT_UNITS = {
 
 @dataclass(frozen=True)
 class Measurement:
-    """One sample of every sensor. Pressures gauge; flows positive for positive motion
-    (``flow_a`` into port A, ``flow_b`` out of port B); torque ``D_m (p_A - p_B)``."""
+    """
+    One sample of every sensor.
+
+    Pressures gauge; flows positive for positive motion (``flow_a`` into port A, ``flow_b`` out of
+    port B); torque ``D_m (p_A - p_B)``.
+    """
 
     angle: float
     speed: float
@@ -41,7 +45,8 @@ class Measurement:
 
 
 class SensorModel:
-    """Turns true signals into readings: additive Gaussian noise, then quantisation.
+    """
+    Turns true signals into readings: additive Gaussian noise, then quantisation.
 
     ``enabled=False`` reports the true values exactly (for tests and identification).
     """
@@ -68,8 +73,11 @@ class SensorModel:
         return self._step if self.enabled else np.zeros(self._step.size)
 
     def draw_noise(self, steps: int) -> np.ndarray:
-        """The standard-normal draws of the next `steps` reads, (steps, 7); the stream is the
-        one `read` would take, so a compiled loop reproduces the same readings."""
+        """
+        Return the standard-normal draws of the next `steps` reads, (steps, 7).
+
+        The stream is the one `read` would take, so a compiled loop reproduces the same readings.
+        """
         if not self.enabled:
             return np.zeros((steps, self._noise.size))
         return self._rng.standard_normal((steps, self._noise.size))
@@ -79,10 +87,12 @@ class SensorModel:
         true = np.array([angle, speed, pressure_a, pressure_b, flow_a, flow_b, spool])
         if self.enabled:
             noisy = true + self._noise * self._rng.standard_normal(true.size)
-            quantised = np.where(self._step > 0.0, np.round(noisy / np.where(self._step > 0.0, self._step, 1.0))
+            quantised = np.where(self._step > 0.0,
+                                 np.round(noisy / np.where(self._step > 0.0, self._step, 1.0))
                                  * self._step, noisy)
         else:
             quantised = true
         q, w, pa, pb, qa, qb, s = (float(v) for v in quantised)
         return Measurement(angle=q, speed=w, pressure_a=pa, pressure_b=pb,
-                           motor_torque=self._displacement * (pa - pb), flow_a=qa, flow_b=qb, spool=s)
+                           motor_torque=self._displacement * (pa - pb), flow_a=qa, flow_b=qb,
+                           spool=s)

@@ -1,4 +1,5 @@
-"""A system of N hydrostatic joints: the mechanics (`mechanics`) and one drive set per joint.
+"""
+A system of N hydrostatic joints: the mechanics (`mechanics`) and one drive set per joint.
 
 A system is named like a parameter set. A drive parameter set (``params/keel_vo70.yaml``)
 is the one-joint keel; an arm file (``arms/crane_knuckle_boom.yaml``) gives the crane
@@ -7,7 +8,8 @@ geometry and, per joint, a drive set with changes, each value with unit and sour
 ```yaml
 geometry: {boom_mass: {value: 1200.0, unit: kg, source: ...}, ...}
 joints:
-  boom: {drive: keel_vo70, zero_deg: 30.0, changes: {displacement: {value: 0.012, unit: m^3/rad, source: ...}}}
+  boom: {drive: keel_vo70, zero_deg: 30.0,
+         changes: {displacement: {value: 0.012, unit: m^3/rad, source: ...}}}
 ```
 
 In an arm, the drive sets' own mechanical entries (keel mass, centre of gravity, inertia,
@@ -29,7 +31,8 @@ from .parameters import ParameterError, PlantParameters
 from .safe_yaml import load_yaml
 
 ARMS_DIR = Path(__file__).resolve().parent / "arms"
-TRUTH_FACTORS = ("payload_factor", "inertia_factor", "friction_factor", "stribeck", "hydro_damping_factor")
+TRUTH_FACTORS = ("payload_factor", "inertia_factor", "friction_factor", "stribeck",
+                 "hydro_damping_factor")
 
 
 @dataclass(frozen=True)
@@ -53,9 +56,13 @@ class JointDrive:
 
 @dataclass(frozen=True)
 class JointReading:
-    """What observers and controllers read of one joint: the measured angle [rad], speed
-    [rad/s] and motor torque D_m (p_A - p_B) [N*m], with the load pressure taken as
-    torque / D_m [Pa], so that one JointState (effort = torque) carries everything per joint."""
+    """
+    What observers and controllers read of one joint.
+
+    The measured angle [rad], speed [rad/s] and motor torque D_m (p_A - p_B) [N*m], with the load
+    pressure taken as torque / D_m [Pa], so that one JointState (effort = torque) carries
+    everything per joint.
+    """
 
     angle: float
     speed: float
@@ -64,7 +71,8 @@ class JointReading:
 
     @property
     def finite(self) -> bool:
-        return all(map(math.isfinite, (self.angle, self.speed, self.motor_torque, self.load_pressure)))
+        return all(map(math.isfinite,
+                       (self.angle, self.speed, self.motor_torque, self.load_pressure)))
 
 
 @dataclass(frozen=True)
@@ -89,8 +97,11 @@ class DriveSystem:
 
     @property
     def truth_factors(self) -> tuple[str, ...]:
-        """The truth factors that apply (`scaled`): all for the keel; the crane's inertia and
-        damping follow from its masses."""
+        """
+        Return the truth factors that apply (`scaled`).
+
+        All for the keel; the crane's inertia and damping follow from its masses.
+        """
         if isinstance(self.mechanics, KeelMechanics):
             return TRUTH_FACTORS
         return ("payload_factor", "friction_factor", "stribeck")
@@ -101,31 +112,41 @@ class DriveSystem:
         return [JointReading(float(q), float(w), float(t), float(t) / j.drive.displacement)
                 for q, w, t, j in zip(angles, speeds, torques, self.joints)]
 
-    def scaled(self, payload_factor: float = 1.0, inertia_factor: float = 1.0, friction_factor: float = 1.0,
+    def scaled(self, payload_factor: float = 1.0, inertia_factor: float = 1.0,
+               friction_factor: float = 1.0,
                stribeck: bool = True, hydro_damping_factor: float = 1.0) -> "DriveSystem":
-        """The truth system of a mismatch scenario: payload, inertia, friction and damping scaled.
+        """
+        Return the truth system of a mismatch scenario.
+
+        Payload, inertia, friction and damping are scaled.
 
         For the keel every factor applies (`parameters.scaled`); for the crane the payload mass
         and every joint's friction (its inertia and damping follow from its masses, so
-        `inertia_factor` and `hydro_damping_factor` are refused there)."""
+        `inertia_factor` and `hydro_damping_factor` are refused there).
+        """
         if isinstance(self.mechanics, KeelMechanics):
             drive = parameters.scaled(self.joints[0].drive, payload_factor=payload_factor,
-                                      inertia_factor=inertia_factor, friction_factor=friction_factor,
+                                      inertia_factor=inertia_factor,
+                                      friction_factor=friction_factor,
                                       stribeck=stribeck, hydro_damping_factor=hydro_damping_factor)
-            return replace(self, mechanics=self.mechanics.scaled(drive), joints=(replace(self.joints[0], drive=drive),))
-        for key, value in (("inertia_factor", inertia_factor), ("hydro_damping_factor", hydro_damping_factor)):
+            return replace(self, mechanics=self.mechanics.scaled(drive),
+                           joints=(replace(self.joints[0], drive=drive),))
+        for key, value in (("inertia_factor", inertia_factor),
+                           ("hydro_damping_factor", hydro_damping_factor)):
             if value != 1.0:
-                raise ParameterError(f"truth.{key} does not apply to the crane {self.name!r} (its inertia and "
-                                     f"damping follow from its masses: use payload_factor)")
+                raise ParameterError(f"truth.{key} does not apply to the crane {self.name!r} (its "
+                                     "inertia and damping follow from its masses: use "
+                                     "payload_factor)")
         joints = tuple(replace(j, drive=parameters.scaled(j.drive, friction_factor=friction_factor,
                                                           stribeck=stribeck)) for j in self.joints)
         return replace(self, mechanics=self.mechanics.with_payload(payload_factor), joints=joints)
 
 
 def keel(drive: PlantParameters) -> DriveSystem:
-    """The one-joint keel system of a drive parameter set."""
+    """Return the one-joint keel system of a drive parameter set."""
     return DriveSystem(name=drive.name, mechanics=KeelMechanics(drive),
-                       joints=(JointDrive(name=KeelMechanics.joint_names[0], drive=drive, zero_angle=0.0),))
+                       joints=(JointDrive(name=KeelMechanics.joint_names[0], drive=drive,
+                                          zero_angle=0.0),))
 
 
 def available() -> list[str]:
@@ -135,7 +156,8 @@ def available() -> list[str]:
 
 def _geometry_value(key: str, entry: Any) -> float:
     where = f"'geometry.{key}'"
-    return parameters.check_number(where, parameters.entry_value(where, entry, GEOMETRY_UNITS[key]),
+    return parameters.check_number(where,
+                                   parameters.entry_value(where, entry, GEOMETRY_UNITS[key]),
                                    GEOMETRY_UNITS[key], *GEOMETRY_RANGES[key])
 
 
@@ -146,21 +168,24 @@ def parse_arm(document: Any, name: str = "arm") -> DriveSystem:
         raise ParameterError("an arm parameter file needs the mappings 'geometry:' and 'joints:'")
     extra = sorted(set(document) - {"name", "description", "geometry", "joints"})
     if extra:
-        raise ParameterError(f"unknown top-level key(s) {', '.join(map(repr, extra))} in arm parameter file")
+        raise ParameterError(f"unknown top-level key(s) {', '.join(map(repr, extra))} in arm "
+                             "parameter file")
     geo = document["geometry"]
     unknown = sorted(set(geo) - set(GEOMETRY_UNITS))
     missing = [k for k in GEOMETRY_UNITS if k not in geo]
     if unknown or missing:
-        raise ParameterError(f"geometry: unknown {unknown or 'none'}, missing {missing or 'none'}; "
-                             f"needs {', '.join(GEOMETRY_UNITS)}")
+        raise ParameterError(f"geometry: unknown {unknown or 'none'}, missing "
+                             f"{missing or 'none'}; needs {', '.join(GEOMETRY_UNITS)}")
     geometry = CraneGeometry(**{k: _geometry_value(k, geo[k]) for k in GEOMETRY_UNITS})
     if list(document["joints"]) != list(JOINTS):
-        raise ParameterError(f"joints must be {', '.join(JOINTS)} in this order (the crane's topology), "
-                             f"got {', '.join(map(str, document['joints']))}")
+        raise ParameterError(f"joints must be {', '.join(JOINTS)} in this order (the crane's "
+                             f"topology), got {', '.join(map(str, document['joints']))}")
     joints = []
     for jname, spec in document["joints"].items():
-        if not isinstance(spec, dict) or set(spec) - {"drive", "zero_deg", "changes"} or "drive" not in spec:
-            raise ParameterError(f"joints.{jname} must be a mapping with 'drive', and optional 'zero_deg', 'changes'")
+        if (not isinstance(spec, dict) or set(spec) - {"drive", "zero_deg", "changes"}
+                or "drive" not in spec):
+            raise ParameterError(f"joints.{jname} must be a mapping with 'drive', and optional "
+                                 "'zero_deg', 'changes'")
         base = parameters.load(spec["drive"])
         changes = {}
         for key, entry in (spec.get("changes") or {}).items():
@@ -174,16 +199,21 @@ def parse_arm(document: Any, name: str = "arm") -> DriveSystem:
         except ParameterError as exc:
             raise ParameterError(f"joints.{jname}: {exc}") from None
         zero = spec.get("zero_deg", 0.0)
-        if isinstance(zero, bool) or not isinstance(zero, (int, float)) or not -180.0 <= zero <= 180.0:
-            raise ParameterError(f"joints.{jname}.zero_deg must be a number of degrees in [-180, 180], got {zero!r}")
+        if (isinstance(zero, bool) or not isinstance(zero, (int, float))
+                or not -180.0 <= zero <= 180.0):
+            raise ParameterError(f"joints.{jname}.zero_deg must be a number of degrees in [-180, "
+                                 f"180], got {zero!r}")
         joints.append(JointDrive(name=jname, drive=drive, zero_angle=math.radians(zero)))
     return DriveSystem(name=str(document.get("name", name)), mechanics=CraneMechanics(geometry),
                        joints=tuple(joints))
 
 
 def load(name_or_path: str | Path) -> DriveSystem:
-    """A shipped system by name (``keel_vo70``, ``crane_knuckle_boom``) or a YAML file by path:
-    a drive parameter set is the one-joint keel, a file with ``geometry:`` and ``joints:`` an arm."""
+    """
+    Return a shipped system by name (``keel_vo70``, ``crane_knuckle_boom``) or a YAML file by path.
+
+    A drive parameter set is the one-joint keel, a file with ``geometry:`` and ``joints:`` an arm.
+    """
     path = Path(name_or_path)
     if not path.suffix and not path.exists():
         if (ARMS_DIR / f"{name_or_path}.yaml").is_file():

@@ -1,4 +1,8 @@
-"""The crane: rigid-body mechanics with roll and a load snatch, the plant with three joints, its files."""
+"""
+The crane.
+
+rigid-body mechanics with roll and a load snatch, the plant with three joints, its files.
+"""
 from __future__ import annotations
 
 import math
@@ -32,28 +36,40 @@ def test_gravity_torques_are_the_gradient_of_the_potential_energy():
     """h(q, 0) = dV/dq, by central differences (1e-6 rad) on the closed-form V."""
     for theta in _grid(3):
         h = crane.bias_torques(theta, np.zeros(3), G.packed())
-        grad = [(crane.potential_energy(theta + d, G) - crane.potential_energy(theta - d, G)) / 2e-6
+        grad = [(crane.potential_energy(theta + d, G) - crane.potential_energy(theta - d, G))
+                / 2e-6
                 for d in np.eye(3) * 1e-6]
         assert np.allclose(h, grad, rtol=1e-6, atol=1e-3)
 
 
 @pytest.mark.parametrize("roll_deg", [7.0, -12.0])
 def test_with_the_deck_rolled_gravity_torques_are_still_the_gradient_of_the_potential(roll_deg):
-    """A roll tilts gravity: h(q, 0, roll) = dV(q, roll)/dq, and the slew axis now carries a torque."""
+    """
+    A roll tilts gravity.
+
+    h(q, 0, roll) = dV(q, roll)/dq, and the slew axis now carries a torque.
+    """
     roll = math.radians(roll_deg)
     for theta in _grid(3):
         h = crane.bias_torques(theta, np.zeros(3), G.packed(), roll)
-        grad = [(crane.potential_energy(theta + d, G, roll) - crane.potential_energy(theta - d, G, roll)) / 2e-6
+        grad = [(crane.potential_energy(theta + d, G, roll)
+                 - crane.potential_energy(theta - d, G, roll)) / 2e-6
                 for d in np.eye(3) * 1e-6]
         assert np.allclose(h, grad, rtol=1e-6, atol=1e-3)
     theta = np.array([math.radians(90.0), math.radians(20.0), math.radians(-100.0)])
-    assert abs(crane.bias_torques(theta, np.zeros(3), G.packed(), roll)[0]) < 1e-6   # slewed along the roll axis
+    # slewed along the roll axis
+    assert abs(crane.bias_torques(theta, np.zeros(3), G.packed(), roll)[0]) < 1e-6
     theta[0] = 0.0
-    assert abs(crane.bias_torques(theta, np.zeros(3), G.packed(), roll)[0]) > 1e3      # across it: a real torque
+    # across it: a real torque
+    assert abs(crane.bias_torques(theta, np.zeros(3), G.packed(), roll)[0]) > 1e3
 
 
 def test_a_vertical_tip_force_acts_through_the_tip_height_gradient():
-    """The virtual work of a vertical force F at the jib tip: tau = F dz/dq (central differences on z)."""
+    """
+    The virtual work of a vertical force F at the jib tip.
+
+    Tau = F dz/dq (central differences on z).
+    """
     g = G.packed()
     for theta in _grid(3):
         grad = [(crane.end_point(theta + d, g)[2] - crane.end_point(theta - d, g)[2]) / 2e-6
@@ -62,14 +78,18 @@ def test_a_vertical_tip_force_acts_through_the_tip_height_gradient():
 
 
 def test_the_unpowered_arm_conserves_energy():
-    """M(q) q_ddot + h(q, q_dot) = 0 swings boom and jib under gravity while slewing: with a
-    wrong Coriolis or centrifugal term T + V drifts. Radau at rtol 1e-11 over 3 s keeps it to
-    1e-7 of the energy exchanged."""
+    """
+    M(q) q_ddot + h(q, q_dot) = 0 swings boom and jib under gravity while slewing.
+
+    With a wrong Coriolis or centrifugal term T + V drifts. Radau at rtol 1e-11 over 3 s keeps it
+    to 1e-7 of the energy exchanged.
+    """
     g = G.packed()
 
     def f(_t, y):
         theta, w = y[:3], y[3:]
-        return np.concatenate([w, np.linalg.solve(crane.mass_matrix(theta, g), -crane.bias_torques(theta, w, g))])
+        return np.concatenate([w, np.linalg.solve(crane.mass_matrix(theta, g),
+                                                  -crane.bias_torques(theta, w, g))])
 
     y0 = np.array([0.0, math.radians(30), math.radians(-100), 0.6, 0.0, 0.8])
     sol = solve_ivp(f, (0.0, 3.0), y0, method="Radau", rtol=1e-11, atol=1e-12, dense_output=True)
@@ -82,15 +102,21 @@ def test_the_unpowered_arm_conserves_energy():
 
 def test_end_point_matches_the_geometry():
     x, y, z = crane.end_point(np.array([math.pi / 2, 0.0, 0.0]), G.packed())
-    assert (x, y, z) == pytest.approx((0.0, G.boom_length + G.jib_length, G.pivot_height), abs=1e-12)
+    assert (x, y,
+            z) == pytest.approx((0.0, G.boom_length + G.jib_length, G.pivot_height), abs=1e-12)
     x, y, z = crane.end_point(np.array([0.0, math.pi / 2, -math.pi / 2]), G.packed())
-    assert (x, y, z) == pytest.approx((G.jib_length, 0.0, G.pivot_height + G.boom_length), abs=1e-12)
+    assert (x, y,
+            z) == pytest.approx((G.jib_length, 0.0, G.pivot_height + G.boom_length), abs=1e-12)
 
 
 def test_coupled_rk4_matches_a_tight_implicit_solver():
-    """The plant's sub-stepped RK4 against Radau (rtol 1e-9) on the same right-hand side over
-    1 s with valve steps on all three joints."""
-    plant = HydrostaticPlant(ARM, sensor_noise=False, initial_angles=np.radians([0.0, 20.0, -130.0]))
+    """
+    The plant's sub-stepped RK4 against Radau (rtol 1e-9) on the same right-hand side.
+
+    Over 1 s with valve steps on all three joints.
+    """
+    plant = HydrostaticPlant(ARM, sensor_noise=False,
+                             initial_angles=np.radians([0.0, 20.0, -130.0]))
     x0 = plant.state.copy()
     volts = np.array([3.0, 2.0, -2.5])
     for _ in range(1000):
@@ -115,7 +141,8 @@ def test_at_null_the_arm_holds_its_load():
     # the drives carry gravity; what is left is friction at the slow leakage sink speed
     breakaway = np.array([j.drive.static_friction for j in ARM.joints])
     assert np.all(np.abs(plant.motor_torques() - gravity) <= breakaway)
-    assert plant.motor_torques()[1] > 10 * breakaway.max()               # the boom holds a real load
+    # the boom holds a real load
+    assert plant.motor_torques()[1] > 10 * breakaway.max()
     for _ in range(2000):
         plant.step([0.0, 0.0, 0.0])
     drift = np.degrees(np.abs(plant.angles - start)) / 2.0
@@ -132,10 +159,13 @@ def test_truth_factors_scale_payload_and_friction():
 
 @pytest.mark.parametrize("change, message", [
     (lambda d: d["geometry"].pop("boom_mass"), "missing ['boom_mass']"),
-    (lambda d: d["geometry"]["jib_length"].update(unit="ft"), "'geometry.jib_length' has unit 'ft'"),
+    (lambda d: d["geometry"]["jib_length"].update(unit="ft"),
+     "'geometry.jib_length' has unit 'ft'"),
     (lambda d: d["geometry"]["payload_mass"].update(source=" "), "has no 'source'"),
-    (lambda d: d["geometry"]["boom_length"].update(value=-1.0), "'geometry.boom_length' = -1 m is out of range [0.1, 50] m"),
-    (lambda d: d["joints"]["jib"]["changes"].update(colour={"value": 1, "unit": "1", "source": "x"}),
+    (lambda d: d["geometry"]["boom_length"].update(value=-1.0),
+     "'geometry.boom_length' = -1 m is out of range [0.1, 50] m"),
+    (lambda d: d["joints"]["jib"]["changes"].update(colour={"value": 1, "unit": "1",
+                                                            "source": "x"}),
      "unknown drive parameter 'colour'"),
     (lambda d: d["joints"]["boom"]["changes"]["chamber_volume_a"].update(value=0.002),
      "joints.boom: parameter 'chamber_volume_a' is too small"),
@@ -152,13 +182,18 @@ def test_bad_arm_files_are_refused_naming_the_key(change, message, tmp_path):
 
 
 @pytest.mark.parametrize("change, message", [
-    (lambda d: d["trajectory"].pop("jib"), "'trajectory' must be one trajectory mapping with a 'kind' for every joint (slew, boom, jib)"),
-    (lambda d: d["trajectory"]["boom"].update(end_deg=80), "trajectory.boom.end_deg = 80 deg is outside the joint's range"),
-    (lambda d: d["truth"].update(inertia_factor=2.0), "truth.inertia_factor does not apply to the crane"),
+    (lambda d: d["trajectory"].pop("jib"),
+     "'trajectory' must be one trajectory mapping with a 'kind' for every joint "
+     "(slew, boom, jib)"),
+    (lambda d: d["trajectory"]["boom"].update(end_deg=80),
+     "trajectory.boom.end_deg = 80 deg is outside the joint's range"),
+    (lambda d: d["truth"].update(inertia_factor=2.0),
+     "truth.inertia_factor does not apply to the crane"),
     (lambda d: d.update(params=3), "'params' must be a parameter set or arm name or path"),
     (lambda d: d.update(arm=d.pop("params")), "'arm:' is now 'params:'"),
     (lambda d: d.update(impacts=[{"time": 1.0, "torque": 5e3, "duration": 0.2}]),
-     "unknown key(s) impacts[0].torque; allowed: time, force, duration, rise (this system's impacts are a force)"),
+     "unknown key(s) impacts[0].torque; allowed: time, force, duration, rise (this system's "
+     "impacts are a force)"),
     (lambda d: d.update(colour="red"), "unknown key(s) 'colour'"),
 ])
 def test_bad_arm_scenarios_are_refused_naming_the_key(change, message, tmp_path):
@@ -174,9 +209,13 @@ def test_bad_arm_scenarios_are_refused_naming_the_key(change, message, tmp_path)
 
 
 def test_a_load_snatch_and_the_ship_roll_move_the_crane_as_their_physics_says():
-    """Held at null: a 2 kN downward snatch at the tip for 0.3 s sinks the boom (the knuckle's
-    torque about the boom is the force times the horizontal reach); a 5 deg roll across the slew
-    axis makes the slew drive carry gravity, which it holds against its friction."""
+    """
+    Held at null.
+
+    A 2 kN downward snatch at the tip for 0.3 s sinks the boom (the knuckle's torque about the boom
+    is the force times the horizontal reach); a 5 deg roll across the slew axis makes the slew
+    drive carry gravity, which it holds against its friction.
+    """
     from hydro_plant.safe_yaml import load_yaml
     from hydro_plant.scenario import SCENARIO_DIR, parse
 
@@ -199,4 +238,5 @@ def test_a_load_snatch_and_the_ship_roll_move_the_crane_as_their_physics_says():
     # the hold state carries it, less the friction at the slow leakage sink speed
     assert abs(rolled.motor_torques()[0] - slew_gravity) <= ARM.joints[0].drive.static_friction
     level = HydrostaticPlant.for_scenario(quiet)
-    assert abs(level.motor_torques()[0]) < 0.1 * abs(slew_gravity)     # no roll: the slew carries nothing
+    # no roll: the slew carries nothing
+    assert abs(level.motor_torques()[0]) < 0.1 * abs(slew_gravity)

@@ -1,5 +1,9 @@
-"""Hostile YAML files (issue 22): a size cap and an alias-expansion bound for every file the
-suite reads, quoted numbers refused by name, and one range rule for a run's duration."""
+"""
+Hostile YAML files (issue 22).
+
+A size cap and an alias-expansion bound for every file the suite reads, quoted numbers refused by
+name, and one range rule for a run's duration.
+"""
 import time
 
 import pytest
@@ -15,8 +19,12 @@ NOMINAL = ("params: keel_vo70\nduration: 8.0\n"
 
 
 def laughs(levels: int = 7) -> str:
-    """A "billion laughs": anchors `l0` .. `l<levels>`, each nine aliases of the one before; the
-    last expands to 9**levels strings (here 4.8 million, over the bound of 4 Mi)."""
+    """
+    Return a "billion laughs": anchors `l0` ..
+
+    `l<levels>`, each nine aliases of the one before; the last expands to 9**levels strings (here
+    4.8 million, over the bound of 4 Mi).
+    """
     text = 'l0: &l0 ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]\n'
     for i in range(1, levels):
         text += f"l{i}: &l{i} [" + ", ".join([f"*l{i - 1}"] * 9) + "]\n"
@@ -24,7 +32,11 @@ def laughs(levels: int = 7) -> str:
 
 
 def bomb_under(key: str, levels: int = 7) -> str:
-    """A mapping document with the laughs hidden in `key` (the anchors in a list of its own)."""
+    """
+    Return a mapping document with the laughs hidden in `key`.
+
+    The anchors are in a list of their own.
+    """
     anchors = laughs(levels).replace("\n", "\n    ").rstrip()
     return f"{key}:\n  - {anchors}\n  - *l{levels - 1}\n"
 

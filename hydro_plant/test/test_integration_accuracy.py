@@ -1,4 +1,8 @@
-"""The fixed-step plant integrator against scipy's solve_ivp at rtol 1e-9 (issue: < 1e-6 rad, < 1e-3 p_S)."""
+"""
+The fixed-step plant integrator against scipy's solve_ivp at rtol 1e-9.
+
+The issue asks for < 1e-6 rad and < 1e-3 p_S.
+"""
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -40,7 +44,8 @@ def test_matches_tight_solve_ivp_over_a_valve_step_and_an_impact(name, volts):
         reference.extend(sol.y.T[1:])
         x = sol.y[:, -1]
     reference = np.array(reference)
-    assert np.abs(reference[:, 0]).max() > 0.0 and np.ptp(reference[:, 2]) > 0.05 * p.supply_pressure
+    assert (np.abs(reference[:, 0]).max() > 0.0
+            and np.ptp(reference[:, 2]) > 0.05 * p.supply_pressure)
     err = np.abs(reference - fixed).max(axis=0)
     assert err[dyn.Q] < 1e-6
     assert max(err[dyn.PA], err[dyn.PB]) < 1e-3 * p.supply_pressure

@@ -24,9 +24,11 @@ def test_default_keel_has_the_scale_of_a_70ft_yacht():
     p = P.load("keel_vo70")
     import math
     gravity_at_40 = p.gravity_moment * math.sin(math.radians(40))
-    assert 150e3 <= gravity_at_40 <= 200e3                       # DESIGN §1: 150-200 kN m at 40 deg
+    # DESIGN §1: 150-200 kN m at 40 deg
+    assert 150e3 <= gravity_at_40 <= 200e3
     assert 6000 <= p.keel_mass <= 8000 and 3.0 <= p.cg_distance <= 4.0
-    assert p.displacement * p.supply_pressure > 1.3 * gravity_at_40   # the drive can hold the keel at 40 deg
+    # the drive can hold the keel at 40 deg
+    assert p.displacement * p.supply_pressure > 1.3 * gravity_at_40
 
 
 def write(tmp_path, doc):
@@ -36,15 +38,23 @@ def write(tmp_path, doc):
 
 
 @pytest.mark.parametrize("mutate, message", [
-    (lambda d: d["parameters"].update(bulb_mass={"value": 1.0, "unit": "kg", "source": "x"}), "unknown parameter(s) 'bulb_mass'"),
+    (lambda d: d["parameters"].update(bulb_mass={"value": 1.0, "unit": "kg", "source": "x"}),
+     "unknown parameter(s) 'bulb_mass'"),
     (lambda d: d["parameters"].pop("inertia"), "missing parameter(s) 'inertia'"),
-    (lambda d: d["parameters"]["keel_mass"].update(value=-7000.0), "'keel_mass' = -7000 kg is out of range [1, 100000] kg"),
-    (lambda d: d["parameters"]["spool_damping_ratio"].update(value=7.0), "'spool_damping_ratio' = 7 1 is out of range"),
-    (lambda d: d["parameters"]["supply_pressure"].update(unit="bar"), "'supply_pressure' has unit 'bar'; expected 'Pa'"),
-    (lambda d: d["parameters"]["displacement"].update(source=""), "'displacement' has no 'source'"),
-    (lambda d: d["parameters"]["gravity"].update(value="lots"), "'gravity' must be a number in m/s^2"),
-    (lambda d: d["parameters"]["relief_pressure"].update(value=2.0e7), "'relief_pressure' must exceed 'supply_pressure'"),
-    (lambda d: d["parameters"]["chamber_volume_a"].update(value=0.005), "'chamber_volume_a' is too small"),
+    (lambda d: d["parameters"]["keel_mass"].update(value=-7000.0),
+     "'keel_mass' = -7000 kg is out of range [1, 100000] kg"),
+    (lambda d: d["parameters"]["spool_damping_ratio"].update(value=7.0),
+     "'spool_damping_ratio' = 7 1 is out of range"),
+    (lambda d: d["parameters"]["supply_pressure"].update(unit="bar"),
+     "'supply_pressure' has unit 'bar'; expected 'Pa'"),
+    (lambda d: d["parameters"]["displacement"].update(source=""),
+     "'displacement' has no 'source'"),
+    (lambda d: d["parameters"]["gravity"].update(value="lots"),
+     "'gravity' must be a number in m/s^2"),
+    (lambda d: d["parameters"]["relief_pressure"].update(value=2.0e7),
+     "'relief_pressure' must exceed 'supply_pressure'"),
+    (lambda d: d["parameters"]["chamber_volume_a"].update(value=0.005),
+     "'chamber_volume_a' is too small"),
 ])
 def test_bad_parameter_files_are_refused_naming_the_key(tmp_path, mutate, message):
     doc = copy.deepcopy(shipped_document())
@@ -59,7 +69,8 @@ def test_invalid_yaml_and_unknown_names_are_clear_errors(tmp_path):
     bad.write_text("parameters: {keel_mass: [1, 2\n")
     with pytest.raises(P.ParameterError, match="not valid YAML"):
         P.load(bad)
-    with pytest.raises(P.ParameterError, match="no parameter set named 'keel_vo71'; shipped: bench_rig, keel_vo70"):
+    with pytest.raises(P.ParameterError,
+                       match="no parameter set named 'keel_vo71'; shipped: bench_rig, keel_vo70"):
         P.load("keel_vo71")
 
 

@@ -28,8 +28,10 @@ def test_valve_at_null_holds_the_keel_against_gravity_with_only_leakage_drift():
     # pressure, plus the largest net flow the underlapped lands can pass at null.
     p_load = KEEL.gravity_moment * math.sin(angle) / KEEL.displacement
     k_valve = KEEL.valve_rated_flow / math.sqrt(0.5 * KEEL.valve_rated_pressure_drop)
-    null_flow = k_valve * KEEL.valve_underlap * math.sqrt(KEEL.supply_pressure - KEEL.tank_pressure)
-    bound = ((KEEL.internal_leakage + KEEL.external_leakage) * p_load + null_flow) / KEEL.displacement
+    null_flow = k_valve * KEEL.valve_underlap * math.sqrt(KEEL.supply_pressure
+                                                          - KEEL.tank_pressure)
+    bound = ((KEEL.internal_leakage + KEEL.external_leakage) * p_load
+             + null_flow) / KEEL.displacement
     assert drift_speed < bound
     assert drift_speed < math.radians(0.1)            # under 0.1 deg/s: a held keel
     # gravity is carried by the load pressure; friction (stiction while creeping) takes
@@ -40,7 +42,8 @@ def test_valve_at_null_holds_the_keel_against_gravity_with_only_leakage_drift():
 
 
 def test_port_flow_equals_displacement_times_speed_plus_leakage_at_constant_speed():
-    params = KEEL.with_changes(keel_mass=1.0, cg_distance=0.01)    # no gravity: a true constant speed
+    # no gravity: a true constant speed
+    params = KEEL.with_changes(keel_mass=1.0, cg_distance=0.01)
     plant = keel_plant(params, initial_angle=-0.6, sensor_noise=False)
     states = run(plant, 1.0, 10.0)                                 # the 2 Hz mode rings out
     w = states[-200:, dyn.W]
@@ -55,7 +58,8 @@ def test_port_flow_equals_displacement_times_speed_plus_leakage_at_constant_spee
 
 
 def test_pressures_stay_between_tank_and_relief_under_abuse():
-    impacts = [(0.5, 3.0e5, 0.1, 0.005), (2.5, -3.0e5, 0.1, 0.005)]     # slams larger than the drive
+    # slams larger than the drive
+    impacts = [(0.5, 3.0e5, 0.1, 0.005), (2.5, -3.0e5, 0.1, 0.005)]
     plant = keel_plant(KEEL, impacts=impacts, sensor_noise=False)
     bang_bang = lambda t: 10.0 if (t % 8.0) < 4.0 else -10.0          # noqa: E731
     states = run(plant, bang_bang, 12.0)
@@ -78,7 +82,8 @@ def test_end_stop_halts_the_keel_at_the_cant_limit_within_the_stated_penetration
     approach = states[states[:, dyn.Q] < KEEL.cant_limit, dyn.W].max()
     # penetration bound: kinetic energy absorbed by the contact spring, plus the static
     # deflection under the largest hydraulic torque (relief pressure over tank)
-    max_torque = KEEL.displacement * (KEEL.relief_pressure + KEEL.relief_override - KEEL.tank_pressure)
+    max_torque = KEEL.displacement * (KEEL.relief_pressure + KEEL.relief_override
+                                      - KEEL.tank_pressure)
     bound = approach * math.sqrt(c.inertia / c.stop_k) + max_torque / c.stop_k
     penetration = states[:, dyn.Q].max() - KEEL.cant_limit
     assert 0.0 < penetration < bound < math.radians(0.5)
@@ -104,33 +109,40 @@ def test_linearised_hydraulic_natural_frequency_matches_the_textbook_formula():
         fp = np.empty(6)
         dyn.rhs(xp, 0.0, 0.0, c, plant.heel, plant.impacts, fp)
         jac[:, j] = (fp - f0) / h
-    modes = np.linalg.eigvals(jac[:4, :4])           # mechanics and chambers (spool decoupled at null)
+    # mechanics and chambers (spool decoupled at null)
+    modes = np.linalg.eigvals(jac[:4, :4])
     oscillatory = modes[np.abs(modes.imag) > 1.0]
     measured = np.abs(oscillatory[0])
     beta = 0.5 * (dyn.bulk_modulus(x0[dyn.PA], c) + dyn.bulk_modulus(x0[dyn.PB], c))
-    formula = math.sqrt(beta * KEEL.displacement ** 2 * (1 / KEEL.volume_a(0) + 1 / KEEL.volume_b(0)) / KEEL.inertia)
+    formula = math.sqrt(beta * KEEL.displacement ** 2
+                        * (1 / KEEL.volume_a(0) + 1 / KEEL.volume_b(0)) / KEEL.inertia)
     assert measured == pytest.approx(formula, rel=0.05)
     assert 1.5 < formula / (2 * math.pi) < 2.5            # DESIGN §1: about 2 Hz
 
 
 def test_hydraulic_power_in_equals_mechanical_power_plus_losses():
     impacts = [(0.8, 1.0e5, 0.1, 0.01)]
-    plant = keel_plant(KEEL, control_period=1e-4, initial_angle=0.2, impacts=impacts, sensor_noise=False)
+    plant = keel_plant(KEEL, control_period=1e-4, initial_angle=0.2, impacts=impacts,
+                       sensor_noise=False)
     c = plant.constants[0]
     volts = lambda t: 0.0 if t < 0.1 else (4.0 if t < 1.2 else -6.0)   # noqa: E731
     e_mech0 = dyn.mechanical_energy(plant.state, c, 0.0)
     samples = []
     for _ in range(int(round(2.0 / plant.control_period))):
-        samples.append(dyn.power_terms(plant.state, volts(plant.time), plant.time, c, plant.heel, plant.impacts))
+        samples.append(dyn.power_terms(plant.state, volts(plant.time), plant.time, c, plant.heel,
+                                       plant.impacts))
         plant.step(volts(plant.time))
-    samples.append(dyn.power_terms(plant.state, volts(plant.time), plant.time, c, plant.heel, plant.impacts))
-    energy = {k: np.trapezoid([s[k] for s in samples], dx=plant.control_period) for k in samples[0]}
+    samples.append(dyn.power_terms(plant.state, volts(plant.time), plant.time, c, plant.heel,
+                                   plant.impacts))
+    energy = {k: np.trapezoid([s[k] for s in samples], dx=plant.control_period)
+              for k in samples[0]}
     delta_mech = dyn.mechanical_energy(plant.state, c, 0.0) - e_mech0
     hydraulic_in = energy["port"] + energy["makeup"]
     spent = (energy["leakage"] + energy["relief"] + energy["compression"] + energy["friction"]
              + energy["hydro_damping"] + energy["end_stop"] - energy["external"] + delta_mech)
     scale = np.trapezoid([abs(s["port"]) for s in samples], dx=plant.control_period)
-    assert scale > 1e4                                    # a real work cycle: > 10 kJ through the ports
+    # a real work cycle: > 10 kJ through the ports
+    assert scale > 1e4
     assert abs(hydraulic_in - spent) < 1e-3 * scale
 
 

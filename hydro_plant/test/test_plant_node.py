@@ -14,7 +14,8 @@ pytestmark = pytest.mark.dds      # both tests start the plant node and talk to 
 
 def start_plant(ns: str, *params: str) -> subprocess.Popen:
     """plant_node on the impact scenario in namespace ns, with extra `name:=value` parameters."""
-    args = [sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}", "-p", "scenario:=impact"]
+    args = [sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}",
+            "-p", "scenario:=impact"]
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -40,7 +41,8 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
         received = {}
         sub = ros_node.create_subscription(
             JointState, f"{ns}/joint_states",
-            lambda m: received.setdefault(round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, 6), m), qos)
+            lambda m: received.setdefault(round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
+                                                6), m), qos)
         pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", qos)
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0.0 in received, 60.0,
                    "the plant node's first measurement and command subscription")
@@ -51,11 +53,13 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
         for k, v in enumerate(volts):
             send_command(pub, k, v)
             t_next = round((k + 1) * 1e-3, 6)
-            spin_until(ros_node, lambda: t_next in received, 20.0, f"measurement at t = {t_next} s")
+            spin_until(ros_node, lambda: t_next in received, 20.0,
+                       f"measurement at t = {t_next} s")
             offline.step(v)
             m = offline.measure()[0]
             got = received[t_next]
-            assert (got.position[0], got.velocity[0], got.effort[0]) == (m.angle, m.speed, m.motor_torque)
+            assert (got.position[0], got.velocity[0],
+                    got.effort[0]) == (m.angle, m.speed, m.motor_torque)
         ros_node.destroy_subscription(sub)
         ros_node.destroy_publisher(pub)
     finally:
@@ -65,9 +69,13 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
 
 
 def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node):
-    """NaN and out-of-range commands are never integrated; a step without a valid command of
-    its own holds the newest valid one while it is younger than command_timeout, then the
-    valve goes to null. The applied voltages are checked against the offline plant."""
+    """
+    Never integrate NaN and out-of-range commands.
+
+    A step without a valid command of its own holds the newest valid one while it is younger than
+    command_timeout, then the valve goes to null. The applied voltages are checked against the
+    offline plant.
+    """
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
@@ -81,7 +89,8 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
         received, diag = {}, []
         subs = [ros_node.create_subscription(
                     JointState, f"{ns}/joint_states",
-                    lambda m: received.setdefault(ri.step_of_stamp(m.header.stamp, 1e-3), m), ri.LOOP_QOS),
+                    lambda m: received.setdefault(ri.step_of_stamp(m.header.stamp, 1e-3), m),
+                    ri.LOOP_QOS),
                 ros_node.create_subscription(
                     DiagnosticArray, "/diagnostics",
                     lambda m: diag.extend({kv.key: kv.value for kv in s.values} for s in m.status
@@ -92,11 +101,14 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
 
         send_command(pub, 0, 2.0)                          # valid
         spin_until(ros_node, lambda: 1 in received, 20.0, "step 1")
-        send_command(pub, 1, float("nan"))                 # rejected: steps at once on the held 2 V (1 ms old)
+        # rejected: steps at once on the held 2 V (1 ms old)
+        send_command(pub, 1, float("nan"))
         spin_until(ros_node, lambda: 2 in received, 20.0, "step 2 after a NaN command")
-        send_command(pub, 2, 50.0)                         # beyond +/-10 V: rejected, held 2 V (2 ms old)
+        # beyond +/-10 V: rejected, held 2 V (2 ms old)
+        send_command(pub, 2, 50.0)
         spin_until(ros_node, lambda: 3 in received, 20.0, "step 3 after an out-of-range command")
-        send_command(pub, 3, float("inf"))                 # rejected; 3 ms > command_timeout: valve to null
+        # rejected; 3 ms > command_timeout: valve to null
+        send_command(pub, 3, float("inf"))
         spin_until(ros_node, lambda: 4 in received, 20.0, "step 4 after an inf command")
         # nothing for step 4: after command_wait the plant steps on its own, valve at null
         spin_until(ros_node, lambda: 5 in received, 20.0, "step 5 without any command")
@@ -105,12 +117,15 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
         for k, volts in enumerate([2.0, 2.0, 2.0, 0.0, 0.0]):
             offline.step(volts)
             m, got = offline.measure()[0], received[k + 1]
-            assert (got.position[0], got.velocity[0], got.effort[0]) == (m.angle, m.speed, m.motor_torque), k
+            assert (got.position[0], got.velocity[0],
+                    got.effort[0]) == (m.angle, m.speed, m.motor_torque), k
         # and it goes on so (a dead controller leaves the valve at null) until told otherwise
-        spin_until(ros_node, lambda: diag and int(diag[-1]["steps"]) >= 6, 10.0, "diagnostics after step 6")
+        spin_until(ros_node, lambda: diag and int(diag[-1]["steps"]) >= 6, 10.0,
+                   "diagnostics after step 6")
         d = {k: int(v) for k, v in diag[-1].items() if v.isdigit()}
         assert d["rejected_commands"] == 3
-        assert d["steps_without_command"] == d["steps"] - 1 and d["command_timeouts"] == d["steps"] - 3
+        assert (d["steps_without_command"] == d["steps"] - 1
+                and d["command_timeouts"] == d["steps"] - 3)
         for s in subs:
             ros_node.destroy_subscription(s)
         ros_node.destroy_publisher(pub)

@@ -7,8 +7,10 @@ import yaml
 from hydro_plant import scenario as S
 
 BASE = {"params": "keel_vo70", "duration": 8.0, "control_period": 0.001,
-        "trajectory": {"kind": "tack", "start_deg": 30, "end_deg": -30, "start_time": 0.5, "move_time": 6.0},
-        "truth": {"payload_factor": 1.3, "inertia_factor": 1.0, "friction_factor": 3.0, "stribeck": True,
+        "trajectory": {"kind": "tack", "start_deg": 30, "end_deg": -30, "start_time": 0.5,
+                       "move_time": 6.0},
+        "truth": {"payload_factor": 1.3, "inertia_factor": 1.0, "friction_factor": 3.0,
+                  "stribeck": True,
                   "hydro_damping_factor": 1.0},
         "heel": {"mean_deg": 0.0, "amplitude_deg": 2.0, "period": 8.0},
         "impacts": [{"time": 0.15, "torque": 40000.0, "duration": 0.05}],
@@ -36,12 +38,15 @@ def test_the_documented_example_loads_with_its_meaning(tmp_path):
 @pytest.mark.parametrize("change, message", [
     (lambda d: d.update(durations=3), "unknown key(s) 'durations'"),
     (lambda d: d["truth"].update(payload=2), "unknown key(s) truth.payload"),
-    (lambda d: d["truth"].update(payload_factor=-1), "'truth.payload_factor' = -1 is out of range"),
+    (lambda d: d["truth"].update(payload_factor=-1),
+     "'truth.payload_factor' = -1 is out of range"),
     (lambda d: d.pop("trajectory"), "missing key 'trajectory'"),
     (lambda d: d["impacts"][0].pop("torque"), "impacts[0] needs 'torque'"),
-    (lambda d: d["impacts"][0].update(rise=0.04), "impacts[0].rise must be at most half the duration"),
+    (lambda d: d["impacts"][0].update(rise=0.04),
+     "impacts[0].rise must be at most half the duration"),
     (lambda d: d["noise"].update(enabled="yes"), "'noise.enabled' must be true or false"),
-    (lambda d: d.update(observer={"design": "psychic"}), "'observer.design' must be one of lqe, bandwidth"),
+    (lambda d: d.update(observer={"design": "psychic"}),
+     "'observer.design' must be one of lqe, bandwidth"),
     (lambda d: d.update(params="keel_vo99"), "no parameter set named 'keel_vo99'"),
     (lambda d: d.update(control_period=0.5), "'control_period' = 0.5 is out of range"),
 ])
