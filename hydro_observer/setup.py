@@ -16,7 +16,10 @@ setup(
     zip_safe=False,
     maintainer="hydro developers",
     maintainer_email="dev@hydro.local",
-    description="Bilinear and NEC extended observers for the hydrostatic drive, with ROS 2 lifecycle nodes.",
+    description="Bilinear and NEC extended observers for the hydrostatic drive, with ROS 2 "
+    "lifecycle nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["nec_observer = hydro_observer.observer_node:main_nec", "bilinear_observer = hydro_observer.observer_node:main_bilinear"]},
+    entry_points={"console_scripts": ["nec_observer = hydro_observer.observer_node:main_nec",
+                                      "bilinear_observer = "
+                                      "hydro_observer.observer_node:main_bilinear"]},
 )

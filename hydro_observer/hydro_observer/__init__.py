@@ -1,1 +1,5 @@
-"""hydro_observer: observers for the bilinear model and the NEC extended system (numerics import no ROS)."""
+"""
+hydro_observer: observers for the bilinear model and the NEC extended system.
+
+The numerics import no ROS.
+"""

@@ -1,4 +1,5 @@
-"""Bilinear observer in output-injection form (paper §3.4, eq. 20-21; DESIGN.md §3).
+"""
+Bilinear observer in output-injection form (paper §3.4, eq. 20-21; DESIGN.md §3).
 
 For ``x_dot = A x + (N_s x + b) u, y = C x`` with ``N x = N_y y`` (observer normal form
 after Keller/Schwarz), the observer
@@ -43,7 +44,8 @@ class BilinearObserverConfig:
     speed_noise: float = 5e-4              # [rad/s]
     pressure_noise: float = 7e3            # [Pa] std of the measured p_L
     torque_noise: float = 70.0             # [N*m] process noise on the mechanics
-    flow_model_error: float = 1e-4         # [m^3/s] process noise on the load flow (valve model error)
+    # [m^3/s] process noise on the load flow (valve model error)
+    flow_model_error: float = 1e-4
     disturbance_intensity: float = 1e9     # [(N*m)^2/s] random walk of d
 
     def __post_init__(self) -> None:
@@ -52,8 +54,12 @@ class BilinearObserverConfig:
 
 
 class BilinearObserver:
-    """Discrete bilinear observer (an `Observer`): `update(reading, previous_volts)` returns the
-    estimate for that step; it uses the reading's angle, speed and load pressure."""
+    """
+    Discrete bilinear observer (an `Observer`).
+
+    `update(reading, previous_volts)` returns the estimate for that step; it uses the reading's
+    angle, speed and load pressure.
+    """
 
     name = "bilinear"
 
@@ -63,7 +69,8 @@ class BilinearObserver:
             raise ValueError("the bilinear observer expects the model x = [q, omega, p_L]")
         rows = [0, 1, 2] if config.measure_speed else [0, 2]
         C = np.eye(3)[rows]
-        checked = BilinearModel(A=model.A, N=model.N, b=model.b, C=C, sign_switched=model.sign_switched)
+        checked = BilinearModel(A=model.A, N=model.N, b=model.b, C=C,
+                                sign_switched=model.sign_switched)
         N_y = checked.output_injection()       # raises if N x is not a function of y
         n = 4 if config.estimate_disturbance else 3
         self.A = np.zeros((n, n))
@@ -93,14 +100,15 @@ class BilinearObserver:
         q = [0.0, (c.torque_noise / c.inertia) ** 2 * T, (k_h * c.flow_model_error) ** 2 * T]
         if c.estimate_disturbance:
             q.append(c.disturbance_intensity)
-        std = np.array([c.angle_noise] + ([c.speed_noise] if c.measure_speed else []) + [c.pressure_noise])
+        std = np.array([c.angle_noise] + ([c.speed_noise] if c.measure_speed else [])
+                       + [c.pressure_noise])
         scale = STATE_SCALE[:n]
         self.L = lqe(self.A, self.C, np.diag(q), np.diag(std ** 2 * T), state_scale=scale)
         self.core = DiscreteObserver.from_kalman(self.A, self.C, T, np.diag(q), std, scale)
 
     @property
     def poles(self) -> np.ndarray:
-        """Poles of the implemented (discrete) error dynamics, as continuous-time equivalents [1/s]."""
+        """Return the poles of the implemented (discrete) error dynamics, continuous-time [1/s]."""
         return self.core.equivalent_poles
 
     def disturbance_rise_time(self) -> float:
@@ -127,16 +135,21 @@ class BilinearObserver:
         self.initialised = True
 
     def update(self, reading: Reading, previous_volts: float) -> Estimate:
-        """One control period with this step's reading and the valve voltage applied over it; a
-        reading that is not finite is not used: the observer coasts on its model."""
+        """
+        One control period with this step's reading and the valve voltage applied over it.
+
+        A reading that is not finite is not used: the observer coasts on its model.
+        """
         if not finite(reading):
             return self.coast(previous_volts)
         return self.step(reading.angle, reading.speed, reading.load_pressure, previous_volts)
 
     def step(self, angle: float, speed: float, load_pressure: float,
              valve_volts: float) -> Estimate:
-        """One control period with q [rad], omega [rad/s], p_L [Pa] of this step and the valve
-        voltage [V] applied over it.
+        """
+        Run one control period with q [rad], omega [rad/s], p_L [Pa] of this step.
+
+        The valve voltage [V] is the one applied over it.
 
         The bilinear term over the last period uses the mean of its two end measurements.
         """
@@ -152,14 +165,21 @@ class BilinearObserver:
         return self.estimate()
 
     def coast(self, valve_volts: float) -> Estimate:
-        """One control period without a measurement (it was rejected): the model's prediction
-        with the last measurement in the bilinear term, no correction."""
+        """
+        One control period without a measurement (it was rejected).
+
+        The model's prediction with the last measurement in the bilinear term, no correction.
+        """
         if self.initialised and self._last_y is not None:
             self.core.predict(self.input_rate(self._last_y, valve_volts))
         return self.estimate()
 
     def estimate(self) -> Estimate:
-        """(q_hat, omega_hat, n_hat) with n_hat = D_m p_L - J omega_dot_hat (the NEC definition)."""
+        """
+        Return (q_hat, omega_hat, n_hat) with n_hat = D_m p_L - J omega_dot_hat.
+
+        That is the NEC definition.
+        """
         x = self.core.x
         c = self.config
         d = x[3] if c.estimate_disturbance else 0.0
@@ -172,7 +192,7 @@ class BilinearObserver:
         return self.estimate()
 
     def get_state(self) -> ObserverState:
-        """The estimator state [q, omega, p_L, d] and the last measurement (y, p_L)."""
+        """Return the estimator state [q, omega, p_L, d] and the last measurement (y, p_L)."""
         y = None if self._last_y is None else self._last_y.copy()
         return ObserverState(kind=self.name, x=self.core.get_state(),
                              held=(y, self._last_load_pressure))
@@ -185,8 +205,12 @@ class BilinearObserver:
         self.initialised = True
 
     def handover(self, estimate: Estimate, load_pressure: float | None = None) -> None:
-        """Take over from another observer: its (q_hat, omega_hat, n_hat) and the measured p_L
-        [Pa] (default: the last one this observer measured)."""
+        """
+        Take over from another observer.
+
+        Its (q_hat, omega_hat, n_hat) and the measured p_L [Pa] (default: the last one this
+        observer measured).
+        """
         if load_pressure is None:
             load_pressure = self._last_load_pressure
         self.reset(estimate.angle, estimate.speed, load_pressure)

@@ -11,7 +11,8 @@ from .linear_design import discretize, observer_gain
 
 @dataclass(frozen=True)
 class Estimate:
-    """Observer output at one control step.
+    """
+    Observer output at one control step.
 
     ``disturbance`` is the lumped nonlinearity of eq. 23-24, ``n = tau_m - M0 q_ddot``
     [N*m]: everything but the nominal inertia (gravity, friction, damping, impacts,
@@ -28,7 +29,8 @@ class Estimate:
 
 
 class DiscreteObserver:
-    """Current-estimator form of a continuous observer design at the control period.
+    """
+    Current-estimator form of a continuous observer design at the control period.
 
     The model is discretised exactly (``Phi = e^{A T}``, ``Gamma = int_0^T e^{A s} ds``,
     inputs held over each period), so the discrete observer keeps the continuous
@@ -49,7 +51,8 @@ class DiscreteObserver:
         self.x = np.zeros(n)
 
     @classmethod
-    def from_poles(cls, A: np.ndarray, C: np.ndarray, control_period: float, poles) -> "DiscreteObserver":
+    def from_poles(cls, A: np.ndarray, C: np.ndarray, control_period: float,
+                   poles) -> "DiscreteObserver":
         T = control_period
         Phi, _ = discretize(A, np.eye(A.shape[0]), T)
         z = np.exp(np.asarray(poles, dtype=complex) * T)
@@ -59,9 +62,15 @@ class DiscreteObserver:
         return cls(A, C, T, np.linalg.solve(Phi, L_d))
 
     @classmethod
-    def from_kalman(cls, A: np.ndarray, C: np.ndarray, control_period: float, process_intensity: np.ndarray,
-                    measurement_noise_std: np.ndarray, state_scale: np.ndarray) -> "DiscreteObserver":
-        """Kalman gain for process noise intensity Q [unit^2/s] and per-sample measurement noise std."""
+    def from_kalman(cls, A: np.ndarray, C: np.ndarray, control_period: float,
+                    process_intensity: np.ndarray,
+                    measurement_noise_std: np.ndarray,
+                    state_scale: np.ndarray) -> "DiscreteObserver":
+        """
+        Return the Kalman gain for process noise intensity Q [unit^2/s].
+
+        The measurement noise is given as a per-sample std.
+        """
         T = control_period
         Phi, _ = discretize(A, np.eye(A.shape[0]), T)
         s = np.asarray(state_scale, dtype=float)
@@ -82,10 +91,11 @@ class DiscreteObserver:
     @property
     def equivalent_poles(self) -> np.ndarray:
         """Continuous-time poles of the discrete error dynamics, log(z)/T [1/s]."""
-        return np.log(np.linalg.eigvals(self.error_transition).astype(complex)) / self.control_period
+        return (np.log(np.linalg.eigvals(self.error_transition).astype(complex))
+                / self.control_period)
 
     def rise_time_90(self, component: int, horizon: float = 10.0) -> float:
-        """Steps x T until a unit jump of state `component` is 90 % estimated [s]."""
+        """Return steps x T until a unit jump of state `component` is 90 % estimated [s]."""
         e = np.zeros(self.A.shape[0])
         e[component] = 1.0
         e = (np.eye(len(e)) - self.M @ self.C) @ e
@@ -96,7 +106,11 @@ class DiscreteObserver:
         return float("inf")
 
     def predict(self, rate: np.ndarray) -> None:
-        """x^- = Phi x + Gamma v: v the input term of x_dot = A x + v, held over the last period."""
+        """
+        x^- = Phi x + Gamma v.
+
+        V the input term of x_dot = A x + v, held over the last period.
+        """
         self.x = self.Phi @ self.x + self.Gamma @ rate
 
     def correct(self, y: np.ndarray) -> np.ndarray:
@@ -104,7 +118,7 @@ class DiscreteObserver:
         return self.x
 
     def get_state(self) -> np.ndarray:
-        """A copy of the internal state (to save, hand over or restore)."""
+        """Return a copy of the internal state (to save, hand over or restore)."""
         return self.x.copy()
 
     def set_state(self, x: np.ndarray) -> None:

@@ -1,4 +1,5 @@
-"""Build an observer of either kind from a scenario, and feed it one measurement.
+"""
+Build an observer of either kind from a scenario, and feed it one measurement.
 
 The offline closed loop and the observer nodes both use these, so a DDS run and
 `hydro sim` run the same observer with the same design.
@@ -34,8 +35,12 @@ OBSERVERS = tuple(BUILDERS)
 
 
 def make_observer(kind: str, axis: "AxisView", **overrides) -> Observer:
-    """The observer `kind` (nec | bilinear) of one axis from its nominal drive and the scenario's
-    observer section; `overrides` replace entries of that section (design, observer_bandwidth, ...)."""
+    """
+    Make the observer `kind` (nec | bilinear) of one axis.
+
+    It is built from the axis's nominal drive and the scenario's observer section; `overrides`
+    replace entries of that section (design, observer_bandwidth, ...).
+    """
     if kind not in BUILDERS:
         raise ValueError(f"observer must be one of {', '.join(OBSERVERS)}, got {kind!r}")
     p = axis.nominal
@@ -51,9 +56,13 @@ def make_observer(kind: str, axis: "AxisView", **overrides) -> Observer:
 
 @dataclass(frozen=True)
 class AxisView:
-    """One joint of a system seen as a one-axis design problem: its drive as the mechanics give
-    it to that axis's observer (the keel: its own set; a crane joint: inertia M0_j and no gravity
-    of its own, everything else in n_j), with the scenario's observer and controller sections."""
+    """
+    One joint of a system seen as a one-axis design problem.
+
+    Its drive as the mechanics give it to that axis's observer (the keel: its own set; a crane
+    joint: inertia M0_j and no gravity of its own, everything else in n_j), with the scenario's
+    observer and controller sections.
+    """
 
     name: str
     nominal: PlantParameters
@@ -65,17 +74,25 @@ class AxisView:
 def axis_views(scenario: Scenario) -> list[AxisView]:
     """Every joint of a scenario, in joint order."""
     mech = scenario.nominal.mechanics
-    return [AxisView(name=j.name, nominal=mech.axis_drive(j.drive, float(m)), observer=scenario.observer,
+    return [AxisView(name=j.name, nominal=mech.axis_drive(j.drive, float(m)),
+                     observer=scenario.observer,
                      controller=scenario.controller, control_period=scenario.control_period)
             for j, m in zip(scenario.nominal.joints, scenario.nominal_inertias)]
 
 
 def make_observers(kind: str, scenario: Scenario, **overrides) -> list[Observer]:
-    """One observer `kind` per joint (decentralised, eq. 22-24); `overrides` as in `make_observer`."""
+    """
+    One observer `kind` per joint (decentralised, eq. 22-24).
+
+    `overrides` as in `make_observer`.
+    """
     return [make_observer(kind, view, **overrides) for view in axis_views(scenario)]
 
 
 def observe(observer: Observer, m: Reading, previous_volts: float) -> Estimate:
-    """Feed one reading to an observer of any kind (`Observer.update`): a reading that is not
-    finite is not used, the observer coasts on its model for the step."""
+    """
+    Feed one reading to an observer of any kind (`Observer.update`).
+
+    A reading that is not finite is not used, the observer coasts on its model for the step.
+    """
     return observer.update(m, previous_volts)

@@ -1,4 +1,5 @@
-"""Linear design tools the observers and controllers share.
+"""
+Linear design tools the observers and controllers share.
 
 `place` allows repeated poles (scipy's and python-control's `place` refuse them, and
 "all poles at -omega_o" is the bandwidth design), `lqr`/`lqe` are the quadratic-optimal
@@ -20,7 +21,8 @@ def _scaling(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 def place(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
-    """K with eig(A - B K) = poles; repeated poles allowed.
+    """
+    K with eig(A - B K) = poles; repeated poles allowed.
 
     Single input: Ackermann's formula in balanced coordinates. Several inputs: the
     first input column that makes (A, b) controllable carries the whole gain (a valid,
@@ -55,7 +57,8 @@ def place(A: np.ndarray, B: np.ndarray, poles) -> np.ndarray:
 def _same_characteristic_polynomial(M: np.ndarray, poles: np.ndarray) -> bool:
     """Repeated poles split into a small circle numerically, so compare polynomial coefficients."""
     got, want = np.real(np.poly(M)), np.real(np.poly(poles))
-    return bool(np.all(np.abs(got - want) <= 1e-6 * np.maximum(np.abs(want), 1e-9 * np.abs(want).max())))
+    return bool(np.all(np.abs(got - want) <= 1e-6
+                       * np.maximum(np.abs(want), 1e-9 * np.abs(want).max())))
 
 
 def observer_gain(A: np.ndarray, C: np.ndarray, poles) -> np.ndarray:
@@ -71,7 +74,10 @@ def lqr(A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> np.ndarra
 
 def lqe(A: np.ndarray, C: np.ndarray, process_noise: np.ndarray, measurement_noise: np.ndarray,
         state_scale: np.ndarray | None = None) -> np.ndarray:
-    """Continuous Kalman (LQE) gain L = P C^T R^-1 for process noise intensity Q and measurement noise R.
+    """
+    Return the continuous Kalman (LQE) gain L = P C^T R^-1.
+
+    Q is the process noise intensity, R the measurement noise.
 
     `state_scale` (a typical magnitude per state) conditions the Riccati equation when
     states differ by many decades (rad against Pa); the gain is the same in exact arithmetic.
@@ -98,7 +104,8 @@ def discretize(F: np.ndarray, G: np.ndarray, period: float) -> tuple[np.ndarray,
 
 def solve_regulator_equations(A_cl: np.ndarray, B: np.ndarray, W: np.ndarray, E: np.ndarray,
                               F: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """X, K_w with A_cl X - X W - B K_w = -E and F X = G (paper eq. 45-48).
+    """
+    X, K_w with A_cl X - X W - B K_w = -E and F X = G (paper eq. 45-48).
 
     With x = X w the steady state of x_dot = A_cl x + (E - B K_w) w, w_dot = W w, the
     first condition is invariance of that steady state and the second makes the error
@@ -116,9 +123,8 @@ def solve_regulator_equations(A_cl: np.ndarray, B: np.ndarray, W: np.ndarray, E:
     rhs = np.concatenate([-E.reshape(-1, order="F"), G.reshape(-1, order="F")])
     sol, *_ = np.linalg.lstsq(lhs, rhs, rcond=None)
     if np.abs(lhs @ sol - rhs).max() > 1e-8 * max(1.0, np.abs(rhs).max()):
-        raise ValueError("the regulator equations have no solution for this model (a transmission zero at an "
-                         "eigenvalue of W)")
+        raise ValueError("the regulator equations have no solution for this model (a transmission "
+                         "zero at an eigenvalue of W)")
     X = sol[:n * q].reshape((n, q), order="F")
     K_w = sol[n * q:].reshape((m, q), order="F")
     return X, K_w
-

@@ -1,4 +1,5 @@
-"""The NEC extended observer (paper eq. 38-43) and the trajectory observer (eq. 42).
+"""
+The NEC extended observer (paper eq. 38-43) and the trajectory observer (eq. 42).
 
 Per axis ``M0 q_ddot = tau - n`` (eq. 24) with the lumped nonlinearity modelled as a
 constant, ``n = H1 w1, w1_dot = W1 w1, W1 = 0, H1 = 1`` (eq. 32-34). The extended state
@@ -37,30 +38,39 @@ class NECObserverConfig:
     angle_noise: float = 2e-5              # [rad] std per sample (LQE measurement weight)
     speed_noise: float = 5e-4              # [rad/s] std per sample
     torque_noise: float = 70.0             # [N*m] std per sample of the measured torque
-    disturbance_intensity: float = 1e9     # [(N*m)^2/s] random-walk intensity of n (LQE): ~20 ms n_hat rise
+    # [(N*m)^2/s] random-walk intensity of n (LQE): ~20 ms n_hat rise
+    disturbance_intensity: float = 1e9
 
     def __post_init__(self) -> None:
         if self.design not in DESIGNS:
             raise ValueError(f"observer design must be one of {DESIGNS}, got {self.design!r}")
-        for name in ("nominal_inertia", "control_period", "observer_bandwidth", "angle_noise", "speed_noise",
+        for name in ("nominal_inertia", "control_period", "observer_bandwidth", "angle_noise",
+                     "speed_noise",
                      "torque_noise", "disturbance_intensity"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and value > 0 and np.isfinite(value)):
-                raise ValueError(f"observer parameter '{name}' must be a positive number, got {value!r}")
+                raise ValueError(f"observer parameter '{name}' must be a positive number, got "
+                                 f"{value!r}")
 
 
-def extended_model(nominal_inertia: float, measure_speed: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(A, B, C) of eq. 38-39 for z = [q, q_dot, n] and input tau."""
+def extended_model(nominal_inertia: float,
+                   measure_speed: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return (A, B, C) of eq. 38-39 for z = [q, q_dot, n] and input tau."""
     m0 = nominal_inertia
     A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0 / m0], [0.0, 0.0, 0.0]])
     B = np.array([[0.0], [1.0 / m0], [0.0]])
-    C = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) if measure_speed else np.array([[1.0, 0.0, 0.0]])
+    C = (np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]) if measure_speed
+         else np.array([[1.0, 0.0, 0.0]]))
     return A, B, C
 
 
 class NECObserver:
-    """Discrete NEC observer (an `Observer`): `update(reading, previous_volts)` returns the
-    estimate for that step; it uses the reading's angle, speed and motor torque."""
+    """
+    Discrete NEC observer (an `Observer`).
+
+    `update(reading, previous_volts)` returns the estimate for that step; it uses the reading's
+    angle, speed and motor torque.
+    """
 
     name = "nec"
 
@@ -72,7 +82,8 @@ class NECObserver:
             self.L = observer_gain(self.A, self.C, [-c.observer_bandwidth] * 3)
             self.core = DiscreteObserver.from_poles(self.A, self.C, T, [-c.observer_bandwidth] * 3)
         else:
-            q = np.diag([0.0, (c.torque_noise / c.nominal_inertia) ** 2 * T, c.disturbance_intensity])
+            q = np.diag([0.0, (c.torque_noise / c.nominal_inertia) ** 2 * T,
+                         c.disturbance_intensity])
             std = np.array([c.angle_noise, c.speed_noise][: self.C.shape[0]])
             self.L = lqe(self.A, self.C, q, np.diag(std ** 2 * T), state_scale=STATE_SCALE)
             self.core = DiscreteObserver.from_kalman(self.A, self.C, T, q, std, STATE_SCALE)
@@ -81,11 +92,15 @@ class NECObserver:
 
     @property
     def poles(self) -> np.ndarray:
-        """Poles of the implemented (discrete) error dynamics, as continuous-time equivalents [1/s]."""
+        """Return the poles of the implemented (discrete) error dynamics, continuous-time [1/s]."""
         return self.core.equivalent_poles
 
     def disturbance_rise_time(self) -> float:
-        """Designed time for n_hat to reach 90 % of a step in n [s] (from the discrete error dynamics)."""
+        """
+        Return the designed time for n_hat to reach 90 % of a step in n [s].
+
+        It follows from the discrete error dynamics.
+        """
         return self.core.rise_time_90(2)
 
     def _outputs(self, angle: float, speed: float) -> np.ndarray:
@@ -97,14 +112,18 @@ class NECObserver:
         self.initialised = True
 
     def update(self, reading: Reading, previous_volts: float = 0.0) -> Estimate:
-        """One control period with this step's reading (the valve input is not needed); a reading
-        that is not finite is not used: the observer coasts on its model."""
+        """
+        One control period with this step's reading (the valve input is not needed).
+
+        A reading that is not finite is not used: the observer coasts on its model.
+        """
         if not finite(reading):
             return self.coast(previous_volts)
         return self.step(reading.angle, reading.speed, reading.motor_torque)
 
     def step(self, angle: float, speed: float, motor_torque: float) -> Estimate:
-        """One control period with the measurements q [rad], omega [rad/s], tau [N*m] of this step.
+        """
+        One control period with the measurements q [rad], omega [rad/s], tau [N*m] of this step.
 
         The torque over the last period is taken as the mean of its two end samples.
         """
@@ -117,8 +136,11 @@ class NECObserver:
         return self.estimate()
 
     def coast(self, valve_volts: float = 0.0) -> Estimate:
-        """One control period without a measurement (it was rejected): the model's prediction
-        with the last measured torque held, no correction."""
+        """
+        One control period without a measurement (it was rejected).
+
+        The model's prediction with the last measured torque held, no correction.
+        """
         if self.initialised:
             self.core.predict(self.B[:, 0] * self._last_torque)
         return self.estimate()
@@ -132,7 +154,7 @@ class NECObserver:
         return self.estimate()
 
     def get_state(self) -> ObserverState:
-        """The estimator state [q, omega, n] and the last measured torque."""
+        """Return the estimator state [q, omega, n] and the last measured torque."""
         return ObserverState(kind=self.name, x=self.core.get_state(), held=(self._last_torque,))
 
     def set_state(self, state: ObserverState) -> None:
@@ -148,7 +170,8 @@ class NECObserver:
 
 
 class TrajectoryObserver:
-    """Estimates q_d, q_dot_d, q_ddot_d from r = q_d (eq. 35-37, 42): w2 = [q_d, q_dot_d, q_ddot_d].
+    """
+    Estimates q_d, q_dot_d, q_ddot_d from r = q_d (eq. 35-37, 42): w2 = [q_d, q_dot_d, q_ddot_d].
 
     ``W2`` integrates (step + ramp + parabola, the paper's ``w`` taken as 1 in its units),
     ``H2 = [1 0 0]``; gains put all three poles at -bandwidth.
@@ -165,7 +188,11 @@ class TrajectoryObserver:
         self.initialised = False
 
     def update(self, reference: float) -> np.ndarray:
-        """One step with the reference sample r_k [rad]; returns [q_d, q_dot_d, q_ddot_d] estimates."""
+        """
+        One step with the reference sample r_k [rad].
+
+        Returns [q_d, q_dot_d, q_ddot_d] estimates.
+        """
         if not self.initialised:
             self.core.set_state(np.array([reference, 0.0, 0.0]))
             self.initialised = True

@@ -1,4 +1,5 @@
-"""ROS 2 lifecycle nodes of the observers: `bilinear_observer` and `nec_observer`.
+"""
+ROS 2 lifecycle nodes of the observers: `bilinear_observer` and `nec_observer`.
 
 Both take the plant's measurements (joint_states: q, omega and the motor torque per
 joint, so p_L = torque / D_m) and the valve commands, and publish (q_hat, omega_hat,
@@ -6,8 +7,9 @@ n_hat) of every joint on the one shared topic `estimate` (sensor_msgs/JointState
 the joints' names: position q_hat [rad], velocity omega_hat [rad/s], effort n_hat
 [N*m]). Each joint has its own observer (decentralised, eq. 22-24: the keel's is the one
 joint; a crane joint's has M0_j, the mean diagonal inertia along the move); they answer
-one measurement message with one estimate message per step. Lifecycle: *inactive* (configured) the observer runs in shadow, estimating from
-every measurement without publishing, so it has converged when it is activated;
+one measurement message with one estimate message per step. Lifecycle: *inactive*
+(configured) the observer runs in shadow, estimating from every measurement without
+publishing, so it has converged when it is activated;
 *active* it publishes. ``autostart`` takes it to active, inactive (standby) or leaves
 it unconfigured at start.
 
@@ -52,22 +54,28 @@ class ObserverNode(LifecycleNode):
 
     def __init__(self) -> None:
         super().__init__(f"{self.kind}_observer")
-        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
+        scenario_ref = ri.declare(self, "scenario", "nominal",
+                                  "shipped scenario name or YAML path", read_only=True)
         self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
-        self.autostart = ri.declare(self, "autostart", "active", "active | inactive | unconfigured", read_only=True)
+        self.autostart = ri.declare(self, "autostart", "active",
+                                    "active | inactive | unconfigured", read_only=True)
         for name, value, choices in (("mode", self.mode, ("lockstep", "realtime")),
-                                     ("autostart", self.autostart, ("active", "inactive", "unconfigured"))):
+                                     ("autostart", self.autostart,
+                                      ("active", "inactive", "unconfigured"))):
             if value not in choices:
-                raise ValueError(f"parameter '{name}' must be one of {', '.join(choices)}, got {value!r}")
+                raise ValueError(f"parameter '{name}' must be one of {', '.join(choices)}, got "
+                                 f"{value!r}")
         self.scenario = resolve(scenario_ref)
         self.names = self.scenario.joint_names
         o = self.scenario.observer
-        ri.declare(self, "design", o["design"], "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)")
+        ri.declare(self, "design", o["design"],
+                   "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)")
         ri.declare(self, "observer_bandwidth", float(o["observer_bandwidth"]),
                    "bandwidth design: pole location [rad/s]", 0.1, 1000.0)
         ri.declare(self, "disturbance_intensity", float(o["disturbance_intensity"]),
                    "lqe design: random-walk intensity of n [(N*m)^2/s]", 1.0, 1e16)
-        ri.declare(self, "handover", False, "on activation, start from the previously active observer's estimate")
+        ri.declare(self, "handover", False,
+                   "on activation, start from the previously active observer's estimate")
         self.observers = self._build(self._tuning())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.period = self.scenario.control_period
@@ -99,7 +107,8 @@ class ObserverNode(LifecycleNode):
 
     def _build(self, tuning: dict) -> list[Observer]:
         if tuning["design"] not in ("lqe", "bandwidth"):
-            raise ValueError(f"parameter 'design' must be lqe or bandwidth, got {tuning['design']!r}")
+            raise ValueError("parameter 'design' must be lqe or bandwidth, got "
+                             f"{tuning['design']!r}")
         return make_observers(self.kind, self.scenario, **tuning)
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
@@ -127,12 +136,14 @@ class ObserverNode(LifecycleNode):
         self.sync = ri.StampSync(MEASUREMENT_TOPICS, self._on_measurement, self._republish)
         qos = ri.subscription_qos(self.mode)
         self.subs = [
-            self.create_subscription(JointState, ri.JOINT_STATES, lambda m: self._on_input(ri.JOINT_STATES, m), qos),
+            self.create_subscription(JointState, ri.JOINT_STATES,
+                                     lambda m: self._on_input(ri.JOINT_STATES, m), qos),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
-        self.get_logger().info(f"{self.kind} observer configured ({self.get_parameter('design').value}); "
-                               f"shadowing until activated")
+        self.get_logger().info(f"{self.kind} observer configured "
+                               f"({self.get_parameter('design').value}); "
+                               "shadowing until activated")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: State) -> TransitionCallbackReturn:
@@ -140,7 +151,8 @@ class ObserverNode(LifecycleNode):
         self.active = True
         handed = ""
         foreign = self.foreign_estimates.get(self.last_step)
-        if self.get_parameter("handover").value and foreign is not None and self.last_message is not None:
+        if (self.get_parameter("handover").value and foreign is not None
+                and self.last_message is not None):
             estimates = [Estimate(*values) for values in zip(*foreign)]
             for observer, est in zip(self.observers, estimates):
                 observer.handover(est)
@@ -148,7 +160,8 @@ class ObserverNode(LifecycleNode):
             handed = f", state handed over at step {self.last_step}"
         self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'{handed}")
         if self.last_message is not None and self.pub is not None:
-            self.pub.publish(self.last_message)      # the step in progress must not go without an estimate
+            # the step in progress must not go without an estimate
+            self.pub.publish(self.last_message)
         return result
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
@@ -185,18 +198,21 @@ class ObserverNode(LifecycleNode):
         step = ri.step_of_stamp(msg.header.stamp, self.period)
         if not all(map(math.isfinite, volts)):
             self.command_rejections.reject(f"{volts!r} V at step {step}")
-            volts = self.newest_command             # the loop must not wait for it: use the newest valid
+            # the loop must not wait for it: use the newest valid
+            volts = self.newest_command
         else:
             self.command_rejections.accept()
         self.newest_command = volts
         if self.mode != "lockstep":
-            return                                  # realtime uses the newest; keep no history (it would grow)
+            # realtime uses the newest; keep no history (it would grow)
+            return
         self.commands[step] = volts
         if step + 1 in self.waiting:
             self._update(self.waiting.pop(step + 1))
 
     def _on_measurement(self, step: int, msgs: dict) -> None:
-        readings = self.scenario.nominal.readings(*ri.joints_values(msgs[ri.JOINT_STATES], len(self.names)))
+        readings = self.scenario.nominal.readings(
+            *ri.joints_values(msgs[ri.JOINT_STATES], len(self.names)))
         self.last_input_wall = time.monotonic()
         initialised = all(o.initialised for o in self.observers)
         if not all(r.finite for r in readings):
@@ -211,7 +227,8 @@ class ObserverNode(LifecycleNode):
         self._update((step, readings))
 
     def _estimate_message(self, stamp, estimates) -> JointState:
-        return ri.joints_message(stamp, self.names, [e.angle for e in estimates], [e.speed for e in estimates],
+        return ri.joints_message(stamp, self.names, [e.angle for e in estimates],
+                                 [e.speed for e in estimates],
                                  [e.disturbance for e in estimates], source=self.get_name())
 
     def _update(self, item: tuple[int, list]) -> None:
@@ -225,7 +242,8 @@ class ObserverNode(LifecycleNode):
             # realtime takes the newest measurement only: coast over the periods it skipped, so
             # the discrete model still advances one period per step
             skipped = step - self.last_step - 1 if self.last_step >= 0 else 0
-            for _ in range(min(max(skipped, 0), 1000)):          # bounded: a long gap costs no more
+            # bounded: a long gap costs no more
+            for _ in range(min(max(skipped, 0), 1000)):
                 for observer, v in zip(self.observers, volts):
                     observer.coast(v)
         estimates = [observe(o, r, v) for o, r, v in zip(self.observers, readings, volts)]
@@ -236,7 +254,8 @@ class ObserverNode(LifecycleNode):
             self.pub.publish(self.last_message)
 
     def _republish(self, step: int) -> None:
-        if self.active and self.pub is not None and self.last_message is not None and step == self.last_step:
+        if (self.active and self.pub is not None and self.last_message is not None
+                and step == self.last_step):
             self.pub.publish(self.last_message)
 
     def _publish_diagnostics(self) -> None:
@@ -244,14 +263,18 @@ class ObserverNode(LifecycleNode):
         rate = (self.updates - self._diag_updates) / max(now - self._diag_wall, 1e-9)
         self._diag_updates, self._diag_wall = self.updates, now
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
-        state = "active" if self.active else ("inactive" if self.sync is not None else "unconfigured")
-        self.pub_diag.publish(ri.diagnostics(self, f"hydro_observer: {self.get_name()}",
-                                             ri.WARN if (stale and self.sync) or self.rejections.in_burst else ri.OK,
-                                             f"{state}{', inputs stale' if stale and self.sync else ''}", {
-            "kind": self.kind, "state": state, "active": self.active, "updates": self.updates,
-            "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step, "rejected_measurements": self.rejections.total,
-            "rejected_commands": self.command_rejections.total,
-            "inputs_stale": stale, "design": self.get_parameter("design").value, "joints": ",".join(self.names)}))
+        state = ("active" if self.active
+                 else ("inactive" if self.sync is not None else "unconfigured"))
+        self.pub_diag.publish(ri.diagnostics(
+            self, f"hydro_observer: {self.get_name()}",
+            ri.WARN if (stale and self.sync) or self.rejections.in_burst else ri.OK,
+            f"{state}{', inputs stale' if stale and self.sync else ''}", {
+                "kind": self.kind, "state": state, "active": self.active, "updates": self.updates,
+                "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step,
+                "rejected_measurements": self.rejections.total,
+                "rejected_commands": self.command_rejections.total,
+                "inputs_stale": stale, "design": self.get_parameter("design").value,
+                "joints": ",".join(self.names)}))
 
 
 class NECObserverNode(ObserverNode):

@@ -1,4 +1,5 @@
-"""The one interface of every observer, so that nodes and loops never ask which kind they run.
+"""
+The one interface of every observer, so that nodes and loops never ask which kind they run.
 
 An observer takes one `Reading` per control period and the valve voltage applied over
 the last period, and delivers an `Estimate` (q_hat, omega_hat, n_hat); each kind uses
@@ -41,8 +42,12 @@ def finite(reading: Reading) -> bool:
 
 @dataclass(frozen=True)
 class ObserverState:
-    """What an observer of `kind` carries from one step to the next: its estimator state `x`
-    (in its model's units) and the measurements it holds for the next prediction (`held`)."""
+    """
+    What an observer of `kind` carries from one step to the next.
+
+    Its estimator state `x` (in its model's units) and the measurements it holds for the next
+    prediction (`held`).
+    """
 
     kind: str
     x: np.ndarray
@@ -66,11 +71,15 @@ class Observer(Protocol):
 
     @property
     def latest(self) -> Estimate:
-        """The estimate of the last step."""
+        """Return the estimate of the last step."""
 
     def update(self, reading: Reading, previous_volts: float) -> Estimate:
-        """One control period with this step's reading and the valve voltage [V] applied over the
-        last period; a reading that is not finite is not used (the observer coasts)."""
+        """
+        Run one control period with this step's reading.
+
+        The valve voltage [V] is the one applied over the last period; a reading that is not
+        finite is not used (the observer coasts).
+        """
 
     def coast(self, previous_volts: float) -> Estimate:
         """One control period on the model alone (no measurement)."""

@@ -1,4 +1,8 @@
-"""The bilinear observer: error dynamics linear and independent of u (paper §3.4), normal-form check."""
+"""
+The bilinear observer.
+
+Error dynamics linear and independent of u (paper §3.4), normal-form check.
+"""
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -14,10 +18,12 @@ KEEL = parameters.load("keel_vo70")
 
 def make(design="lqe", measure_speed=True, model=None):
     return BilinearObserver(model or bilinear.analytic(KEEL), BilinearObserverConfig(
-        inertia=KEEL.inertia, displacement=KEEL.displacement, design=design, measure_speed=measure_speed))
+        inertia=KEEL.inertia, displacement=KEEL.displacement, design=design,
+        measure_speed=measure_speed))
 
 
-@pytest.mark.slow                  # 20 000 RK4 steps with a matrix exponential each: 2-20 s per case
+# 20 000 RK4 steps with a matrix exponential each: 2-20 s per case
+@pytest.mark.slow
 @pytest.mark.parametrize("design, measure_speed", [("lqe", True), ("bandwidth", False)])
 def test_estimation_error_follows_linear_dynamics_whatever_the_input(design, measure_speed):
     obs = make(design, measure_speed)
@@ -47,20 +53,25 @@ def test_estimation_error_follows_linear_dynamics_whatever_the_input(design, mea
             return np.concatenate([plant(xs, u), obs.continuous_derivative(xh, y, u)])
 
         z = np.concatenate([x, x_hat])
-        k1 = joint(z); k2 = joint(z + 0.5 * h * k1); k3 = joint(z + 0.5 * h * k2); k4 = joint(z + h * k3)
+        k1 = joint(z)
+        k2 = joint(z + 0.5 * h * k1)
+        k3 = joint(z + 0.5 * h * k2)
+        k4 = joint(z + h * k3)
         z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         x, x_hat = z[:3], z[3:]
         predicted = expm(F * (k + 1) * h) @ eps0
         actual = np.append(x, d_true) - x_hat
         scale = np.array([1e-3, 1e-2, 1e5, 1e3])
         worst = max(worst, float(np.abs((actual - predicted) / scale).max()))
-    assert worst < 1e-5          # integration accuracy, in units of 1 mrad, 0.01 rad/s, 1 bar, 1 kN m
+    # integration accuracy, in units of 1 mrad, 0.01 rad/s, 1 bar, 1 kN m
+    assert worst < 1e-5
 
 
 def test_a_model_whose_bilinear_term_needs_an_unmeasured_state_is_refused():
     m = bilinear.analytic(KEEL)
     bad = bilinear.BilinearModel(A=m.A, N=m.N.copy(), b=m.b, C=m.C)
-    bad.N[2, 1] = -1.0e5                                # flow would depend on omega, not measured here
+    # flow would depend on omega, not measured here
+    bad.N[2, 1] = -1.0e5
     with pytest.raises(ValueError, match="N x is not a function of the measured outputs"):
         make(measure_speed=False, model=bad)
 
@@ -74,7 +85,8 @@ def test_discrete_observer_tracks_the_truth_plant_and_its_disturbance():
         m = plant.measure()[0]
         est = obs.step(m.angle, m.speed, m.load_pressure, prev)
         if k * 1e-3 > 1.0:
-            errors.append((est.angle - plant.state[0], est.disturbance - plant.disturbance_torques([KEEL.inertia])[0]))
+            errors.append((est.angle - plant.state[0],
+                           est.disturbance - plant.disturbance_torques([KEEL.inertia])[0]))
         plant.step(uk)
         prev = uk
     e = np.array(errors)

@@ -18,7 +18,8 @@ def test_place_accepts_repeated_poles_that_scipy_refuses():
 
 def test_place_handles_badly_scaled_states():
     # the bilinear model's states: rad, rad/s and Pa (1e7)
-    A = np.array([[0, 1, 0, 0], [-2.29, -0.038, 9.5e-8, -9.5e-6], [0, -1.7e9, -0.17, 0], [0, 0, 0, 0.0]])
+    A = np.array([[0, 1, 0, 0], [-2.29, -0.038, 9.5e-8, -9.5e-6], [0, -1.7e9, -0.17, 0],
+                  [0, 0, 0, 0.0]])
     C = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0]])
     L = observer_gain(A, C, [-25.0] * 4)
     assert np.allclose(np.poly(A - L @ C), np.poly([-25.0] * 4), rtol=1e-6)

@@ -8,7 +8,8 @@ M0 = 1.05e5
 
 
 def test_bandwidth_design_puts_every_pole_at_minus_omega_o():
-    obs = NECObserver(NECObserverConfig(nominal_inertia=M0, design="bandwidth", observer_bandwidth=30.0,
+    obs = NECObserver(NECObserverConfig(nominal_inertia=M0, design="bandwidth",
+                                        observer_bandwidth=30.0,
                                         measure_speed=False))
     assert np.allclose(np.poly(obs.A - obs.L @ obs.C), np.poly([-30.0] * 3), rtol=1e-8)
 

@@ -24,7 +24,7 @@ class Reading:
 
 
 def readings(steps: int, volts: float = 1.5) -> list[Reading]:
-    """The truth plant's measurements under a constant valve voltage [V]."""
+    """Return the truth plant's measurements under a constant valve voltage [V]."""
     plant = HydrostaticPlant.for_scenario(SCENARIO)
     out = []
     for _ in range(steps):
@@ -45,7 +45,7 @@ def test_every_kind_implements_the_observer_protocol(kind):
 
 
 def run(kind: str, ms: list[Reading], volts: float = 1.5) -> Observer:
-    """A new observer of `kind` after the readings `ms` (`volts` [V] over each last period)."""
+    """Return a new observer of `kind` after the readings `ms` (`volts` [V] over each period)."""
     obs = make_observer(kind, AXIS)
     for m in ms:
         obs.update(m, volts)
