@@ -16,7 +16,9 @@ setup(
     zip_safe=False,
     maintainer="hydro developers",
     maintainer_email="dev@hydro.local",
-    description="NEC controller, baselines and trajectory generator for the hydrostatic drive, with ROS 2 nodes.",
+    description="NEC controller, baselines and trajectory generator for the hydrostatic drive, "
+    "with ROS 2 nodes.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["nec_controller = hydro_controller.controller_node:main", "trajectory_node = hydro_controller.trajectory_node:main"]},
+    entry_points={"console_scripts": ["nec_controller = hydro_controller.controller_node:main",
+                                      "trajectory_node = hydro_controller.trajectory_node:main"]},
 )

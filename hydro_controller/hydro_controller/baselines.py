@@ -1,4 +1,5 @@
-"""Comparison controllers (paper §3.1, §3.3, §3.6).
+"""
+Comparison controllers (paper §3.1, §3.3, §3.6).
 
 - `exact_linearization_torque`: computed torque / exact linearisation, eq. 9, on the
   *nominal* model: ``u = M (q_ddot_d + k_v (q_dot_d - q_dot) + k_p (q_d - q)) + h(q, q_dot)``
@@ -21,30 +22,38 @@ from hydro_plant.parameters import PlantParameters
 
 
 def nominal_friction(params: PlantParameters, speed: float) -> float:
-    """The nominal Armstrong friction torque of a drive at `speed` [rad/s] [N*m]."""
+    """Return the nominal Armstrong friction torque of a drive at `speed` [rad/s] [N*m]."""
     p = params
     sgn = math.tanh(speed / p.friction_smoothing_velocity)
     coulomb = 0.5 * (p.coulomb_friction_positive + p.coulomb_friction_negative) + \
         0.5 * (p.coulomb_friction_positive - p.coulomb_friction_negative) * sgn
     r = speed / p.stribeck_velocity
-    return (coulomb + (p.static_friction - coulomb) * math.exp(-r * r)) * sgn + p.viscous_friction * speed
+    return (coulomb + (p.static_friction - coulomb)
+            * math.exp(-r * r)) * sgn + p.viscous_friction * speed
 
 
 def nominal_h(params: PlantParameters, angle: float, speed: float, heel: float = 0.0) -> float:
-    """h(q, q_dot) of eq. 3 for the keel from the nominal parameters [N*m]: gravity, friction, damping."""
+    """
+    h(q, q_dot) of eq. 3 for the keel from the nominal parameters [N*m].
+
+    gravity, friction, damping.
+    """
     p = params
     return (p.gravity_moment * math.sin(angle - heel) + nominal_friction(p, speed)
             + p.hydro_damping * speed * abs(speed))
 
 
-def exact_linearization_torque(params: PlantParameters, k_p: float, k_v: float, angle: float, speed: float,
+def exact_linearization_torque(params: PlantParameters, k_p: float, k_v: float, angle: float,
+                               speed: float,
                                reference: tuple[float, float, float], heel: float = 0.0) -> float:
     """Eq. 9 with the nominal M = J and h; k_p [1/s^2], k_v [1/s] per unit inertia."""
     q_d, w_d, a_d = reference
-    return params.inertia * (a_d + k_v * (w_d - speed) + k_p * (q_d - angle)) + nominal_h(params, angle, speed, heel)
+    return params.inertia * (a_d + k_v * (w_d - speed) + k_p
+                             * (q_d - angle)) + nominal_h(params, angle, speed, heel)
 
 
-def pd_torque(k_p: float, k_d: float, angle: float, speed: float, reference: tuple[float, float, float]) -> float:
+def pd_torque(k_p: float, k_d: float, angle: float, speed: float,
+              reference: tuple[float, float, float]) -> float:
     """Decentralised PD: k_p [N*m/rad] (q_d - q) + k_d [N*m*s/rad] (q_dot_d - q_dot)."""
     q_d, w_d, _ = reference
     return k_p * (q_d - angle) + k_d * (w_d - speed)
@@ -57,7 +66,11 @@ class BLSQuadraticFeedback:
 
     def __init__(self, model: BilinearModel, params: PlantParameters, alpha: float = 0.1,
                  angle_weight: float = 100.0, volt_weight: float = 0.05) -> None:
-        """alpha: the feedback factor of eq. 21 [V^2*s]; weights in scaled units (0.01 rad, 1 V)."""
+        """
+        alpha: the feedback factor of eq. 21 [V^2*s].
+
+        Weights in scaled units (0.01 rad, 1 V).
+        """
         self.model, self.alpha = model, alpha
         s = self.SCALE
         A_s = model.A * (1.0 / s)[:, None] * s[None, :]
@@ -71,7 +84,11 @@ class BLSQuadraticFeedback:
         self.volt_limit = params.input_voltage_limit
 
     def set_point(self, q_d: float) -> np.ndarray:
-        """Equilibrium of the bilinear model at q_d: at rest with p_L holding the linearised gravity."""
+        """
+        Equilibrium of the bilinear model at q_d.
+
+        At rest with p_L holding the linearised gravity.
+        """
         return np.array([q_d, 0.0, self.gravity_per_displacement * q_d])
 
     def volts(self, angle: float, speed: float, load_pressure: float, q_d: float) -> float:

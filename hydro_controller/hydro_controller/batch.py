@@ -1,4 +1,5 @@
-"""The offline closed loop compiled: many scenarios at once, for the robustness sweep.
+"""
+The offline closed loop compiled: many scenarios at once, for the robustness sweep.
 
 `closed_loop.run` is the reference: readable, one Python call per control step, and what
 the ROS nodes compute bit for bit. Here the same loop for N joints (the truth plant's
@@ -42,7 +43,8 @@ from .trajectory import joint_references
 LAWS = ("nec", "exact_linearization", "pd")
 _LAW_CODE = {name: i for i, name in enumerate(LAWS)}
 # the figures the kernel returns per joint, in this order
-AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm", "valve_saturation_fraction",
+AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
+                "valve_saturation_fraction",
                 "max_pressure_Pa", "min_angle_rad", "max_angle_rad")
 
 
@@ -65,13 +67,17 @@ def _end_point(kind: int, mech: np.ndarray, bulb_arm: float, q: np.ndarray) -> n
 @njit(cache=True)
 def _nominal_torques(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarray, heel: float,
                      accel: np.ndarray) -> np.ndarray:
-    """Exact linearisation's M(q) accel + h(q, q_dot, heel) + F(q_dot) on the nominal model
-    (`laws.ControlLaw.torques`, the same arithmetic) [N*m]."""
+    """
+    Return exact linearisation's M(q) accel + h(q, q_dot, heel) + F(q_dot) [N*m].
+
+    On the nominal model, with the same arithmetic as `laws.ControlLaw.torques`.
+    """
     n = q.shape[0]
     if kind == KEEL:
         c = cs[0]
         tau = np.empty(1)
-        tau[0] = (c.inertia * accel[0] + (c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0]))
+        tau[0] = (c.inertia * accel[0]
+                  + (c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0]))
                   + dyn.friction_torque(w[0], c))
         return tau
     friction = np.empty(n)
@@ -81,12 +87,18 @@ def _nominal_torques(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarr
 
 
 @njit(cache=True, nogil=True)
-def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, reference, noise, noise_std,
-                 resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed, k_x, k_w1, k_w2,
+def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, reference, noise,
+                 noise_std,
+                 resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
+                 k_x, k_w1, k_w2,
                  tl, nominal_mech, nominal_cs, k_p, k_v, omega_c, m0, bulb_arm):
-    """One scenario's run over N joints; returns (axes (N, 7) of AXIS_FIGURES, end point (8,):
-    rms and max |error|, rms x y z, max |x| |y| |z| [m]). `tl` (N, 8) = torque loops
-    (displacement, k_h, k_q, k_qp, leak, pressure_bandwidth, torque_limit, volt_limit)."""
+    """
+    One scenario's run over N joints.
+
+    Returns (axes (N, 7) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
+    |y| |z| [m]). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
+    pressure_bandwidth, torque_limit, volt_limit).
+    """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
     z = np.zeros((n, 3))
@@ -96,14 +108,15 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     initialised = False
     q_m, w_m, torque_m, p_l = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     tau, volts, q_true = np.empty(n), np.empty(n), np.empty(n)
-    acc = np.empty(n)
     ny = obs_c.shape[1]
     y = np.empty(ny)
-    sums = np.zeros((n, 7))            # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q
+    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q
+    sums = np.zeros((n, 7))
     sums[:, 4] = -np.inf
     sums[:, 5] = np.inf
     sums[:, 6] = -np.inf
-    point = np.zeros(8)                # sum |d|^2, max |d|, sum dx^2, dy^2, dz^2, max |dx|, |dy|, |dz|
+    # sum |d|^2, max |d|, sum dx^2, dy^2, dz^2, max |dx|, |dy|, |dz|
+    point = np.zeros(8)
     for k in range(steps):
         t = k * dt
         # --- sensors: Gaussian noise, then quantisation (hydro_plant.sensors.SensorModel); the
@@ -141,7 +154,8 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
                 accel[j] = reference[k, j, 2] + k_v * e_dot + k_p * e
             tau[:] = _nominal_torques(kind, nominal_mech, nominal_cs, q_m, w_m, hl, accel)
         else:
-            for j in range(n):            # baselines.pd_torque with M0_j (w_c^2, 2 w_c), as laws.ControlLaw
+            # baselines.pd_torque with M0_j (w_c^2, 2 w_c), as laws.ControlLaw
+            for j in range(n):
                 tau[j] = (m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
                           + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
         # --- each joint's inner torque loop (hydro_controller.torque_loop)
@@ -172,7 +186,8 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
             sums[j, 5] = min(sums[j, 5], x[b])
             sums[j, 6] = max(sums[j, 6], x[b])
-        d = _end_point(kind, mech, bulb_arm, reference[k, :, 0].copy()) - _end_point(kind, mech, bulb_arm, q_true)
+        d = _end_point(kind, mech, bulb_arm,
+                       reference[k, :, 0].copy()) - _end_point(kind, mech, bulb_arm, q_true)
         norm2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
         point[0] += norm2
         point[1] = max(point[1], math.sqrt(norm2))
@@ -208,14 +223,19 @@ class Prepared:
 
 
 def sampled_reference(scenario: Scenario) -> np.ndarray:
-    """(steps, joints, 3) of [q_d, q_dot_d, q_ddot_d] of every joint at every control step."""
+    """Return (steps, joints, 3) of [q_d, q_dot_d, q_ddot_d] of each joint at each control step."""
     refs = joint_references(scenario)
-    return np.array([[r.sample(k * scenario.control_period) for r in refs] for k in range(scenario.steps)])
+    return np.array([[r.sample(k * scenario.control_period) for r in refs]
+                     for k in range(scenario.steps)])
 
 
 def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = None) -> Prepared:
-    """The kernel's arguments for one scenario and law (reference: the sampled trajectories,
-    shared by scenarios that differ only in their truth)."""
+    """
+    Return the kernel's arguments for one scenario and law.
+
+    The reference is the sampled trajectories, shared by scenarios that differ only in their
+    truth.
+    """
     if controller not in LAWS:
         raise ValueError(f"the compiled loop runs {', '.join(LAWS)}, not {controller!r}")
     check_law(controller, scenario)
@@ -235,29 +255,40 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
         k_w2 = np.array([g.K_w2[0] for g in law.gains])
     else:
         k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
-    tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth, t.torque_limit,
+    tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
+                    t.torque_limit,
                     t.volt_limit] for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
     bulb_arm = scenario.truth.drives[0].bulb_arm
-    return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros, plant.heel,
-                          plant.impacts, plant.substeps, scenario.control_period, np.ascontiguousarray(reference),
+    return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros,
+                          plant.heel,
+                          plant.impacts, plant.substeps, scenario.control_period,
+                          np.ascontiguousarray(reference),
                           np.ascontiguousarray(noise), noise_std, resolution,
-                          np.array([d.displacement for d in nominal.drives]), _LAW_CODE[controller],
+                          np.array([d.displacement for d in nominal.drives]),
+                          _LAW_CODE[controller],
                           np.array([c.Phi for c in cores]), np.array([c.Gamma for c in cores]),
                           np.array([c.M for c in cores]), np.array([c.C for c in cores]),
-                          np.array([o.B[:, 0] for o in observers]), bool(observers[0].config.measure_speed),
+                          np.array([o.B[:, 0] for o in observers]),
+                          bool(observers[0].config.measure_speed),
                           np.ascontiguousarray(k_x), k_w1, np.ascontiguousarray(k_w2), tl,
                           np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
-                          tuple(dyn.constants(d) for d in nominal.drives), w * w, 2 * w, w, law.m0, bulb_arm),
+                          tuple(dyn.constants(d) for d in nominal.drives), w * w, 2 * w, w, law.m0,
+                          bulb_arm),
                     joints=scenario.joint_names)
 
 
 def figures(prepared: Prepared) -> dict:
-    """The kernel's figures in the shape of `closed_loop.metrics` (no observer settle time)."""
+    """
+    Return the kernel's figures in the shape of `closed_loop.metrics`.
+
+    There is no observer settle time.
+    """
     axes, point = _closed_loop(*prepared.args)
     value = lambda v: None if math.isnan(v) else float(v)   # noqa: E731
-    per_axis = {name: {f: value(v) for f, v in zip(AXIS_FIGURES, row)} for name, row in zip(prepared.joints, axes)}
+    per_axis = {name: {f: value(v) for f, v in zip(AXIS_FIGURES, row)} for name,
+                row in zip(prepared.joints, axes)}
     out = {"rms_position_error_m": float(point[0]), "max_position_error_m": float(point[1])}
     if len(prepared.joints) == 1:
         out.update(next(iter(per_axis.values())))
@@ -270,13 +301,17 @@ def figures(prepared: Prepared) -> dict:
 
 def warm_up(scenario: Scenario, controller: str) -> None:
     """Compile the kernel (or load numba's cache) on ten steps, outside any timing."""
-    figures(prepare(dataclasses.replace(scenario, duration=10 * scenario.control_period), controller))
+    figures(prepare(dataclasses.replace(scenario, duration=10 * scenario.control_period),
+                    controller))
 
 
 def run_many(scenarios: list[Scenario], controller: str, threads: int | None = None,
              progress: Callable[[int, int], None] | None = None) -> list[dict]:
-    """The figures of every scenario under one law, computed in parallel threads (the kernel
-    releases the GIL); scenarios sharing a trajectory share its samples."""
+    """
+    Return the figures of every scenario under one law, computed in parallel threads.
+
+    The kernel releases the GIL; scenarios sharing a trajectory share its samples.
+    """
     if not scenarios:
         return []
     first = scenarios[0]

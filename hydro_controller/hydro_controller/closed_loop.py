@@ -1,4 +1,5 @@
-"""Offline closed loop for N joints: truth plant, observers, control law and references.
+"""
+Offline closed loop for N joints: truth plant, observers, control law and references.
 
 One step k, at sim time t_k (the order the ROS lockstep reproduces, DESIGN.md §6):
 measure y_k; references r_k; each axis's observer updates with y_k and the valve command
@@ -19,15 +20,21 @@ from hydro_plant.scenario import Scenario
 from .laws import CONTROLLERS, ControlLaw  # noqa: F401  (re-exported: the laws' names)
 from .trajectory import joint_references, references_at
 
-AXIS_FIELDS = ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "speed_ref", "accel_ref", "angle_hat",
-               "speed_hat", "disturbance_hat", "disturbance_true", "torque_demand", "motor_torque", "valve_volts",
+AXIS_FIELDS = ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "speed_ref", "accel_ref",
+               "angle_hat",
+               "speed_hat", "disturbance_hat", "disturbance_true", "torque_demand", "motor_torque",
+               "valve_volts",
                "saturated")
 
 
 @dataclass
 class RunResult:
-    """A run's per-step log and figures. ``log``: "time" and "heel" (steps,), every AXIS_FIELDS
-    entry (steps, joints), "end_point" and "end_point_ref" (steps, 3) [m]."""
+    """
+    A run's per-step log and figures.
+
+    ``log``: "time" and "heel" (steps,), every AXIS_FIELDS entry (steps, joints), "end_point" and
+    "end_point_ref" (steps, 3) [m].
+    """
 
     scenario: str
     controller: str
@@ -43,11 +50,12 @@ class RunResult:
 
 def joint_columns(log: dict[str, np.ndarray], j: int = 0) -> dict[str, np.ndarray]:
     """Joint j's columns of a log (steps,): "time", "heel" and every AXIS_FIELDS entry."""
-    return {"time": log["time"], "heel": log["heel"], **{name: log[name][:, j] for name in AXIS_FIELDS}}
+    return {"time": log["time"], "heel": log["heel"],
+            **{name: log[name][:, j] for name in AXIS_FIELDS}}
 
 
 def empty_log(steps: int, joints: int) -> dict[str, np.ndarray]:
-    """A log of `steps` steps, NaN where nothing is written (a DDS run may miss some)."""
+    """Return a log of `steps` steps, NaN where nothing is written (a DDS run may miss some)."""
     log = {name: np.full((steps, joints), np.nan) for name in AXIS_FIELDS}
     log["time"] = np.arange(steps) * np.nan
     log["heel"] = np.full(steps, np.nan)
@@ -62,7 +70,8 @@ def finish_log(log: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.n
     return log
 
 
-def run(scenario: Scenario, controller: str = "nec", observer: str = "nec", duration: float | None = None) -> RunResult:
+def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
+        duration: float | None = None) -> RunResult:
     """Simulate one controller on a scenario; returns the per-step log and the metrics."""
     refs = joint_references(scenario)
     law = ControlLaw(controller, scenario)
@@ -78,30 +87,37 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec", dura
     for k in range(steps):
         t = plant.time
         measured = plant.measure()
-        readings = scenario.nominal.readings([m.angle for m in measured], [m.speed for m in measured],
+        readings = scenario.nominal.readings([m.angle for m in measured],
+                                             [m.speed for m in measured],
                                              [m.motor_torque for m in measured])
         reference = references_at(refs, t)
         if traj_obs is not None:
             reference = np.array([o.update(r[0]) for o, r in zip(traj_obs, reference)])
-        estimates = [observe(o, r, v) for o, r, v in zip(observers, readings, volts)] if observers else None
+        estimates = ([observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
+                     if observers else None)
         heel = plant.heel_angle()
         commands = law.commands(readings, estimates, reference, heel)
         volts = np.array([c.volts for c in commands])
         x = plant.state.reshape(n, 6)
         log["time"][k] = t
         log["heel"][k] = heel
-        row = dict(angle=x[:, 0], speed=x[:, 1], pressure_a=x[:, 2], pressure_b=x[:, 3], angle_ref=reference[:, 0],
-                   speed_ref=reference[:, 1], accel_ref=reference[:, 2], disturbance_true=plant.disturbance_torques(m0),
-                   torque_demand=[c.torque_demand for c in commands], motor_torque=plant.motor_torques(),
+        row = dict(angle=x[:, 0], speed=x[:, 1], pressure_a=x[:, 2], pressure_b=x[:, 3],
+                   angle_ref=reference[:, 0],
+                   speed_ref=reference[:, 1], accel_ref=reference[:, 2],
+                   disturbance_true=plant.disturbance_torques(m0),
+                   torque_demand=[c.torque_demand for c in commands],
+                   motor_torque=plant.motor_torques(),
                    valve_volts=volts, saturated=[float(c.saturated) for c in commands])
         if estimates:
-            row.update(angle_hat=[e.angle for e in estimates], speed_hat=[e.speed for e in estimates],
+            row.update(angle_hat=[e.angle for e in estimates],
+                       speed_hat=[e.speed for e in estimates],
                        disturbance_hat=[e.disturbance for e in estimates])
         for name, value in row.items():
             log[name][k] = value
         plant.step(volts)
     finish_log(log, scenario)
-    result = RunResult(scenario=scenario.name, controller=controller, observer=observer if observers else None,
+    result = RunResult(scenario=scenario.name, controller=controller,
+                       observer=observer if observers else None,
                        joints=scenario.joint_names, log=log)
     result.metrics = metrics(log, scenario)
     return result
@@ -126,7 +142,7 @@ def _rms(v) -> float:
 
 
 def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float) -> dict:
-    """The figures of joint j."""
+    """Return the figures of joint j."""
     e = log["angle_ref"][:, j] - log["angle"][:, j]
     n_err = log["disturbance_hat"][:, j] - log["disturbance_true"][:, j]
     has_estimate = not np.all(np.isnan(log["disturbance_hat"][:, j]))
@@ -135,18 +151,26 @@ def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float) -> dict:
         "rms_error_rad": _rms(e), "max_error_rad": float(np.nanmax(np.abs(e))),
         "rms_disturbance_error_Nm": _rms(n_err) if has_estimate else None,
         "observer_settle_time_s": settle_time(log["time"], n_err, band) if has_estimate else None,
-        "valve_saturation_fraction": float(np.mean(np.abs(log["valve_volts"][:, j]) >= volt_limit)),
-        "max_pressure_Pa": float(max(np.nanmax(log["pressure_a"][:, j]), np.nanmax(log["pressure_b"][:, j]))),
-        "min_angle_rad": float(np.nanmin(log["angle"][:, j])), "max_angle_rad": float(np.nanmax(log["angle"][:, j])),
+        "valve_saturation_fraction": float(np.mean(np.abs(log["valve_volts"][:, j])
+                                                   >= volt_limit)),
+        "max_pressure_Pa": float(max(np.nanmax(log["pressure_a"][:, j]),
+                                     np.nanmax(log["pressure_b"][:, j]))),
+        "min_angle_rad": float(np.nanmin(log["angle"][:, j])),
+        "max_angle_rad": float(np.nanmax(log["angle"][:, j])),
     }
 
 
 def metrics(log: dict[str, np.ndarray], scenario: Scenario) -> dict:
-    """The figures of `hydro sim --json`: the end point's eq. 59 error (bulb or jib tip) at the
-    top with per-joint figures under "axes"; for one joint its figures also at the top."""
+    """
+    Return the figures of `hydro sim --json`.
+
+    The end point's eq. 59 error (bulb or jib tip) at the top with per-joint figures under "axes";
+    for one joint its figures also at the top.
+    """
     d = log["end_point_ref"] - log["end_point"]
     p_err = np.linalg.norm(d, axis=1)                              # eq. 59
-    axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit) for i, j in enumerate(scenario.nominal.joints)}
+    axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit) for i,
+            j in enumerate(scenario.nominal.joints)}
     out = {"rms_position_error_m": _rms(p_err), "max_position_error_m": float(np.nanmax(p_err))}
     if scenario.axes == 1:
         out.update(next(iter(axes.values())))

@@ -1,14 +1,20 @@
-"""ROS 2 node of the control laws: `nec_controller` (parameter `law`: nec,
-exact_linearization, pd, bls_quadratic), and the supervisor of the observers.
+"""
+ROS 2 node of the control laws.
+
+`nec_controller` (parameter `law`: nec, exact_linearization, pd, bls_quadratic), and the supervisor
+of the observers.
 
 Every message carries one entry per joint, in the system's joint order (keel_cant for the
 keel; slew, boom, jib for the crane):
-  in   joint_states  sensor_msgs/JointState   the plant's q, omega, motor torque of t_k (p_L = torque / D_m)
+  in   joint_states  sensor_msgs/JointState   the plant's q, omega, motor torque of t_k
+                     (p_L = torque / D_m)
   in   reference     trajectory_msgs/JointTrajectory   q_d, q_dot_d, q_ddot_d of t_k
   in   estimate      sensor_msgs/JointState   (q_hat, omega_hat, n_hat) of t_k; only the
                      estimates of the selected observer (header.frame_id) are used
-  in   heel          sensor_msgs/Imu          the boat's heel / the ship's roll (law exact_linearization)
-  out  valve_command sensor_msgs/JointState   <joint>_valve: effort = valve voltage [V], stamped t_k;
+  in   heel          sensor_msgs/Imu          the boat's heel / the ship's roll
+                     (law exact_linearization)
+  out  valve_command sensor_msgs/JointState   <joint>_valve: effort = valve voltage [V],
+                     stamped t_k;
                      header.frame_id the observer whose estimate it used ("" for none: safe state,
                      rejected input)
   out  /diagnostics  includes active_observer, failovers, safe_state
@@ -21,9 +27,9 @@ latest estimate on activation), the previous one deactivated.
 Failover: if the selected observer's estimate of a step is missing
 `estimate_timeout_periods` control periods (wall time in lockstep, at least 0.5 s;
 realtime: sim time, and the observer silent for as long in wall time, at least 0.5 s,
-so a merely late observer on a loaded machine is not failed) after everything else of that step, a standby (another node
-offering `estimate`) is activated; with none, the valve goes to null (hold) and
-/diagnostics says so until an observer is available again.
+so a merely late observer on a loaded machine is not failed) after everything else of
+that step, a standby (another node offering `estimate`) is activated; with none, the valve
+goes to null (hold) and /diagnostics says so until an observer is available again.
 
 Bad input: a step whose measurement, reference or estimate holds NaN or inf (or a
 missing field) is rejected (counted, logged once per burst) and answered with the valve
@@ -64,12 +70,15 @@ TUNABLE = ("controller_bandwidth", "pressure_bandwidth")
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__("nec_controller")
-        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
-        self.law_name = ri.declare(self, "law", "nec", "nec | exact_linearization | pd | bls_quadratic",
+        scenario_ref = ri.declare(self, "scenario", "nominal",
+                                  "shipped scenario name or YAML path", read_only=True)
+        self.law_name = ri.declare(self, "law", "nec",
+                                   "nec | exact_linearization | pd | bls_quadratic",
                                    read_only=True)
         self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
         if self.law_name not in CONTROLLERS:
-            raise ValueError(f"parameter 'law' must be one of {', '.join(CONTROLLERS)}, got {self.law_name!r}")
+            raise ValueError(f"parameter 'law' must be one of {', '.join(CONTROLLERS)}, got "
+                             f"{self.law_name!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
         self.scenario = resolve(scenario_ref)
@@ -87,15 +96,18 @@ class ControllerNode(Node):
                    "inner load-pressure loop bandwidth [rad/s]", 1.0, 2000.0)
         active = ri.declare(self, "active_observer", "nec_observer",
                             "node whose estimates are used; set it to swap observers")
-        ri.declare(self, "swap_at", -1.0, "sim time [s] of a swap set through active_observer; <0: next step",
+        ri.declare(self, "swap_at", -1.0,
+                   "sim time [s] of a swap set through active_observer; <0: next step",
                    -1.0, 1e6)
-        schedule = ri.declare(self, "swap_schedule", "", "planned swaps 't:node;t:node' [s]", read_only=True)
+        schedule = ri.declare(self, "swap_schedule", "", "planned swaps 't:node;t:node' [s]",
+                              read_only=True)
         timeout_periods = ri.declare(self, "estimate_timeout_periods", 50,
                                      "failover when the estimate is this many control periods "
                                      "late", 1, 100000)
         self.measurement_timeout = ri.declare(self, "measurement_timeout", 0.1,
-                                              "realtime: safe state (valve to null) when no measurement "
-                                              "arrived for this wall time [s]", 1e-3, 60.0)
+                                              "realtime: safe state (valve to null) when no "
+                                              "measurement arrived for this wall time [s]", 1e-3,
+                                              60.0)
         self.law = ControlLaw(self.law_name, self.scenario, **self._tuning())
         self.period = self.scenario.control_period
         self.supervisor = ObserverSupervisor(active, self.period, self.mode, timeout_periods,
@@ -107,7 +119,8 @@ class ControllerNode(Node):
             inputs.append((ri.ESTIMATE, JointState))
         if self.law_name == "exact_linearization":
             inputs.append((ri.HEEL, Imu))
-        # lockstep waits for every input of t_k; realtime runs on each measurement with the newest rest
+        # lockstep waits for every input of t_k; realtime runs on each measurement with the newest
+        # rest
         synced = [t for t, _ in inputs] if self.mode == "lockstep" else [ri.JOINT_STATES]
         self.sync = ri.StampSync(synced, self._on_inputs, self._republish)
         self.last_command: JointState | None = None
@@ -132,8 +145,8 @@ class ControllerNode(Node):
             self.create_timer(0.01, self._watch_estimate)
         if self.mode == "realtime":
             self.create_timer(0.01, self._watch_measurements)
-        self.get_logger().info(f"law {self.law_name} in {self.mode} mode, scenario '{self.scenario.name}', "
-                               f"observer '{active}'")
+        self.get_logger().info(f"law {self.law_name} in {self.mode} mode, scenario "
+                               f"'{self.scenario.name}', observer '{active}'")
 
     # --- parameters
     def _tuning(self) -> dict:
@@ -165,20 +178,22 @@ class ControllerNode(Node):
             try:
                 self.law = ControlLaw(self.law_name, self.scenario, **tuning)
             except (ValueError, TypeError, ArithmeticError) as exc:
-                return SetParametersResult(successful=False, reason=f"controller redesign failed: {exc}")
+                return SetParametersResult(successful=False,
+                                           reason=f"controller redesign failed: {exc}")
             self.get_logger().info(f"controller redesigned: {tuning}")
         return SetParametersResult(successful=True)
 
     # --- observer supervision
     def _observers_on_graph(self) -> set[str]:
-        return {i.node_name for i in self.get_publishers_info_by_topic(self._resolved(ri.ESTIMATE))}
+        return {i.node_name
+                for i in self.get_publishers_info_by_topic(self._resolved(ri.ESTIMATE))}
 
     def _resolved(self, topic: str) -> str:
         ns = self.get_namespace().rstrip("/")
         return topic if topic.startswith("/") else f"{ns}/{topic}"
 
     def _lifecycle_client(self, node_name: str):
-        """The client of an observer's lifecycle change_state service (created once)."""
+        """Return the client of an observer's lifecycle change_state service (created once)."""
         client = self.lifecycle_clients.get(node_name)
         if client is None:
             ns = self.get_namespace().rstrip("/")
@@ -246,12 +261,14 @@ class ControllerNode(Node):
             now, observers = time.monotonic(), self._observers_on_graph()
             for switch in self.supervisor.scheduled(step, now, observers):
                 self._execute(switch)
-        if topic == ri.JOINT_STATES and step > self.last_measurement_step:     # a new one, not a resend
+        # a new one, not a resend
+        if topic == ri.JOINT_STATES and step > self.last_measurement_step:
             self.last_measurement_wall = time.monotonic()
             self.last_measurement_step = step
             if self.stale:
                 self.stale = False
-                self.get_logger().warning(f"measurements are back at step {step}: leaving the safe state")
+                self.get_logger().warning(f"measurements are back at step {step}: leaving the "
+                                          "safe state")
         if topic == ri.ESTIMATE:
             source = msg.header.frame_id
             self.latest[("estimate", source)] = msg
@@ -286,7 +303,8 @@ class ControllerNode(Node):
         if est_msg is not None:
             estimates = [Estimate(q, w, d) for q, w, d in zip(*ri.joints_values(est_msg, n))]
         heel = ri.heel_of(heel_msg) if heel_msg is not None else 0.0
-        values = [*(v for r in readings for v in (r.angle, r.speed, r.motor_torque, r.load_pressure)),
+        values = [*(v for r in readings
+                    for v in (r.angle, r.speed, r.motor_torque, r.load_pressure)),
                   *references.ravel(), heel,
                   *(v for e in (estimates or ()) for v in (e.angle, e.speed, e.disturbance))]
         if not all(map(math.isfinite, values)):
@@ -306,21 +324,32 @@ class ControllerNode(Node):
         self.safe_commands += int(safe)
         self.last_step = max(self.last_step, step)
         nan = [float("nan")] * len(self.names)
-        self.last_command = ri.joints_message(ri.stamp_of_step(step, self.period), self.valve_names, nan, nan,
+        self.last_command = ri.joints_message(ri.stamp_of_step(step, self.period),
+                                              self.valve_names, nan, nan,
                                               volts, source=source)
         self.pub.publish(self.last_command)
 
     def _republish(self, step: int) -> None:
-        """A resend of step's measurement: send its command again, or (realtime, when an input
-        was missing the first time) compute it now with the newest inputs."""
-        if self.last_command is not None and ri.step_of_stamp(self.last_command.header.stamp, self.period) == step:
+        """
+        Answer a resend of step's measurement.
+
+        Send its command again, or (realtime, when an input was missing the first time) compute it
+        now with the newest inputs.
+        """
+        if (self.last_command is not None
+                and ri.step_of_stamp(self.last_command.header.stamp, self.period) == step):
             self.pub.publish(self.last_command)
-        elif self.mode == "realtime" and self.last_inputs is not None and self.last_inputs[0] == step:
+        elif (self.mode == "realtime" and self.last_inputs is not None
+                and self.last_inputs[0] == step):
             self._on_inputs(*self.last_inputs)
 
     def _supervise(self) -> None:
-        """1 Hz: know every observer's lifecycle service in advance; leave the safe state for any
-        observer that appears."""
+        """
+        1 Hz.
+
+        Know every observer's lifecycle service in advance; leave the safe state for any observer
+        that appears.
+        """
         observers = self._observers_on_graph() if self.law.needs_observer else set()
         for name in observers:
             self._lifecycle_client(name)
@@ -340,16 +369,19 @@ class ControllerNode(Node):
         message = ("SAFE STATE: no observer, valve at null" if sv.safe_state else
                    "SAFE STATE: measurements stale, valve at null" if self.stale else
                    f"{self.law_name}, observer {sv.active}" + (", inputs stale" if stale else ""))
-        self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: nec_controller", level, message, {
-            "law": self.law_name, "active_observer": sv.active,
-            "safe_state": sv.safe_state or self.stale, "measurements_stale": self.stale,
-            "rejected_inputs": self.rejections.total,
-            "failovers": len(sv.failovers),
-            "last_failover": sv.failovers[-1] if sv.failovers else "",
-            "swaps": len(sv.swaps), "last_swap": sv.swaps[-1] if sv.swaps else "",
-            "commands": self.commands, "command_rate_hz": f"{rate:.1f}", "safe_commands": self.safe_commands,
-            "saturated_commands": self.saturated, "missing_inputs": self.missing, "inputs_stale": stale,
-            "pending_steps": self.sync.pending_steps}))
+        self.pub_diag.publish(ri.diagnostics(
+            self, "hydro_controller: nec_controller", level, message, {
+                "law": self.law_name, "active_observer": sv.active,
+                "safe_state": sv.safe_state or self.stale, "measurements_stale": self.stale,
+                "rejected_inputs": self.rejections.total,
+                "failovers": len(sv.failovers),
+                "last_failover": sv.failovers[-1] if sv.failovers else "",
+                "swaps": len(sv.swaps), "last_swap": sv.swaps[-1] if sv.swaps else "",
+                "commands": self.commands, "command_rate_hz": f"{rate:.1f}",
+                "safe_commands": self.safe_commands,
+                "saturated_commands": self.saturated, "missing_inputs": self.missing,
+                "inputs_stale": stale,
+                "pending_steps": self.sync.pending_steps}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,4 +1,5 @@
-"""The control laws, for N joints: torque demands per joint, then each joint's inner torque loop.
+"""
+The control laws, for N joints: torque demands per joint, then each joint's inner torque loop.
 
 - ``nec``: decentralised NEC (eq. 44-51): each axis its own law with M0_j (the keel's J;
   for the crane the mean diagonal of the nominal M(q) along the move, eq. 22-24) and its
@@ -27,8 +28,9 @@ ONE_JOINT_ONLY = ("bls_quadratic",)
 
 
 def laws_for(scenario: Scenario) -> tuple[str, ...]:
-    """The laws that apply to a scenario's system."""
-    return CONTROLLERS if scenario.axes == 1 else tuple(c for c in CONTROLLERS if c not in ONE_JOINT_ONLY)
+    """Return the laws that apply to a scenario's system."""
+    return (CONTROLLERS if scenario.axes == 1
+            else tuple(c for c in CONTROLLERS if c not in ONE_JOINT_ONLY))
 
 
 def check_law(name: str, scenario: Scenario) -> None:
@@ -36,15 +38,25 @@ def check_law(name: str, scenario: Scenario) -> None:
     if name not in CONTROLLERS:
         raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)}, got {name!r}")
     if name not in laws_for(scenario):
-        raise ValueError(f"controller {name} applies to one joint only; {scenario.name!r} has {scenario.axes} "
-                         f"({', '.join(scenario.joint_names)}): use {', '.join(laws_for(scenario))}")
+        raise ValueError(f"controller {name} applies to one joint only; {scenario.name!r} has "
+                         f"{scenario.axes} ({', '.join(scenario.joint_names)}): use "
+                         f"{', '.join(laws_for(scenario))}")
 
 
 class ControlLaw:
-    """One of `CONTROLLERS` from the nominal system: `commands(readings, estimates, references, heel)`."""
+    """
+    One of `CONTROLLERS` from the nominal system.
+
+    `commands(readings, estimates, references, heel)`.
+    """
 
     def __init__(self, name: str, scenario: Scenario, **overrides) -> None:
-        """`overrides` replace entries of the scenario's controller section (controller_bandwidth, ...)."""
+        """
+        Set up the law `name` for `scenario`.
+
+        `overrides` replace entries of the scenario's controller section (controller_bandwidth,
+        ...).
+        """
         check_law(name, scenario)
         self.name = name
         c = {**scenario.controller, **overrides}
@@ -53,10 +65,12 @@ class ControlLaw:
         self.mechanics = scenario.nominal.mechanics
         self.drives = scenario.nominal.drives
         self.m0 = scenario.nominal_inertias
-        self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"]) for d in self.drives]
+        self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"])
+                             for d in self.drives]
         self.needs_observer = name == "nec"
         if name == "nec":
-            self.gains = [NECGains(NECDesign(nominal_inertia=float(m), controller_bandwidth=self.omega_c))
+            self.gains = [NECGains(NECDesign(nominal_inertia=float(m),
+                                             controller_bandwidth=self.omega_c))
                           for m in self.m0]
         if name == "bls_quadratic":
             self.bls = BLSQuadraticFeedback(bilinear.analytic(self.drives[0]), self.drives[0])
@@ -72,26 +86,32 @@ class ControlLaw:
         if self.name == "exact_linearization":
             accel = references[:, 2] + 2.0 * w * e_dot + w * w * e
             friction = np.array([nominal_friction(d, s) for d, s in zip(self.drives, speeds)])
-            return (self.mechanics.mass_matrix(angles) @ accel + self.mechanics.bias_torques(angles, speeds, heel)
+            return (self.mechanics.mass_matrix(angles) @ accel
+                    + self.mechanics.bias_torques(angles, speeds, heel)
                     + friction)
         return np.array([pd_torque(m * w * w, 2.0 * m * w, q, s, tuple(r))
                          for m, q, s, r in zip(self.m0, angles, speeds, references)])
 
-    def commands(self, readings, estimates, references: np.ndarray, heel: float = 0.0) -> list[TorqueCommand]:
+    def commands(self, readings, estimates, references: np.ndarray,
+                 heel: float = 0.0) -> list[TorqueCommand]:
         """One step of the law: a `TorqueCommand` (valve volts, torque demand) per joint."""
         if self.name == "bls_quadratic":
             m, limit = readings[0], self.drives[0].input_voltage_limit
             volts = self.bls.volts(m.angle, m.speed, m.load_pressure, float(references[0, 0]))
-            return [TorqueCommand(volts=volts, torque_demand=float("nan"), saturated=abs(volts) >= limit)]
+            return [TorqueCommand(volts=volts, torque_demand=float("nan"),
+                                  saturated=abs(volts) >= limit)]
         angles = np.array([m.angle for m in readings])
         speeds = np.array([m.speed for m in readings])
         tau = self.torques(angles, speeds, estimates, np.asarray(references, dtype=float), heel)
-        return [loop.command(t, m.speed, m.load_pressure) for loop, t, m in zip(self.torque_loops, tau, readings)]
+        return [loop.command(t, m.speed, m.load_pressure) for loop, t,
+                m in zip(self.torque_loops, tau, readings)]
 
 
 def decentralisation_margin(scenario: Scenario, samples: int = 101) -> float:
-    """Largest real eigenvalue of M0 M(q)^-1 along the reference, for the nominal and the true
-    system (M0: `Scenario.nominal_inertias`).
+    """
+    Return the largest real eigenvalue of M0 M(q)^-1 along the reference.
+
+    For the nominal and the true system (M0: `Scenario.nominal_inertias`).
 
     With n_hat = F (tau - M0 q_ddot) and M q_ddot = tau - h, the loop the observers close
     through the coupling has the gain F (I - M0 M^-1); small gain needs every eigenvalue of

@@ -1,4 +1,5 @@
-"""Nonlinearity estimation and compensation, NEC (paper §3.5, eq. 25-51).
+"""
+Nonlinearity estimation and compensation, NEC (paper §3.5, eq. 25-51).
 
 Per axis ``x_dot = A x + N n + B u`` (eq. 25-27; ``A`` the double integrator,
 ``B = -N = [0, 1/M0]``), error ``z = F x + R r`` with ``F = [-1 0], R = 1`` (eq. 29-30),
@@ -51,13 +52,20 @@ class NECGains:
             self.K_x = lqr(self.A, self.B, Q, np.array([[design.lqr_torque_weight]]))
         A_cl = self.A - self.B @ self.K_x
         H1, W1 = np.array([[1.0]]), np.zeros((1, 1))
-        self.X1, self.K_w1 = solve_regulator_equations(A_cl, self.B, W1, self.N @ H1, F, np.zeros((1, 1)))
-        self.X2, self.K_w2 = solve_regulator_equations(A_cl, self.B, W2, np.zeros((2, 3)), F, -R @ H2)
+        self.X1, self.K_w1 = solve_regulator_equations(A_cl, self.B, W1, self.N @ H1, F,
+                                                       np.zeros((1, 1)))
+        self.X2, self.K_w2 = solve_regulator_equations(A_cl, self.B, W2, np.zeros((2, 3)), F,
+                                                       -R @ H2)
         self.nominal_inertia = m0
 
     def torque(self, angle_hat: float, speed_hat: float, disturbance_hat: float,
                reference: tuple[float, float, float]) -> float:
-        """Eq. 44: motor torque demand [N*m] from the estimates and w2 = (q_d, q_dot_d, q_ddot_d)."""
+        """
+        Eq. 44.
+
+        Motor torque demand [N*m] from the estimates and w2 = (q_d, q_dot_d, q_ddot_d).
+        """
         x = np.array([angle_hat, speed_hat])
-        u = -self.K_x @ x - self.K_w1 @ np.array([disturbance_hat]) - self.K_w2 @ np.asarray(reference)
+        u = (-self.K_x @ x - self.K_w1 @ np.array([disturbance_hat])
+             - self.K_w2 @ np.asarray(reference))
         return float(u[0])

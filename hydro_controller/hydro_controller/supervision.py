@@ -1,4 +1,5 @@
-"""The controller's supervision of the observers, without ROS: swaps, failover, safe state.
+"""
+The controller's supervision of the observers, without ROS: swaps, failover, safe state.
 
 The controller node asks the ROS graph which observers offer the estimate topic and
 executes the decisions through the observers' lifecycle services; everything else is
@@ -21,8 +22,9 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-MIN_FAILOVER_WALL = 0.5       # s: failover never fires faster than this (wall time; a Python
-                              # node on a loaded 2-core machine can stall for a quarter second)
+# s: failover never fires faster than this (wall time; a Python node on a loaded 2-core machine
+# can stall for a quarter second)
+MIN_FAILOVER_WALL = 0.5
 ACTIVATION_GRACE = 2.0        # s: a just-activated observer gets this long before another failover
 
 
@@ -60,7 +62,8 @@ class SafeState:
 
 
 class ObserverSupervisor:
-    """Which observer's estimates the controller uses, and when that changes.
+    """
+    Which observer's estimates the controller uses, and when that changes.
 
     `failovers` and `swaps` list the events (see `Switch.event`); `safe_state` is true
     while no observer delivers and none is available to fail over to.
@@ -68,8 +71,12 @@ class ObserverSupervisor:
 
     def __init__(self, active: str, control_period: float, mode: str, timeout_periods: int,
                  now: float, estimate_topic: str, schedule: str = "") -> None:
-        """`active`: the observer node selected at start; `control_period` T [s]; `schedule`:
-        planned swaps 't:node;t:node' [s]; `estimate_topic` for messages."""
+        """
+        `active`: the observer node selected at start.
+
+        `control_period` T [s]; `schedule`: planned swaps 't:node;t:node' [s]; `estimate_topic` for
+        messages.
+        """
         if mode not in ("lockstep", "realtime"):
             raise ValueError(f"mode must be lockstep or realtime, got {mode!r}")
         self.active, self.period, self.mode = active, control_period, mode
@@ -88,15 +95,18 @@ class ObserverSupervisor:
 
     @property
     def failover_wall(self) -> float:
-        """The wall time [s] an estimate may be missing before failover: max(K T, 0.5 s)."""
+        """Return the wall time [s] an estimate may be missing before failover: max(K T, 0.5 s)."""
         return max(self.timeout_periods * self.period, MIN_FAILOVER_WALL)
 
     # --- swaps
     def plan(self, target: str, swap_at: float, observers: set[str], last_step: int) -> int | None:
-        """Plan a swap to `target` at sim time `swap_at` [s] (< 0: the step after `last_step`, the
-        last one commanded); returns its step, None if `target` is already active. Raises
-        ValueError (the reason, one line) if `target` is not among `observers` or the time is
-        past."""
+        """
+        Plan a swap to `target` at sim time `swap_at` [s].
+
+        `swap_at` < 0: the step after `last_step`, the last one commanded. Returns its step, None
+        if `target` is already active. Raises ValueError (the reason, one line) if `target` is not
+        among `observers` or the time is past.
+        """
         if target == self.active:
             return None
         if target not in observers:
@@ -110,11 +120,15 @@ class ObserverSupervisor:
         return step
 
     def swap_due(self, step: int) -> bool:
-        """A planned swap is due at `step` (then call `scheduled`)."""
+        """Return a planned swap is due at `step` (then call `scheduled`)."""
         return bool(self._schedule) and self._schedule[0][0] <= step
 
     def scheduled(self, step: int, now: float, observers: set[str]) -> list[Switch]:
-        """The planned swaps due at `step`, in order (one to the active observer is dropped)."""
+        """
+        Return the planned swaps due at `step`, in order.
+
+        A swap to the active observer is dropped.
+        """
         switches = []
         while self.swap_due(step):
             s, name = self._schedule.pop(0)
@@ -124,7 +138,7 @@ class ObserverSupervisor:
 
     # --- estimates and failover
     def delivered(self, source: str, step: int, now: float) -> bool:
-        """An estimate of `step` from observer `source`; True if it is the active one's."""
+        """Return an estimate of `step` from observer `source`; True if it is the active one's."""
         if source != self.active:
             return False                      # a shadow or a just-deactivated observer
         self._active_seen = True
@@ -139,8 +153,12 @@ class ObserverSupervisor:
 
     def failover_step(self, now: float, waiting: Sequence[int] = (),
                       measured_step: int | None = None) -> int | None:
-        """The step to fail over at now, or None. Lockstep: `waiting`, the steps that have every
-        input but the estimate; realtime: `measured_step`, the newest measurement's step."""
+        """
+        Return the step to fail over at now, or None.
+
+        Lockstep: `waiting`, the steps that have every input but the estimate; realtime:
+        `measured_step`, the newest measurement's step.
+        """
         in_grace = not self._switches or now - self._switch_wall < ACTIVATION_GRACE
         if not self._active_seen and in_grace:
             return None        # not armed: a start-up failure is the launcher's to report
@@ -161,8 +179,11 @@ class ObserverSupervisor:
         return measured_step if silent >= self.failover_wall else None
 
     def fail_over(self, step: int, now: float, observers: set[str]) -> Switch | SafeState:
-        """The active observer failed at `step`: switch to the first standby among `observers`,
-        else the safe state."""
+        """
+        Return the active observer failed at `step`.
+
+        Switch to the first standby among `observers`, else the safe state.
+        """
         self._waiting_since = None
         standby = sorted(observers - {self.active})
         if standby:

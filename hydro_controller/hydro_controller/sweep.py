@@ -1,4 +1,5 @@
-"""The robustness sweep: one scenario, its truth factors varied, every controller compared.
+"""
+The robustness sweep: one scenario, its truth factors varied, every controller compared.
 
 The paper's robustness claim (§4, Fig. 4) is that NEC tracks a plant that differs from
 its nominal model where exact linearisation, which relies on that model, does not. A
@@ -17,9 +18,13 @@ from hydro_plant.scenario import SECTIONS, Scenario
 
 from . import batch
 
+
 def parse_range(text: str, table: dict = SECTIONS["truth"]) -> tuple[str, float, float]:
-    """'payload_factor=0.6:1.6' -> ('payload_factor', 0.6, 1.6); ValueError naming the problem.
-    `table` is the scenario truth section's schema (`scenario.SECTIONS["truth"]`)."""
+    """
+    'payload_factor=0.6:1.6' -> ('payload_factor', 0.6, 1.6); ValueError naming the problem.
+
+    `table` is the scenario truth section's schema (`scenario.SECTIONS["truth"]`).
+    """
     variable = tuple(k for k, spec in table.items() if spec[0] is float)
     name, sep, span = text.partition("=")
     lo_text, sep2, hi_text = span.partition(":")
@@ -50,20 +55,24 @@ class SweepResult:
     peak_figure: str = "max_error_rad"   # the end point's eq. 59 error (rms/max_position_error_m)
 
     def column(self, controller: str, figure: str) -> np.ndarray:
-        return np.array([np.nan if f[figure] is None else f[figure] for f in self.figures[controller]])
+        return np.array([np.nan if f[figure] is None else f[figure]
+                         for f in self.figures[controller]])
 
     def summary(self) -> dict:
         """Per controller: median, 95th percentile and worst of the RMS and max tracking error."""
         out = {}
         for c in self.figures:
             rms, peak = self.column(c, self.rms_figure), self.column(c, self.peak_figure)
-            out[c] = {self.rms_figure: {"median": float(np.median(rms)), "p95": float(np.percentile(rms, 95)),
+            out[c] = {self.rms_figure: {"median": float(np.median(rms)),
+                                        "p95": float(np.percentile(rms, 95)),
                                         "worst": float(rms.max())},
-                      self.peak_figure: {"median": float(np.median(peak)), "worst": float(peak.max())}}
+                      self.peak_figure: {"median": float(np.median(peak)),
+                                         "worst": float(peak.max())}}
         return out
 
 
-def samples(ranges: list[tuple[str, float, float]], count: int, seed: int, grid: bool = False) -> np.ndarray:
+def samples(ranges: list[tuple[str, float, float]], count: int, seed: int,
+            grid: bool = False) -> np.ndarray:
     """(n, len(ranges)) factor values: `count` uniform samples, or a grid of `count` per factor."""
     if grid:
         axes = [np.linspace(lo, hi, count) for _, lo, hi in ranges]
@@ -74,25 +83,30 @@ def samples(ranges: list[tuple[str, float, float]], count: int, seed: int, grid:
     return lo + (hi - lo) * rng.random((count, len(ranges)))
 
 
-def _variants(scenario, ranges: list[tuple[str, float, float]], count: int, seed: int, grid: bool) -> tuple:
+def _variants(scenario, ranges: list[tuple[str, float, float]], count: int, seed: int,
+              grid: bool) -> tuple:
     """(factor names, factor values (n, k), the n scenarios with those truth factors)."""
     names = [r[0] for r in ranges]
     if len(set(names)) != len(names):
         raise ValueError("each factor may be varied once")
     factors = samples(ranges, count, seed, grid)
-    return names, factors, [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in factors]
+    return names, factors, [scenario.with_truth(**dict(zip(names, map(float, row))))
+                            for row in factors]
 
 
-def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256, seed: int = 1,
+def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256,
+        seed: int = 1,
         controllers: tuple[str, ...] = ("nec", "exact_linearization"), grid: bool = False,
-        progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> SweepResult:
-    """Run every controller on every sample of the truth factors, on the compiled loop (`batch`)."""
+        progress: Callable[[int, int], None] | None = None,
+        threads: int | None = None) -> SweepResult:
+    """Run every controller on every sample of the truth factors on the compiled loop (`batch`)."""
     names, factors, variants = _variants(scenario, ranges, count, seed, grid)
     total = len(variants) * len(controllers)
     figures = {}
     for i, c in enumerate(controllers):
         base = i * len(variants)
-        figures[c] = batch.run_many(variants, c, threads=threads, progress=None if progress is None else
+        figures[c] = batch.run_many(variants, c, threads=threads,
+                                    progress=None if progress is None else
                                     (lambda done, n, base=base: progress(base + done, total)))
     several = scenario.axes > 1           # the crane: the end point's eq. 59 error
     return SweepResult(scenario=scenario.name, names=names, factors=factors, figures=figures,

@@ -1,4 +1,5 @@
-"""Inner loop: a motor-torque demand [N*m] to a valve voltage [V] (DESIGN.md §4).
+"""
+Inner loop: a motor-torque demand [N*m] to a valve voltage [V] (DESIGN.md §4).
 
 The load pressure wanted is ``p_L,des = tau_des / D_m``. A first-order load-pressure
 loop with the motor flow fed forward asks for the load flow
@@ -17,7 +18,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from hydro_plant.bilinear import load_pressure_gain, null_flow_pressure_coefficient, valve_coefficients
+from hydro_plant.bilinear import (load_pressure_gain, null_flow_pressure_coefficient,
+                                  valve_coefficients)
 from hydro_plant.parameters import PlantParameters
 
 
@@ -39,20 +41,22 @@ class TorqueLoop:
         self.displacement = p.displacement
         self.k_h = load_pressure_gain(p)
         self.k_q, self.k_qp = valve_coefficients(p, working_load_pressure)
-        self.leak = p.internal_leakage + 0.5 * p.external_leakage + null_flow_pressure_coefficient(p)
+        self.leak = (p.internal_leakage + 0.5 * p.external_leakage
+                     + null_flow_pressure_coefficient(p))
         self.pressure_bandwidth = pressure_bandwidth
         self.torque_limit = torque_margin * p.displacement * (p.supply_pressure - p.tank_pressure)
         self.volt_limit = p.input_voltage_limit
 
     def command(self, torque_demand: float, speed: float, load_pressure: float) -> TorqueCommand:
-        """Valve voltage for a torque demand, given measured speed [rad/s] and load pressure [Pa]."""
+        """Return the valve voltage for a torque demand, given speed [rad/s] and p_L [Pa]."""
         tau = min(max(torque_demand, -self.torque_limit), self.torque_limit)
         saturated = tau != torque_demand
         p_des = tau / self.displacement
         q_des = (self.displacement * speed + self.leak * load_pressure
                  + self.pressure_bandwidth / self.k_h * (p_des - load_pressure))
         sign = 1.0 if q_des >= 0.0 else -1.0
-        gain = max(self.k_q - self.k_qp * sign * load_pressure, 0.1 * self.k_q)   # never invert through zero
+        # never invert through zero
+        gain = max(self.k_q - self.k_qp * sign * load_pressure, 0.1 * self.k_q)
         volts = q_des / gain
         if abs(volts) > self.volt_limit:
             volts, saturated = sign * self.volt_limit, True

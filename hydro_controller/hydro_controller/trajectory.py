@@ -1,4 +1,5 @@
-"""Reference trajectories q_d(t), q_dot_d(t), q_ddot_d(t) for the cant angle, within limits.
+"""
+Reference trajectories q_d(t), q_dot_d(t), q_ddot_d(t) for the cant angle, within limits.
 
 Kinds: ``step`` (a smoothed step: a quintic as short as the limits allow), ``ramp``
 (constant speed with parabolic blends), ``quintic`` (point to point in a given time),
@@ -61,7 +62,8 @@ class Trajectory:
     def sample(self, t: float) -> Reference:
         q, w, a = self._raw(t)
         lim = self.limits
-        return Reference(angle=min(max(q, -lim.angle), lim.angle), speed=min(max(w, -lim.speed), lim.speed),
+        return Reference(angle=min(max(q, -lim.angle), lim.angle),
+                         speed=min(max(w, -lim.speed), lim.speed),
                          acceleration=min(max(a, -lim.acceleration), lim.acceleration))
 
     def _raw(self, t: float) -> tuple[float, float, float]:  # pragma: no cover - overridden
@@ -69,21 +71,27 @@ class Trajectory:
 
 
 class PointToPoint(Trajectory):
-    """Quintic from `start` to `end` [rad] beginning at `start_time` and lasting `move_time` [s]."""
+    """
+    Quintic from `start` to `end` [rad].
+
+    It begins at `start_time` and lasts `move_time` [s].
+    """
 
     def __init__(self, kind: str, limits: Limits, start: float, end: float, start_time: float,
                  move_time: float) -> None:
-        super().__init__(kind, limits, start=start, end=end, start_time=start_time, move_time=move_time)
+        super().__init__(kind, limits, start=start, end=end, start_time=start_time,
+                         move_time=move_time)
         for name, value in (("start", start), ("end", end)):
             if abs(value) > limits.angle:
-                raise ValueError(f"trajectory {name} {math.degrees(value):.1f} deg is beyond the cant limit "
-                                 f"+/-{math.degrees(limits.angle):.1f} deg")
+                raise ValueError(f"trajectory {name} {math.degrees(value):.1f} deg is beyond the "
+                                 f"cant limit +/-{math.degrees(limits.angle):.1f} deg")
         distance = abs(end - start)
         needed = max(move_time, QUINTIC_PEAK_SPEED * distance / limits.speed,
-                     math.sqrt(QUINTIC_PEAK_ACCEL * distance / limits.acceleration) if distance else 0.0)
+                     math.sqrt(QUINTIC_PEAK_ACCEL * distance / limits.acceleration) if distance
+                     else 0.0)
         if needed > move_time * (1 + 1e-12):
-            self.adjusted.append(f"move_time {move_time:g} s -> {needed:.3g} s to respect the speed and "
-                                 f"acceleration limits")
+            self.adjusted.append(f"move_time {move_time:g} s -> {needed:.3g} s to respect the "
+                                 f"speed and acceleration limits")
         self.start, self.end, self.t0, self.duration = start, end, start_time, max(needed, 1e-6)
 
     def _raw(self, t: float) -> tuple[float, float, float]:
@@ -93,9 +101,14 @@ class PointToPoint(Trajectory):
 
 
 class Ramp(Trajectory):
-    """From `start` to `end` at constant `speed` [rad/s] with parabolic blends at the limits' acceleration."""
+    """
+    From `start` to `end` at constant `speed` [rad/s].
 
-    def __init__(self, limits: Limits, start: float, end: float, start_time: float, speed: float) -> None:
+    With parabolic blends at the limits' acceleration.
+    """
+
+    def __init__(self, limits: Limits, start: float, end: float, start_time: float,
+                 speed: float) -> None:
         super().__init__("ramp", limits, start=start, end=end, start_time=start_time, speed=speed)
         if abs(end) > limits.angle or abs(start) > limits.angle:
             raise ValueError("ramp start and end must be within the cant limit")
@@ -107,7 +120,8 @@ class Ramp(Trajectory):
         a, d = limits.acceleration, abs(end - start)
         if v * v / a > d:          # no cruise phase: triangular profile
             v = math.sqrt(a * d)
-        self.start, self.sign, self.t0, self.v, self.a = start, math.copysign(1.0, end - start), start_time, v, a
+        self.start, self.sign, self.t0, self.v, self.a = (start, math.copysign(1.0, end - start),
+                                                          start_time, v, a)
         self.t_blend = v / a
         self.t_cruise = (d - v * v / a) / v if v > 0 else 0.0
 
@@ -130,17 +144,22 @@ class Ramp(Trajectory):
 class Sine(Trajectory):
     """offset + amplitude sin(2 pi (t - start_time) / period), faded in over the first period."""
 
-    def __init__(self, limits: Limits, offset: float, amplitude: float, period: float, start_time: float) -> None:
-        super().__init__("sine", limits, offset=offset, amplitude=amplitude, period=period, start_time=start_time)
+    def __init__(self, limits: Limits, offset: float, amplitude: float, period: float,
+                 start_time: float) -> None:
+        super().__init__("sine", limits, offset=offset, amplitude=amplitude, period=period,
+                         start_time=start_time)
         if period <= 0:
             raise ValueError("sine period must be > 0 s")
         if abs(offset) + abs(amplitude) > limits.angle:
             raise ValueError("sine offset + amplitude exceeds the cant limit")
         w = 2 * math.pi / period
-        # with the fade-in the peaks are at most ~1.6x (speed) and ~3x (acceleration) the plain sine's
-        need = max(1.6 * abs(amplitude) * w / limits.speed, math.sqrt(3.0 * abs(amplitude) * w * w / limits.acceleration))
+        # with the fade-in the peaks are at most ~1.6x (speed) and ~3x (acceleration) the plain
+        # sine's
+        need = max(1.6 * abs(amplitude) * w / limits.speed,
+                   math.sqrt(3.0 * abs(amplitude) * w * w / limits.acceleration))
         if need > 1.0:
-            self.adjusted.append(f"period {period:g} s -> {period * need:.3g} s to respect the limits")
+            self.adjusted.append(f"period {period:g} s -> {period * need:.3g} s to respect the "
+                                 "limits")
             period *= need
         self.offset, self.amp, self.period, self.t0 = offset, amplitude, period, start_time
 
@@ -180,18 +199,22 @@ def make_trajectory(spec: dict, limits: Limits = DEFAULT_LIMITS) -> Trajectory:
         value = spec.get(key, default)
         if value is None:
             raise ValueError(f"trajectory kind {kind!r} needs '{key}'")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (isinstance(value, bool) or not isinstance(value, (int, float))
+                or not math.isfinite(value)):
             raise ValueError(f"trajectory '{key}' must be a number, got {value!r}")
         values[key] = float(value)
     if kind == "step":
-        return PointToPoint("step", limits, rad(values["start_deg"]), rad(values["end_deg"]), values["start_time"], 0.0)
+        return PointToPoint("step", limits, rad(values["start_deg"]), rad(values["end_deg"]),
+                            values["start_time"], 0.0)
     if kind in ("quintic", "tack"):
-        return PointToPoint(kind, limits, rad(values["start_deg"]), rad(values["end_deg"]), values["start_time"],
+        return PointToPoint(kind, limits, rad(values["start_deg"]), rad(values["end_deg"]),
+                            values["start_time"],
                             values["move_time"])
     if kind == "ramp":
         return Ramp(limits, rad(values["start_deg"]), rad(values["end_deg"]), values["start_time"],
                     rad(values["speed_deg_s"]))
-    return Sine(limits, rad(values["offset_deg"]), rad(values["amplitude_deg"]), values["period"], values["start_time"])
+    return Sine(limits, rad(values["offset_deg"]), rad(values["amplitude_deg"]), values["period"],
+                values["start_time"])
 
 
 def sample_array(trajectory: Trajectory, times: np.ndarray) -> np.ndarray:
@@ -203,14 +226,22 @@ REFERENCE_MARGIN = math.radians(2.0)     # references stay this far inside each 
 
 
 def joint_limits(cant_limit: float) -> Limits:
-    """A joint's reference limits: 2 deg inside its end stops, DEFAULT_LIMITS' speed and acceleration."""
+    """
+    Return a joint's reference limits.
+
+    2 deg inside its end stops, DEFAULT_LIMITS' speed and acceleration.
+    """
     return Limits(angle=cant_limit - REFERENCE_MARGIN, speed=DEFAULT_LIMITS.speed,
                   acceleration=DEFAULT_LIMITS.acceleration)
 
 
 class JointReference:
-    """A joint's reference in joint angles: the trajectory is built in the drive's hydraulic
-    coordinate (angle - zero) against the drive's stops, then shifted back."""
+    """
+    A joint's reference in joint angles.
+
+    The trajectory is built in the drive's hydraulic coordinate (angle - zero) against the drive's
+    stops, then shifted back.
+    """
 
     def __init__(self, spec: dict, zero: float, cant_limit: float) -> None:
         shifted = dict(spec)
@@ -232,10 +263,14 @@ class JointReference:
 
 
 def joint_references(scenario, specs: dict | None = None) -> list[JointReference]:
-    """One reference per joint of a scenario, from its trajectory mappings (or `specs`, the same
-    form: joint name -> mapping)."""
+    """
+    Return one reference per joint of a scenario, from its trajectory mappings.
+
+    Or from `specs`, the same form: joint name -> mapping.
+    """
     specs = scenario.trajectory if specs is None else specs
-    return [JointReference(specs[j.name], j.zero_angle, j.drive.cant_limit) for j in scenario.nominal.joints]
+    return [JointReference(specs[j.name], j.zero_angle, j.drive.cant_limit)
+            for j in scenario.nominal.joints]
 
 
 def references_at(references: list[JointReference], t: float) -> np.ndarray:

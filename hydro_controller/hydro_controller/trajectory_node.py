@@ -1,4 +1,5 @@
-"""ROS 2 node of the reference trajectory: `trajectory_node`.
+"""
+ROS 2 node of the reference trajectory: `trajectory_node`.
 
   in   /clock      rosgraph_msgs/Clock    the plant's sim time t_k
   out  reference   trajectory_msgs/JointTrajectory  one point with every joint: q_d [rad],
@@ -30,8 +31,10 @@ from .trajectory import joint_references
 class TrajectoryNode(Node):
     def __init__(self) -> None:
         super().__init__("trajectory_node")
-        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
-        override = ri.declare(self, "trajectory_yaml", "", "trajectory mapping replacing the scenario's",
+        scenario_ref = ri.declare(self, "scenario", "nominal",
+                                  "shipped scenario name or YAML path", read_only=True)
+        override = ri.declare(self, "trajectory_yaml", "",
+                              "trajectory mapping replacing the scenario's",
                               read_only=True)
         self.scenario = resolve(scenario_ref)
         specs = self.scenario.trajectory
@@ -43,7 +46,8 @@ class TrajectoryNode(Node):
             try:
                 specs = trajectory_specs(raw, self.scenario.nominal)
             except ValueError as exc:
-                raise ValueError(f"parameter 'trajectory_yaml': {exc} (e.g. {{kind: step, end_deg: 10}})") from None
+                raise ValueError(f"parameter 'trajectory_yaml': {exc} (e.g. {{kind: step, "
+                                 f"end_deg: 10}})") from None
         self.references = joint_references(self.scenario, specs)
         self.names = self.scenario.joint_names
         self.kind = ",".join(specs[n]["kind"] for n in self.names)
@@ -69,10 +73,12 @@ class TrajectoryNode(Node):
 
     def _publish_diagnostics(self) -> None:
         stale = self.last_wall is None or time.monotonic() - self.last_wall > 1.0
-        self.pub_diag.publish(ri.diagnostics(self, "hydro_controller: trajectory_node", ri.WARN if stale else ri.OK,
-                                             self.kind + (", no /clock" if stale else ""), {
-            "kind": self.kind, "joints": ",".join(self.names), "published": self.published, "last_step": self.last_step,
-            "clock_stale": stale, "adjusted": "; ".join(a for r in self.references for a in r.adjusted) or "no"}))
+        self.pub_diag.publish(ri.diagnostics(
+            self, "hydro_controller: trajectory_node", ri.WARN if stale else ri.OK,
+            self.kind + (", no /clock" if stale else ""), {
+                "kind": self.kind, "joints": ",".join(self.names), "published": self.published,
+                "last_step": self.last_step, "clock_stale": stale,
+                "adjusted": "; ".join(a for r in self.references for a in r.adjusted) or "no"}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,4 +1,8 @@
-"""Baselines: exact linearisation is exact on its own model; the BLS quadratic feedback regulates."""
+"""
+Baselines: exact linearisation is exact on its own model.
+
+The BLS quadratic feedback regulates.
+"""
 import math
 
 import numpy as np
@@ -12,8 +16,10 @@ KEEL = parameters.load("keel_vo70")
 
 
 def test_exact_linearization_tracks_perfectly_when_the_model_is_exact():
-    # rigid body J q_ddot = u - h(q, q_dot) with the nominal h: eq. 9 makes e_ddot + k_v e_dot + k_p e = 0
-    tr = make_trajectory({"kind": "tack", "start_deg": 20, "end_deg": -20, "start_time": 0.2, "move_time": 6.0})
+    # rigid body J q_ddot = u - h(q, q_dot) with the nominal h: eq. 9 makes e_ddot + k_v e_dot +
+    # k_p e = 0
+    tr = make_trajectory({"kind": "tack", "start_deg": 20, "end_deg": -20, "start_time": 0.2,
+                          "move_time": 6.0})
     k_p, k_v, dt = 36.0, 12.0, 1e-4
     q, w = math.radians(20.5), 0.0                     # start 0.5 deg off
     e0 = q - math.radians(20.0)

@@ -7,7 +7,8 @@ from hydro_controller.nec import NECDesign, NECGains
 
 @pytest.mark.parametrize("design", [NECDesign(nominal_inertia=1.05e5, controller_bandwidth=6.0),
                                     NECDesign(nominal_inertia=15.0, controller_bandwidth=20.0),
-                                    NECDesign(nominal_inertia=1.05e5, design="lqr", lqr_angle_weight=1.0,
+                                    NECDesign(nominal_inertia=1.05e5, design="lqr",
+                                              lqr_angle_weight=1.0,
                                               lqr_torque_weight=1e-11)])
 def test_regulator_equations_give_eq_49_and_50_for_the_double_integrator(design):
     g = NECGains(design)
@@ -20,7 +21,8 @@ def test_regulator_equations_give_eq_49_and_50_for_the_double_integrator(design)
 def test_law_equals_eq_51():
     m0 = 1.05e5
     g = NECGains(NECDesign(nominal_inertia=m0, controller_bandwidth=5.0))
-    k1, k2 = g.K_x[0] / m0                                 # eq. 51 writes the gains per unit inertia
+    # eq. 51 writes the gains per unit inertia
+    k1, k2 = g.K_x[0] / m0
     rng = np.random.default_rng(0)
     for _ in range(20):
         q, w, n, qd, wd, ad = rng.normal(size=6) * [0.5, 0.1, 1e5, 0.5, 0.1, 0.05]

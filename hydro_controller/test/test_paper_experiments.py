@@ -1,4 +1,5 @@
-"""The paper's three experiments (§4, Fig. 3-5) on the shipped scenarios, with measured margins.
+"""
+The paper's three experiments (§4, Fig. 3-5) on the shipped scenarios, with measured margins.
 
 Measured on keel_vo70 with noise on (seed 1), 1 ms control, tack 30 -> -30 deg in 8 s:
   nominal:  EL rms 0.15 mrad; NEC max error 0.87 mrad at 0.19 s (observer converging),
@@ -24,16 +25,21 @@ def runs():
 
 
 def error(result):
-    return np.abs(result.joint_log()["angle_ref"] - result.joint_log()["angle"]), result.joint_log()["time"]
+    return np.abs(result.joint_log()["angle_ref"]
+                  - result.joint_log()["angle"]), result.joint_log()["time"]
 
 
-def test_known_parameters_exact_linearization_near_zero_and_nec_error_in_observer_convergence(runs):
+def test_known_parameters_exact_linearization_near_zero_and_nec_error_in_observer_convergence(
+        runs):
     el, nec = runs["nominal"]["exact_linearization"], runs["nominal"]["nec"]
-    assert el.metrics["rms_error_rad"] < 5e-4              # 0.05 % of the 60 deg tack (measured 0.15 mrad)
+    # 0.05 % of the 60 deg tack (measured 0.15 mrad)
+    assert el.metrics["rms_error_rad"] < 5e-4
     e, t = error(nec)
     t_peak = t[e.argmax()]
-    convergence = 1.0                                       # s: the observer's start-up, then the tack begins
-    assert t_peak < convergence                             # NEC's worst error is while n_hat converges
+    # s: the observer's start-up, then the tack begins
+    convergence = 1.0
+    # NEC's worst error is while n_hat converges
+    assert t_peak < convergence
     assert e[t > convergence].max() < 0.7 * e.max()        # measured 0.48/0.87 = 0.55
     assert nec.metrics["observer_settle_time_s"] < 0.2
 
@@ -58,7 +64,8 @@ def test_impact_n_hat_follows_the_step_within_the_designed_time(runs):
     reached = (log["disturbance_hat"] - before) / step >= 0.9
     t90 = t[(t >= t0) & reached][0] - t0
     designed = make_observers("nec", scenario)[0].disturbance_rise_time()
-    assert t90 <= designed + rise                              # the impact itself rises over `rise`
+    # the impact itself rises over `rise`
+    assert t90 <= designed + rise
     e, _ = error(nec)
     window = (t >= t0) & (t <= t0 + duration + 0.5)
     el_e, _ = error(runs["impact"]["exact_linearization"])

@@ -1,4 +1,5 @@
-"""Torque and valve saturation: a wave slam the drive cannot hold, and what happens after it.
+"""
+Torque and valve saturation: a wave slam the drive cannot hold, and what happens after it.
 
 A -150 kN m slam on top of gravity at 30 deg cant asks for ~270 kN m, more than the drive's
 0.9 D_m (p_S - p_T) = 223 kN m. Measured (keel_vo70, noise on): NEC saturated 98 % of the
@@ -20,7 +21,8 @@ params: keel_vo70
 duration: 3.0
 control_period: 0.001
 trajectory: {{kind: step, start_deg: 30, end_deg: 30, start_time: 0.5}}
-truth: {{payload_factor: 1.0, inertia_factor: 1.0, friction_factor: 1.0, stribeck: true, hydro_damping_factor: 1.0}}
+truth: {{payload_factor: 1.0, inertia_factor: 1.0, friction_factor: 1.0, stribeck: true,
+         hydro_damping_factor: 1.0}}
 heel: {{mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}}
 impacts: [{{time: {START}, torque: {SLAM}, duration: {END - START}, rise: 0.005}}]
 noise: {{enabled: true, seed: 1}}
@@ -44,7 +46,8 @@ def test_the_slam_saturates_the_drive_and_the_limits_hold(slam):
     assert log["saturated"][plateau].mean() > 0.9
     assert np.nanmax(np.abs(log["torque_demand"])) <= limit * (1 + 1e-12)
     assert np.abs(log["valve_volts"]).max() <= p.input_voltage_limit
-    assert max(log["pressure_a"].max(), log["pressure_b"].max()) <= scenario.truth.drives[0].relief_pressure
+    assert max(log["pressure_a"].max(),
+               log["pressure_b"].max()) <= scenario.truth.drives[0].relief_pressure
 
 
 def test_no_windup_the_estimate_follows_the_true_n_while_saturated(slam):

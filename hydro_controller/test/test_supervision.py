@@ -67,7 +67,7 @@ def test_a_planned_swap_needs_an_observer_on_the_graph_and_a_time_not_past():
 
 
 def lockstep_armed(now=100.0):
-    """A lockstep supervisor whose active observer has delivered step 0."""
+    """Return a lockstep supervisor whose active observer has delivered step 0."""
     sv = supervisor(now=now)
     assert sv.delivered("nec_observer", 0, now)
     return sv

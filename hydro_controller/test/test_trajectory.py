@@ -9,7 +9,8 @@ from hydro_controller.trajectory import DEFAULT_LIMITS, Limits, make_trajectory,
 
 SPECS = [
     {"kind": "tack", "start_deg": 30, "end_deg": -30, "start_time": 0.5, "move_time": 8.0},
-    {"kind": "tack", "start_deg": -35, "end_deg": 35, "start_time": 0.0, "move_time": 1.0},   # asked too fast
+    # asked too fast
+    {"kind": "tack", "start_deg": -35, "end_deg": 35, "start_time": 0.0, "move_time": 1.0},
     {"kind": "step", "start_deg": 0, "end_deg": 12},
     {"kind": "quintic", "start_deg": 5, "end_deg": -20, "start_time": 1.0, "move_time": 4.0},
     {"kind": "ramp", "start_deg": -10, "end_deg": 25, "start_time": 0.2, "speed_deg_s": 40.0},
@@ -67,15 +68,20 @@ def test_sample_clamps_even_a_profile_built_with_wider_limits():
 
 
 def random_request(rng) -> dict:
-    """Anything a user might ask, sensible or not: angles to +/-90 deg, times from 1 ms to 100 s,
-    speeds to 500 deg/s."""
+    """
+    Anything a user might ask, sensible or not.
+
+    Angles to +/-90 deg, times from 1 ms to 100 s, speeds to 500 deg/s.
+    """
     kind = rng.choice(["step", "quintic", "tack", "ramp", "sine"])
     angle = lambda: float(rng.uniform(-90, 90))          # noqa: E731
     span = lambda: float(10 ** rng.uniform(-3, 2))       # noqa: E731
     if kind == "sine":
-        return {"kind": kind, "offset_deg": angle() / 3, "amplitude_deg": angle() / 2, "period": span(),
+        return {"kind": kind, "offset_deg": angle() / 3, "amplitude_deg": angle() / 2,
+                "period": span(),
                 "start_time": float(rng.uniform(0, 2))}
-    spec = {"kind": kind, "start_deg": angle(), "end_deg": angle(), "start_time": float(rng.uniform(0, 2))}
+    spec = {"kind": kind, "start_deg": angle(), "end_deg": angle(),
+            "start_time": float(rng.uniform(0, 2))}
     if kind in ("quintic", "tack"):
         spec["move_time"] = span()
     if kind == "ramp":
@@ -84,8 +90,12 @@ def random_request(rng) -> dict:
 
 
 def test_whatever_is_asked_the_profile_is_refused_or_within_every_limit_without_clamping():
-    """The clamp in `sample` is the last guard; a built profile must never need it: its raw
-    q_d, q_dot_d, q_ddot_d are within the cant, speed and acceleration limits themselves."""
+    """
+    The clamp in `sample` is the last guard.
+
+    A built profile must never need it: its raw q_d, q_dot_d, q_ddot_d are within the cant, speed
+    and acceleration limits themselves.
+    """
     rng = np.random.default_rng(7)
     lim, built, refused = DEFAULT_LIMITS, 0, 0
     for _ in range(300):
