@@ -11,7 +11,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", ["hydro_bringup/config/hydro.yaml", "hydro_bringup/config/crane.yaml"]),
+        ("share/" + package_name + "/config",
+         ["hydro_bringup/config/hydro.yaml", "hydro_bringup/config/crane.yaml"]),
     ],
     install_requires=["setuptools"],
     tests_require=["pytest"],
@@ -20,6 +21,7 @@ setup(
     maintainer_email="dev@hydro.local",
     description="Launcher, recorder, replay and the hydro command line of the hydro suite.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["hydro = hydro_bringup.cli:main", "recorder = hydro_bringup.recorder:main",
+    entry_points={"console_scripts": ["hydro = hydro_bringup.cli:main",
+                                      "recorder = hydro_bringup.recorder:main",
                                       "fault_injector = hydro_bringup.fault_injector:main"]},
 )

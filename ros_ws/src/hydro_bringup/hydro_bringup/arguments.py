@@ -1,4 +1,5 @@
-"""Argument types of the hydro command line, and its parser that reports an error in one line.
+"""
+Argument types of the hydro command line, and its parser that reports an error in one line.
 
 The types check a value while the command line is parsed, before anything starts, and
 argparse names the option in the message (`argument --threads: ...`).
@@ -13,8 +14,11 @@ from hydro_plant.parameters import ParameterError
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line and exit code 2, as every other user error
-    of the command line (the usage stays one `--help` away)."""
+    """
+    An ArgumentParser whose errors are one line and exit code 2.
+
+    As every other user error of the command line (the usage stays one `--help` away).
+    """
 
     def error(self, message: str):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
@@ -28,8 +32,12 @@ def _float(text: str) -> float:
 
 
 def duration(text: str) -> float:
-    """A run's duration [s] by `hydro_plant.durations.check_duration` (the scenario files' rule;
-    the command checks the step count again once it knows the control period)."""
+    """
+    Check a run's duration [s] by `hydro_plant.durations.check_duration`.
+
+    That is the scenario files' rule; the command checks the step count again once it knows the
+    control period.
+    """
     try:
         return check_duration("", _float(text))
     except ParameterError as exc:
@@ -48,7 +56,7 @@ def duration_or_zero(text: str) -> float:
 
 
 def count(text: str) -> int:
-    """A whole number >= 1 (threads, processes)."""
+    """Return a whole number >= 1 (threads, processes)."""
     try:
         value = int(text)
     except ValueError:

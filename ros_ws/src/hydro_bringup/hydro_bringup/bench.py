@@ -1,4 +1,5 @@
-"""Benchmarks of the hydro suite (`make bench`): each figure with its reference, measured in one run.
+"""
+Benchmarks of the hydro suite (`make bench`): each figure with its reference, measured in one run.
 
 Absolute times on shared machines are noisy, so every line is a ratio against a
 reference measured in the same process, right before or after. Results are printed
@@ -16,6 +17,7 @@ from typing import Callable
 
 import numpy as np
 
+
 def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> dict:
     """Plant steps per wall second at 1 kHz control against solve_ivp once per control period."""
     from scipy.integrate import solve_ivp
@@ -25,7 +27,8 @@ def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> di
     from hydro_plant.plant import keel_plant
 
     params = parameters.load("keel_vo70")
-    volts = lambda t: 3.0 * np.sign(np.sin(2 * np.pi * t / 4.0))  # noqa: E731  valve reversals every 2 s
+    # valve reversals every 2 s
+    volts = lambda t: 3.0 * np.sign(np.sin(2 * np.pi * t / 4.0))  # noqa: E731
 
     def ours() -> float:
         plant = keel_plant(params, sensor_noise=False)
@@ -61,9 +64,14 @@ def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> di
             "note": f"{steps_per_s / 1000.0:.0f} simulated seconds per wall second"}
 
 
-def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 4000, 8000, 16000, 32000, 64000)) -> dict:
-    """The highest paced message rate the recorder takes with zero loss (JointState, one topic per
-    rate, publisher reliable keep-last 1000 like the suite's), against a bare rosbags write loop."""
+def recorder_rate(messages: int = 4000,
+                  rates: tuple[int, ...] = (1000, 2000, 4000, 8000, 16000, 32000, 64000)) -> dict:
+    """
+    Measure the highest paced message rate the recorder takes with zero loss.
+
+    JointState, one topic per rate, publisher reliable keep-last 1000 like the suite's; against a
+    bare rosbags write loop.
+    """
     import os
     import subprocess
     import sys
@@ -92,8 +100,9 @@ def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 40
     reference = messages * 5 / (time.perf_counter() - start)
 
     topics = [f"/bench_{r}" for r in rates]
-    rec = subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "record", "-o", str(tmp / "rec"), *topics,
-                            "--flush-period", "0.05"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rec = subprocess.Popen([sys.executable, "-m", "hydro_bringup.cli", "record", "-o",
+                            str(tmp / "rec"), *topics, "--flush-period", "0.05"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init(args=["bench"])
     node = rclpy.create_node("hydro_bench_publisher")
 
@@ -127,7 +136,8 @@ def recorder_rate(messages: int = 4000, rates: tuple[int, ...] = (1000, 2000, 40
         rec.wait(timeout=60)
         node.destroy_node()
         rclpy.shutdown()
-    return {"figure": "recorder: highest paced rate with zero loss (JointState)", "value": best, "unit": "msg/s",
+    return {"figure": "recorder: highest paced rate with zero loss (JointState)", "value": best,
+            "unit": "msg/s",
             "reference": reference, "reference_name": "bare rosbags MCAP write loop, same bytes",
             "ratio": best / reference, "note": "; ".join(results)}
 
@@ -138,16 +148,19 @@ from rclpy.experimental import EventsExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy, HistoryPolicy
 from std_msgs.msg import Float64
 role, n = sys.argv[1], int(sys.argv[2])
-inp, out = {"plant": ("ring_c", "ring_a"), "observer": ("ring_a", "ring_b"), "controller": ("ring_b", "ring_c")}[role]
+inp, out = {"plant": ("ring_c", "ring_a"), "observer": ("ring_a", "ring_b"),
+            "controller": ("ring_b", "ring_c")}[role]
 rclpy.init(args=["ring"])
 node = rclpy.create_node("ring_" + role)
-qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                 reliability=ReliabilityPolicy.RELIABLE)
 pub = node.create_publisher(Float64, out, qos)
 state = {"k": 0, "t0": None, "done": False}
 def on(msg):
     if role != "plant":
         pub.publish(msg)                   # one hop: pass it on
-    elif msg.data == state["k"]:           # one token goes round; a duplicate start token is ignored
+    # one token goes round; a duplicate start token is ignored
+    elif msg.data == state["k"]:
         state["k"] += 1
         if state["k"] == 1:
             state["t0"] = time.perf_counter()
@@ -177,9 +190,13 @@ while not state["done"]:
 
 
 def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
-    """Lockstep steps per second of the node suite (plant, both observers, controller,
-    trajectory node, as `hydro launch` runs it, no recorder) against a bare rclpy ring of
-    three processes (plant -> observer -> controller -> plant) passing a Float64."""
+    """
+    Measure the lockstep steps per second of the node suite against a bare rclpy ring.
+
+    The suite: plant, both observers, controller, trajectory node, as `hydro launch` runs it, no
+    recorder; the ring: three processes (plant -> observer -> controller -> plant) passing a
+    Float64.
+    """
     import subprocess
     import sys
 
@@ -190,8 +207,9 @@ def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     result = run_suite(SuiteConfig(scenario=resolve("nominal"), duration=duration))
     steps_per_s = int(round(duration / 1e-3)) / result.loop_time_s
-    ring = [subprocess.Popen([sys.executable, "-c", RING_NODE, role, str(trips)], stdout=subprocess.PIPE,
-                             stderr=subprocess.DEVNULL, text=True) for role in ("observer", "controller", "plant")]
+    ring = [subprocess.Popen([sys.executable, "-c", RING_NODE, role, str(trips)],
+                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+            for role in ("observer", "controller", "plant")]
     try:
         out, _ = ring[2].communicate(timeout=300)
         ring_per_s = float(out.strip().splitlines()[-1])
@@ -200,16 +218,22 @@ def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
             if p.poll() is None:
                 p.terminate()
                 p.wait(timeout=10)
-    return {"figure": "DDS loop: lockstep steps per second (nominal, 5 nodes, no recorder)", "value": steps_per_s,
+    return {"figure": "DDS loop: lockstep steps per second (nominal, 5 nodes, no recorder)",
+            "value": steps_per_s,
             "unit": "steps/s", "reference": ring_per_s,
             "reference_name": "bare rclpy ring of 3 processes passing a Float64 (EventsExecutor)",
             "ratio": steps_per_s / ring_per_s,
-            "note": f"{duration:g} s simulated in {result.loop_time_s:.1f} s; ring {trips} round trips"}
+            "note": f"{duration:g} s simulated in {result.loop_time_s:.1f} s; ring {trips} round "
+            "trips"}
 
 
 def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
-    """Control steps per wall second of closed_loop.run's loop with the plant integrated by
-    solve_ivp (RK45) once per control period instead of the compiled RK4."""
+    """
+    Measure the control steps per wall second of closed_loop.run's loop under solve_ivp.
+
+    The plant is integrated by solve_ivp (RK45) once per control period instead of the compiled
+    RK4.
+    """
     from scipy.integrate import solve_ivp
 
     from hydro_controller.laws import ControlLaw
@@ -234,7 +258,8 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
         r = plant.measure()[0]
         m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque])
         est = observe(obs, m[0], volts)
-        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]), plant.heel_angle())[0].volts
+        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]),
+                             plant.heel_angle())[0].volts
         plant.state = solve_ivp(f, (k * dt, (k + 1) * dt), plant.state, args=(volts,)).y[:, -1]
         plant.steps += 1
         plant.time = plant.steps * dt
@@ -242,8 +267,12 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
 
 
 def offline_sim() -> dict:
-    """hydro sim of the mismatch scenario (NEC): simulated seconds per wall second, Python
-    reference loop and compiled loop, against the same loop with solve_ivp per period."""
+    """
+    Time hydro sim of the mismatch scenario (NEC).
+
+    Simulated seconds per wall second, Python reference loop and compiled loop, against the same
+    loop with solve_ivp per period.
+    """
     from hydro_controller import batch
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
@@ -259,17 +288,24 @@ def offline_sim() -> dict:
     batch.figures(prepared)
     compiled_rate = sc.duration / (time.perf_counter() - start)
     reference = _solve_ivp_closed_loop_rate(sc, 0.5) * sc.control_period
-    return {"figure": "offline closed loop, mismatch, NEC: simulated s per wall s (compiled loop, hydro sweep)",
+    return {"figure": "offline closed loop, mismatch, NEC: simulated s per wall s (compiled loop, "
+            "hydro sweep)",
             "value": compiled_rate, "unit": "sim s/s", "reference": reference,
             "reference_name": "the same loop with solve_ivp (RK45) once per control period",
             "ratio": compiled_rate / reference,
-            "note": f"the Python loop of hydro sim: {python_rate:.1f} sim s/s = {python_rate / reference:.1f}x the "
-                    f"reference; compiled {compiled_rate:.0f}x real time"}
+            "note": f"the Python loop of hydro sim: {python_rate:.1f} sim s/s = "
+                    f"{python_rate / reference:.1f}x the reference; compiled {compiled_rate:.0f}x "
+                    "real time"}
 
 
 def sweep_rate(samples: int = 256, one_by_one: int = 4) -> dict:
-    """hydro sweep of mismatch over payload 0.6..1.6 and friction 0.5..3, NEC and exact
-    linearisation: scenarios per second batched, against closed_loop.run one by one."""
+    """
+    Time hydro sweep of mismatch over payload 0.6..1.6 and friction 0.5..3.
+
+    NEC and exact linearisation.
+
+    Scenarios per second batched, against closed_loop.run one by one.
+    """
     from hydro_controller import sweep
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
@@ -289,13 +325,18 @@ def sweep_rate(samples: int = 256, one_by_one: int = 4) -> dict:
     single = one_by_one / (time.perf_counter() - start)
     return {"figure": f"robustness sweep: {samples} scenarios x 2 controllers, mismatch 12 s each",
             "value": batched, "unit": "scenarios/s", "reference": single,
-            "reference_name": f"closed_loop.run (hydro sim) one by one, {one_by_one} of the same scenarios",
+            "reference_name": f"closed_loop.run (hydro sim) one by one, {one_by_one} of the same "
+            "scenarios",
             "ratio": batched / single, "note": f"{os.cpu_count()} threads"}
 
 
 def realtime_latency(duration: float = 5.0) -> list[dict]:
-    """Realtime mode at 500 Hz and 1 kHz: p99 loop latency (the plant publishing a step's
-    measurement to receiving its command) against the control period, and the late fraction."""
+    """
+    Realtime mode at 500 Hz and 1 kHz.
+
+    p99 loop latency (the plant publishing a step's measurement to receiving its command) against
+    the control period, and the late fraction.
+    """
     import tempfile
 
     import yaml
@@ -308,24 +349,31 @@ def realtime_latency(duration: float = 5.0) -> list[dict]:
     for period in (0.002, 0.001):
         doc = yaml.safe_load((SCENARIO_DIR / "nominal.yaml").read_text())
         doc["control_period"] = period
-        path = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / f"nominal_{int(round(1 / period))}hz.yaml"
+        path = (Path(tempfile.mkdtemp(prefix="hydro_bench_"))
+                / f"nominal_{int(round(1 / period))}hz.yaml")
         path.write_text(yaml.safe_dump(doc))
         result = run_suite(SuiteConfig(scenario=resolve(path), mode="realtime", duration=duration))
         d = result.plant_diagnostics
         steps = int(d.get("steps", 0)) or 1
         p99 = float(d.get("command_latency_p99_ms", "nan"))
-        rows.append({"figure": f"realtime at {1 / period:.0f} Hz: p99 loop latency (measurement out, command in)",
-                     "value": p99, "unit": "ms", "reference": period * 1e3, "reference_name": "the control period",
+        rows.append({"figure": f"realtime at {1 / period:.0f} Hz: p99 loop latency (measurement "
+                     "out, command in)",
+                     "value": p99, "unit": "ms", "reference": period * 1e3,
+                     "reference_name": "the control period",
                      "ratio": p99 / (period * 1e3),
-                     "note": f"p50 {d.get('command_latency_p50_ms')} ms; late commands {int(d.get('late_commands', 0))}"
-                             f"/{steps} = {int(d.get('late_commands', 0)) / steps:.2f}; command timeouts "
-                             f"{d.get('command_timeouts')}; {duration * steps / (duration / period) / result.loop_time_s:.2f}x "
-                             f"real time; RMS error {1e3 * result.run.metrics['rms_error_rad']:.2f} mrad"})
+                     "note": f"p50 {d.get('command_latency_p50_ms')} ms; late commands "
+                             f"{int(d.get('late_commands', 0))}/{steps} = "
+                             f"{int(d.get('late_commands', 0)) / steps:.2f}; command timeouts "
+                             f"{d.get('command_timeouts')}; "
+                             f"{duration * steps / (duration / period) / result.loop_time_s:.2f}x "
+                             "real time; RMS error "
+                             f"{1e3 * result.run.metrics['rms_error_rad']:.2f} mrad"})
     return rows
 
 
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
-    "dds_loop": dds_loop, "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
+    "dds_loop": dds_loop, "offline_sim": offline_sim, "sweep": sweep_rate,
+    "recorder": recorder_rate,
     "realtime": realtime_latency, "plant": plant_speed}
 
 
@@ -338,7 +386,8 @@ def machine() -> str:
                 break
     except OSError:
         pass
-    return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()} {platform.release()}"
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"{platform.system()} {platform.release()}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -357,16 +406,19 @@ def main(argv: list[str] | None = None) -> int:
         got = BENCHMARKS[name]()
         for r in got if isinstance(got, list) else [got]:
             rows.append(r)
-            print(f"{r['figure']}: {r['value']:.4g} {r['unit']}; reference ({r['reference_name']}): "
-                  f"{r['reference']:.4g} {r['unit']}; ratio {r['ratio']:.3g}x  [{r['note']}]", flush=True)
+            print(f"{r['figure']}: {r['value']:.4g} {r['unit']}; reference "
+                  f"({r['reference_name']}): {r['reference']:.4g} {r['unit']}; ratio "
+                  f"{r['ratio']:.3g}x  [{r['note']}]", flush=True)
     out = Path(args.output)
     out.parent.mkdir(parents=True, exist_ok=True)
     lines = ["# Benchmarks", "", f"Measured {datetime.date.today().isoformat()} on {machine()}.",
-             "Each figure is a ratio against a reference measured in the same run (`make bench`).", "",
+             "Each figure is a ratio against a reference measured in the same run (`make bench`).",
+             "",
              "| figure | value | reference | ratio |", "| --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['figure']} | {r['value']:.4g} {r['unit']} ({r['note']}) | "
-                     f"{r['reference']:.4g} {r['unit']}: {r['reference_name']} | {r['ratio']:.3g}x |")
+                     f"{r['reference']:.4g} {r['unit']}: {r['reference_name']} | "
+                     f"{r['ratio']:.3g}x |")
     out.write_text("\n".join(lines) + "\n")
     print(f"written to {out}")
     return 0

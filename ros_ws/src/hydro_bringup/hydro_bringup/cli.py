@@ -11,9 +11,11 @@ from .errors import UserError
 
 # subcommand name -> (module under hydro_bringup.commands, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "bilinearize": ("bilinearize", "print the bilinear model of a parameter set and its fit to the truth plant"),
+    "bilinearize": ("bilinearize",
+                    "print the bilinear model of a parameter set and its fit to the truth plant"),
     "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
-    "sweep": ("sweep", "robustness sweep: vary truth factors, compare controllers over the whole range"),
+    "sweep": ("sweep",
+              "robustness sweep: vary truth factors, compare controllers over the whole range"),
     "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
     "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
     "bag": ("bag", "inspect (info) or repair (recover) a bag"),
@@ -30,7 +32,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .arguments import OneLineParser
 
     parser = OneLineParser(
-        prog="hydro", description="Simulate, control, record and replay the hydrostatic keel drive.")
+        prog="hydro",
+        description="Simulate, control, record and replay the hydrostatic keel drive.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, helptext) in SUBCOMMANDS.items():
         mod = importlib.import_module(f"hydro_bringup.commands.{module}")

@@ -1,4 +1,5 @@
-"""ROS 2 node that injects faults into the valve command: `fault_injector`.
+"""
+ROS 2 node that injects faults into the valve command: `fault_injector`.
 
   in   valve_command           sensor_msgs/JointState  the controller's command (effort[0] [V])
   out  valve_command_injected  sensor_msgs/JointState  the same, with the scheduled faults; the
@@ -28,8 +29,10 @@ INJECTED = "valve_command_injected"
 class FaultInjector(Node):
     def __init__(self) -> None:
         super().__init__("fault_injector")
-        scenario_ref = ri.declare(self, "scenario", "nominal", "shipped scenario name or YAML path", read_only=True)
-        text = ri.declare(self, "faults", "", "'KIND:START:DURATION;...' [s], KIND nan|inf|overrange|dropout",
+        scenario_ref = ri.declare(self, "scenario", "nominal",
+                                  "shipped scenario name or YAML path", read_only=True)
+        text = ri.declare(self, "faults", "",
+                          "'KIND:START:DURATION;...' [s], KIND nan|inf|overrange|dropout",
                           read_only=True)
         self.faults = [f for f in parse_schedule(text) if f.kind in COMMAND_FAULTS]
         self.period = resolve(scenario_ref).control_period
@@ -53,9 +56,10 @@ class FaultInjector(Node):
         self.pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:
-        self.pub_diag.publish(ri.diagnostics(self, "hydro_bringup: fault_injector", ri.WARN, "injecting faults", {
-            "faults": ";".join(map(str, self.faults)), "forwarded": self.forwarded, "corrupted": self.corrupted,
-            "dropped": self.dropped}))
+        self.pub_diag.publish(ri.diagnostics(
+            self, "hydro_bringup: fault_injector", ri.WARN, "injecting faults", {
+                "faults": ";".join(map(str, self.faults)), "forwarded": self.forwarded,
+                "corrupted": self.corrupted, "dropped": self.dropped}))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,4 +1,5 @@
-"""Fault schedules for fault-injection runs: what goes wrong, when, for how long.
+"""
+Fault schedules for fault-injection runs: what goes wrong, when, for how long.
 
 A schedule is a list of `Fault`s, written ``KIND:START:DURATION`` (sim seconds) for the
 command faults and ``kill:START:NODE`` for killing a node:
@@ -35,7 +36,11 @@ class Fault:
 
 
 def parse_fault(text: str) -> Fault:
-    """'nan:1.0:0.05' | 'dropout:2:0.2' | 'kill:3:nec_observer' -> Fault; ValueError naming the problem."""
+    """
+    'nan:1.0:0.05' | 'dropout:2:0.2' | 'kill:3:nec_observer' -> Fault.
+
+    ValueError naming the problem.
+    """
     parts = text.strip().split(":")
     if len(parts) != 3 or parts[0] not in KINDS:
         raise ValueError(f"fault {text!r} is not KIND:START:DURATION or kill:START:NODE "
@@ -44,7 +49,8 @@ def parse_fault(text: str) -> Fault:
     try:
         start = float(start_text)
     except ValueError:
-        raise ValueError(f"fault {text!r}: start {start_text!r} is not a number of seconds") from None
+        raise ValueError(
+            f"fault {text!r}: start {start_text!r} is not a number of seconds") from None
     if not (math.isfinite(start) and start >= 0):
         raise ValueError(f"fault {text!r}: start must be >= 0 s")
     if kind == "kill":
@@ -62,11 +68,12 @@ def parse_fault(text: str) -> Fault:
 
 def parse_schedule(text: str) -> list[Fault]:
     """'f;f;...' -> [Fault, ...] in time order."""
-    return sorted((parse_fault(item) for item in text.split(";") if item.strip()), key=lambda f: f.start)
+    return sorted((parse_fault(item) for item in text.split(";") if item.strip()),
+                  key=lambda f: f.start)
 
 
 def command_fault(faults: list[Fault], t: float, period: float) -> Fault | None:
-    """The command fault that hits the command of sim time t, if any."""
+    """Return the command fault that hits the command of sim time t, if any."""
     for f in faults:
         if f.kind in COMMAND_FAULTS and f.active(t, period):
             return f

@@ -1,4 +1,5 @@
-"""Start the node suite as separate OS processes, watch it, and stop it cleanly.
+"""
+Start the node suite as separate OS processes, watch it, and stop it cleanly.
 
 Each node runs as the executable `ros2 run` would start: found through the ament index
 (a sourced colcon workspace or ROS install) or, failing that, in this Python
@@ -42,7 +43,8 @@ def find_executable(package: str, executable: str) -> Path:
         if path.is_file() and os.access(path, os.X_OK):
             return path
     raise LaunchError(f"executable '{executable}' of package '{package}' not found (looked in "
-                      f"{', '.join(str(c) for c in candidates)}); run `make venv` or build ros_ws and source it")
+                      f"{', '.join(str(c) for c in candidates)}); run `make venv` or build ros_ws "
+                      "and source it")
 
 
 def _die_with_parent() -> None:
@@ -62,7 +64,8 @@ class NodeProcess:
     popen: subprocess.Popen | None = None
     log_path: Path | None = None
     extra_args: list[str] = field(default_factory=list)
-    cli_args: list[str] = field(default_factory=list)      # before --ros-args (e.g. the recorder's)
+    # before --ros-args (e.g. the recorder's)
+    cli_args: list[str] = field(default_factory=list)
 
     def argv(self) -> list[str]:
         args = [str(find_executable(self.package, self.executable)), *self.cli_args,
@@ -77,7 +80,8 @@ class NodeProcess:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.log_path = self.log_dir / f"{self.name}.log"
         log = open(self.log_path, "w")
-        self.popen = subprocess.Popen(self.argv(), stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+        self.popen = subprocess.Popen(self.argv(), stdout=log, stderr=subprocess.STDOUT,
+                                      stdin=subprocess.DEVNULL,
                                       start_new_session=True, preexec_fn=_die_with_parent, env=env)
         log.close()
 
@@ -91,8 +95,13 @@ class NodeProcess:
             return ""
 
 
-def stop_all(processes: list[NodeProcess], sigint_timeout: float = 5.0, sigterm_timeout: float = 3.0) -> dict:
-    """SIGINT every child, then SIGTERM, then SIGKILL whatever is still running; returns exit codes."""
+def stop_all(processes: list[NodeProcess], sigint_timeout: float = 5.0,
+             sigterm_timeout: float = 3.0) -> dict:
+    """
+    SIGINT every child, then SIGTERM, then SIGKILL whatever is still running.
+
+    Returns exit codes.
+    """
     running = [p for p in processes if p.popen is not None and p.popen.poll() is None]
     for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout),
                          (signal.SIGKILL, 5.0)):

@@ -11,15 +11,18 @@ ALL = "all"
 
 def add_controller_argument(p: argparse.ArgumentParser, laws: Sequence[str], default: list[str],
                             what: str) -> None:
-    """--controller LAW [LAW ...] | all, `laws` the ones the command knows."""
+    """Add --controller LAW [LAW ...] | all, `laws` the ones the command knows."""
     p.add_argument("--controller", nargs="+", default=default, choices=[*laws, ALL], metavar="LAW",
                    help=f"{what}: one or several of {', '.join(laws)}, or {ALL} "
                         f"(default {' '.join(default)})")
 
 
 def chosen_laws(requested: list[str], available: Sequence[str], context: str = "") -> list[str]:
-    """The laws asked for, in the order given and each once; `all`: every law `available`.
-    UserError (one line, after `context`) for a law not available there, or `all` with others."""
+    """
+    Return the laws asked for, in the order given and each once; `all`: every law `available`.
+
+    UserError (one line, after `context`) for a law not available there, or `all` with others.
+    """
     if ALL in requested:
         if len(requested) > 1:
             raise UserError(f"--controller {ALL} stands alone, got {' '.join(requested)}")

@@ -1,4 +1,5 @@
-"""Check where a command will write its results before it does any work.
+"""
+Check where a command will write its results before it does any work.
 
 A run of minutes must not end in a traceback because `--json` names a missing directory:
 every command with `--json`, `--plot`, `--log`, `--node-logs` or `-o/--output` (a figure)
@@ -57,8 +58,11 @@ def _check_parent(option: str, path: Path) -> None:
 
 
 def check_output(option: str, path: str | Path, kind: str) -> None:
-    """Refuse (UserError) an output `path` of `kind` (file, figure, npz, directory) that
-    cannot be written; see the module docstring."""
+    """
+    Refuse (UserError) an output `path` of `kind` that cannot be written.
+
+    `kind`: file, figure, npz, directory; see the module docstring.
+    """
     path = Path(path)
     if kind == "directory":
         if path.exists() and not path.is_dir():
@@ -91,8 +95,12 @@ def check_output(option: str, path: str | Path, kind: str) -> None:
 
 
 def check_outputs(options: dict[str, str | None]) -> None:
-    """`check_output` for every option given ({"--json": args.json, "--plot": args.plot, ...};
-    None: not given); the kind follows the option's name (`KINDS`)."""
+    """
+    Run `check_output` for every option given.
+
+    The options: {"--json": args.json, "--plot": args.plot, ...}; None: not given. The kind
+    follows the option's name (`KINDS`).
+    """
     for option, path in options.items():
         if path:
             check_output(option, path, KINDS[option])

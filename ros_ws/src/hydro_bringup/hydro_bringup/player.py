@@ -1,4 +1,5 @@
-"""Replay a bag: republish its serialized messages with their recorded timing and QoS.
+"""
+Replay a bag: republish its serialized messages with their recorded timing and QoS.
 
 Types without an installed Python module (test_msgs in rosbag2's own test bags, say)
 cannot be given to an rclpy publisher; each such topic is skipped with one warning,
@@ -34,9 +35,12 @@ DISCOVERY_QUIET = 0.25     # s: ... once every one the graph shows is matched an
 
 def check_selection(bag, topics: list[str] | None, exclude: list[str] | None,
                     start_offset: float) -> None:
-    """ValueError, saying what was asked, when the selection leaves nothing to replay: no
-    --topics in the bag, --exclude of every topic, a negative --start-offset or one beyond
-    the end of the bag."""
+    """
+    ValueError, saying what was asked, when the selection leaves nothing to replay.
+
+    No --topics in the bag, --exclude of every topic, a negative --start-offset or one beyond the
+    end of the bag.
+    """
     names = sorted(t.name for t in bag.topics.values())
     selected = [n for n in names if (not topics or n in topics) and n not in set(exclude or [])]
     if topics and not set(topics) & set(names):
@@ -52,10 +56,13 @@ def check_selection(bag, topics: list[str] | None, exclude: list[str] | None,
 
 
 def _await_discovery(node, publishers: dict, limit: float, spin) -> None:
-    """Give subscribers that already exist the time to be matched before the first message
-    (a volatile publisher's first messages are lost for a subscriber it has not matched):
-    wait until every publisher has matched as many subscribers as the graph shows on its
-    topic, at least one was seen, and none came for DISCOVERY_QUIET s; at most `limit` s."""
+    """
+    Give subscribers that already exist the time to be matched before the first message.
+
+    A volatile publisher's first messages are lost for a subscriber it has not matched: wait
+    until every publisher has matched as many subscribers as the graph shows on its topic, at
+    least one was seen, and none came for DISCOVERY_QUIET s; at most `limit` s.
+    """
     start = time.monotonic()
     last, changed = None, start
     while time.monotonic() - start < limit:
@@ -71,14 +78,17 @@ def _await_discovery(node, publishers: dict, limit: float, spin) -> None:
 
 
 def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
-         exclude: list[str] | None = None, start_offset: float = 0.0, clock_hz: float | None = None,
+         exclude: list[str] | None = None, start_offset: float = 0.0,
+         clock_hz: float | None = None,
          remap: dict[str, str] | None = None, wait_for_subscribers: float | None = None, spin=None,
          should_stop=lambda: False, log=print) -> PlayReport:
-    """Publish the bag's messages on `node`; returns what was published and skipped.
+    """
+    Publish the bag's messages on `node`; returns what was published and skipped.
 
     `wait_for_subscribers` None: wait up to DISCOVERY_WAIT for the subscribers that already
     exist (`_await_discovery`); S > 0: up to S s for every topic to have a subscriber; 0: not
-    at all."""
+    at all.
+    """
     from builtin_interfaces.msg import Time
     from rclpy.duration import Duration
     from rosgraph_msgs.msg import Clock
@@ -98,17 +108,19 @@ def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | N
         cls = message_class(t.type)
         if cls is None:
             report.skipped[t.name] = f"no installed Python module for {t.type}"
-            log(f"warning: skipping {t.name}: no installed Python module for {t.type} (its schema is in the bag, "
-                f"but an rclpy publisher needs the type)")
+            log(f"warning: skipping {t.name}: no installed Python module for {t.type} (its schema "
+                f"is in the bag, but an rclpy publisher needs the type)")
             continue
-        publishers[t.name] = node.create_publisher(cls, remap.get(t.name, t.name), qos_from_yaml(t.offered_qos_profiles))
+        publishers[t.name] = node.create_publisher(cls, remap.get(t.name, t.name),
+                                                   qos_from_yaml(t.offered_qos_profiles))
         report.published[t.name] = 0
     clock_pub = node.create_publisher(Clock, "/clock", 10) if clock_hz else None
     if wait_for_subscribers is None and publishers:
         _await_discovery(node, publishers, DISCOVERY_WAIT, spin)
     elif wait_for_subscribers and publishers:
         deadline = time.monotonic() + wait_for_subscribers
-        while time.monotonic() < deadline and not all(p.get_subscription_count() for p in publishers.values()):
+        while (time.monotonic() < deadline
+               and not all(p.get_subscription_count() for p in publishers.values())):
             if spin:
                 spin(0.05)
             else:
@@ -133,17 +145,20 @@ def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | N
                     bag_now = first + int((now - wall0) * rate * 1e9)
                     if next_clock is None or bag_now >= next_clock:
                         ns = min(bag_now, m.log_time)
-                        clock_pub.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+                        clock_pub.publish(Clock(clock=Time(sec=ns // 1_000_000_000,
+                                                           nanosec=ns % 1_000_000_000)))
                         next_clock = ns + int(1e9 / clock_hz)
                 if now >= due:
                     break
-                time.sleep(min(due - now, 0.002 if clock_pub is None else min(0.002, 1.0 / clock_hz)))
+                time.sleep(min(due - now,
+                               0.002 if clock_pub is None else min(0.002, 1.0 / clock_hz)))
             publishers[m.topic].publish(m.data)
             report.published[m.topic] += 1
         report.loops += 1
         if not loop or should_stop():
             break
-    # reliable delivery: do not let the caller exit before subscribers acknowledged the last messages
+    # reliable delivery: do not let the caller exit before subscribers acknowledged the last
+    # messages
     for pub in publishers.values():
         try:
             pub.wait_for_all_acked(Duration(seconds=5.0))

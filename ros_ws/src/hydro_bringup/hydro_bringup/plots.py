@@ -17,8 +17,12 @@ def pyplot():
 
 
 def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
-    """The run figure: for one joint (the keel) the bulb's position error (eq. 59), angle tracking,
-    and true n against n_hat (the paper's Fig. 3); for several, `plot_arm_runs` (Fig. 4-5)."""
+    """
+    Return the run figure.
+
+    For one joint (the keel) the bulb's position error (eq. 59), angle tracking, and true n against
+    n_hat (the paper's Fig. 3); for several, `plot_arm_runs` (Fig. 4-5).
+    """
     if len(runs[0].joints) > 1:
         return plot_arm_runs(runs, path, title)
     plt = pyplot()
@@ -31,11 +35,13 @@ def plot_runs(runs: list, path: str | Path, title: str = "") -> Path:
         ax_err.plot(t, 1e3 * p_err, label=r.controller, lw=1)
         ax_q.plot(t, np.degrees(log["angle"]), label=f"q ({r.controller})", lw=1)
         if not np.all(np.isnan(log["disturbance_hat"])):
-            ax_n.plot(t, 1e-3 * log["disturbance_hat"], label=f"n_hat ({r.controller}, {r.observer} observer)", lw=1)
+            ax_n.plot(t, 1e-3 * log["disturbance_hat"],
+                      label=f"n_hat ({r.controller}, {r.observer} observer)", lw=1)
     if runs:
         log = runs[0].log
         ax_q.plot(log["time"], np.degrees(log["angle_ref"]), "k--", label="q_d", lw=1)
-        ax_n.plot(log["time"], 1e-3 * log["disturbance_true"], "k", label="true n", lw=1.2, alpha=0.6)
+        ax_n.plot(log["time"], 1e-3 * log["disturbance_true"], "k", label="true n", lw=1.2,
+                  alpha=0.6)
     ax_err.set_ylabel("bulb position error P_err [mm]")
     ax_err.set_yscale("symlog", linthresh=1.0)
     ax_q.set_ylabel("cant angle [deg]")
@@ -59,11 +65,16 @@ def _save(plt, fig, axes, title: str, path: str | Path, dpi: int) -> Path:
 
 
 def plot_arm_runs(runs: list, path: str | Path, title: str = "") -> Path:
-    """The paper's Fig. 4-5 for several axes: end-point error in x and in y per controller, the
-    eq. 59 error, and n against n_hat of every axis (NEC)."""
+    """
+    Return the paper's Fig. 4-5 for several axes.
+
+    end-point error in x and in y per controller, the eq. 59 error, and n against n_hat of every
+    axis (NEC).
+    """
     plt = pyplot()
     joints = runs[0].joints
-    fig, axes = plt.subplots(3 + len(joints), 1, figsize=(10, 4 + 2.6 * (2 + len(joints))), sharex=True)
+    fig, axes = plt.subplots(3 + len(joints), 1, figsize=(10, 4 + 2.6 * (2 + len(joints))),
+                             sharex=True)
     for r in runs:
         d = r.log["end_point_ref"] - r.log["end_point"]
         t = r.log["time"]
@@ -75,7 +86,8 @@ def plot_arm_runs(runs: list, path: str | Path, title: str = "") -> Path:
                 axes[3 + j].plot(t, 1e-3 * r.log["disturbance_hat"][:, j], lw=1,
                                  label=f"n_hat ({r.controller}, {r.observer} observer)")
     for j, name in enumerate(joints):
-        axes[3 + j].plot(runs[0].log["time"], 1e-3 * runs[0].log["disturbance_true"][:, j], "k", lw=1.2, alpha=0.6,
+        axes[3 + j].plot(runs[0].log["time"], 1e-3 * runs[0].log["disturbance_true"][:, j], "k",
+                         lw=1.2, alpha=0.6,
                          label=f"true n ({runs[0].controller})")
         axes[3 + j].set_ylabel(f"n, {name} [kN m]")
     axes[0].set_ylabel("x_d - x [mm]")
@@ -88,46 +100,59 @@ def plot_arm_runs(runs: list, path: str | Path, title: str = "") -> Path:
 
 
 def format_arm_table(runs: list) -> str:
-    """The printed summary for several axes: the end point (eq. 59), then each axis."""
-    rows = [f"{'controller':20s} {'rms P_err':>10s} {'max P_err':>10s} {'rms x':>8s} {'rms y':>8s} {'rms z':>8s}",
+    """Return the printed summary for several axes: the end point (eq. 59), then each axis."""
+    rows = [f"{'controller':20s} {'rms P_err':>10s} {'max P_err':>10s} {'rms x':>8s} "
+            f"{'rms y':>8s} {'rms z':>8s}",
             f"{'':20s} {'[mm]':>10s} {'[mm]':>10s} {'[mm]':>8s} {'[mm]':>8s} {'[mm]':>8s}"]
     for r in runs:
         m = r.metrics
         x, y, z = (1e3 * v for v in m["rms_position_error_xyz_m"])
-        rows.append(f"{r.controller:20s} {1e3 * m['rms_position_error_m']:10.2f} {1e3 * m['max_position_error_m']:10.2f}"
-                    f" {x:8.2f} {y:8.2f} {z:8.2f}")
-    rows += ["", f"{'controller':20s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} {'sat':>6s} "
-                 f"{'max p':>7s} {'range':>16s}",
-             f"{'':20s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} {'[bar]':>7s} {'[deg]':>16s}"]
+        rows.append(f"{r.controller:20s} {1e3 * m['rms_position_error_m']:10.2f} "
+                    f"{1e3 * m['max_position_error_m']:10.2f} {x:8.2f} {y:8.2f} {z:8.2f}")
+    rows += ["",
+             f"{'controller':20s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} "
+             f"{'sat':>6s} {'max p':>7s} {'range':>16s}",
+             f"{'':20s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} "
+             f"{'[bar]':>7s} {'[deg]':>16s}"]
     for r in runs:
         for name, a in r.metrics["axes"].items():
-            n_err = "-" if a["rms_disturbance_error_Nm"] is None else f"{a['rms_disturbance_error_Nm'] / 1e3:.2f}"
-            q_range = f"{math.degrees(a['min_angle_rad']):.1f}..{math.degrees(a['max_angle_rad']):.1f}"
-            rows.append(f"{r.controller:20s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} {1e3 * a['max_error_rad']:9.3f} "
-                        f"{n_err:>10s} {100 * a['valve_saturation_fraction']:6.2f} {a['max_pressure_Pa'] / 1e5:7.1f} "
-                        f"{q_range:>16s}")
+            n_err = ("-" if a["rms_disturbance_error_Nm"] is None
+                     else f"{a['rms_disturbance_error_Nm'] / 1e3:.2f}")
+            q_range = (f"{math.degrees(a['min_angle_rad']):.1f}.."
+                       f"{math.degrees(a['max_angle_rad']):.1f}")
+            rows.append(f"{r.controller:20s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} "
+                        f"{1e3 * a['max_error_rad']:9.3f} {n_err:>10s} "
+                        f"{100 * a['valve_saturation_fraction']:6.2f} "
+                        f"{a['max_pressure_Pa'] / 1e5:7.1f} {q_range:>16s}")
     return "\n".join(rows)
 
 
 def format_table(runs: list) -> str:
-    """The printed summary: one row per controller, units in the header (several joints:
-    `format_arm_table`)."""
+    """
+    Return the printed summary.
+
+    One row per controller, units in the header (several joints: `format_arm_table`).
+    """
     if len(runs[0].joints) > 1:
         return format_arm_table(runs)
-    head = (f"{'controller':20s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} {'max P_err':>10s} "
-            f"{'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'max p':>7s} {'q range':>15s}")
-    units = (f"{'':20s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} {'[s]':>7s} "
-             f"{'[%]':>6s} {'[bar]':>7s} {'[deg]':>15s}")
+    head = (f"{'controller':20s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} "
+            f"{'max P_err':>10s} {'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'max p':>7s} "
+            f"{'q range':>15s}")
+    units = (f"{'':20s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} "
+             f"{'[s]':>7s} {'[%]':>6s} {'[bar]':>7s} {'[deg]':>15s}")
     rows = [head, units]
     for r in runs:
         m = r.metrics
-        n_err = "-" if m["rms_disturbance_error_Nm"] is None else f"{m['rms_disturbance_error_Nm'] / 1e3:.2f}"
-        settle = "-" if m["observer_settle_time_s"] is None else f"{m['observer_settle_time_s']:.3f}"
+        n_err = ("-" if m["rms_disturbance_error_Nm"] is None
+                 else f"{m['rms_disturbance_error_Nm'] / 1e3:.2f}")
+        settle = ("-" if m["observer_settle_time_s"] is None
+                  else f"{m['observer_settle_time_s']:.3f}")
         q_range = f"{math.degrees(m['min_angle_rad']):.1f}..{math.degrees(m['max_angle_rad']):.1f}"
-        rows.append(f"{r.controller:20s} {1e3 * m['rms_error_rad']:9.3f} {1e3 * m['max_error_rad']:9.3f} "
-                    f"{1e3 * m['rms_position_error_m']:10.2f} {1e3 * m['max_position_error_m']:10.2f} {n_err:>10s} "
-                    f"{settle:>7s} {100 * m['valve_saturation_fraction']:6.2f} {m['max_pressure_Pa'] / 1e5:7.1f} "
-                    f"{q_range:>15s}")
+        rows.append(f"{r.controller:20s} {1e3 * m['rms_error_rad']:9.3f} "
+                    f"{1e3 * m['max_error_rad']:9.3f} {1e3 * m['rms_position_error_m']:10.2f} "
+                    f"{1e3 * m['max_position_error_m']:10.2f} {n_err:>10s} {settle:>7s} "
+                    f"{100 * m['valve_saturation_fraction']:6.2f} "
+                    f"{m['max_pressure_Pa'] / 1e5:7.1f} {q_range:>15s}")
     return "\n".join(rows)
 
 
@@ -138,10 +163,12 @@ def plot_sweep(result, path: str | Path) -> Path:
     fig, axes = plt.subplots(1, len(names), figsize=(6 * len(names), 4.5), squeeze=False)
     for ax, (j, name) in zip(axes[0], enumerate(names)):
         for c in result.figures:
-            ax.scatter(result.factors[:, j], 1e3 * result.column(c, result.rms_figure), s=10, label=c, alpha=0.7)
+            ax.scatter(result.factors[:, j], 1e3 * result.column(c, result.rms_figure), s=10,
+                       label=c, alpha=0.7)
         ax.set_yscale("log")
         ax.set_xlabel(f"{name} (truth / nominal)")
-        ax.set_ylabel("RMS end-point error P_err (eq. 59) [mm]" if result.rms_figure == "rms_position_error_m"
+        ax.set_ylabel("RMS end-point error P_err (eq. 59) [mm]"
+                      if result.rms_figure == "rms_position_error_m"
                       else "RMS tracking error [mrad]")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()

@@ -1,4 +1,5 @@
-"""Record topics to a rosbag2 bag (MCAP), the way `ros2 bag record` does.
+"""
+Record topics to a rosbag2 bag (MCAP), the way `ros2 bag record` does.
 
 Subscriptions are raw (serialized CDR is written as received, never decoded). Topics are
 discovered every `discovery_period` and picked up when they appear mid-run; each is
@@ -36,12 +37,15 @@ class Recorder:
     """A recording rclpy node plus its BagWriter."""
 
     def __init__(self, node, writer, topics: list[str] | None, exclude: list[str] | None = None,
-                 flush_period: float = 0.25, discovery_period: float = 0.2, message_info: bool = True) -> None:
-        """`message_info`: take the DDS receive and source timestamps from each message's info
-        (log time and publish time, as rosbag2 records them); without it (the EventsExecutor
-        cannot deliver it) both are the time the recorder takes the message, as in rosbag2
-        before Jazzy."""
+                 flush_period: float = 0.25, discovery_period: float = 0.2,
+                 message_info: bool = True) -> None:
+        """
+        Record `topics` of `node` into `writer`.
 
+        `message_info`: take the DDS receive and source timestamps from each message's info (log
+        time and publish time, as rosbag2 records them); without it (the EventsExecutor cannot
+        deliver it) both are the time the recorder takes the message, as in rosbag2 before Jazzy.
+        """
         self.node, self.writer = node, writer
         self.wanted = None if not topics else {self._absolute(t) for t in topics}
         self.exclude = {self._absolute(t) for t in (exclude or [])}
@@ -80,13 +84,15 @@ class Recorder:
             if not publishers:
                 continue                      # only subscribers so far: wait for an offer
             if len(types) != 1:
-                self.node.get_logger().warning(f"not recording {topic}: it has several types {types}")
+                self.node.get_logger().warning(f"not recording {topic}: it has several types "
+                                               f"{types}")
                 self.skipped.add(topic)
                 continue
             type_name = types[0]
             cls = message_class(type_name)
             if cls is None:
-                self.node.get_logger().warning(f"not recording {topic}: no Python module for {type_name}")
+                self.node.get_logger().warning(f"not recording {topic}: no Python module for "
+                                               f"{type_name}")
                 self.skipped.add(topic)
                 continue
             offers = [p.qos_profile for p in publishers]
@@ -94,11 +100,15 @@ class Recorder:
             latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offers)
             # reliable publishers: KEEP_ALL, so a recorder that falls behind slows the writer
             # (backpressure) instead of losing messages
-            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST, depth=1000,
-                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_ALL if reliable
+                             else HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable
+                             else ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                             else DurabilityPolicy.VOLATILE)
             try:
-                self.writer.add_topic(Topic(name=topic, type=type_name, offered_qos_profiles=qos_profiles_yaml(offers),
+                self.writer.add_topic(Topic(name=topic, type=type_name,
+                                            offered_qos_profiles=qos_profiles_yaml(offers),
                                             type_description_hash=_type_hash(publishers[0])))
             except LookupError as exc:
                 self.node.get_logger().warning(f"not recording {topic}: {exc}")
@@ -106,9 +116,11 @@ class Recorder:
                 continue
             self.counts[topic] = 0
             self.sequence[topic] = 0
-            callback = (lambda data, info, t=topic: self._on_message(t, data, info)) if self.message_info else \
-                (lambda data, t=topic: self._on_message(t, data, None))
-            self.subscriptions[topic] = self.node.create_subscription(cls, topic, callback, qos, raw=True)
+            callback = ((lambda data, info, t=topic: self._on_message(t, data, info))
+                        if self.message_info else
+                        (lambda data, t=topic: self._on_message(t, data, None)))
+            self.subscriptions[topic] = self.node.create_subscription(cls, topic, callback, qos,
+                                                                      raw=True)
             self.node.get_logger().info(f"recording {topic} ({type_name})")
 
     def _on_message(self, topic: str, data: bytes, info) -> None:
@@ -139,7 +151,11 @@ def drain(executor, recorder: "Recorder", quiet: float = 0.3, limit: float = 20.
 
 
 def _info(info, key: str) -> int:
-    """A field of a message info (dict or object); 0 when absent or when there is no info."""
+    """
+    Return a field of a message info (dict or object).
+
+    0 when absent or when there is no info.
+    """
     if isinstance(info, dict):
         return int(info.get(key) or 0)
     return int(getattr(info, key, 0) or 0)
@@ -148,16 +164,23 @@ def _info(info, key: str) -> int:
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from .arguments import duration_or_zero
 
-    p.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record (default with -a: all)")
-    p.add_argument("-a", "--all", action="store_true", help="record every topic (hidden ones excepted)")
-    p.add_argument("-o", "--output", required=True, metavar="DIR", help="bag directory to create (must not exist)")
-    p.add_argument("--exclude", nargs="*", default=[], metavar="TOPIC", help="topics not to record")
-    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES", help="split when a file reaches this size")
+    p.add_argument("topics", nargs="*", metavar="TOPIC",
+                   help="topics to record (default with -a: all)")
+    p.add_argument("-a", "--all", action="store_true",
+                   help="record every topic (hidden ones excepted)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="bag directory to create (must not exist)")
+    p.add_argument("--exclude", nargs="*", default=[], metavar="TOPIC",
+                   help="topics not to record")
+    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                   help="split when a file reaches this size")
     p.add_argument("--max-bag-duration", type=float, default=0.0, metavar="S",
                    help="split when a file spans this many seconds")
-    p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd", help="MCAP chunk compression")
+    p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
+                   help="MCAP chunk compression")
     p.add_argument("--flush-period", type=float, default=0.25, metavar="S",
-                   help="close the open chunk this often: the most a SIGKILL can lose (default 0.25 s)")
+                   help="close the open chunk this often: the most a SIGKILL can lose (default "
+                   "0.25 s)")
     p.add_argument("--duration", type=duration_or_zero, default=0.0, metavar="S",
                    help="stop after this many seconds (0: run until stopped)")
     p.add_argument("--custom", nargs="*", default=[], metavar="KEY=VALUE",
@@ -186,7 +209,8 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
         key, value = item.split("=", 1)
         custom[key] = value
     try:
-        writer = BagWriter(args.output, max_bag_size=args.max_bag_size, max_bag_duration=args.max_bag_duration,
+        writer = BagWriter(args.output, max_bag_size=args.max_bag_size,
+                           max_bag_duration=args.max_bag_duration,
                            compression=args.compression, custom_data=custom)
     except BagError as exc:
         raise UserError(str(exc)) from None
@@ -205,13 +229,15 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
     # rclpy 7.1.6 it fails ("SystemError: null argument") on raw subscriptions whose callback
     # takes the message info, so with it the recorder stamps messages itself.
     executor = make_executor()
-    recorder = Recorder(node, writer, None if args.all else args.topics, args.exclude, args.flush_period,
+    recorder = Recorder(node, writer, None if args.all else args.topics, args.exclude,
+                        args.flush_period,
                         message_info=isinstance(executor, SingleThreadedExecutor))
     executor.add_node(node)
     deadline = time.monotonic() + args.duration if args.duration > 0 else None
     failure = None
     try:
-        while not stop["requested"] and rclpy.ok() and (deadline is None or time.monotonic() < deadline):
+        while (not stop["requested"] and rclpy.ok()
+               and (deadline is None or time.monotonic() < deadline)):
             executor.spin_once(timeout_sec=0.1)
         drain(executor, recorder)
     except OSError as exc:        # disk full, file too large, device gone: stop loudly, now
@@ -226,9 +252,10 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
         rclpy.try_shutdown()
     total = sum(counts.values())
     if failure is not None:
-        print(f"recorder: error: writing the bag '{args.output}' failed: {failure.strerror or failure}; "
-              f"recording stopped after {total} messages (what was flushed before is readable; "
-              f"`hydro bag recover {args.output}` makes it whole)", file=sys.stderr)
+        print(f"recorder: error: writing the bag '{args.output}' failed: "
+              f"{failure.strerror or failure}; recording stopped after {total} messages (what was "
+              f"flushed before is readable; `hydro bag recover {args.output}` makes it whole)",
+              file=sys.stderr)
         return 1
     print(f"recorded {total} messages on {len(counts)} topics to {args.output} "
           f"({len(writer.files)} file{'s' if len(writer.files) != 1 else ''})")
@@ -238,14 +265,18 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run hydro_bringup recorder -o DIR [-a | TOPIC ...] [--ros-args ...]``."""
+    """
+    Run ``ros2 run hydro_bringup recorder``.
+
+    Usage: ``recorder -o DIR [-a | TOPIC ...] [--ros-args ...]``.
+    """
     argv = list(sys.argv[1:] if argv is None else argv)
     ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
     argv = argv[:argv.index("--ros-args")] if "--ros-args" in argv else argv
     from .arguments import OneLineParser
 
     parser = OneLineParser(prog="recorder", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
     add_arguments(parser)
     from .errors import UserError
 

@@ -1,4 +1,5 @@
-"""Soak test of the node suite (`make soak`, part of `make bench`; not of `make test`).
+"""
+Soak test of the node suite (`make soak`, part of `make bench`; not of `make test`).
 
 Runs the whole suite in realtime mode, recording every topic, for a long time (10 min by
 default) on the `soak` scenario, and reports at the start (after a warm-up) and at the
@@ -46,7 +47,8 @@ class CountingMonitor:
         self.seen_topics: set[str] = set()
         self.diagnostics: dict[str, dict] = {}
         for topic, kind in self.kinds.items():
-            node.create_subscription(kind, topic, lambda data, t=topic: self._on(t), ri.LOOP_QOS, raw=True)
+            node.create_subscription(kind, topic, lambda data, t=topic: self._on(t), ri.LOOP_QOS,
+                                     raw=True)
         node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, self._on_diagnostics, 50)
 
     def _on(self, topic: str) -> None:
@@ -55,8 +57,10 @@ class CountingMonitor:
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:
-            self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values} | {"_level": int.from_bytes(
-                s.level, "little") if isinstance(s.level, bytes) else int(s.level), "_message": s.message}
+            self.diagnostics[s.name] = {kv.key: kv.value for kv in s.values} | {
+                "_level": int.from_bytes(s.level, "little") if isinstance(s.level, bytes)
+                else int(s.level),
+                "_message": s.message}
 
 
 def snapshot(processes, monitor: CountingMonitor, bag: Path) -> dict:
@@ -67,12 +71,17 @@ def snapshot(processes, monitor: CountingMonitor, bag: Path) -> dict:
             "received": dict(monitor.counts), "recorded": recorded_counts(bag),
             "bag_bytes": sum(f.stat().st_size for f in bag.glob("*.mcap")),
             "steps": int(plant.get("steps", 0)), "sim_time": float(plant.get("sim_time_s", 0.0)),
-            "late": int(plant.get("late_commands", 0)), "timeouts": int(plant.get("command_timeouts", 0)),
+            "late": int(plant.get("late_commands", 0)),
+            "timeouts": int(plant.get("command_timeouts", 0)),
             "controller": dict(monitor.diagnostics.get("hydro_controller: nec_controller", {}))}
 
 
 def report(first: dict, last: dict, window: float, args, machine: str) -> str:
-    """The markdown report: start and end side by side, rates over the window before each."""
+    """
+    Return the markdown report.
+
+    Start and end side by side, rates over the window before each.
+    """
     def rate(a: dict, b: dict, key: str, topic: str) -> float:
         return (b[key].get(topic, 0) - a[key].get(topic, 0)) / max(b["wall"] - a["wall"], 1e-9)
 
@@ -80,40 +89,54 @@ def report(first: dict, last: dict, window: float, args, machine: str) -> str:
     d_steps_start, d_steps_end = s1["steps"] - s0["steps"], e1["steps"] - e0["steps"]
     late = lambda a, b: (b["late"] - a["late"]) / max(b["steps"] - a["steps"], 1)  # noqa: E731
     lines = [f"# Soak: {args.minutes:g} min realtime, scenario `{args.scenario}`", "",
-             f"Measured {datetime.date.today().isoformat()} on {machine} (`make soak`). Start = the "
-             f"{window:g} s window after a {args.warmup:g} s warm-up; end = the last {window:g} s.", "",
+             f"Measured {datetime.date.today().isoformat()} on {machine} (`make soak`). Start = "
+             f"the {window:g} s window after a {args.warmup:g} s warm-up; end = the last "
+             f"{window:g} s.", "",
              "| figure | start | end |", "| --- | --- | --- |",
              f"| sim time [s] | {s1['sim_time']:.1f} | {e1['sim_time']:.1f} |",
-             f"| plant steps per wall second | {d_steps_start / window:.1f} | {d_steps_end / window:.1f} |",
-             f"| real-time factor (sim s per wall s) | {d_steps_start * args.period / window:.3f} | "
-             f"{d_steps_end * args.period / window:.3f} |",
-             f"| late commands (fraction of steps in the window) | {late(s0, s1):.3f} | {late(e0, e1):.3f} |",
+             f"| plant steps per wall second | {d_steps_start / window:.1f} | "
+             f"{d_steps_end / window:.1f} |",
+             f"| real-time factor (sim s per wall s) | {d_steps_start * args.period / window:.3f} "
+             f"| {d_steps_end * args.period / window:.3f} |",
+             f"| late commands (fraction of steps in the window) | {late(s0, s1):.3f} | "
+             f"{late(e0, e1):.3f} |",
              f"| late commands, total | {s1['late']} | {e1['late']} |",
              f"| command timeouts (valve to null), total | {s1['timeouts']} | {e1['timeouts']} |",
              f"| bag size [MiB] | {s1['bag_bytes'] / 2**20:.1f} | {e1['bag_bytes'] / 2**20:.1f} |",
              f"| controller safe state / failovers | {s1['controller'].get('safe_state', '?')} / "
-             f"{s1['controller'].get('failovers', '?')} | {e1['controller'].get('safe_state', '?')} / "
+             f"{s1['controller'].get('failovers', '?')} | "
+             f"{e1['controller'].get('safe_state', '?')} / "
              f"{e1['controller'].get('failovers', '?')} |"]
     for name in s1["rss"]:
         lines.append(f"| RSS of {name} [MiB] | {s1['rss'][name]:.1f} | {e1['rss'][name]:.1f} |")
     for topic in sorted(s1["received"]):
-        lines.append(f"| /{topic} [msg/s] received / recorded | {rate(s0, s1, 'received', topic):.1f} / "
-                     f"{rate(s0, s1, 'recorded', '/' + topic):.1f} | {rate(e0, e1, 'received', topic):.1f} / "
+        lines.append(f"| /{topic} [msg/s] received / recorded | "
+                     f"{rate(s0, s1, 'received', topic):.1f} / "
+                     f"{rate(s0, s1, 'recorded', '/' + topic):.1f} | "
+                     f"{rate(e0, e1, 'received', topic):.1f} / "
                      f"{rate(e0, e1, 'recorded', '/' + topic):.1f} |")
-    total_rx, total_rec = sum(e1["received"].values()), sum(e1["recorded"].get("/" + t, 0) for t in e1["received"])
-    lines += ["", f"Messages received on these topics over the run: {total_rx}; in the bag at the end: "
-              f"{total_rec} (the recorder flushes every 0.25 s, so the bag trails by at most that)."]
+    total_rx, total_rec = sum(e1["received"].values()), sum(e1["recorded"].get("/" + t, 0)
+                                                            for t in e1["received"])
+    lines += ["",
+              f"Messages received on these topics over the run: {total_rx}; in the bag at the "
+              f"end: {total_rec} (the recorder flushes every 0.25 s, so the bag trails by at most "
+              "that)."]
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hydro_bringup.soak", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--minutes", type=float, default=10.0, help="wall time to run [min] (default 10)")
-    parser.add_argument("--scenario", default="soak", help="scenario (default soak: realtime at 500 Hz)")
-    parser.add_argument("--warmup", type=float, default=20.0, help="s before the start snapshot (default 20)")
-    parser.add_argument("--window", type=float, default=10.0, help="s over which rates are measured (default 10)")
-    parser.add_argument("--output", default=str(Path.cwd() / "docs" / "soak.md"), help="report (default docs/soak.md)")
+    parser.add_argument("--minutes", type=float, default=10.0,
+                        help="wall time to run [min] (default 10)")
+    parser.add_argument("--scenario", default="soak",
+                        help="scenario (default soak: realtime at 500 Hz)")
+    parser.add_argument("--warmup", type=float, default=20.0,
+                        help="s before the start snapshot (default 20)")
+    parser.add_argument("--window", type=float, default=10.0,
+                        help="s over which rates are measured (default 10)")
+    parser.add_argument("--output", default=str(Path.cwd() / "docs" / "soak.md"),
+                        help="report (default docs/soak.md)")
     args = parser.parse_args(argv)
     if args.minutes * 60 < args.warmup + 3 * args.window:
         parser.error("--minutes is too short for the warm-up and two windows")
@@ -122,14 +145,16 @@ def main(argv: list[str] | None = None) -> int:
 
     from .bench import machine
     from .launcher import LaunchError
-    from .suite import (SuiteConfig, _check_alive, _start_when_ready, _wait_for_graph, node_processes,
+    from .suite import (SuiteConfig, _check_alive, _start_when_ready, _wait_for_graph,
+                        node_processes,
                         open_monitor_node, stop_suite)
 
     scenario = resolve(args.scenario)
     args.period = scenario.control_period
     tmp = Path(tempfile.mkdtemp(prefix="hydro_soak_"))
     bag = tmp / "bag"
-    cfg = SuiteConfig(scenario=scenario, mode="realtime", duration=scenario.duration, record=bag, log_dir=tmp / "logs")
+    cfg = SuiteConfig(scenario=scenario, mode="realtime", duration=scenario.duration, record=bag,
+                      log_dir=tmp / "logs")
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), tmp / "logs")
     context, node, executor = open_monitor_node("hydro_soak_monitor")
     monitor = CountingMonitor(node)
@@ -143,8 +168,8 @@ def main(argv: list[str] | None = None) -> int:
         end = t0 + args.minutes * 60.0
         marks = {"start_before": t0 + args.warmup, "start_at": t0 + args.warmup + args.window,
                  "end_before": end - args.window, "end_at": end}
-        print(f"soak: {args.minutes:g} min realtime on '{scenario.name}' ({scenario.control_period * 1e3:g} ms); "
-              f"logs and bag in {tmp}", flush=True)
+        print(f"soak: {args.minutes:g} min realtime on '{scenario.name}' "
+              f"({scenario.control_period * 1e3:g} ms); logs and bag in {tmp}", flush=True)
         last_print = t0
         while time.monotonic() < end:
             executor.spin_once(timeout_sec=0.05)
@@ -156,8 +181,9 @@ def main(argv: list[str] | None = None) -> int:
             if now - last_print > 60.0:
                 last_print = now
                 s = snapshot(processes, monitor, bag)
-                print(f"  {(now - t0) / 60:4.1f} min: sim {s['sim_time']:.1f} s, late {s['late']}, "
-                      f"RSS {', '.join(f'{k} {v:.0f}' for k, v in s['rss'].items())} MiB", flush=True)
+                print(f"  {(now - t0) / 60:4.1f} min: sim {s['sim_time']:.1f} s, late "
+                      f"{s['late']}, RSS {', '.join(f'{k} {v:.0f}' for k, v in s['rss'].items())} "
+                      "MiB", flush=True)
         snaps.setdefault("end_at", snapshot(processes, monitor, bag))
     except LaunchError as exc:
         print(f"soak: error: {exc}", file=sys.stderr)
@@ -168,12 +194,14 @@ def main(argv: list[str] | None = None) -> int:
 
     final = recorded_counts(bag)          # after the recorder closed the bag
     text = report({"before": snaps["start_before"], "at": snaps["start_at"]},
-                  {"before": snaps["end_before"], "at": snaps["end_at"]}, args.window, args, machine())
+                  {"before": snaps["end_before"], "at": snaps["end_at"]}, args.window, args,
+                  machine())
     received = snaps["end_at"]["received"]
-    text += ("\nThe closed bag against what the soak's own subscriber received (it stopped counting at "
-             "the end snapshot; the recorder kept recording until the suite stopped):\n\n"
-             "| topic | received | in the bag |\n| --- | --- | --- |\n")
-    text += "".join(f"| /{t} | {received[t]} | {final.get('/' + t, 0)} |\n" for t in sorted(received))
+    text += ("\nThe closed bag against what the soak's own subscriber received (it stopped "
+             "counting at the end snapshot; the recorder kept recording until the suite "
+             "stopped):\n\n| topic | received | in the bag |\n| --- | --- | --- |\n")
+    text += "".join(f"| /{t} | {received[t]} | {final.get('/' + t, 0)} |\n"
+                    for t in sorted(received))
     bad = {k: v for k, v in codes.items() if v != 0}
     if bad:
         text += f"\nNodes that did not exit cleanly: {bad}\n"

@@ -1,4 +1,5 @@
-"""The suite's per-step record, rebuilt from messages (live over DDS, or from a bag).
+"""
+The suite's per-step record, rebuilt from messages (live over DDS, or from a bag).
 
 Messages are filed by the control step their header stamp carries; `log` returns the
 columns of the offline `hydro sim` log (`closed_loop.run`), for any number of joints, so
@@ -29,10 +30,15 @@ class StepLog:
         self.command: dict[int, list[float]] = {}
         self.heel: dict[int, float] = {}
         self.measured: dict[int, tuple] = {}
-        self.command_sources: dict[int, str] = {}           # step -> observer the controller's command used
+        # step -> observer the controller's command used
+        self.command_sources: dict[int, str] = {}
 
     def add(self, topic: str, msg) -> int:
-        """File one message by its stamp; `topic` is the relative name (joint_states, truth, ...)."""
+        """
+        File one message by its stamp.
+
+        `topic` is the relative name (joint_states, truth, ...).
+        """
         k = ri.step_of_stamp(msg.header.stamp, self.period)
         n = self.joints
         if topic == ri.TRUTH:
@@ -43,7 +49,8 @@ class StepLog:
             self.estimate[k] = ri.joints_values(msg, n)
         elif topic == ri.VALVE_COMMAND:
             self.command[k] = ri.joints_values(msg, n)[2]
-            if msg.header.frame_id or k not in self.command_sources:     # a resend of a safe one adds nothing
+            # a resend of a safe one adds nothing
+            if msg.header.frame_id or k not in self.command_sources:
                 self.command_sources[k] = msg.header.frame_id
         elif topic == ri.HEEL:
             self.heel[k] = ri.heel_of(msg)
@@ -56,7 +63,7 @@ class StepLog:
         return max(self.truth) if self.truth else -1
 
     def log(self, steps: int, scenario: Scenario) -> dict[str, np.ndarray]:
-        """The offline log's columns for steps 0..steps-1 (NaN where nothing arrived)."""
+        """Return the offline log's columns for steps 0..steps-1 (NaN where nothing arrived)."""
         n = self.joints
         log = empty_log(steps, n)
         log["time"] = np.arange(steps) * self.period
@@ -64,14 +71,16 @@ class StepLog:
         limit = np.array([d.input_voltage_limit for d in scenario.nominal.drives])
         for k, (position, velocity, effort) in self.truth.items():
             if 0 <= k < steps:
-                log["angle"][k], log["speed"][k], log["disturbance_true"][k] = position[:n], velocity[:n], effort[:n]
+                log["angle"][k], log["speed"][k], log["disturbance_true"][k] = (
+                    position[:n], velocity[:n], effort[:n])
                 chambers = np.array(position[n: 3 * n]).reshape(n, 2)
                 log["pressure_a"][k], log["pressure_b"][k] = chambers[:, 0], chambers[:, 1]
                 log["motor_torque"][k] = disp * (chambers[:, 0] - chambers[:, 1])
         for k, ref in self.reference.items():
             if 0 <= k < steps:
                 ref = np.array(ref)
-                log["angle_ref"][k], log["speed_ref"][k], log["accel_ref"][k] = ref[:, 0], ref[:, 1], ref[:, 2]
+                log["angle_ref"][k], log["speed_ref"][k], log["accel_ref"][k] = (
+                    ref[:, 0], ref[:, 1], ref[:, 2])
         for k, (q, w, d) in self.estimate.items():
             if 0 <= k < steps:
                 log["angle_hat"][k], log["speed_hat"][k], log["disturbance_hat"][k] = q, w, d
@@ -85,5 +94,5 @@ class StepLog:
         return finish_log(log, scenario)
 
     def measurements(self, scenario: Scenario) -> list[tuple[int, list]]:
-        """(step, per-joint readings) of every measured step, in order (what the observers took)."""
+        """Return (step, per-joint readings) of every measured step, in order (observer input)."""
         return [(k, scenario.nominal.readings(*self.measured[k])) for k in sorted(self.measured)]

@@ -1,4 +1,5 @@
-"""Run the node suite on a scenario: start the nodes, watch the loop over DDS, summarise.
+"""
+Run the node suite on a scenario: start the nodes, watch the loop over DDS, summarise.
 
 The monitor node here subscribes to the loop's topics and rebuilds the same per-step
 log as the offline `hydro sim`, so `hydro launch` prints the same figures.
@@ -40,19 +41,27 @@ class SuiteConfig:
     record_args: list = field(default_factory=list)   # extra recorder options (--max-bag-size ...)
     extra_nodes: list = field(default_factory=list)
     faults: list = field(default_factory=list)        # [hydro_bringup.faults.Fault, ...] to inject
-    command_wait: float | None = None     # s: the plant's lockstep command_wait (None: its default)
+    # s: the plant's lockstep command_wait (None: its default)
+    command_wait: float | None = None
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
-    """The step of a serialized message that starts with std_msgs/Header (CDR: 4-byte
-    encapsulation, then stamp.sec int32 and stamp.nanosec uint32, little endian)."""
+    """
+    Return the step of a serialized message that starts with std_msgs/Header.
+
+    CDR: 4-byte encapsulation, then stamp.sec int32 and stamp.nanosec uint32, little endian.
+    """
     sec, nanosec = struct.unpack_from("<iI", data, 4)
     return int(round((sec * 1_000_000_000 + nanosec) / (period * 1e9)))
 
 
 class RawMonitor:
-    """Collects the loop's messages raw (no decoding on the hot path, so it keeps up with the
-    loop), notes progress from the truth's stamps, and keeps the newest diagnostics per node."""
+    """
+    Collects the loop's messages raw, notes progress, keeps the newest diagnostics per node.
+
+    No decoding on the hot path, so it keeps up with the loop; progress comes from the truth's
+    stamps.
+    """
 
     def __init__(self, node, period: float, kinds: dict) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
@@ -67,7 +76,8 @@ class RawMonitor:
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.last_progress = time.monotonic()
         for topic, kind in self.kinds.items():
-            node.create_subscription(kind, topic, lambda data, t=topic: self._on(t, data), ri.LOOP_QOS, raw=True)
+            node.create_subscription(kind, topic, lambda data, t=topic: self._on(t, data),
+                                     ri.LOOP_QOS, raw=True)
         node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, self._on_diagnostics, 50)
 
     def _on(self, topic: str, data: bytes) -> None:
@@ -99,7 +109,8 @@ class Monitor(RawMonitor):
 
         from hydro_plant import ros_interface as ri
 
-        super().__init__(node, period, {ri.TRUTH: JointState, ri.REFERENCE: JointTrajectory, ri.ESTIMATE: JointState,
+        super().__init__(node, period, {ri.TRUTH: JointState, ri.REFERENCE: JointTrajectory,
+                                        ri.ESTIMATE: JointState,
                                         ri.VALVE_COMMAND: JointState, ri.HEEL: Imu})
         self._steps: StepLog | None = None
         self.joints = joints
@@ -137,19 +148,20 @@ class Monitor(RawMonitor):
         return "plant (did not step after its command)"
 
 
-RECORDED_TOPICS = ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth", "/clock",
+RECORDED_TOPICS = ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth",
+                   "/clock",
                    "/valve_command", "/estimate", "/reference")
 
 
 def command_faults(cfg: SuiteConfig) -> list:
-    """The faults of the run that the fault_injector node applies (all but kills)."""
+    """Return the faults of the run that the fault_injector node applies (all but kills)."""
     from .faults import COMMAND_FAULTS
 
     return [f for f in cfg.faults if f.kind in COMMAND_FAULTS]
 
 
 def recorded_topics(cfg: SuiteConfig) -> tuple[str, ...]:
-    """The topics the recorder must have received before the plant starts."""
+    """Return the topics the recorder must have received before the plant starts."""
     from .fault_injector import INJECTED
 
     return RECORDED_TOPICS + ((f"/{INJECTED}",) if command_faults(cfg) else ())
@@ -173,13 +185,16 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
             "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}",
             f"{DIGEST_KEY}={scenario_digest(cfg.scenario)}",
-            f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}", f"hydro_controller={cfg.controller}",
+            f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}",
+            f"hydro_controller={cfg.controller}",
             *cfg.record_args]))
-    nodes += [NodeProcess("plant", "hydro_plant", "plant_node", plant, log_dir, extra_args=plant_args),
-             NodeProcess("trajectory_node", "hydro_controller", "trajectory_node", {"scenario": scenario_path},
-                         log_dir),
-             NodeProcess(OBSERVER_NODES[cfg.observer], "hydro_observer", OBSERVER_NODES[cfg.observer],
-                         {**common, "autostart": "active"}, log_dir)]
+    nodes += [NodeProcess("plant", "hydro_plant", "plant_node", plant, log_dir,
+                          extra_args=plant_args),
+              NodeProcess("trajectory_node", "hydro_controller", "trajectory_node",
+                          {"scenario": scenario_path}, log_dir),
+              NodeProcess(OBSERVER_NODES[cfg.observer], "hydro_observer",
+                          OBSERVER_NODES[cfg.observer], {**common, "autostart": "active"},
+                          log_dir)]
     if cfg.standby:
         other = "bilinear" if cfg.observer == "nec" else "nec"
         nodes.append(NodeProcess(OBSERVER_NODES[other], "hydro_observer", OBSERVER_NODES[other],
@@ -187,7 +202,8 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
     controller = {**common, "law": cfg.controller, "active_observer": OBSERVER_NODES[cfg.observer]}
     if cfg.swaps:
         controller["swap_schedule"] = ";".join(f"{t:g}:{name}" for t, name in cfg.swaps)
-    nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller", controller, log_dir))
+    nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller", controller,
+                             log_dir))
     return nodes + list(cfg.extra_nodes)
 
 
@@ -199,20 +215,27 @@ class SuiteResult:
     exit_codes: dict
     log_dir: Path
     controller_diagnostics: dict = field(default_factory=dict)
-    loop_time_s: float = float("nan")                         # from the plant's start to the last step
+    # from the plant's start to the last step
+    loop_time_s: float = float("nan")
     observer_exits: dict = field(default_factory=dict)        # observers that died during the run
-    command_sources: dict = field(default_factory=dict)       # step -> observer the command used ("" none)
+    # step -> observer the command used ("" none)
+    command_sources: dict = field(default_factory=dict)
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
-    """Start the suite, run it to the end of the scenario, stop it; raises LaunchError naming a failed node."""
+    """
+    Start the suite, run it to the end of the scenario, stop it.
+
+    Raises LaunchError naming a failed node.
+    """
     scenario = cfg.scenario
     if not scenario.source:
         raise LaunchError("the scenario must come from a file (its path is passed to every node)")
     log_dir = Path(cfg.log_dir) if cfg.log_dir else Path(tempfile.mkdtemp(prefix="hydro_launch_"))
     final_step = int(round((cfg.duration or scenario.duration) / scenario.control_period))
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
-    kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults if f.kind == "kill")
+    kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults
+                   if f.kind == "kill")
     unknown = sorted({name for _, name in kills} - {p.name for p in processes})
     if unknown:
         raise LaunchError(f"cannot kill {', '.join(unknown)}: not a node of this run "
@@ -225,8 +248,10 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
         for p in processes:
             p.start()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
-        _start_when_ready(node, executor, processes, monitor, Path(cfg.record) if cfg.record else None,
+        _start_when_ready(node, executor, processes, monitor,
+                          Path(cfg.record) if cfg.record else None,
                           cfg.startup_timeout, recorded_topics(cfg))
+
         def each_spin() -> None:
             while kills and monitor.last_step >= kills[0][0]:
                 victim = kills.pop(0)[1]
@@ -234,28 +259,37 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
             _check_alive(processes, observer_exits)
 
         def stalled(k: int) -> str:
-            return (f"the loop stalled at step {k} (t = {k * scenario.control_period:.3f} s): waiting for "
-                    f"{monitor.missing_link(k, cfg.controller == 'nec')} for {cfg.stall_timeout:g} s")
+            return (f"the loop stalled at step {k} (t = {k * scenario.control_period:.3f} s): "
+                    f"waiting for {monitor.missing_link(k, cfg.controller == 'nec')} for "
+                    f"{cfg.stall_timeout:g} s")
 
-        loop_time = spin_to_end(executor, monitor, final_step, cfg.stall_timeout, each_spin, stalled, progress)
+        loop_time = spin_to_end(executor, monitor, final_step, cfg.stall_timeout, each_spin,
+                                stalled, progress)
         wall = time.monotonic() - started
     finally:
         codes = stop_suite(processes, context, node, executor)
     log = monitor.log(final_step, scenario)
     run = RunResult(scenario=scenario.name, controller=cfg.controller,
-                    observer=cfg.observer if cfg.controller == "nec" else None, joints=scenario.joint_names,
+                    observer=cfg.observer if cfg.controller == "nec" else None,
+                    joints=scenario.joint_names,
                     log=log, metrics=metrics(log, scenario))
-    return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time, plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
+    return SuiteResult(run=run, wall_time_s=wall, loop_time_s=loop_time,
+                       plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
-                       observer_exits=observer_exits, command_sources=monitor.steps.command_sources)
+                       observer_exits=observer_exits,
+                       command_sources=monitor.steps.command_sources)
 
 
-def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin, stalled,
+def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,
+                stalled,
                 progress=None) -> float:
-    """Spin until the monitor saw the truth of `final_step`, calling `each_spin()` (liveness
-    checks, kills) each round; LaunchError(`stalled(step)`) after `stall_timeout` s without
-    progress. Then 1.5 s more, so the last command and a diagnostics round land. Returns the
-    loop's wall time [s] (start to last step)."""
+    """
+    Spin until the monitor saw the truth of `final_step`.
+
+    Calls `each_spin()` (liveness checks, kills) each round; LaunchError(`stalled(step)`) after
+    `stall_timeout` s without progress. Then 1.5 s more, so the last command and a diagnostics
+    round land. Returns the loop's wall time [s] (start to last step).
+    """
     monitor.last_progress = started = time.monotonic()
     while monitor.last_step < final_step:
         executor.spin_once(timeout_sec=0.05)
@@ -278,20 +312,26 @@ def open_monitor_node(name: str):
     from hydro_plant.node_runner import make_executor
 
     context = rclpy.Context()
-    rclpy.init(args=[name], context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    rclpy.init(args=[name], context=context,
+               signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node(name, context=context)
     executor = make_executor(context)
     executor.add_node(node)
     return context, node, executor
 
 
-def stop_suite(processes: list[NodeProcess], context, node, executor, recorder_timeout: float = 30.0) -> dict:
-    """Stop the nodes, the recorder last (once the others are quiet, with time to drain its
-    queues), then the launcher-side node; returns the exit codes."""
+def stop_suite(processes: list[NodeProcess], context, node, executor,
+               recorder_timeout: float = 30.0) -> dict:
+    """
+    Stop the nodes, the recorder last, then the launcher-side node; return the exit codes.
+
+    The recorder stops once the others are quiet, with time to drain its queues.
+    """
     import rclpy
 
     codes = stop_all([p for p in processes if p.name != "recorder"])
-    codes.update(stop_all([p for p in processes if p.name == "recorder"], sigint_timeout=recorder_timeout))
+    codes.update(stop_all([p for p in processes if p.name == "recorder"],
+                          sigint_timeout=recorder_timeout))
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown(context=context)
@@ -307,8 +347,12 @@ def _kill(processes: list[NodeProcess]) -> None:
 
 
 def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) -> None:
-    """Raise naming a node that exited. Observers are tolerated (recorded in `tolerated`): the
-    controller fails over to a standby or holds the keel in its safe state."""
+    """
+    Raise naming a node that exited.
+
+    Observers are tolerated (recorded in `tolerated`): the controller fails over to a standby or
+    holds the keel in its safe state.
+    """
     for p in processes:
         code = p.exited()
         if code is not None and p.package == "hydro_observer" and tolerated is not None:
@@ -317,16 +361,21 @@ def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) ->
             continue
         if code is not None:
             tail = p.log_tail()
-            raise LaunchError(f"node '{p.name}' ({p.package} {p.executable}) exited with code {code} during the run"
+            raise LaunchError(f"node '{p.name}' ({p.package} {p.executable}) exited with code "
+                              f"{code} during the run"
                               + (f"; its last output:\n{tail}" if tail else ""))
 
 
-def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Monitor, bag_dir: Path | None,
+def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Monitor,
+                      bag_dir: Path | None,
                       timeout: float, topics: tuple[str, ...] = RECORDED_TOPICS) -> None:
-    """Hold the plant until the monitor (and the recorder, when recording) has *received* a
-    message on every topic it takes (while it holds, the plant's resends make every node
-    republish step 0), then start it. A subscription seen on the graph is not enough: the
-    publisher may not have matched it yet, and lockstep publishes every later step once."""
+    """
+    Hold the plant until the monitor has *received* a message on every topic, then start it.
+
+    The recorder too, when recording, on every topic it takes. While it holds, the plant's
+    resends make every node republish step 0. A subscription seen on the graph is not enough:
+    the publisher may not have matched it yet, and lockstep publishes every later step once.
+    """
     from std_srvs.srv import Trigger
 
     deadline = time.monotonic() + timeout
@@ -364,5 +413,6 @@ def _wait_for_graph(node, executor, processes: list[NodeProcess], timeout: float
         if not missing:
             return
         if time.monotonic() > deadline:
-            raise LaunchError(f"node(s) {', '.join(sorted(missing))} did not come up within {timeout:g} s")
+            raise LaunchError(f"node(s) {', '.join(sorted(missing))} did not come up within "
+                              f"{timeout:g} s")
         executor.spin_once(timeout_sec=0.1)

@@ -21,34 +21,39 @@ def test_every_subcommand_has_help(command):
 def test_unknown_parameter_set_is_one_line_and_exit_2():
     out = hydro("bilinearize", "--params", "no_such_set")
     assert out.returncode == 2
-    assert out.stderr.strip() == ("hydro bilinearize: error: no parameter set named 'no_such_set'; "
-                                  "shipped: bench_rig, keel_vo70")
+    assert out.stderr.strip() == ("hydro bilinearize: error: no parameter set named "
+                                  "'no_such_set'; shipped: bench_rig, keel_vo70")
 
 
 def test_bilinearize_reports_the_fit_of_both_models(tmp_path, capsys):
     out_json = tmp_path / "bls.json"
-    assert main(["bilinearize", "--params", "keel_vo70", "--identification-duration", "10", "--json", str(out_json)]) == 0
+    assert main(["bilinearize", "--params", "keel_vo70", "--identification-duration", "10",
+                 "--json", str(out_json)]) == 0
     printed = capsys.readouterr().out
     assert "validation NRMSE on valve step responses" in printed
     report = json.loads(out_json.read_text())
     analytic = report["models"]["analytic"]
     assert analytic["nrmse"]["load_pressure"] < 0.10
-    assert len(analytic["A"]) == 3 and analytic["N"][2][2] < 0.0    # flow gain falls with load pressure
+    # flow gain falls with load pressure
+    assert len(analytic["A"]) == 3 and analytic["N"][2][2] < 0.0
 
 
 def test_sim_writes_the_documented_json_and_the_figure(tmp_path):
     out_json, out_png = tmp_path / "run.json", tmp_path / "run.png"
-    assert main(["sim", "--scenario", "mismatch", "--controller", "all", "--duration", "3", "--json", str(out_json),
+    assert main(["sim", "--scenario", "mismatch", "--controller", "all", "--duration", "3",
+                 "--json", str(out_json),
                  "--plot", str(out_png)]) == 0
     report = json.loads(out_json.read_text())
     assert report["scenario"] == "mismatch" and report["duration_s"] == 3.0
     assert set(report["controllers"]) == {"nec", "exact_linearization", "pd", "bls_quadratic"}
     keys = {"rms_error_rad", "max_error_rad", "rms_position_error_m", "max_position_error_m",
-            "rms_disturbance_error_Nm", "observer_settle_time_s", "valve_saturation_fraction", "max_pressure_Pa",
+            "rms_disturbance_error_Nm", "observer_settle_time_s", "valve_saturation_fraction",
+            "max_pressure_Pa",
             "min_angle_rad", "max_angle_rad"}
     for name, figures in report["controllers"].items():
         assert keys <= set(figures), name
-    assert report["controllers"]["pd"]["rms_disturbance_error_Nm"] is None        # no observer: null
+    # no observer: null
+    assert report["controllers"]["pd"]["rms_disturbance_error_Nm"] is None
     assert report["controllers"]["nec"]["rms_disturbance_error_Nm"] > 0
     nec, el = report["controllers"]["nec"], report["controllers"]["exact_linearization"]
     assert nec["rms_error_rad"] < el["rms_error_rad"]
@@ -59,38 +64,47 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("params: keel_vo70\nduration: 2\ntrajectory: {kind: tack, start_deg: 30}\n")
     out = hydro("sim", "--scenario", str(bad))
-    assert out.returncode == 2 and "needs 'end_deg'" in out.stderr and "Traceback" not in out.stderr
+    assert (out.returncode == 2 and "needs 'end_deg'" in out.stderr
+            and "Traceback" not in out.stderr)
     out = hydro("sim", "--scenario", "no_such")
-    assert out.returncode == 2 and "no scenario named 'no_such'; shipped: demo, impact, mismatch, multi_axis, multi_axis_nominal, nominal, soak" in out.stderr
+    assert out.returncode == 2 and ("no scenario named 'no_such'; shipped: demo, impact, "
+                                    "mismatch, multi_axis, multi_axis_nominal, nominal, soak"
+                                    in out.stderr)
 
 
 @pytest.mark.slow                  # three-axis closed-loop runs
 def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp_path):
     out_json, out_png = tmp_path / "arm.json", tmp_path / "arm.png"
-    res = hydro("sim", "--scenario", "multi_axis", "--duration", "2", "--json", str(out_json), "--plot", str(out_png))
+    res = hydro("sim", "--scenario", "multi_axis", "--duration", "2", "--json", str(out_json),
+                "--plot", str(out_png))
     assert res.returncode == 0, res.stderr
     assert "max eig(M0 M(q)^-1) along the reference" in res.stdout
     report = json.loads(out_json.read_text())
-    assert report["joints"] == ["slew", "boom", "jib"] and len(report["nominal_inertias_kg_m2"]) == 3
+    assert (report["joints"] == ["slew", "boom", "jib"]
+            and len(report["nominal_inertias_kg_m2"]) == 3)
     assert set(report["controllers"]) == {"nec", "exact_linearization", "pd"}
     for name, figures in report["controllers"].items():
         assert set(figures["axes"]) == {"slew", "boom", "jib"}, name
         assert 0 < figures["rms_position_error_m"] <= figures["max_position_error_m"]
         rms_xyz = np.array(figures["rms_position_error_xyz_m"])
-        assert figures["rms_position_error_m"] == pytest.approx(np.sqrt(np.sum(rms_xyz ** 2)), rel=1e-9)
+        assert figures["rms_position_error_m"] == pytest.approx(np.sqrt(np.sum(rms_xyz ** 2)),
+                                                                rel=1e-9)
         for axis in figures["axes"].values():
-            assert {"rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm", "valve_saturation_fraction",
+            assert {"rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
+                    "valve_saturation_fraction",
                     "max_pressure_Pa"} <= set(axis)
     assert report["controllers"]["pd"]["axes"]["boom"]["rms_disturbance_error_Nm"] is None
     assert out_png.stat().st_size > 10_000
     out = hydro("sim", "--scenario", "multi_axis", "--controller", "bls_quadratic")
-    assert out.returncode == 2 and "has 3 joints: --controller must be one of nec, exact_linearization, pd" in out.stderr
+    assert out.returncode == 2 and ("has 3 joints: --controller must be one of nec, "
+                                    "exact_linearization, pd") in out.stderr
 
 
 @pytest.mark.slow                  # three-axis closed-loop runs
 def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):
     out_json = tmp_path / "arm_sweep.json"
-    res = hydro("sweep", "--scenario", "multi_axis", "--duration", "2", "--vary", "payload_factor=0.6:1.6",
+    res = hydro("sweep", "--scenario", "multi_axis", "--duration", "2", "--vary",
+                "payload_factor=0.6:1.6",
                 "--vary", "friction_factor=0.5:3", "--samples", "3", "--json", str(out_json))
     assert res.returncode == 0, res.stderr
     assert "rms P_err median" in res.stdout and "[mm]" in res.stdout
@@ -101,16 +115,20 @@ def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):
         assert set(r["nec"]["axes"]) == {"slew", "boom", "jib"}
         assert r["nec"]["rms_position_error_m"] < r["exact_linearization"]["rms_position_error_m"]
     bad = hydro("sweep", "--scenario", "multi_axis", "--vary", "inertia_factor=1:2")
-    assert bad.returncode == 2 and "the truth factors are payload_factor, friction_factor" in bad.stderr
+    assert (bad.returncode == 2
+            and "the truth factors are payload_factor, friction_factor" in bad.stderr)
 
 
 def test_sweep_writes_every_sample_and_the_figure(tmp_path):
     out_json, out_png = tmp_path / "sweep.json", tmp_path / "sweep.png"
-    res = hydro("sweep", "--scenario", "mismatch", "--duration", "3", "--vary", "payload_factor=0.6:1.6",
-                "--vary", "friction_factor=0.5:3", "--samples", "6", "--seed", "2", "--json", str(out_json),
+    res = hydro("sweep", "--scenario", "mismatch", "--duration", "3", "--vary",
+                "payload_factor=0.6:1.6",
+                "--vary", "friction_factor=0.5:3", "--samples", "6", "--seed", "2", "--json",
+                str(out_json),
                 "--plot", str(out_png))
     assert res.returncode == 0, res.stderr
-    assert "6/12 runs" in res.stderr or "12/12 runs" in res.stderr                    # the progress bar
+    # the progress bar
+    assert "6/12 runs" in res.stderr or "12/12 runs" in res.stderr
     report = json.loads(out_json.read_text())
     assert report["samples"] == 6 and report["method"] == "monte-carlo" and report["seed"] == 2
     assert report["varied"] == {"payload_factor": [0.6, 1.6], "friction_factor": [0.5, 3.0]}
@@ -130,7 +148,8 @@ def test_sweep_writes_every_sample_and_the_figure(tmp_path):
 ])
 def test_sweep_refuses_bad_ranges_in_one_line(args, message):
     res = hydro("sweep", "--scenario", "mismatch", *args)
-    assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert (res.returncode == 2 and message in res.stderr
+            and len(res.stderr.strip().splitlines()) == 1), res.stderr
 
 
 # --- issue 22: outputs checked before any work, durations and counts checked as they are parsed
@@ -188,8 +207,7 @@ LAUNCH = ["launch", "--scenario", "nominal", "--duration", "0.05"]
     ["bilinearize", "--identification-duration", "1", "--json", "/proc/x.json"],
 ])
 def test_results_that_cannot_be_written_are_refused_before_any_work(args):
-    """Today each ran to the end (launch: the whole suite) and lost its results in a
-    traceback."""
+    """Today each ran to the end (launch: the whole suite) and lost its results in a traceback."""
     res = hydro(*args)
     one_line_refusal(res, f"'{args[-1]}' cannot be created there")
     assert "scenario " not in res.stdout                                   # nothing ran

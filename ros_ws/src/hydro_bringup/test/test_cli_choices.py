@@ -1,5 +1,8 @@
-"""The same choices mean the same in every command: --controller laws, observer names. In-process,
-no DDS: everything here is refused or computed before a node would start."""
+"""
+The same choices mean the same in every command: --controller laws, observer names.
+
+In-process, no DDS: everything here is refused or computed before a node would start.
+"""
 import json
 from types import SimpleNamespace
 

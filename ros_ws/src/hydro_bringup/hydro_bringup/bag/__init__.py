@@ -1,1 +1,5 @@
-"""rosbag2-compatible MCAP bags: message definitions, writer, reader, recovery (no ROS on the hot path)."""
+"""
+rosbag2-compatible MCAP bags.
+
+Message definitions, writer, reader, recovery (no ROS on the hot path).
+"""

@@ -1,4 +1,5 @@
-"""What rosbag2 stores about a topic: the full message definition, the QoS text, the type class.
+"""
+What rosbag2 stores about a topic: the full message definition, the QoS text, the type class.
 
 `message_definition` follows rosbag2's LocalMessageDefinitionSource exactly: the root
 ``.msg`` text, then for each dependency (sorted, depth first, once) a newline, 80 ``=``,
@@ -15,7 +16,8 @@ from functools import lru_cache
 from pathlib import Path
 
 FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
+PRIMITIVES = {"bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16",
+              "int32",
               "uint32", "int64", "uint64", "string"}
 DELIMITER = "=" * 80 + "\n"
 
@@ -25,7 +27,8 @@ class DefinitionNotFound(LookupError):
 
 
 def _share_dirs() -> list[Path]:
-    dirs = [Path(p) / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    dirs = [Path(p) / "share" for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)
+            if p]
     return dirs + [Path(sys.prefix) / "share"]
 
 
@@ -45,7 +48,8 @@ def _msg_text(type_name: str) -> str:
         path = share / package / namespace / f"{name}.msg"
         if path.is_file():
             return path.read_text()
-    raise DefinitionNotFound(f"no .msg definition of {type_name} under {', '.join(map(str, _share_dirs()))}")
+    raise DefinitionNotFound(f"no .msg definition of {type_name} under "
+                             f"{', '.join(map(str, _share_dirs()))}")
 
 
 def _dependencies(text: str, package: str) -> list[str]:
@@ -60,7 +64,7 @@ def _dependencies(text: str, package: str) -> list[str]:
 
 @lru_cache(maxsize=None)
 def message_definition(type_name: str) -> tuple[str, str]:
-    """(encoding, full text) of a type as rosbag2 writes it into the MCAP schema record."""
+    """Return (encoding, full text) of a type as rosbag2 writes it into the MCAP schema record."""
     seen: set[str] = set()
 
     def append(t: str, depth: int) -> str:
@@ -78,7 +82,7 @@ def message_definition(type_name: str) -> tuple[str, str]:
 
 
 def message_class(type_name: str):
-    """The installed Python class of `pkg/msg/Type`, or None when no module provides it."""
+    """Return the installed Python class of `pkg/msg/Type`, or None when no module provides it."""
     try:
         package, namespace, name = _split(type_name)
         return getattr(importlib.import_module(f"{package}.{namespace}"), name)
@@ -87,9 +91,12 @@ def message_class(type_name: str):
 
 
 HISTORY = {0: "system_default", 1: "keep_last", 2: "keep_all", 3: "unknown"}
-RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown", 4: "best_available"}
-DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown", 4: "best_available"}
-LIVELINESS = {0: "system_default", 1: "automatic", 2: "deprecated", 3: "manual_by_topic", 4: "unknown",
+RELIABILITY = {0: "system_default", 1: "reliable", 2: "best_effort", 3: "unknown",
+               4: "best_available"}
+DURABILITY = {0: "system_default", 1: "transient_local", 2: "volatile", 3: "unknown",
+              4: "best_available"}
+LIVELINESS = {0: "system_default", 1: "automatic", 2: "deprecated", 3: "manual_by_topic",
+              4: "unknown",
               5: "best_available"}
 INFINITE_NS = 0x7FFFFFFFFFFFFFFF
 MIN_REPLAY_DEPTH = 100
@@ -103,28 +110,36 @@ def _duration(d) -> tuple[int, int]:
 
 
 def qos_profiles_yaml(profiles) -> str:
-    """rclpy QoSProfile objects -> the YAML text rosbag2 stores as offered_qos_profiles (v9)."""
+    """Turn rclpy QoSProfile objects into the YAML text of offered_qos_profiles (v9)."""
     if not profiles:
         return ""
     lines = []
     for p in profiles:
-        dl, ls, lease = _duration(p.deadline), _duration(p.lifespan), _duration(p.liveliness_lease_duration)
-        lines += [f"- history: {HISTORY.get(int(p.history), 'unknown')}", f"  depth: {int(p.depth)}",
+        dl, ls, lease = (_duration(p.deadline), _duration(p.lifespan),
+                         _duration(p.liveliness_lease_duration))
+        lines += [f"- history: {HISTORY.get(int(p.history), 'unknown')}",
+                  f"  depth: {int(p.depth)}",
                   f"  reliability: {RELIABILITY.get(int(p.reliability), 'unknown')}",
                   f"  durability: {DURABILITY.get(int(p.durability), 'unknown')}",
                   "  deadline:", f"    sec: {dl[0]}", f"    nsec: {dl[1]}",
                   "  lifespan:", f"    sec: {ls[0]}", f"    nsec: {ls[1]}",
                   f"  liveliness: {LIVELINESS.get(int(p.liveliness), 'unknown')}",
                   "  liveliness_lease_duration:", f"    sec: {lease[0]}", f"    nsec: {lease[1]}",
-                  f"  avoid_ros_namespace_conventions: {'true' if p.avoid_ros_namespace_conventions else 'false'}"]
+                  "  avoid_ros_namespace_conventions: "
+                  f"{'true' if p.avoid_ros_namespace_conventions else 'false'}"]
     return "\n".join(lines)
 
 
 def qos_from_yaml(text: str):
-    """The first profile of an offered_qos_profiles text (any rosbag2 version) as an rclpy QoSProfile."""
+    """
+    Return the first profile of an offered_qos_profiles text as an rclpy QoSProfile.
+
+    Any rosbag2 version's text is read.
+    """
     import yaml
     from rclpy.duration import Duration
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile,
+                           ReliabilityPolicy)
 
     try:
         profiles = yaml.safe_load(text) if text else None
@@ -150,7 +165,8 @@ def qos_from_yaml(text: str):
     qos = QoSProfile(history=history, depth=depth,
                      reliability=policy(ReliabilityPolicy, RELIABILITY, p.get("reliability"),
                                         ReliabilityPolicy.RELIABLE),
-                     durability=policy(DurabilityPolicy, DURABILITY, p.get("durability"), DurabilityPolicy.VOLATILE),
+                     durability=policy(DurabilityPolicy, DURABILITY, p.get("durability"),
+                                       DurabilityPolicy.VOLATILE),
                      liveliness=policy(LivelinessPolicy, LIVELINESS, p.get("liveliness"),
                                        LivelinessPolicy.AUTOMATIC))
     lifespan = p.get("lifespan") or {}

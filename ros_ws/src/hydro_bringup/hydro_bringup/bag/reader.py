@@ -1,5 +1,8 @@
-"""Read rosbag2 bags: a directory with metadata.yaml (versions 4-9), a directory of .mcap
-files without it, or a bare .mcap file; split bags in log-time order; damaged files too.
+"""
+Read rosbag2 bags.
+
+A directory with metadata.yaml (versions 4-9), a directory of .mcap files without it, or a bare
+.mcap file; split bags in log-time order; damaged files too.
 
 A file without a valid summary (a recorder killed mid-run) is scanned record by record
 up to the first broken one; `Bag.damaged` says which files those are and how many
@@ -54,7 +57,8 @@ class Bag:
     files: list[Path]
     metadata: dict | None
     topics: dict[str, Topic] = field(default_factory=dict)
-    schemas: dict[str, tuple[str, str]] = field(default_factory=dict)     # type -> (encoding, text)
+    # type -> (encoding, text)
+    schemas: dict[str, tuple[str, str]] = field(default_factory=dict)
     reports: list[FileReport] = field(default_factory=list)
 
     @property
@@ -75,24 +79,27 @@ class Bag:
         ends = [r.end_ns for r in self.reports if r.end_ns is not None]
         return max(ends) if ends else 0
 
-    def messages(self, topics: set[str] | None = None, exclude: set[str] | None = None) -> Iterator[RawMessage]:
+    def messages(self, topics: set[str] | None = None,
+                 exclude: set[str] | None = None) -> Iterator[RawMessage]:
         """Every message of every file in log-time order (files of a split bag are merged)."""
         streams = [_file_messages(p, topics, exclude) for p in self.files]
         return heapq.merge(*streams, key=lambda m: m.log_time)
 
 
 def _scan(path: Path) -> Iterator[tuple]:
-    """Records of an MCAP file in file order, stopping quietly at a truncated or broken end."""
+    """Record of an MCAP file in file order, stopping quietly at a truncated or broken end."""
     with open(path, "rb") as fh:
         reader = StreamReader(fh, skip_magic=False, emit_chunks=False, validate_crcs=True)
         try:
             for record in reader.records:
                 yield record
-        except Exception as exc:  # noqa: BLE001 - untrusted bytes: a decompressor, CRC or struct error, ...
+        # untrusted bytes: a decompressor, CRC or struct error, ...
+        except Exception as exc:  # noqa: BLE001
             yield ("broken", f"{type(exc).__name__}: {exc}")
 
 
-def _file_messages(path: Path, topics: set[str] | None, exclude: set[str] | None) -> Iterator[RawMessage]:
+def _file_messages(path: Path, topics: set[str] | None,
+                   exclude: set[str] | None) -> Iterator[RawMessage]:
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     pending: list[RawMessage] = []
@@ -103,10 +110,12 @@ def _file_messages(path: Path, topics: set[str] | None, exclude: set[str] | None
             channels[record.id] = record
         elif isinstance(record, Message):
             ch = channels.get(record.channel_id)
-            if ch is None or (topics and ch.topic not in topics) or (exclude and ch.topic in exclude):
+            if (ch is None or (topics and ch.topic not in topics)
+                    or (exclude and ch.topic in exclude)):
                 continue
             schema = schemas.get(ch.schema_id)
-            pending.append(RawMessage(ch.topic, schema.name if schema else "", record.data, record.log_time,
+            pending.append(RawMessage(ch.topic, schema.name if schema else "", record.data,
+                                      record.log_time,
                                       record.publish_time, record.sequence))
     pending.sort(key=lambda m: m.log_time)       # chunks are in order; within, sort to be sure
     yield from pending
@@ -133,15 +142,17 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None]:
             raise BagError(f"'{meta_path}' is not rosbag2 metadata: not valid YAML"
                            + (f" (line {mark.line + 1})" if mark else "")) from None
         except (KeyError, TypeError, AttributeError):
-            raise BagError(f"'{meta_path}' is not rosbag2 metadata: no rosbag2_bagfile_information "
-                           f"with the bag's files") from None
+            raise BagError(f"'{meta_path}' is not rosbag2 metadata: no "
+                           f"rosbag2_bagfile_information with the bag's files") from None
         _refuse_outside(path, names)
         files = [path / n for n in names]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
-            raise BagError(f"metadata.yaml of '{path}' lists files that are missing: {', '.join(missing)}")
+            raise BagError(f"metadata.yaml of '{path}' lists files that are missing: "
+                           f"{', '.join(missing)}")
         if info.get("storage_identifier") not in (None, "mcap"):
-            raise BagError(f"'{path}' uses storage '{info.get('storage_identifier')}'; only mcap is supported")
+            raise BagError(f"'{path}' uses storage '{info.get('storage_identifier')}'; only mcap "
+                           "is supported")
         return files, metadata
     files = sorted(path.glob("*.mcap"), key=lambda p: (len(p.name), p.name))
     if not files:
@@ -150,9 +161,12 @@ def _bag_files(path: Path) -> tuple[list[Path], dict | None]:
 
 
 def _refuse_outside(path: Path, names: list) -> None:
-    """BagError for a file entry of metadata.yaml that is not a relative path inside the bag
-    directory (`../victim/victim_0.mcap`, an absolute path): no bag command reads or rewrites
-    a file outside the bag."""
+    """
+    Refuse (BagError) a file entry of metadata.yaml that is not a relative path inside the bag.
+
+    Such as `../victim/victim_0.mcap` or an absolute path: no bag command reads or rewrites a
+    file outside the bag directory.
+    """
     for name in names:
         parts = Path(os.path.normpath(name)).parts if isinstance(name, str) and name else ("..",)
         if Path(str(name)).is_absolute() or not parts or parts[0] == "..":
@@ -167,9 +181,11 @@ def open_bag(path: str | Path) -> Bag:
     bag = Bag(path=path, files=files, metadata=metadata)
     qos_by_topic = {}
     if metadata:
-        for entry in metadata["rosbag2_bagfile_information"].get("topics_with_message_count", []) or []:
+        for entry in (metadata["rosbag2_bagfile_information"].get("topics_with_message_count", [])
+                      or []):
             tm = entry.get("topic_metadata", {})
-            qos_by_topic[tm.get("name")] = (tm.get("offered_qos_profiles") or "", tm.get("type_description_hash", ""))
+            qos_by_topic[tm.get("name")] = (tm.get("offered_qos_profiles") or "",
+                                            tm.get("type_description_hash", ""))
     for f in files:
         report = FileReport(path=f, size=f.stat().st_size)
         with open(f, "rb") as fh:
@@ -182,20 +198,23 @@ def open_bag(path: str | Path) -> Bag:
         schemas: dict[int, Schema] = {}
         for record in _scan(f):
             if isinstance(record, tuple):
-                report.intact, report.problem = False, f"truncated or corrupt after record data: {record[1]}"
+                report.intact, report.problem = (
+                    False, f"truncated or corrupt after record data: {record[1]}")
                 break
             if isinstance(record, Schema):
                 schemas[record.id] = record
-                bag.schemas.setdefault(record.name, (record.encoding, record.data.decode(errors="replace")))
+                bag.schemas.setdefault(record.name,
+                                       (record.encoding, record.data.decode(errors="replace")))
             elif isinstance(record, Channel):
                 channels[record.id] = record
                 schema = schemas.get(record.schema_id)
                 type_name = schema.name if schema else ""
-                qos, hsh = qos_by_topic.get(record.topic, (record.metadata.get("offered_qos_profiles", ""),
-                                                          record.metadata.get("topic_type_hash", "")))
-                bag.topics.setdefault(record.topic, Topic(name=record.topic, type=type_name, offered_qos_profiles=qos,
-                                                          type_description_hash=hsh,
-                                                          serialization_format=record.message_encoding))
+                qos, hsh = qos_by_topic.get(record.topic,
+                                            (record.metadata.get("offered_qos_profiles", ""),
+                                             record.metadata.get("topic_type_hash", "")))
+                bag.topics.setdefault(record.topic, Topic(
+                    name=record.topic, type=type_name, offered_qos_profiles=qos,
+                    type_description_hash=hsh, serialization_format=record.message_encoding))
             elif isinstance(record, Message):
                 ch = channels.get(record.channel_id)
                 if ch is not None:
@@ -209,20 +228,30 @@ def open_bag(path: str | Path) -> Bag:
 
 
 def require_intact(bag: Bag) -> Bag:
-    """The bag, if every file is whole; BagError naming the damaged ones otherwise (replaying or
-    evaluating part of a run without saying so would mislead)."""
+    """
+    Return the bag, if every file is whole.
+
+    BagError naming the damaged ones otherwise (replaying or evaluating part of a run without
+    saying so would mislead).
+    """
     if bag.damaged:
-        names = "; ".join(f"{r.path.name}: {r.problem} ({r.message_count} messages readable)" for r in bag.damaged)
-        raise BagError(f"'{bag.path}' is damaged ({names}); run `hydro bag recover {bag.path}` first")
+        names = "; ".join(f"{r.path.name}: {r.problem} ({r.message_count} messages readable)"
+                          for r in bag.damaged)
+        raise BagError(f"'{bag.path}' is damaged ({names}); run `hydro bag recover {bag.path}` "
+                       "first")
     return bag
 
 
-_FOOTER = struct.Struct("<BQQQI")       # opcode, record length, summary_start, summary_offset_start, summary_crc
+# opcode, record length, summary_start, summary_offset_start, summary_crc
+_FOOTER = struct.Struct("<BQQQI")
 
 
 def _summary_problem(path: Path) -> str:
-    """Why the file's summary cannot be trusted, or "" if it can: a footer, a summary that
-    parses, and (when the writer recorded one) a matching summary CRC."""
+    """
+    Why the file's summary cannot be trusted, or "" if it can.
+
+    A footer, a summary that parses, and (when the writer recorded one) a matching summary CRC.
+    """
     try:
         with open(path, "rb") as fh:
             if make_reader(fh).get_summary() is None:
@@ -233,17 +262,23 @@ def _summary_problem(path: Path) -> str:
             _, _, summary_start, _, summary_crc = _FOOTER.unpack(fh.read(_FOOTER.size))
             if summary_crc == 0:                 # CRC not written (allowed by the MCAP spec)
                 return ""
-            start = summary_start or footer_at   # the CRC covers the summary and the footer up to itself
+            # the CRC covers the summary and the footer up to itself
+            start = summary_start or footer_at
             fh.seek(start)
             covered = fh.read(footer_at + _FOOTER.size - 4 - start)
-            return "" if zlib.crc32(covered) == summary_crc else "the summary section fails its CRC"
+            return ("" if zlib.crc32(covered) == summary_crc
+                    else "the summary section fails its CRC")
     except Exception:  # noqa: BLE001 - any failure to parse the summary means it is not valid
         return "no summary or footer (the writer did not close the file)"
 
 
 def _backup_name(src: Path) -> Path:
-    """Where the damaged original of `src` goes: ``<file>.damaged``, or, when an earlier
-    recovery left that, ``<file>.2.damaged``, ``<file>.3.damaged``, ... (never overwritten)."""
+    """
+    Where the damaged original of `src` goes.
+
+    ``<file>.damaged``, or, when an earlier recovery left that, ``<file>.2.damaged``,
+    ``<file>.3.damaged``, ... (never overwritten).
+    """
     candidate, n = src.with_name(src.name + ".damaged"), 1
     while candidate.exists() or candidate.is_symlink():
         n += 1
@@ -252,10 +287,13 @@ def _backup_name(src: Path) -> Path:
 
 
 def recover(path: str | Path) -> list[tuple[Path, int, Path]]:
-    """Rewrite every damaged file of a bag as a whole MCAP file holding all readable messages,
-    keep the original beside it (`_backup_name`), and regenerate metadata.yaml. Returns
-    (file, messages recovered, backup) for each rewritten file; a bag without a damaged file
-    is left untouched (not a byte, not a timestamp) and gives []."""
+    """
+    Rewrite every damaged file of a bag as a whole MCAP file holding all readable messages.
+
+    Keep the original beside it (`_backup_name`), and regenerate metadata.yaml. Returns (file,
+    messages recovered, backup) for each rewritten file; a bag without a damaged file is left
+    untouched (not a byte, not a timestamp) and gives [].
+    """
     from mcap.writer import CompressionType, Writer
 
     path = Path(path)
@@ -279,20 +317,25 @@ def recover(path: str | Path) -> list[tuple[Path, int, Path]]:
                     break
                 if isinstance(record, Schema) and record.id not in schemas:
                     schemas[record.id] = record
-                    schema_map[record.id] = w.register_schema(record.name, record.encoding, record.data)
+                    schema_map[record.id] = w.register_schema(record.name, record.encoding,
+                                                              record.data)
                 elif isinstance(record, Channel) and record.id not in channels:
                     channels[record.id] = record
-                    channel_map[record.id] = w.register_channel(record.topic, record.message_encoding,
-                                                                schema_map.get(record.schema_id, 0), record.metadata)
+                    channel_map[record.id] = w.register_channel(record.topic,
+                                                                record.message_encoding,
+                                                                schema_map.get(record.schema_id,
+                                                                               0), record.metadata)
                 elif isinstance(record, Message) and record.channel_id in channel_map:
-                    w.add_message(channel_map[record.channel_id], record.log_time, record.data, record.publish_time,
+                    w.add_message(channel_map[record.channel_id], record.log_time, record.data,
+                                  record.publish_time,
                                   record.sequence)
                     count += 1
             w.finish()
         repaired.append((src, count, damaged))
     if path.is_dir():
         bag = open_bag(path)
-        files = [FileStats(path=r.path.name, start_ns=r.start_ns, end_ns=r.end_ns, message_count=r.message_count)
+        files = [FileStats(path=r.path.name, start_ns=r.start_ns, end_ns=r.end_ns,
+                           message_count=r.message_count)
                  for r in bag.reports]
         custom = (bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data")
         write_metadata(path, bag_metadata(list(bag.topics.values()), files, custom_data=custom))

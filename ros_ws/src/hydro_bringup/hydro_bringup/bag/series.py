@@ -17,8 +17,11 @@ DIGEST_KEY = "hydro_scenario_digest"
 
 
 def _canonical(value: Any) -> Any:
-    """`value` as plain JSON data, the same for the same content (dataclasses by field,
-    mappings sorted, floats exactly)."""
+    """
+    Return `value` as plain JSON data, the same for the same content.
+
+    Dataclasses by field, mappings sorted, floats exactly.
+    """
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
@@ -35,9 +38,13 @@ def _canonical(value: Any) -> Any:
 
 
 def scenario_digest(scenario) -> str:
-    """sha256 of what a scenario is, as loaded: every value of it and of its parameter set (or
-    arm set and drives), not its name or path, nor the file's comments or layout. The launcher
-    records it in a bag's custom_data (`DIGEST_KEY`); evaluate and plot compare it."""
+    """
+    sha256 of what a scenario is, as loaded.
+
+    Every value of it and of its parameter set (or arm set and drives), not its name or path, nor
+    the file's comments or layout. The launcher records it in a bag's custom_data (`DIGEST_KEY`);
+    evaluate and plot compare it.
+    """
     content = _canonical(scenario)
     for key in ("name", "source"):
         content.pop(key, None)
@@ -45,8 +52,11 @@ def scenario_digest(scenario) -> str:
 
 
 def _check_digest(bag: Bag, scenario, ref: str, force: bool) -> None:
-    """Refuse (BagError) to judge a run against a scenario file that changed since it was
-    recorded; with `force`, or for a bag recorded before digests, warn and go on."""
+    """
+    Refuse (BagError) to judge a run against a scenario file that changed since it was recorded.
+
+    With `force`, or for a bag recorded before digests, warn and go on.
+    """
     custom = (bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {}
     recorded = custom.get(DIGEST_KEY)
     if recorded is None:
@@ -62,17 +72,21 @@ def _check_digest(bag: Bag, scenario, ref: str, force: bool) -> None:
 
 
 def scenario_of(bag: Bag, override: str | None = None, force: bool = False):
-    """The scenario a bag was recorded with (its custom_data), or `override`. The recorded
-    scenario must still be what the run used (`_check_digest`, unless `force`)."""
+    """
+    Return the scenario a bag was recorded with (its custom_data), or `override`.
+
+    The recorded scenario must still be what the run used (`_check_digest`, unless `force`).
+    """
     from hydro_plant.scenario import resolve
 
     ref = override
     if ref is None:
-        custom = (bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {}
+        custom = ((bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data")
+                  or {})
         ref = custom.get("hydro_scenario")
     if not ref:
-        raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in custom_data); "
-                       f"give --scenario")
+        raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in "
+                       f"custom_data); give --scenario")
     scenario = resolve(ref)
     if override is None:
         _check_digest(bag, scenario, ref, force)
@@ -80,8 +94,11 @@ def scenario_of(bag: Bag, override: str | None = None, force: bool = False):
 
 
 def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
-    """(relative topic, message) of every message on a topic whose last name part is in
-    `topics` (namespaces stripped), in log-time order; BagError for a payload that does not decode."""
+    """
+    Yield (relative topic, message) of every message on a topic whose last name is in `topics`.
+
+    Namespaces stripped, in log-time order; BagError for a payload that does not decode.
+    """
     from rclpy.serialization import deserialize_message
 
     wanted = {t.name: t for t in bag.topics.values() if t.name.rsplit("/", 1)[-1] in topics}
@@ -93,14 +110,16 @@ def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
         try:
             msg = deserialize_message(m.data, cls)
         except Exception as exc:  # a corrupt payload: say where, never a traceback
-            raise BagError(f"cannot decode a {m.topic} message at {m.log_time} ns: {exc}") from None
+            raise BagError(
+                f"cannot decode a {m.topic} message at {m.log_time} ns: {exc}") from None
         yield m.topic.rsplit("/", 1)[-1], msg
 
 
 def step_log(bag: Bag, scenario) -> StepLog:
     """Decode every loop topic of the bag into a StepLog (namespaces stripped, resends merged)."""
     if not any(t.name.endswith("/truth") for t in bag.topics.values()):
-        raise BagError(f"'{bag.path}' has no truth topic: it is not a recording of the hydro suite")
+        raise BagError(
+            f"'{bag.path}' has no truth topic: it is not a recording of the hydro suite")
     log = StepLog(scenario.control_period, scenario.axes)
     for topic, msg in _decoded(bag, LOGGED_TOPICS):
         log.add(topic, msg)

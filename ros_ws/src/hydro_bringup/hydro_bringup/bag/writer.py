@@ -1,4 +1,5 @@
-"""Write a rosbag2 bag (metadata.yaml version 9 + MCAP files) as rosbag2's MCAP plugin does.
+"""
+Write a rosbag2 bag (metadata.yaml version 9 + MCAP files) as rosbag2's MCAP plugin does.
 
 Per file: profile ``ros2``; one ``ros2msg`` schema per type with the full definition; one
 ``cdr`` channel per topic with ``offered_qos_profiles`` and ``topic_type_hash``; messages
@@ -76,11 +77,13 @@ class BagWriter:
     """A rosbag2 bag being written: `add_topic` (also mid-run), `write`, `flush`, `close`."""
 
     def __init__(self, directory: str | Path, max_bag_size: int = 0, max_bag_duration: float = 0.0,
-                 compression: str = "zstd", chunk_size: int = 256 * 1024, custom_data: dict | None = None) -> None:
+                 compression: str = "zstd", chunk_size: int = 256 * 1024,
+                 custom_data: dict | None = None) -> None:
         self.directory = Path(directory)
         prepare_directory(self.directory)
         self.name = self.directory.name
-        self.max_bag_size, self.max_bag_duration_ns = int(max_bag_size), int(max_bag_duration * 1e9)
+        self.max_bag_size, self.max_bag_duration_ns = int(max_bag_size), int(max_bag_duration
+                                                                             * 1e9)
         self.compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                             "none": CompressionType.NONE}[compression]
         self.chunk_size = chunk_size
@@ -104,9 +107,11 @@ class BagWriter:
             raise BagError(f"cannot create '{path}': {exc.strerror}") from None
         # enable_data_crcs: the DataEnd CRC covers what the chunk CRCs do not (the rosbag2 Metadata
         # record, message indexes), so a reader can tell any damaged byte from a whole file.
-        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=self.compression,
+        self._writer = Writer(self._stream, chunk_size=self.chunk_size,
+                              compression=self.compression,
                               enable_data_crcs=True)
-        self._writer.start(profile="ros2", library="hydro rosbag2-compatible recorder (mcap-python)")
+        self._writer.start(profile="ros2",
+                           library="hydro rosbag2-compatible recorder (mcap-python)")
         self._schema_ids, self._channel_ids = {}, {}
         self.files.append(FileStats(path=path.name))
         for topic in self.topics.values():
@@ -121,10 +126,12 @@ class BagWriter:
     def _register(self, topic: Topic) -> None:
         if topic.type not in self._schema_ids:
             encoding, text = topic.definition or message_definition(topic.type)
-            self._schema_ids[topic.type] = self._writer.register_schema(topic.type, encoding, text.encode())
+            self._schema_ids[topic.type] = self._writer.register_schema(topic.type, encoding,
+                                                                        text.encode())
         self._channel_ids[topic.name] = self._writer.register_channel(
             topic.name, topic.serialization_format, self._schema_ids[topic.type],
-            {"offered_qos_profiles": topic.offered_qos_profiles, "topic_type_hash": topic.type_description_hash})
+            {"offered_qos_profiles": topic.offered_qos_profiles,
+             "topic_type_hash": topic.type_description_hash})
 
     def _should_split(self, log_time_ns: int) -> bool:
         current = self.files[-1]
@@ -132,7 +139,8 @@ class BagWriter:
             return False
         if self.max_bag_size and self._stream.tell() >= self.max_bag_size:
             return True
-        return bool(self.max_bag_duration_ns and log_time_ns - current.start_ns >= self.max_bag_duration_ns)
+        return bool(self.max_bag_duration_ns and log_time_ns
+                    - current.start_ns >= self.max_bag_duration_ns)
 
     # --- public
     def add_topic(self, topic: Topic) -> None:
@@ -143,7 +151,8 @@ class BagWriter:
         self.topics[topic.name] = topic
         self._register(topic)
 
-    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int, sequence: int = 0) -> None:
+    def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int,
+              sequence: int = 0) -> None:
         if self._should_split(log_time_ns):
             self._finish_file()
             self._open_next_file()
@@ -156,7 +165,11 @@ class BagWriter:
         self.topics[topic].message_count += 1
 
     def flush(self) -> None:
-        """Close the open chunk and hand everything to the kernel (survives a SIGKILL of this process)."""
+        """
+        Close the open chunk and hand everything to the kernel.
+
+        What is flushed survives a SIGKILL of this process.
+        """
         self._writer.flush()
 
     def close(self) -> None:
@@ -176,7 +189,7 @@ class BagWriter:
 
 def bag_metadata(topics: list[Topic], files: list[FileStats], compression_format: str = "",
                  custom_data: dict | None = None) -> dict:
-    """The metadata.yaml document of rosbag2 version 9."""
+    """Return the metadata.yaml document of rosbag2 version 9."""
     starts = [f.start_ns for f in files if f.start_ns is not None]
     ends = [f.end_ns for f in files if f.end_ns is not None]
     start = min(starts) if starts else 0
@@ -186,13 +199,15 @@ def bag_metadata(topics: list[Topic], files: list[FileStats], compression_format
         "starting_time": {"nanoseconds_since_epoch": int(start)},
         "message_count": sum(f.message_count for f in files),
         "topics_with_message_count": [
-            {"topic_metadata": {"name": t.name, "type": t.type, "serialization_format": t.serialization_format,
+            {"topic_metadata": {"name": t.name, "type": t.type,
+                                "serialization_format": t.serialization_format,
                                 "offered_qos_profiles": t.offered_qos_profiles,
                                 "type_description_hash": t.type_description_hash},
              "message_count": t.message_count} for t in topics],
         "compression_format": compression_format, "compression_mode": "",
         "relative_file_paths": [f.path for f in files],
-        "files": [{"path": f.path, "starting_time": {"nanoseconds_since_epoch": int(f.start_ns or 0)},
+        "files": [{"path": f.path,
+                   "starting_time": {"nanoseconds_since_epoch": int(f.start_ns or 0)},
                    "duration": _duration_entry((f.end_ns or 0) - (f.start_ns or 0)),
                    "message_count": f.message_count} for f in files],
         "custom_data": dict(custom_data) if custom_data else None, "ros_distro": ROS_DISTRO}}
@@ -207,14 +222,20 @@ def write_metadata(directory: Path, document: dict) -> None:
 
 
 def recorded_counts(directory: Path) -> dict[str, int]:
-    """Messages per topic that a bag's metadata.yaml reports so far ({} while it cannot be read);
-    a recording rewrites it at every flush, so this follows a recording in progress."""
+    """
+    Messages per topic that a bag's metadata.yaml reports so far ({} while it cannot be read).
+
+    A recording rewrites it at every flush, so this follows a recording in progress.
+    """
     try:
-        info = yaml.safe_load((Path(directory) / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-        return {e["topic_metadata"]["name"]: int(e["message_count"]) for e in info["topics_with_message_count"]}
+        info = yaml.safe_load((Path(directory)
+                               / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        return {e["topic_metadata"]["name"]: int(e["message_count"])
+                for e in info["topics_with_message_count"]}
     except (OSError, yaml.YAMLError, KeyError, TypeError):
         return {}
 
 
 def iso(ns: int) -> str:
-    return _dt.datetime.fromtimestamp(ns / 1e9, tz=_dt.timezone.utc).isoformat(timespec="milliseconds")
+    return _dt.datetime.fromtimestamp(ns / 1e9,
+                                      tz=_dt.timezone.utc).isoformat(timespec="milliseconds")

@@ -1,4 +1,5 @@
-"""Inspect and repair rosbag2 bags (directory, bare .mcap, split, older metadata versions).
+"""
+Inspect and repair rosbag2 bags (directory, bare .mcap, split, older metadata versions).
 
   hydro bag info BAG       files, size, duration, start and end, messages per topic with
                            type and serialization format (what `ros2 bag info` shows)
@@ -33,7 +34,8 @@ def info_text(bag) -> str:
 
     duration = (bag.end_ns - bag.start_ns) / 1e9 if bag.message_count else 0.0
     meta = (bag.metadata or {}).get("rosbag2_bagfile_information", {})
-    lines = [f"Files:             {bag.files[0].name}"] + [f"                   {f.name}" for f in bag.files[1:]]
+    lines = [f"Files:             {bag.files[0].name}"] + [f"                   {f.name}"
+                                                           for f in bag.files[1:]]
     lines += [f"Bag size:          {_size(sum(r.size for r in bag.reports))}",
               "Storage id:        mcap",
               f"Metadata version:  {meta.get('version', 'none (no metadata.yaml)')}",
@@ -54,8 +56,8 @@ def info_text(bag) -> str:
     if custom:
         lines.append("Custom data:       " + ", ".join(f"{k}={v}" for k, v in custom.items()))
     for r in bag.damaged:
-        lines.append(f"Damaged:           {r.path.name}: {r.problem}; {r.message_count} messages readable "
-                     f"- run `hydro bag recover {bag.path}`")
+        lines.append(f"Damaged:           {r.path.name}: {r.problem}; {r.message_count} messages "
+                     f"readable - run `hydro bag recover {bag.path}`")
     return "\n".join(lines)
 
 
@@ -69,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
             bag = open_bag(args.bag)
             print(info_text(bag))
             if bag.damaged:
-                print(f"hydro bag: error: {len(bag.damaged)} file(s) of '{args.bag}' damaged (see above); "
-                      f"run `hydro bag recover {args.bag}`", file=sys.stderr)
+                print(f"hydro bag: error: {len(bag.damaged)} file(s) of '{args.bag}' damaged (see "
+                      f"above); run `hydro bag recover {args.bag}`", file=sys.stderr)
                 return 1
             return 0
         repaired = recover(args.bag)

@@ -1,4 +1,5 @@
-"""Print the bilinear model x_dot = A x + (sign(u) N x + b) u of a parameter set and its fit.
+"""
+Print the bilinear model x_dot = A x + (sign(u) N x + b) u of a parameter set and its fit.
 
 Both ways of DESIGN.md §2 are shown: the analytic model from the physical parameters and
 a least-squares identification from an open-loop run of the truth plant (valve doublets,
@@ -15,12 +16,15 @@ from .. import arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--params", default="keel_vo70", help="parameter set name or YAML path (default keel_vo70)")
+    p.add_argument("--params", default="keel_vo70",
+                   help="parameter set name or YAML path (default keel_vo70)")
     p.add_argument("--working-load-pressure", type=float, default=None, metavar="PA",
-                   help="load pressure the orifice law is linearised at [Pa] (default (p_S - p_T)/3)")
+                   help="load pressure the orifice law is linearised at [Pa] (default (p_S - "
+                   "p_T)/3)")
     p.add_argument("--identification-duration", type=arguments.duration, default=20.0, metavar="S",
                    help="length of the identification run [s] (default 20)")
-    p.add_argument("--seed", type=int, default=1, help="seed of the identification input and noise (default 1)")
+    p.add_argument("--seed", type=int, default=1,
+                   help="seed of the identification input and noise (default 1)")
     p.add_argument("--json", metavar="OUT", help="also write the matrices and figures as JSON")
 
 
@@ -51,7 +55,8 @@ def run(args: argparse.Namespace) -> int:
         print("  validation NRMSE on valve step responses: " + ", ".join(
             f"{name} {value * 100:.1f} %" for name, value in fit.items()))
         print()
-        report["models"][model.source] = {"A": model.A.tolist(), "N": model.N.tolist(), "b": model.b.tolist(),
+        report["models"][model.source] = {"A": model.A.tolist(), "N": model.N.tolist(),
+                                          "b": model.b.tolist(),
                                           "C": model.C.tolist(), "nrmse": fit}
     if args.json:
         with open(args.json, "w") as fh:

@@ -1,7 +1,9 @@
-"""Try an observer on a recorded run: feed the recorded measurements and valve commands
-through it offline and compare its estimates with the recorded truth (and with the
-estimate the run's own observer published), so a new design can be judged on
-yesterday's run. Prints RMS errors of q_hat, omega_hat and n_hat.
+"""
+Try an observer on a recorded run.
+
+Feed the recorded measurements and valve commands through it offline and compare its estimates with
+the recorded truth (and with the estimate the run's own observer published), so a new design can be
+judged on yesterday's run. Prints RMS errors of q_hat, omega_hat and n_hat.
 """
 from __future__ import annotations
 
@@ -13,11 +15,14 @@ import numpy as np
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", metavar="BAG", help="a bag recorded by hydro launch --record")
-    p.add_argument("--observer", default="nec", choices=("nec", "bilinear"), help="observer to try (default nec)")
-    p.add_argument("--scenario", metavar="NAME_OR_PATH", help="design the observer for this scenario "
+    p.add_argument("--observer", default="nec", choices=("nec", "bilinear"),
+                   help="observer to try (default nec)")
+    p.add_argument("--scenario", metavar="NAME_OR_PATH",
+                   help="design the observer for this scenario "
                    "(default: the one the bag was recorded with)")
     p.add_argument("--design", choices=("lqe", "bandwidth"), help="override the observer design")
-    p.add_argument("--observer-bandwidth", type=float, metavar="RAD_S", help="override the bandwidth [rad/s]")
+    p.add_argument("--observer-bandwidth", type=float, metavar="RAD_S",
+                   help="override the bandwidth [rad/s]")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--force", action="store_true",
                    help="use the recorded scenario file even if it changed since the recording")
@@ -46,7 +51,8 @@ def run(args: argparse.Namespace) -> int:
         bag, scenario, log = load_run(args.bag, args.scenario, force=args.force)
     except BagError as exc:
         raise UserError(str(exc)) from None
-    overrides = {k: v for k, v in (("design", args.design), ("observer_bandwidth", args.observer_bandwidth)) if v}
+    overrides = {k: v for k, v in (("design", args.design),
+                                   ("observer_bandwidth", args.observer_bandwidth)) if v}
     observers = make_observers(args.observer, scenario, **overrides)
     n = scenario.axes
     new, recorded, steps = [], [], 0
@@ -65,17 +71,23 @@ def run(args: argparse.Namespace) -> int:
     if not steps:
         raise UserError(f"'{args.bag}' has no step with both measurements and truth")
     new_e, rec_e = np.array(new), np.array(recorded)                       # (steps, joints, 3)
-    result = {"bag": str(args.bag), "scenario": scenario.name, "steps": steps, "observer": args.observer,
+    result = {"bag": str(args.bag), "scenario": scenario.name, "steps": steps,
+              "observer": args.observer,
               "new": _figures(new_e.reshape(-1, 3)), "recorded": _figures(rec_e.reshape(-1, 3)),
               "axes": {name: {"new": _figures(new_e[:, j]), "recorded": _figures(rec_e[:, j])}
                        for j, name in enumerate(scenario.joint_names)}}
-    print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} joint{'s' if n > 1 else ''})")
-    print(f"{'estimate':36s} {'rms q err [mrad]':>17s} {'rms w err [mrad/s]':>19s} {'rms n err [kN m]':>17s}")
+    print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} "
+          f"joint{'s' if n > 1 else ''})")
+    print(f"{'estimate':36s} {'rms q err [mrad]':>17s} {'rms w err [mrad/s]':>19s} "
+          f"{'rms n err [kN m]':>17s}")
     for name, figures in result["axes"].items():
-        for label, key in ((f"{args.observer} observer (offline)", "new"), ("recorded estimate", "recorded")):
+        for label, key in ((f"{args.observer} observer (offline)", "new"),
+                           ("recorded estimate", "recorded")):
             r = figures[key]
-            print(f"{(name + ': ' + label if n > 1 else label):36s} {1e3 * r['rms_angle_error_rad']:17.4f} "
-                  f"{1e3 * r['rms_speed_error_rad_s']:19.4f} {r['rms_disturbance_error_Nm'] / 1e3:17.3f}")
+            print(f"{(name + ': ' + label if n > 1 else label):36s} "
+                  f"{1e3 * r['rms_angle_error_rad']:17.4f} "
+                  f"{1e3 * r['rms_speed_error_rad_s']:19.4f} "
+                  f"{r['rms_disturbance_error_Nm'] / 1e3:17.3f}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)

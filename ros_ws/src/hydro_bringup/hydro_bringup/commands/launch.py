@@ -1,4 +1,5 @@
-"""Start the node suite (each node its own OS process), run a scenario over DDS, stop it.
+"""
+Start the node suite (each node its own OS process), run a scenario over DDS, stop it.
 
 The nodes are the executables `ros2 run` finds: plant_node, trajectory_node, the active
 observer, the other observer as shadow standby (unless --no-standby) and nec_controller,
@@ -29,33 +30,39 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     from ..laws import add_controller_argument
 
-    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
+                   help="shipped scenario name or YAML file")
     p.add_argument("--duration", type=arguments.duration, metavar="S",
                    help="simulated time [s] (default: the scenario's)")
-    p.add_argument("--observer", default="nec", choices=OBSERVERS, help="active observer (default nec)")
+    p.add_argument("--observer", default="nec", choices=OBSERVERS,
+                   help="active observer (default nec)")
     add_controller_argument(p, CONTROLLERS, ["nec"], "control laws, one suite run each")
     p.add_argument("--mode", default="lockstep", choices=("lockstep", "realtime"),
-                   help="lockstep: deterministic, equal to hydro sim; realtime: 1 kHz wall clock (default lockstep)")
-    p.add_argument("--no-standby", action="store_true", help="do not start the other observer as shadow standby")
+                   help="lockstep: deterministic, equal to hydro sim; realtime: 1 kHz wall clock "
+                   "(default lockstep)")
+    p.add_argument("--no-standby", action="store_true",
+                   help="do not start the other observer as shadow standby")
     p.add_argument("--swap", nargs="*", default=[], metavar="T:NODE",
                    help="swap the active observer to NODE (nec, bilinear or a node name, as for "
                         "hydro swap-observer) at sim time T [s] (repeatable)")
     p.add_argument("--record", metavar="DIR",
                    help="record every topic of the run to this bag directory; one law only")
-    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES", help="with --record: split size")
-    p.add_argument("--json", metavar="OUT", help="write the figures as JSON (the shape of hydro sim --json)")
+    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
+                   help="with --record: split size")
+    p.add_argument("--json", metavar="OUT",
+                   help="write the figures as JSON (the shape of hydro sim --json)")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--log", metavar="OUT.npz",
                    help="write the per-step log (truth, reference, estimate, command); "
                         "one law only")
     p.add_argument("--inject", nargs="*", default=[], metavar="FAULT",
-                   help="inject faults (repeatable): nan|inf|overrange|dropout:START:DURATION corrupt or drop the "
-                        "valve command on its way to the plant (through a fault_injector node); kill:START:NODE "
-                        "sends NODE SIGKILL; times in sim seconds, e.g. nan:1.0:0.05 dropout:2.0:0.2 "
-                        "kill:3.0:nec_observer")
+                   help="inject faults (repeatable): nan|inf|overrange|dropout:START:DURATION "
+                        "corrupt or drop the valve command on its way to the plant (through a "
+                        "fault_injector node); kill:START:NODE sends NODE SIGKILL; times in sim "
+                        "seconds, e.g. nan:1.0:0.05 dropout:2.0:0.2 kill:3.0:nec_observer")
     p.add_argument("--command-wait", type=float, metavar="S",
-                   help="lockstep: the plant steps without a command after this wall time [s] (default 1.0; "
-                        "0.02 when a dropout is injected)")
+                   help="lockstep: the plant steps without a command after this wall time [s] "
+                        "(default 1.0; 0.02 when a dropout is injected)")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
@@ -86,7 +93,11 @@ COMMON = ("scenario", "duration_s", "control_period_s", "observer", "mode", "joi
 
 
 def _combined(outcomes: list[Outcome]) -> dict:
-    """The --json of several runs: what they share, every law's figures, and each run's own."""
+    """
+    Return the --json of several runs.
+
+    What they share, every law's figures, and each run's own.
+    """
     first = outcomes[0].report
     common = {k: first[k] for k in COMMON if k in first}
     own = [{k: v for k, v in o.report.items() if k not in common and k != "controllers"}
@@ -135,7 +146,8 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None:
         check_duration("--duration", args.duration, scenario.control_period)
     laws = chosen_laws(args.controller, laws_for(scenario),
-                       f"scenario {scenario.name} has {scenario.axes} joints: " if scenario.axes > 1 else "")
+                       f"scenario {scenario.name} has {scenario.axes} joints: "
+                       if scenario.axes > 1 else "")
     if len(laws) > 1 and (args.log or args.record):
         raise UserError(f"--log and --record keep one run: give one law, not {' '.join(laws)} "
                         f"(several laws run the suite once each)")
@@ -158,7 +170,8 @@ def run(args: argparse.Namespace) -> int:
         if outcome is None:
             return 1
         outcomes.append(outcome)
-    return _report(args, outcomes, format_table, plot_runs, f"{scenario.name} over DDS ({args.mode})")
+    return _report(args, outcomes, format_table, plot_runs,
+                   f"{scenario.name} over DDS ({args.mode})")
 
 
 def _launcher(scenario, args: argparse.Namespace):
@@ -173,7 +186,8 @@ def _launcher(scenario, args: argparse.Namespace):
             t, node = item.split(":", 1)
             swaps.append((float(t), observer_node(node)))
         except ValueError:
-            raise UserError(f"--swap takes T:NODE (e.g. 3.0:bilinear_observer), got {item!r}") from None
+            raise UserError(
+                f"--swap takes T:NODE (e.g. 3.0:bilinear_observer), got {item!r}") from None
     try:
         faults = [parse_fault(item) for item in args.inject]
     except ValueError as exc:
@@ -192,7 +206,7 @@ def _launcher(scenario, args: argparse.Namespace):
 
 def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
             faults: list, command_wait: float | None) -> Outcome | None:
-    """The suite for law `law`; None if it failed (said on stderr)."""
+    """Return the suite for law `law`; None if it failed (said on stderr)."""
     from ..launcher import LaunchError
     from ..plots import format_table
     from ..suite import SuiteConfig, run_suite
@@ -201,14 +215,16 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
                       observer=args.observer, controller=law, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
-                      record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size else [])
+                      record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size
+                      else [])
     last_print = [0.0]
 
     def progress(step: int, final: int) -> None:
         now = time.monotonic()
         if now - last_print[0] >= 2.0 and sys.stderr.isatty():
             last_print[0] = now
-            print(f"\r  t = {step * scenario.control_period:7.3f} / {final * scenario.control_period:g} s",
+            print(f"\r  t = {step * scenario.control_period:7.3f} / "
+                  f"{final * scenario.control_period:g} s",
                   end="", file=sys.stderr, flush=True)
 
     try:
@@ -221,16 +237,18 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     run, diag = result.run, result.plant_diagnostics
     duration = args.duration or scenario.duration
     late = diag.get("late_commands", "n/a")
-    print(f"scenario {scenario.name}: {scenario.axes} joint(s) ({', '.join(scenario.joint_names)}), "
-          f"{duration:g} s at {scenario.control_period * 1e3:g} ms over DDS "
-          f"({args.mode}), observer {args.observer}, {result.wall_time_s:.1f} s wall "
+    print(f"scenario {scenario.name}: {scenario.axes} joint(s) "
+          f"({', '.join(scenario.joint_names)}), {duration:g} s at "
+          f"{scenario.control_period * 1e3:g} ms over DDS ({args.mode}), observer "
+          f"{args.observer}, {result.wall_time_s:.1f} s wall "
           f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}; loop latency "
-          f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, "
-          f"p99 {diag.get('command_latency_p99_ms', '?')} ms")
+          f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, p99 "
+          f"{diag.get('command_latency_p99_ms', '?')} ms")
     print(format_table([run]))
     if faults:
-        print(f"faults injected: {', '.join(map(str, faults))}; plant: {diag.get('rejected_commands', '?')} commands "
-              f"rejected, {diag.get('steps_without_command', '?')} steps without a command, "
+        print(f"faults injected: {', '.join(map(str, faults))}; plant: "
+              f"{diag.get('rejected_commands', '?')} commands rejected, "
+              f"{diag.get('steps_without_command', '?')} steps without a command, "
               f"{diag.get('command_timeouts', '?')} with the valve at null (timeout)")
     ctl = result.controller_diagnostics
     steps = len(run.log["time"])
@@ -242,10 +260,12 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     if ctl.get("swaps", "0") != "0" or ctl.get("failovers", "0") != "0" or result.observer_exits:
         print(f"observer: {ctl.get('swaps', 0)} swap(s), last {ctl.get('last_swap') or '-'}; "
               f"{ctl.get('failovers', 0)} failover(s), last {ctl.get('last_failover') or '-'}; "
-              f"active at the end: {ctl.get('active_observer', '?')}; steps without an estimate: {len(uncovered)}")
+              f"active at the end: {ctl.get('active_observer', '?')}; steps without an estimate: "
+              f"{len(uncovered)}")
     for name, code in result.observer_exits.items():
         print(f"warning: observer '{name}' exited with code {code} during the run; the controller "
-              f"{'failed over' if ctl.get('failovers', '0') != '0' else 'held the keel (safe state)'}")
+              + ('failed over' if ctl.get('failovers', '0') != '0'
+                 else 'held the keel (safe state)'))
     bad = {name: code for name, code in result.exit_codes.items()
            if code not in (0, None) and name not in result.observer_exits}
 

@@ -1,5 +1,9 @@
-"""Plot a recorded run: tracking error, n against n_hat, chamber pressures and the valve command
-(for a several-axis run: the end point's x, y and eq. 59 error and every axis's n against n_hat)."""
+"""
+Plot a recorded run.
+
+Tracking error, n against n_hat, chamber pressures and the valve command (for a several-axis run:
+the end point's x, y and eq. 59 error and every axis's n against n_hat).
+"""
 from __future__ import annotations
 
 import argparse
@@ -8,7 +12,8 @@ import argparse
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("bag", metavar="BAG", help="a bag recorded by hydro launch --record")
     p.add_argument("-o", "--output", required=True, metavar="FIG.png", help="figure to write")
-    p.add_argument("--scenario", metavar="NAME_OR_PATH", help="scenario (default: the one the bag was recorded with)")
+    p.add_argument("--scenario", metavar="NAME_OR_PATH",
+                   help="scenario (default: the one the bag was recorded with)")
     p.add_argument("--force", action="store_true",
                    help="use the recorded scenario file even if it changed since the recording")
 
@@ -37,8 +42,10 @@ def run(args: argparse.Namespace) -> int:
         arm = log.log(steps, scenario)
         run = RunResult(scenario=scenario.name, controller="recorded", observer="recorded",
                         joints=scenario.joint_names, log=arm, metrics=metrics(arm, scenario))
-        plot_arm_runs([run], args.output, title=f"{bag.path.name}: scenario {scenario.name} (recorded)")
-        print(f"wrote {args.output} ({np.isfinite(arm['angle'][:, 0]).sum()} steps, {scenario.axes} axes)")
+        plot_arm_runs([run], args.output,
+                      title=f"{bag.path.name}: scenario {scenario.name} (recorded)")
+        print(f"wrote {args.output} ({np.isfinite(arm['angle'][:, 0]).sum()} steps, "
+              f"{scenario.axes} axes)")
         return 0
     data = joint_columns(log.log(steps, scenario), 0)
     t = data["time"]

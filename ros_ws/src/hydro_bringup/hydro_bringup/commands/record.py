@@ -1,4 +1,5 @@
-"""Record topics to a rosbag2 bag: a directory with metadata.yaml (version 9) and NAME_0.mcap, ...
+"""
+Record topics to a rosbag2 bag: a directory with metadata.yaml (version 9) and NAME_0.mcap, ...
 
 Subscribes raw (no decoding), picks up topics that appear mid-run, stores the publishers'
 QoS and type hash, and closes the bag properly on Ctrl-C or SIGTERM. After a SIGKILL,

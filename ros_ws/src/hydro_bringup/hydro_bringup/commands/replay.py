@@ -1,4 +1,5 @@
-"""Replay a bag: republish its messages with their recorded timing and QoS.
+"""
+Replay a bag: republish its messages with their recorded timing and QoS.
 
 Plays the suite's own bags and rosbag2's (split bags, older metadata versions, a bare
 .mcap without metadata.yaml). Topics whose type has no installed Python module are
@@ -51,18 +52,21 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init(args=["hydro_replay"], signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("hydro_replay")
     try:
-        report = play(node, bag, rate=args.rate, loop=args.loop, topics=args.topics, exclude=args.exclude,
+        report = play(node, bag, rate=args.rate, loop=args.loop, topics=args.topics,
+                      exclude=args.exclude,
                       start_offset=args.start_offset, clock_hz=args.clock, remap=remap,
                       wait_for_subscribers=args.wait_for_subscribers,
-                      spin=lambda t: rclpy.spin_once(node, timeout_sec=t), should_stop=lambda: stop["requested"])
+                      spin=lambda t: rclpy.spin_once(node, timeout_sec=t),
+                      should_stop=lambda: stop["requested"])
     except ValueError as exc:
         raise UserError(str(exc)) from None
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     total = sum(report.published.values())
-    print(f"replayed {total} messages on {len(report.published)} topics in {report.wall_time_s:.2f} s "
-          f"(rate {args.rate:g}{', ' + str(report.loops) + ' loops' if args.loop else ''})")
+    print(f"replayed {total} messages on {len(report.published)} topics in "
+          f"{report.wall_time_s:.2f} s (rate "
+          f"{args.rate:g}{', ' + str(report.loops) + ' loops' if args.loop else ''})")
     for topic, reason in report.skipped.items():
         print(f"  skipped {topic}: {reason}")
     return 0

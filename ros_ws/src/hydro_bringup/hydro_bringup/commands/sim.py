@@ -1,4 +1,7 @@
-"""Run the closed loop offline: truth plant, observer, controller and trajectory at the control period.
+"""
+Run the closed loop offline.
+
+Truth plant, observer, controller and trajectory at the control period.
 
 Prints one row per controller and optionally writes the figures as JSON
 ({"scenario", "duration_s", "controllers": {name: {...}}}) and the paper's Fig. 3-5 as
@@ -21,17 +24,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     from ..laws import add_controller_argument
 
-    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
+                   help="shipped scenario name or YAML file")
     add_controller_argument(p, CONTROLLERS, ["all"], "control laws to run")
-    p.add_argument("--observer", default="nec", choices=OBSERVERS, help="observer feeding NEC (default nec)")
+    p.add_argument("--observer", default="nec", choices=OBSERVERS,
+                   help="observer feeding NEC (default nec)")
     p.add_argument("--duration", type=arguments.duration, metavar="S",
                    help="simulated time [s] (default: the scenario's)")
     p.add_argument("--json", metavar="OUT", help="write the figures as JSON")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
     p.add_argument("--engine", default="python", choices=("python", "compiled"),
-                   help="python: the reference loop, what the ROS nodes compute bit for bit (default); compiled: "
-                        "the same loop as one numba kernel (nec with the nec observer, exact_linearization, pd; "
-                        "figures only, no plot, no observer settle time), ~30x faster")
+                   help="python: the reference loop, what the ROS nodes compute bit for bit "
+                        "(default); compiled: the same loop as one numba kernel (nec with the nec "
+                        "observer, exact_linearization, pd; figures only, no plot, no observer "
+                        "settle time), ~30x faster")
 
 
 def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list:
@@ -44,7 +50,8 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
     from ..errors import UserError
 
     if args.plot:
-        raise UserError("--engine compiled keeps no per-step log: no --plot (use the python engine)")
+        raise UserError("--engine compiled keeps no per-step log: no --plot (use the python "
+                        "engine)")
     if args.observer != "nec":
         raise UserError("--engine compiled runs NEC with the nec observer only")
     if args.duration:
@@ -58,7 +65,8 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
         wall = time.perf_counter() - start
         print(f"{name}: {scenario.duration:g} s simulated in {wall:.3f} s wall "
               f"({scenario.duration / wall:.0f}x real time, compiled)")
-        runs.append(RunResult(scenario=scenario.name, controller=name, observer="nec" if name == "nec" else None,
+        runs.append(RunResult(scenario=scenario.name, controller=name,
+                              observer="nec" if name == "nec" else None,
                               joints=scenario.joint_names, log={}, metrics=metrics))
     return runs
 
@@ -93,20 +101,24 @@ def run(args: argparse.Namespace) -> int:
         runs = _compiled_runs(scenario, names, args)
     else:
         names = chosen_laws(args.controller, laws_for(scenario), joints)
-        runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration) for name in names]
+        runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration)
+                for name in names]
     duration = args.duration or scenario.duration
     n = scenario.axes
-    print(f"scenario {scenario.name}: {n} joint{'s' if n > 1 else ''} ({', '.join(scenario.joint_names)}), "
-          f"{duration:g} s at {scenario.control_period * 1e3:g} ms, observer {args.observer}")
-    report = {"scenario": scenario.name, "duration_s": duration, "control_period_s": scenario.control_period,
+    print(f"scenario {scenario.name}: {n} joint{'s' if n > 1 else ''} "
+          f"({', '.join(scenario.joint_names)}), {duration:g} s at "
+          f"{scenario.control_period * 1e3:g} ms, observer {args.observer}")
+    report = {"scenario": scenario.name, "duration_s": duration,
+              "control_period_s": scenario.control_period,
               "observer": args.observer, "joints": scenario.joint_names}
     if n > 1:
         m0 = scenario.nominal_inertias
         margin = decentralisation_margin(scenario)
         print(f"M0 (mean diagonal inertias) [kg m^2]: {', '.join(f'{m:.4g}' for m in m0)}; "
-              f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC: small gain needs < 2, "
-              f"and in practice less)")
-        report.update(nominal_inertias_kg_m2=[float(m) for m in m0], decentralisation_margin=margin)
+              f"max eig(M0 M(q)^-1) along the reference = {margin:.2f} (decentralised NEC: small "
+              f"gain needs < 2, and in practice less)")
+        report.update(nominal_inertias_kg_m2=[float(m) for m in m0],
+                      decentralisation_margin=margin)
     print(format_table(runs))
     if args.json:
         report["controllers"] = {r.controller: r.metrics for r in runs}

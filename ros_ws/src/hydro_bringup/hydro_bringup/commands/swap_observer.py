@@ -1,4 +1,5 @@
-"""Switch the active observer of a running loop.
+r"""
+Switch the active observer of a running loop.
 
 Sets the controller's parameters `swap_at` (with --at) and `active_observer` through its
 standard set_parameters service; the controller activates TARGET (a lifecycle observer
@@ -7,7 +8,7 @@ boundary: the next step, or the step of sim time --at. TARGET is an observer as
 `hydro launch --observer` names it (nec, bilinear: the nodes nec_observer,
 bilinear_observer) or any observer node offering the `estimate` topic, e.g. one started
 while the loop runs:
-  ros2 run hydro_observer nec_observer --ros-args -r __node:=nec_fast -p autostart:=inactive \\
+  ros2 run hydro_observer nec_observer --ros-args -r __node:=nec_fast -p autostart:=inactive \
       -p design:=bandwidth -p observer_bandwidth:=40.0 -p scenario:=demo
 """
 from __future__ import annotations
@@ -20,13 +21,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="observer to activate: nec, bilinear (as in hydro launch --observer) "
                         "or an observer node name (e.g. bilinear_observer, or one started by "
                         "hand)")
-    p.add_argument("--at", type=float, metavar="S", help="sim time of the switch [s] (default: the next step)")
-    p.add_argument("--controller", default="/nec_controller", metavar="NODE", help="controller node (default /nec_controller)")
-    p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="wait this long for the controller")
+    p.add_argument("--at", type=float, metavar="S",
+                   help="sim time of the switch [s] (default: the next step)")
+    p.add_argument("--controller", default="/nec_controller", metavar="NODE",
+                   help="controller node (default /nec_controller)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="wait this long for the controller")
 
 
 def observer_node(target: str) -> str:
-    """The node of TARGET: nec and bilinear are the suite's observer nodes; a name is itself."""
+    """
+    Return the node of TARGET.
+
+    Nec and bilinear are the suite's observer nodes; a name is itself.
+    """
     from ..suite import OBSERVER_NODES
 
     return OBSERVER_NODES.get(target, target)
@@ -49,7 +57,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"no controller {args.controller} answers within {args.timeout:g} s")
         params = [Parameter("swap_at", value=float(args.at) if args.at is not None else -1.0),
                   Parameter("active_observer", value=args.target)]
-        future = client.call_async(SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
+        future = client.call_async(
+            SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
         deadline = time.monotonic() + args.timeout
         while not future.done() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.05)

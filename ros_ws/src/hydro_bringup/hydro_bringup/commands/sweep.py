@@ -1,4 +1,5 @@
-"""Robustness sweep: vary truth factors of a scenario and run every controller on each sample.
+"""
+Robustness sweep: vary truth factors of a scenario and run every controller on each sample.
 
 Monte-Carlo (uniform samples in each --vary range, seeded) or a full grid (--grid K points
 per factor). Each sample runs the whole scenario through the compiled closed loop
@@ -23,19 +24,24 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     from ..laws import add_controller_argument
 
-    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH", help="shipped scenario name or YAML file")
+    p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
+                   help="shipped scenario name or YAML file")
     p.add_argument("--vary", action="append", required=True, metavar="NAME=LOW:HIGH",
                    help="a truth factor and its range, e.g. payload_factor=0.6:1.6 (repeatable)")
-    p.add_argument("--samples", type=int, default=256, metavar="N", help="Monte-Carlo samples (default 256)")
-    p.add_argument("--grid", type=int, metavar="K", help="instead: a full grid of K values per factor")
-    p.add_argument("--seed", type=int, default=1, metavar="S", help="seed of the Monte-Carlo samples (default 1)")
+    p.add_argument("--samples", type=int, default=256, metavar="N",
+                   help="Monte-Carlo samples (default 256)")
+    p.add_argument("--grid", type=int, metavar="K",
+                   help="instead: a full grid of K values per factor")
+    p.add_argument("--seed", type=int, default=1, metavar="S",
+                   help="seed of the Monte-Carlo samples (default 1)")
     add_controller_argument(p, LAWS, ["nec", "exact_linearization"], "controllers to compare")
     p.add_argument("--duration", type=arguments.duration, metavar="S",
                    help="simulated time per sample [s] (default: the scenario's)")
     p.add_argument("--threads", type=arguments.count, metavar="N",
                    help="parallel threads (default: one per core)")
     p.add_argument("--json", metavar="OUT", help="write every sample's figures as JSON")
-    p.add_argument("--plot", metavar="OUT.png", help="plot RMS tracking error against each varied factor")
+    p.add_argument("--plot", metavar="OUT.png",
+                   help="plot RMS tracking error against each varied factor")
 
 
 class Progress:
@@ -50,10 +56,12 @@ class Progress:
         eta = elapsed / done * (total - done) if done else 0.0
         if sys.stderr.isatty():
             bar = "#" * (pct // 4) + "." * (25 - pct // 4)
-            print(f"\r{self.label} [{bar}] {done}/{total} runs, {elapsed:.0f} s, ~{eta:.0f} s left",
+            print(f"\r{self.label} [{bar}] {done}/{total} runs, {elapsed:.0f} s, "
+                  f"~{eta:.0f} s left",
                   end="" if done < total else "\n", file=sys.stderr, flush=True)
         elif pct // 10 != self.last // 10 or done == total:
-            print(f"{self.label}: {done}/{total} runs ({pct} %), {elapsed:.0f} s", file=sys.stderr, flush=True)
+            print(f"{self.label}: {done}/{total} runs ({pct} %), {elapsed:.0f} s", file=sys.stderr,
+                  flush=True)
         self.last = pct
 
 
@@ -76,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve(args.scenario)
     arm = scenario.axes > 1
     laws = tuple(chosen_laws(args.controller, [law for law in LAWS if law in laws_for(scenario)],
-                             f"scenario {scenario.name} has {scenario.axes} joints: " if arm else ""))
+                             f"scenario {scenario.name} has {scenario.axes} joints: " if arm
+                             else ""))
     try:
         table = {k: v for k, v in SECTIONS["truth"].items() if k in scenario.nominal.truth_factors}
         ranges = [sweep.parse_range(v, table) for v in args.vary]
@@ -101,23 +110,28 @@ def run(args: argparse.Namespace) -> int:
     wall = time.monotonic() - started
     n = len(result.factors)
     varied = ", ".join(f"{name} {lo:g}..{hi:g}" for name, lo, hi in ranges)
-    print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; {scenario.duration:g} s each; "
-          f"{len(laws)} controllers; {wall:.1f} s wall ({n * len(laws) / wall:.1f} runs/s)")
+    print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; "
+          f"{scenario.duration:g} s each; {len(laws)} controllers; {wall:.1f} s wall "
+          f"({n * len(laws) / wall:.1f} runs/s)")
     summary = result.summary()
     what, unit = ("P_err", "[mm]") if arm else ("err", "[mrad]")       # both figures x 1e3
-    print(f"{'controller':<22}{f'rms {what} median':>16}{'p95':>10}{'worst':>10}{f'max {what} worst':>17}")
+    print(f"{'controller':<22}{f'rms {what} median':>16}{'p95':>10}"
+          f"{'worst':>10}{f'max {what} worst':>17}")
     print(f"{'':<22}{unit:>16}{unit:>10}{unit:>10}{unit:>17}")
     for c, s in summary.items():
         r = s[result.rms_figure]
         print(f"{c:<22}{1e3 * r['median']:>16.3f}{1e3 * r['p95']:>10.3f}{1e3 * r['worst']:>10.3f}"
               f"{1e3 * s[result.peak_figure]['worst']:>17.3f}")
     if "nec" in summary and "exact_linearization" in summary:
-        ratio = result.column("nec", result.rms_figure) / result.column("exact_linearization", result.rms_figure)
-        print(f"NEC / exact linearisation RMS {'end-point ' if arm else ''}error, per sample: median "
-              f"{float(np.median(ratio)):.3f}, worst {float(ratio.max()):.3f}")
+        ratio = result.column("nec", result.rms_figure) / result.column("exact_linearization",
+                                                                        result.rms_figure)
+        print(f"NEC / exact linearisation RMS {'end-point ' if arm else ''}error, per sample: "
+              f"median {float(np.median(ratio)):.3f}, worst {float(ratio.max()):.3f}")
     if args.json:
-        report = {"scenario": scenario.name, "duration_s": scenario.duration, "method": result.method,
-                  "seed": result.seed, "samples": n, "varied": {name: [lo, hi] for name, lo, hi in ranges},
+        report = {"scenario": scenario.name, "duration_s": scenario.duration,
+                  "method": result.method,
+                  "seed": result.seed, "samples": n,
+                  "varied": {name: [lo, hi] for name, lo, hi in ranges},
                   "wall_time_s": wall, "summary": summary,
                   "runs": [{**dict(zip(result.names, map(float, row))),
                             **{c: result.figures[c][i] for c in result.figures}}
