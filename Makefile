@@ -36,23 +36,20 @@ experiments: venv
 	for s in nominal mismatch impact multi_axis_nominal multi_axis; do \
 		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done
 
-# The ament linter tests (test_flake8.py, test_pep257.py in each package, marked lint) fail until the
-# lint pass, which lands with the refactor of the numerics and nodes; till then make test and
-# make test-fast leave them out, and make lint runs just them.
-NOT_LINT := not lint
-
-# Every test: what CI's .ci/run calls.
+# Every test, the ament linter tests (test_flake8.py, test_pep257.py in each package) included:
+# what CI's .ci/run calls.
 test: venv
-	$(PY) -m pytest -q -m "$(NOT_LINT)" $(TESTS)
+	$(PY) -m pytest -q $(TESTS)
 
 # The fast tier, in under 2 minutes: no test that starts ROS 2 nodes or DDS (marked dds), nor the
-# long simulations and the tests that start many hydro processes (marked slow).
+# long simulations and the tests that start many hydro processes (marked slow); the linters run.
 test-fast: venv
-	$(PY) -m pytest -q -m "not dds and not slow and $(NOT_LINT)" $(TESTS)
+	$(PY) -m pytest -q -m "not dds and not slow" $(TESTS)
 
-# flake8 and pep257 over each package, as colcon test runs them (each in its package's directory).
+# Just flake8 and pep257 over each package (marked linter, as in ros2/examples), as colcon test
+# runs them (each in its package's directory).
 lint: venv
-	$(PY) -m pytest -q -m lint $(TESTS)
+	$(PY) -m pytest -q -m linter $(TESTS)
 
 build: venv
 	cd ros_ws && ../$(VENV)/bin/colcon build --base-paths src --event-handlers console_cohesion-

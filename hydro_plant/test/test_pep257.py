@@ -3,7 +3,6 @@ from ament_pep257.main import main
 import pytest
 
 
-@pytest.mark.lint  # fails until the lint pass (with the refactor): make test leaves it out
 @pytest.mark.linter
 @pytest.mark.pep257
 def test_pep257():

@@ -3,7 +3,6 @@ from ament_flake8.main import main_with_errors
 import pytest
 
 
-@pytest.mark.lint  # fails until the lint pass (with the refactor): make test leaves it out
 @pytest.mark.flake8
 @pytest.mark.linter
 def test_flake8():
