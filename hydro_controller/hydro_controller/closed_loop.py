@@ -57,7 +57,7 @@ def joint_columns(log: dict[str, np.ndarray], j: int = 0) -> dict[str, np.ndarra
 def empty_log(steps: int, joints: int) -> dict[str, np.ndarray]:
     """Return a log of `steps` steps, NaN where nothing is written (a DDS run may miss some)."""
     log = {name: np.full((steps, joints), np.nan) for name in AXIS_FIELDS}
-    log["time"] = np.arange(steps) * np.nan
+    log["time"] = np.full(steps, np.nan)
     log["heel"] = np.full(steps, np.nan)
     return log
 
