@@ -1,6 +1,6 @@
 """The node suite over real DDS, started by `hydro launch` as separate processes.
 
-(1) a lockstep run through topics equals `hydro sim` of the same scenario (|dq| <= 1e-9 rad);
+(1) a lockstep run through topics equals `hydro sim` of the same scenario, bit for bit;
 (2) a realtime run at 1 kHz completes and reports its late-command count;
 (3) Ctrl-C on the launcher leaves no process behind;
 (4) a node killed mid-run makes the launcher exit non-zero, naming the node;
@@ -34,9 +34,10 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
     dds = np.load(log)
     offline = run(resolve("mismatch"), "nec", duration=1.0).log
     assert not np.isnan(dds["angle"]).any() and len(dds["angle"]) == 1000
-    assert np.abs(dds["angle"] - offline["angle"]).max() <= 1e-9
-    assert np.abs(dds["valve_volts"] - offline["valve_volts"]).max() <= 1e-6
-    assert np.abs(dds["disturbance_hat"] - offline["disturbance_hat"]).max() <= 1e-3
+    # bit for bit: the nodes compute with the same library calls on the same numbers
+    for field in ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "disturbance_hat",
+                  "disturbance_true", "valve_volts"):
+        assert np.array_equal(dds[field], offline[field]), field
     report = json.loads((tmp_path / "run.json").read_text())
     assert set(report["controllers"]["nec"]) >= {"rms_error_rad", "max_pressure_Pa", "observer_settle_time_s"}
     assert all(code == 0 for code in report["node_exit_codes"].values())
