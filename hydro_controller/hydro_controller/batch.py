@@ -306,11 +306,14 @@ def warm_up(scenario: Scenario, controller: str) -> None:
 
 
 def run_many(scenarios: list[Scenario], controller: str, threads: int | None = None,
-             progress: Callable[[int, int], None] | None = None) -> list[dict]:
+             progress: Callable[[int, int], None] | None = None,
+             on_result: Callable[[int, dict], None] | None = None) -> list[dict]:
     """
     Return the figures of every scenario under one law, computed in parallel threads.
 
     The kernel releases the GIL; scenarios sharing a trajectory share its samples.
+    `on_result(i, figures)` is called in this thread for each scenario in order, as soon as
+    it and every one before it have finished.
     """
     if not scenarios:
         return []
@@ -328,6 +331,8 @@ def run_many(scenarios: list[Scenario], controller: str, threads: int | None = N
 
     with ThreadPoolExecutor(max_workers=threads or os.cpu_count() or 1) as pool:
         for _ in pool.map(one, range(len(scenarios))):
+            if on_result is not None:
+                on_result(done[0], results[done[0]])  # type: ignore[arg-type]
             done[0] += 1
             if progress is not None:
                 progress(done[0], len(scenarios))

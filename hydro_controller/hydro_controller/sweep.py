@@ -83,15 +83,51 @@ def samples(ranges: list[tuple[str, float, float]], count: int, seed: int,
     return lo + (hi - lo) * rng.random((count, len(ranges)))
 
 
-def _variants(scenario, ranges: list[tuple[str, float, float]], count: int, seed: int,
-              grid: bool) -> tuple:
-    """(factor names, factor values (n, k), the n scenarios with those truth factors)."""
+def plan(ranges: list[tuple[str, float, float]], count: int, seed: int,
+         grid: bool) -> tuple[list[str], np.ndarray]:
+    """Return the factor names and the factor values (n, k) of the sweep's samples."""
     names = [r[0] for r in ranges]
     if len(set(names)) != len(names):
         raise ValueError("each factor may be varied once")
-    factors = samples(ranges, count, seed, grid)
-    return names, factors, [scenario.with_truth(**dict(zip(names, map(float, row))))
-                            for row in factors]
+    return names, samples(ranges, count, seed, grid)
+
+
+def variants(scenario: Scenario, names: list[str], rows) -> list[Scenario]:
+    """Return the scenario with each row of factor values as its truth factors."""
+    return [scenario.with_truth(**dict(zip(names, map(float, row)))) for row in rows]
+
+
+Todo = dict[str, list[int]]                   # law -> the sample indices still to run
+OnResult = Callable[[str, int, dict], None]   # (law, sample index, figures)
+
+
+def run_local(scenario: Scenario, names: list[str], factors: np.ndarray, todo: Todo,
+              on_result: OnResult, threads: int | None = None) -> None:
+    """Run the samples of `todo` in this process's threads, each result to `on_result`."""
+    for law, indices in todo.items():
+        batch.run_many(variants(scenario, names, factors[indices]), law, threads=threads,
+                       on_result=lambda k, fig, law=law, indices=indices:
+                       on_result(law, indices[k], fig))
+
+
+def assemble(scenario: Scenario, names: list[str], factors: np.ndarray,
+             figures: dict[str, dict[int, dict]], grid: bool, seed: int) -> SweepResult:
+    """
+    Return the sweep's result from every law's figures by sample index.
+
+    ValueError when a sample is missing.
+    """
+    for law, by_index in figures.items():
+        missing = len(factors) - len(set(by_index) & set(range(len(factors))))
+        if missing:
+            raise ValueError(f"{law}: {missing} of {len(factors)} samples have no figures")
+    several = scenario.axes > 1           # the crane: the end point's eq. 59 error
+    return SweepResult(scenario=scenario.name, names=names, factors=factors,
+                       figures={law: [by_index[i] for i in range(len(factors))]
+                                for law, by_index in figures.items()},
+                       method="grid" if grid else "monte-carlo", seed=None if grid else seed,
+                       rms_figure="rms_position_error_m" if several else "rms_error_rad",
+                       peak_figure="max_position_error_m" if several else "max_error_rad")
 
 
 def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int = 256,
@@ -100,16 +136,15 @@ def run(scenario: Scenario, ranges: list[tuple[str, float, float]], count: int =
         progress: Callable[[int, int], None] | None = None,
         threads: int | None = None) -> SweepResult:
     """Run every controller on every sample of the truth factors on the compiled loop (`batch`)."""
-    names, factors, variants = _variants(scenario, ranges, count, seed, grid)
-    total = len(variants) * len(controllers)
-    figures = {}
-    for i, c in enumerate(controllers):
-        base = i * len(variants)
-        figures[c] = batch.run_many(variants, c, threads=threads,
-                                    progress=None if progress is None else
-                                    (lambda done, n, base=base: progress(base + done, total)))
-    several = scenario.axes > 1           # the crane: the end point's eq. 59 error
-    return SweepResult(scenario=scenario.name, names=names, factors=factors, figures=figures,
-                       method="grid" if grid else "monte-carlo", seed=None if grid else seed,
-                       rms_figure="rms_position_error_m" if several else "rms_error_rad",
-                       peak_figure="max_position_error_m" if several else "max_error_rad")
+    names, factors = plan(ranges, count, seed, grid)
+    total = len(factors) * len(controllers)
+    figures: dict[str, dict[int, dict]] = {c: {} for c in controllers}
+
+    def keep(law: str, i: int, fig: dict) -> None:
+        figures[law][i] = fig
+        if progress is not None:
+            progress(sum(map(len, figures.values())), total)
+
+    run_local(scenario, names, factors, {c: list(range(len(factors))) for c in controllers},
+              keep, threads=threads)
+    return assemble(scenario, names, factors, figures, grid, seed)

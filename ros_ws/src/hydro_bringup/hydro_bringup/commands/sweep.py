@@ -39,6 +39,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulated time per sample [s] (default: the scenario's)")
     p.add_argument("--threads", type=arguments.count, metavar="N",
                    help="parallel threads (default: one per core)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run on a Dask cluster: tcp://HOST:PORT (a running scheduler) or "
+                        "local[:N] (a LocalCluster of N worker processes, default one per core)")
+    p.add_argument("--out", metavar="RESULTS.jsonl",
+                   help="write each finished sample as a JSON line as it arrives")
+    p.add_argument("--resume", action="store_true",
+                   help="with --out: skip the samples the file already holds")
     p.add_argument("--json", metavar="OUT", help="write every sample's figures as JSON")
     p.add_argument("--plot", metavar="OUT.png",
                    help="plot RMS tracking error against each varied factor")
@@ -102,9 +109,7 @@ def run(args: argparse.Namespace) -> int:
     count = args.grid or args.samples
     started = time.monotonic()
     try:
-        result = sweep.run(scenario, ranges, count=count, seed=args.seed, controllers=laws,
-                           grid=args.grid is not None, threads=args.threads,
-                           progress=Progress(f"sweep {scenario.name}"))
+        result = _execute(args, scenario, ranges, count, laws)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     wall = time.monotonic() - started
@@ -143,3 +148,60 @@ def run(args: argparse.Namespace) -> int:
 
         plot_sweep(result, args.plot)
     return 0
+
+
+def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws: tuple):
+    """
+    Run the samples still to run, in threads or on Dask, and return the sweep's result.
+
+    With --out, each result is appended to the file as it arrives and the result is read
+    back from the file; ValueError (one line) for what the user must change.
+    """
+    import os
+
+    from hydro_controller import sweep, sweep_results
+
+    from ..errors import UserError
+
+    grid = args.grid is not None
+    if args.resume and not args.out:
+        raise UserError("--resume needs --out RESULTS.jsonl")
+    if args.scheduler:
+        from hydro_controller.distributed_sweep import parse_scheduler
+
+        parse_scheduler(args.scheduler)
+    names, factors = sweep.plan(ranges, count, args.seed, grid)
+    head = sweep_results.header(scenario.name, scenario.duration, ranges, count, args.seed, grid)
+    resume = bool(args.resume and args.out and os.path.exists(args.out))
+    held = sweep_results.read(args.out, head) if resume else {}
+    figures = {law: dict(held.get(law, {})) for law in laws}
+    todo = {law: [i for i in range(len(factors)) if i not in figures[law]] for law in laws}
+    total = len(factors) * len(laws)
+    progress = Progress(f"sweep {scenario.name}")
+    writer = sweep_results.Writer(args.out, head, append=resume) if args.out else None
+
+    def arrived(law: str, index: int, fig: dict) -> None:
+        figures[law][index] = fig
+        if writer is not None:
+            writer.write(index, law, dict(zip(names, map(float, factors[index]))), fig)
+        progress(sum(map(len, figures.values())), total)
+
+    try:
+        if args.scheduler and any(todo.values()):
+            try:
+                from hydro_controller import distributed_sweep
+            except ImportError as exc:
+                raise UserError(f"--scheduler needs dask and distributed ({exc})") from None
+            try:
+                distributed_sweep.run(args.scheduler, scenario, names, factors, todo, arrived)
+            except OSError as exc:
+                raise UserError(f"--scheduler {args.scheduler}: {exc}") from None
+        elif any(todo.values()):
+            sweep.run_local(scenario, names, factors, todo, arrived, threads=args.threads)
+    finally:
+        if writer is not None:
+            writer.close()
+    if args.out:
+        held = sweep_results.read(args.out, head)
+        figures = {law: held.get(law, {}) for law in laws}
+    return sweep.assemble(scenario, names, factors, figures, grid, args.seed)
