@@ -54,35 +54,48 @@ def chunk_size(todo: Todo, slots: int) -> int:
     return max(1, min(16, math.ceil(runs / (4 * max(slots, 1)))))
 
 
+def local_cluster(workers: int | None = None):
+    """Return a LocalCluster of `workers` processes (default one per core), one thread each."""
+    from dask.distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                        processes=True, host="127.0.0.1", dashboard_address=None)
+
+
+def run_on(client, scenario: Scenario, names: list[str], factors: np.ndarray, todo: Todo,
+           on_result: OnResult, chunk: int | None = None) -> None:
+    """Run the samples of `todo` on a Dask client's cluster, each result to `on_result`."""
+    from dask.distributed import as_completed
+
+    client.wait_for_workers(1, timeout=120)
+    size = chunk or chunk_size(todo, sum(client.nthreads().values()))
+    tasks = [client.submit(run_chunk, scenario, names, factors[indices[k:k + size]].tolist(),
+                           indices[k:k + size], law, pure=False)
+             for law, indices in todo.items() for k in range(0, len(indices), size)]
+    seen: set[tuple[str, int]] = set()
+    for future in as_completed(tasks):
+        law, results = future.result()
+        future.release()
+        for index, figures in results:
+            if (law, index) not in seen:
+                seen.add((law, index))
+                on_result(law, index, figures)
+
+
 def run(scheduler: str, scenario: Scenario, names: list[str], factors: np.ndarray, todo: Todo,
         on_result: OnResult, chunk: int | None = None) -> None:
     """
     Run the samples of `todo` on a Dask cluster, each result to `on_result` as it arrives.
 
-    OSError when the scheduler cannot be reached.
+    `scheduler` as --scheduler takes it; OSError when the scheduler cannot be reached.
     """
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client
 
     address, workers = parse_scheduler(scheduler)
-    cluster = None
-    if address == "local":
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, host="127.0.0.1", dashboard_address=None)
+    cluster = local_cluster(workers) if address == "local" else None
     try:
         with Client(cluster if cluster is not None else address, timeout="20s") as client:
-            client.wait_for_workers(1, timeout=120)
-            size = chunk or chunk_size(todo, sum(client.nthreads().values()))
-            tasks = [client.submit(run_chunk, scenario, names,
-                                   factors[indices[k:k + size]].tolist(), indices[k:k + size],
-                                   law, pure=False)
-                     for law, indices in todo.items() for k in range(0, len(indices), size)]
-            seen: set[tuple[str, int]] = set()
-            for future in as_completed(tasks):
-                law, results = future.result()
-                for index, figures in results:
-                    if (law, index) not in seen:
-                        seen.add((law, index))
-                        on_result(law, index, figures)
+            run_on(client, scenario, names, factors, todo, on_result, chunk)
     finally:
         if cluster is not None:
             cluster.close()

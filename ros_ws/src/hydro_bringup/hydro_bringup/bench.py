@@ -330,6 +330,52 @@ def sweep_rate(samples: int = 256, one_by_one: int = 4) -> dict:
             "ratio": batched / single, "note": f"{os.cpu_count()} threads"}
 
 
+def dask_sweep(samples: int = 32, duration: float = 3.0) -> list[dict]:
+    """
+    Time the sweep on a Dask LocalCluster of 1 and of 2 worker processes.
+
+    Mismatch, NEC, payload 0.6..1.6 and friction 0.5..3, `duration` s per sample: samples/s
+    on 2 workers against 1 (the scaling), and the time per sample on 1 worker against one
+    in-process thread (`batch.run_many`, what hydro sweep runs without --scheduler).
+    """
+    import dataclasses
+
+    from dask.distributed import Client
+
+    from hydro_controller import distributed_sweep, sweep
+    from hydro_plant.scenario import resolve
+
+    sc = dataclasses.replace(resolve("mismatch"), duration=duration)
+    ranges = [("payload_factor", 0.6, 1.6), ("friction_factor", 0.5, 3.0)]
+    names, factors = sweep.plan(ranges, samples, 1, False)
+    todo = {"nec": list(range(samples))}
+    keep = lambda law, i, fig: None  # noqa: E731
+    sweep.run_local(sc, names, factors[:2], {"nec": [0, 1]}, keep, threads=1)  # compile
+    start = time.perf_counter()
+    sweep.run_local(sc, names, factors, todo, keep, threads=1)
+    threads = samples / (time.perf_counter() - start)
+    rates = {}
+    for workers in (1, 2):
+        with distributed_sweep.local_cluster(workers) as cluster, Client(cluster) as client:
+            client.wait_for_workers(workers, timeout=120)
+            # each worker loads the kernel (numba's cache) outside the timing
+            distributed_sweep.run_on(client, sc, names, factors, {"nec": list(range(workers))},
+                                     keep, chunk=1)
+            start = time.perf_counter()
+            distributed_sweep.run_on(client, sc, names, factors, todo, keep)
+            rates[workers] = samples / (time.perf_counter() - start)
+    overhead_ms = 1e3 * (1 / rates[1] - 1 / threads)
+    return [{"figure": f"sweep on Dask: {samples} samples x NEC, mismatch {duration:g} s each, "
+             "LocalCluster of 2 workers", "value": rates[2], "unit": "samples/s",
+             "reference": rates[1], "reference_name": "the same on 1 worker",
+             "ratio": rates[2] / rates[1], "note": f"{os.cpu_count()} cores"},
+            {"figure": "sweep on Dask: time per sample on 1 worker", "value": 1 / rates[1],
+             "unit": "s", "reference": 1 / threads,
+             "reference_name": "in-process, 1 thread (hydro sweep --threads 1)",
+             "ratio": threads / rates[1],
+             "note": f"Dask's overhead {overhead_ms:.1f} ms per sample"}]
+
+
 def realtime_latency(duration: float = 5.0) -> list[dict]:
     """
     Realtime mode at 500 Hz and 1 kHz.
@@ -374,7 +420,7 @@ def realtime_latency(duration: float = 5.0) -> list[dict]:
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
     "dds_loop": dds_loop, "offline_sim": offline_sim, "sweep": sweep_rate,
     "recorder": recorder_rate,
-    "realtime": realtime_latency, "plant": plant_speed}
+    "realtime": realtime_latency, "plant": plant_speed, "dask_sweep": dask_sweep}
 
 
 def machine() -> str:
