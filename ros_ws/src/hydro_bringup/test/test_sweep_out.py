@@ -20,6 +20,7 @@ def records(path):
     return lines[0], {(r["law"], r["index"]): r for r in lines[1:]}
 
 
+@pytest.mark.slow                  # hydro processes: 2-6 s
 def test_sweep_without_scheduler_does_not_import_dask(tmp_path):
     code = ("import sys; from hydro_bringup.cli import main; "
             f"rc = main({SWEEP + ['--out', str(tmp_path / 'r.jsonl')]!r}); "
@@ -31,6 +32,7 @@ def test_sweep_without_scheduler_does_not_import_dask(tmp_path):
     assert "DASK []" in res.stdout
 
 
+@pytest.mark.slow                  # hydro processes: 2-6 s
 def test_out_writes_every_sample_and_resume_runs_only_the_rest(tmp_path):
     out, json_out = tmp_path / "r.jsonl", tmp_path / "r.json"
     first = hydro(*SWEEP, "--out", str(out))
@@ -70,6 +72,7 @@ def mismatch_digest(duration: float = 0.1) -> str:
     return scenario_digest(dataclasses.replace(resolve("mismatch"), duration=duration))
 
 
+@pytest.mark.slow                  # one hydro process per case
 @pytest.mark.parametrize("change, message", [
     ([], "holds other samples (scenario_digest 'sha256:edited'"),
     (["--seed", "4"], "holds other samples (seed 3, this sweep 4)"),
@@ -90,6 +93,7 @@ def test_resume_refuses_a_file_of_other_samples_in_one_line(tmp_path, change, me
     assert len(res.stderr.strip().splitlines()) == 1 and message in res.stderr
 
 
+@pytest.mark.slow                  # one hydro process per case
 @pytest.mark.parametrize("args, message", [
     (["--resume"], "--resume needs --out RESULTS.jsonl"),
     (["--scheduler", "host:8786"], "--scheduler takes local, local:N or tcp://HOST:PORT"),
