@@ -23,7 +23,7 @@ from .lockstep import BurstLog, StampSync  # noqa: F401
 
 JOINT = "keel_cant"
 
-# topic -> (type, meaning); the README's interface table is this list
+# topic -> (type, meaning); the interface table of docs/nodes.md is this list
 # JointState: q [rad], omega [rad/s], motor torque [N*m] (every joint of an arm)
 JOINT_STATES = "joint_states"
 PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
