@@ -243,35 +243,6 @@ def limit_spool(x: np.ndarray) -> None:
         x[SD] = max(x[SD], 0.0)
 
 
-@njit(cache=True)
-def advance(x: np.ndarray, u: float, t0: float, dt: float, substeps: int, c: PlantConstants,
-            heel: np.ndarray, impacts: np.ndarray) -> np.ndarray:
-    """Integrate from t0 over one control period dt with `substeps` classical RK4 steps."""
-    h = dt / substeps
-    y = x.copy()
-    k1 = np.empty(6)
-    k2 = np.empty(6)
-    k3 = np.empty(6)
-    k4 = np.empty(6)
-    tmp = np.empty(6)
-    for i in range(substeps):
-        t = t0 + i * h
-        rhs(y, u, t, c, heel, impacts, k1)
-        for j in range(6):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
-        rhs(tmp, u, t + 0.5 * h, c, heel, impacts, k2)
-        for j in range(6):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
-        rhs(tmp, u, t + 0.5 * h, c, heel, impacts, k3)
-        for j in range(6):
-            tmp[j] = y[j] + h * k3[j]
-        rhs(tmp, u, t + h, c, heel, impacts, k4)
-        for j in range(6):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
-        limit_spool(y)
-    return y
-
-
 def stiffness_bound(c: PlantConstants) -> float:
     """
     Upper estimate of the fastest eigenvalue magnitude of the plant [1/s].
