@@ -32,3 +32,19 @@ def chosen_laws(requested: list[str], available: Sequence[str], context: str = "
         raise UserError(f"{context}--controller must be one of {', '.join(available)} (or "
                         f"several, or {ALL}), got {', '.join(unknown)}")
     return list(dict.fromkeys(requested))
+
+
+def scenario_laws(requested: list[str], scenario, among: Sequence[str] | None = None,
+                  context: str = "") -> list[str]:
+    """
+    Return the laws asked for among those that apply to `scenario`'s joints.
+
+    `among` narrows them (e.g. to the compiled kernel's); a refusal says how many joints
+    the scenario has when it has several, then `context`.
+    """
+    from hydro_controller.laws import laws_for
+
+    available = [law for law in laws_for(scenario) if among is None or law in among]
+    joints = (f"scenario {scenario.name} has {scenario.axes} joints: "
+              if scenario.axes > 1 else "")
+    return chosen_laws(requested, available, joints + context)

@@ -131,12 +131,11 @@ def _report(args: argparse.Namespace, outcomes: list[Outcome], table, plot, titl
 
 
 def run(args: argparse.Namespace) -> int:
-    from hydro_controller.laws import laws_for
     from hydro_plant.durations import check_duration
     from hydro_plant.scenario import resolve
 
     from ..errors import UserError
-    from ..laws import chosen_laws
+    from ..laws import scenario_laws
     from ..outputs import check_outputs
     from ..plots import format_table, plot_runs
 
@@ -145,9 +144,7 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve(args.scenario)
     if args.duration is not None:
         check_duration("--duration", args.duration, scenario.control_period)
-    laws = chosen_laws(args.controller, laws_for(scenario),
-                       f"scenario {scenario.name} has {scenario.axes} joints: "
-                       if scenario.axes > 1 else "")
+    laws = scenario_laws(args.controller, scenario)
     if len(laws) > 1 and (args.log or args.record):
         raise UserError(f"--log and --record keep one run: give one law, not {' '.join(laws)} "
                         f"(several laws run the suite once each)")

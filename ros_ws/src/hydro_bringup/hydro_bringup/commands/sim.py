@@ -73,14 +73,14 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
 
 def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import run as run_loop
-    from hydro_controller.laws import decentralisation_margin, laws_for
+    from hydro_controller.laws import decentralisation_margin
     from hydro_controller.trajectory import joint_references
     from hydro_plant.scenario import resolve
 
     from hydro_plant.durations import check_duration
 
     from ..errors import UserError
-    from ..laws import chosen_laws
+    from ..laws import scenario_laws
     from ..outputs import check_outputs
     from ..plots import format_table, plot_runs
 
@@ -92,15 +92,13 @@ def run(args: argparse.Namespace) -> int:
         joint_references(scenario)
     except ValueError as exc:
         raise UserError(f"scenario {scenario.name}: trajectory: {exc}") from None
-    joints = f"scenario {scenario.name} has {scenario.axes} joints: " if scenario.axes > 1 else ""
     if args.engine == "compiled":
         from hydro_controller.batch import LAWS
 
-        names = chosen_laws(args.controller, [law for law in LAWS if law in laws_for(scenario)],
-                            f"{joints}--engine compiled: ")
+        names = scenario_laws(args.controller, scenario, LAWS, "--engine compiled: ")
         runs = _compiled_runs(scenario, names, args)
     else:
-        names = chosen_laws(args.controller, laws_for(scenario), joints)
+        names = scenario_laws(args.controller, scenario)
         runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration)
                 for name in names]
     duration = args.duration or scenario.duration

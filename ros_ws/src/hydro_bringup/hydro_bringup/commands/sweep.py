@@ -79,20 +79,17 @@ def run(args: argparse.Namespace) -> int:
 
     from hydro_controller import sweep
     from hydro_controller.batch import LAWS
-    from hydro_controller.laws import laws_for
     from hydro_plant.durations import check_duration
     from hydro_plant.scenario import SECTIONS, resolve
 
     from ..errors import UserError
-    from ..laws import chosen_laws
+    from ..laws import scenario_laws
     from ..outputs import check_outputs
 
     check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
     arm = scenario.axes > 1
-    laws = tuple(chosen_laws(args.controller, [law for law in LAWS if law in laws_for(scenario)],
-                             f"scenario {scenario.name} has {scenario.axes} joints: " if arm
-                             else ""))
+    laws = tuple(scenario_laws(args.controller, scenario, LAWS))
     try:
         table = {k: v for k, v in SECTIONS["truth"].items() if k in scenario.nominal.truth_factors}
         ranges = [sweep.parse_range(v, table) for v in args.vary]
