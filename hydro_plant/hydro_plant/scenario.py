@@ -284,12 +284,13 @@ def _initial_angles(raw: Any, nominal: DriveSystem) -> np.ndarray | None:
         raise ScenarioError(
             f"'initial_angle_deg' must be a number of degrees"
             f"{'' if len(names) == 1 else ' per joint (' + ', '.join(names) + ')'}")
+    bound = 60.0 if len(names) == 1 else 180.0    # deg: the keel's cant; any crane joint angle
     out = []
     for joint in nominal.joints:
         deg = raw.get(joint.name)
         out.append(joint.zero_angle if deg is None else math.radians(
             _number(f"initial_angle_deg{'' if len(names) == 1 else '.' + joint.name}", deg, float,
-                    -180, 180)))
+                    -bound, bound)))
     return np.array(out)
 
 
@@ -305,10 +306,6 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
     noise = _section(doc, "noise")
     impacts = _impacts(doc.get("impacts") or [], nominal.mechanics.impact_unit)
     initial = _initial_angles(doc.get("initial_angle_deg"), nominal)
-    if (initial is not None and nominal.axes == 1
-            and not -math.radians(60) <= initial[0] <= math.radians(60)):
-        raise ScenarioError(f"'initial_angle_deg' = {math.degrees(initial[0]):g} is out of range "
-                            "[-60, 60]")
     scenario = Scenario(name=name, nominal=nominal, truth=nominal.scaled(**truth),
                         duration=duration,
                         control_period=control_period, trajectory=trajectory,
