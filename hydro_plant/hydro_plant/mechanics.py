@@ -39,6 +39,9 @@ class KeelMechanics:
     kind: ClassVar[int] = KEEL
     joint_names: ClassVar[tuple[str, ...]] = (KEEL_JOINT,)
     impact_unit: ClassVar[str] = "torque"     # impacts act as a torque about the cant axis [N*m]
+    truth_factors: ClassVar[tuple[str, ...]] = ("payload_factor", "inertia_factor",
+                                                "friction_factor", "stribeck",
+                                                "hydro_damping_factor")
 
     drive: PlantParameters
 
@@ -86,6 +89,8 @@ class CraneMechanics:
     kind: ClassVar[int] = CRANE
     joint_names: ClassVar[tuple[str, ...]] = crane.JOINTS
     impact_unit: ClassVar[str] = "force"      # impacts act as a vertical force at the jib tip [N]
+    # the crane's inertia and damping follow from its masses: no inertia or damping factor
+    truth_factors: ClassVar[tuple[str, ...]] = ("payload_factor", "friction_factor", "stribeck")
 
     geometry: crane.CraneGeometry
 

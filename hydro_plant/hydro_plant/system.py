@@ -31,8 +31,6 @@ from .parameters import ParameterError, PlantParameters
 from .safe_yaml import load_yaml
 
 ARMS_DIR = Path(__file__).resolve().parent / "arms"
-TRUTH_FACTORS = ("payload_factor", "inertia_factor", "friction_factor", "stribeck",
-                 "hydro_damping_factor")
 
 
 @dataclass(frozen=True)
@@ -102,9 +100,7 @@ class DriveSystem:
 
         All for the keel; the crane's inertia and damping follow from its masses.
         """
-        if isinstance(self.mechanics, KeelMechanics):
-            return TRUTH_FACTORS
-        return ("payload_factor", "friction_factor", "stribeck")
+        return self.mechanics.truth_factors
 
     def readings(self, angles: Sequence[float], speeds: Sequence[float],
                  torques: Sequence[float]) -> list[JointReading]:
@@ -133,7 +129,7 @@ class DriveSystem:
                            joints=(replace(self.joints[0], drive=drive),))
         for key, value in (("inertia_factor", inertia_factor),
                            ("hydro_damping_factor", hydro_damping_factor)):
-            if value != 1.0:
+            if key not in self.truth_factors and value != 1.0:
                 raise ParameterError(f"truth.{key} does not apply to the crane {self.name!r} (its "
                                      "inertia and damping follow from its masses: use "
                                      "payload_factor)")
