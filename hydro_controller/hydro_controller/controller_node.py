@@ -89,6 +89,7 @@ class ControllerNode(Node):
         self.names = self.scenario.joint_names
         self.valve_names = [f"{n}_valve" for n in self.names]
         self.null_command = [0.0] * len(self.names)
+        self.no_values = [float("nan")] * len(self.names)     # a command's position, velocity
         c = self.scenario.controller
         ri.declare(self, "controller_bandwidth", float(c["controller_bandwidth"]),
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
@@ -323,9 +324,8 @@ class ControllerNode(Node):
         self.commands += 1
         self.safe_commands += int(safe)
         self.last_step = max(self.last_step, step)
-        nan = [float("nan")] * len(self.names)
         self.last_command = ri.joints_message(ri.stamp_of_step(step, self.period),
-                                              self.valve_names, nan, nan,
+                                              self.valve_names, self.no_values, self.no_values,
                                               volts, source=source)
         self.pub.publish(self.last_command)
 

@@ -94,6 +94,8 @@ class PlantNode(Node):
         self.nominal_inertias = self.scenario.nominal_inertias
         self.names = self.scenario.joint_names
         self.chamber_names = [f"{n}_chamber_{c}" for n in self.names for c in "ab"]
+        self.truth_names = self.names + self.chamber_names
+        self.no_chamber_values = [float("nan")] * len(self.chamber_names)   # velocity, effort
 
         qos = ri.LOOP_QOS
         self.pubs = {topic: self.create_publisher(kind, topic, qos) for topic, kind in (
@@ -184,9 +186,9 @@ class PlantNode(Node):
                                                            name))
         self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.heel_angle()))
         x = p.state.reshape(p.axes, 6)
-        nan = [float("nan")] * len(self.chamber_names)
+        nan = self.no_chamber_values
         self.pubs[ri.TRUTH].publish(ri.joints_message(
-            stamp, self.names + self.chamber_names, list(x[:, 0]) + list(x[:, 2:4].ravel()),
+            stamp, self.truth_names, list(x[:, 0]) + list(x[:, 2:4].ravel()),
             list(x[:, 1]) + nan, list(p.disturbance_torques(self.nominal_inertias)) + nan))
 
     def _publish_diagnostics(self) -> None:
