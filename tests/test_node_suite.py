@@ -64,7 +64,8 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
-    laws = ["pd", "exact_linearization"]
+    # pd and exact_linearization read the heel; the other three keep a state of their own
+    laws = ["pd", "exact_linearization", "exact_linearization_integral", "adrc", "arc"]
     proc = start_hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby",
                        "--controller", *laws, "--json", str(tmp_path / "laws.json"),
                        "--node-logs", str(tmp_path / "logs"))
@@ -79,7 +80,7 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
         assert got > 0 and abs(got - offline["max_error_rad"]) <= 1e-9, law
         assert all(code == 0 for code in report["runs"][law]["node_exit_codes"].values()), law
         assert (tmp_path / "logs" / law / "nec_controller.log").exists()
-    assert out.count("over DDS (lockstep)") == 2 and "all 2 laws:" in out
+    assert out.count("over DDS (lockstep)") == len(laws) and f"all {len(laws)} laws:" in out
 
 
 def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(ros_node):

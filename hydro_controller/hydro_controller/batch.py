@@ -40,8 +40,12 @@ from hydro_plant.scenario import Scenario
 from .laws import ControlLaw, check_law
 from .trajectory import joint_references
 
-LAWS = ("nec", "exact_linearization", "pd")
+LAWS = ("nec", "exact_linearization", "exact_linearization_integral", "adrc", "arc", "pd")
 _LAW_CODE = {name: i for i, name in enumerate(LAWS)}
+NEC, EL, ELI, ADRC, ARC, PD = range(len(LAWS))
+# the ARC design per joint as the kernel's columns (arc.ARCDesign; lower/upper/theta0 per
+# parameter): m0, k_s1, h, eps, gamma_1, gamma_2, lower_1, upper_1, lower_2, upper_2,
+# theta0_1, theta0_2, v_s, viscous
 # the figures the kernel returns per joint, in this order
 AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
                 "valve_saturation_fraction",
@@ -62,6 +66,18 @@ def _end_point(kind: int, mech: np.ndarray, bulb_arm: float, q: np.ndarray) -> n
         out[2] = -bulb_arm * math.cos(q[0])
         return out
     return crane.end_point(q, mech)
+
+
+@njit(cache=True)
+def _nominal_bias(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarray,
+                  heel: float) -> np.ndarray:
+    """Return the nominal h(q, q_dot, heel) without friction, as `mechanics.bias_torques` [N*m]."""
+    if kind == KEEL:
+        c = cs[0]
+        out = np.empty(1)
+        out[0] = c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0])
+        return out
+    return crane.bias_torques(q, w, mech, heel)
 
 
 @njit(cache=True)
@@ -91,13 +107,13 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
                  noise_std,
                  resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
                  k_x, k_w1, k_w2,
-                 tl, nominal_mech, nominal_cs, k_p, k_v, omega_c, m0, bulb_arm):
+                 tl, nominal_mech, nominal_cs, k_p, k_v, k_i, omega_c, m0, bulb_arm, arc):
     """
     One scenario's run over N joints.
 
     Returns (axes (N, 7) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
     |y| |z| [m]). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit).
+    pressure_bandwidth, torque_limit, volt_limit); `arc` (N, 14) the ARC design (`_arc_columns`).
     """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
@@ -105,6 +121,12 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     dx = np.empty(x.size)
     u0 = np.zeros(n)
     last_torque = np.zeros(n)
+    applied = np.zeros(n)          # ADRC: last step's torque demand after the limit [N*m]
+    integral = np.zeros(n)         # exact_linearization_integral: int(e) [rad*s]
+    blocked = np.zeros(n)          # direction of last step's saturation (anti-windup)
+    theta = arc[:, 10:12].copy() if law == ARC else np.zeros((n, 2))
+    zero_speed = np.zeros(n)
+    observed = law == NEC or law == ADRC
     initialised = False
     q_m, w_m, torque_m, p_l = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     tau, volts, q_true = np.empty(n), np.empty(n), np.empty(n)
@@ -130,13 +152,14 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             torque_m[j] = cs[j].disp * (pa_m - pb_m)
             p_l[j] = torque_m[j] / disp[j]
         hl = dyn.heel_angle(t, heel)
-        # --- the NEC extended observers (hydro_observer.nec_observer, current-estimator form)
-        if law == 0:
+        # --- NEC's extended observers (hydro_observer.nec_observer, current-estimator form) or
+        # ADRC's LESO (adrc.LinearESO: the commanded torque held, y = q)
+        if observed:
             for j in range(n):
                 if not initialised:
-                    z[j, 0], z[j, 1], z[j, 2] = q_m[j], w_m[j], 0.0
+                    z[j, 0], z[j, 1], z[j, 2] = q_m[j], w_m[j] if law == NEC else 0.0, 0.0
                 else:
-                    v = 0.5 * (last_torque[j] + torque_m[j])
+                    v = 0.5 * (last_torque[j] + torque_m[j]) if law == NEC else applied[j]
                     z[j] = obs_phi[j] @ z[j] + obs_gamma[j] @ (obs_b[j] * v)
                     y[0] = q_m[j]
                     if measure_speed:
@@ -147,17 +170,40 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
                           - (k_w2[j, 0] * reference[k, j, 0] + k_w2[j, 1] * reference[k, j, 1]
                              + k_w2[j, 2] * reference[k, j, 2]))
             initialised = True
-        elif law == 1:
+        elif law == EL or law == ELI:
             accel = np.empty(n)
             for j in range(n):
                 e, e_dot = reference[k, j, 0] - q_m[j], reference[k, j, 1] - w_m[j]
                 accel[j] = reference[k, j, 2] + k_v * e_dot + k_p * e
+                if law == ELI:
+                    if blocked[j] * e <= 0.0:
+                        integral[j] += e * dt
+                    accel[j] += k_i * integral[j]
             tau[:] = _nominal_torques(kind, nominal_mech, nominal_cs, q_m, w_m, hl, accel)
-        else:
-            # baselines.pd_torque with M0_j (w_c^2, 2 w_c), as laws.ControlLaw
+        elif law == ARC:
+            # arc.AdaptiveRobust.torques, desired-compensation form
+            q_d, w_d = reference[k, :, 0].copy(), reference[k, :, 1].copy()
+            gravity = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, zero_speed, hl)
+            known = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, w_d, hl) - gravity
             for j in range(n):
-                tau[j] = (m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
-                          + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
+                a = arc[j]
+                e_dot = w_d[j] - w_m[j]
+                sv = e_dot + omega_c * (q_d[j] - q_m[j])
+                phi1, phi2 = gravity[j], math.tanh(w_d[j] / a[12])
+                tau[j] = (a[0] * (reference[k, j, 2] + omega_c * e_dot)
+                          + (phi1 * theta[j, 0] + phi2 * theta[j, 1])
+                          + known[j] + a[13] * w_d[j]
+                          + a[1] * sv + a[2] * math.tanh(sv / a[3]))
+                if blocked[j] * sv <= 0.0:
+                    theta[j, 0] = min(max(theta[j, 0] + dt * a[4] * phi1 * sv, a[6]), a[7])
+                    theta[j, 1] = min(max(theta[j, 1] + dt * a[5] * phi2 * sv, a[8]), a[9])
+        else:
+            # baselines.pd_torque with M0_j (w_c^2, 2 w_c) and the nominal gravity, as laws
+            gravity = _nominal_bias(kind, nominal_mech, nominal_cs, q_m, zero_speed, hl)
+            for j in range(n):
+                tau[j] = ((m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
+                           + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
+                          + gravity[j])
         # --- each joint's inner torque loop (hydro_controller.torque_loop)
         for j in range(n):
             c = tl[j]
@@ -169,8 +215,12 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             volts[j] = q_des / gain
             if abs(volts[j]) > c[7]:
                 volts[j] = sign * c[7]
+            # integral_action.saturation_direction
+            blocked[j] = (math.copysign(1.0, tau[j] - tau_lim) if tau_lim != tau[j]
+                          else (math.copysign(1.0, volts[j]) if abs(volts[j]) >= c[7] else 0.0))
+            applied[j] = tau_lim
         # --- figures at this step (true state, as closed_loop.run logs it)
-        if law == 0:
+        if observed:
             system_rhs(x, u0, t, kind, mech, cs, zeros, heel, impacts, dx)
         for j in range(n):
             b = 6 * j
@@ -178,7 +228,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             e = reference[k, j, 0] - x[b]
             sums[j, 0] += e * e
             sums[j, 1] = max(sums[j, 1], abs(e))
-            if law == 0:
+            if observed:
                 n_true = cs[j].disp * (x[b + 2] - x[b + 3]) - m0[j] * dx[b + 1]
                 sums[j, 2] += (z[j, 2] - n_true) ** 2
             if abs(volts[j]) >= tl[j, 7]:
@@ -200,7 +250,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     for j in range(n):
         axes[j, 0] = math.sqrt(sums[j, 0] / steps)
         axes[j, 1] = sums[j, 1]
-        axes[j, 2] = math.sqrt(sums[j, 2] / steps) if law == 0 else np.nan
+        axes[j, 2] = math.sqrt(sums[j, 2] / steps) if observed else np.nan
         axes[j, 3] = sums[j, 3] / steps
         axes[j, 4] = sums[j, 4]
         axes[j, 5] = sums[j, 5]
@@ -249,7 +299,12 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     law = ControlLaw(controller, scenario)
     observers = make_observers("nec", scenario)
     cores = [o.core for o in observers]
-    if controller == "nec":
+    obs_b = np.array([o.B[:, 0] for o in observers])
+    measure_speed = bool(observers[0].config.measure_speed)
+    if controller == "adrc":
+        cores, obs_b, measure_speed = [e.core for e in law.esos], np.array(
+            [e.B for e in law.esos]), False
+    if controller in ("nec", "adrc"):
         k_x = np.array([g.K_x[0] for g in law.gains])
         k_w1 = np.array([float(g.K_w1[0, 0]) for g in law.gains])
         k_w2 = np.array([g.K_w2[0] for g in law.gains])
@@ -260,6 +315,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                     t.volt_limit] for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
+    k_p, k_v, k_i = (law.k_p, law.k_v, law.k_i) if controller == "exact_linearization_integral" \
+        else (w * w, 2 * w, 0.0)
     bulb_arm = scenario.truth.drives[0].bulb_arm
     return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros,
                           plant.heel,
@@ -270,13 +327,23 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                           _LAW_CODE[controller],
                           np.array([c.Phi for c in cores]), np.array([c.Gamma for c in cores]),
                           np.array([c.M for c in cores]), np.array([c.C for c in cores]),
-                          np.array([o.B[:, 0] for o in observers]),
-                          bool(observers[0].config.measure_speed),
+                          obs_b, measure_speed,
                           np.ascontiguousarray(k_x), k_w1, np.ascontiguousarray(k_w2), tl,
                           np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
-                          tuple(dyn.constants(d) for d in nominal.drives), w * w, 2 * w, w, law.m0,
-                          bulb_arm),
+                          tuple(dyn.constants(d) for d in nominal.drives), k_p, k_v, k_i, w,
+                          law.m0, bulb_arm, _arc_columns(law, n)),
                     joints=scenario.joint_names)
+
+
+def _arc_columns(law: ControlLaw, joints: int) -> np.ndarray:
+    """Return the ARC design as the kernel's (joints, 14) columns; zeros for another law."""
+    if law.name != "arc":
+        return np.zeros((joints, 14))
+    d = law.arc.design
+    return np.column_stack([d.m0, d.k_s1, d.robust_level, d.robust_width, d.gamma[:, 0],
+                            d.gamma[:, 1], d.lower[:, 0], d.upper[:, 0], d.lower[:, 1],
+                            d.upper[:, 1], d.theta0[:, 0], d.theta0[:, 1], d.smoothing_speed,
+                            d.viscous])
 
 
 def figures(prepared: Prepared) -> dict:

@@ -97,6 +97,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
                      if observers else None)
         heel = plant.heel_angle()
         commands = law.commands(readings, estimates, reference, heel)
+        estimates = estimates or law.internal_estimates
         volts = np.array([c.volts for c in commands])
         x = plant.state.reshape(n, 6)
         log["time"][k] = t

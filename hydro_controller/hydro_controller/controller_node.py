@@ -1,8 +1,8 @@
 """
 ROS 2 node of the control laws.
 
-`nec_controller` (parameter `law`: nec, exact_linearization, pd, bls_quadratic), and the supervisor
-of the observers.
+`nec_controller` (parameter `law`: one of `laws.CONTROLLERS`), and the supervisor of the
+observers.
 
 Every message carries one entry per joint, in the system's joint order (keel_cant for the
 keel; slew, boom, jib for the crane):
@@ -11,8 +11,8 @@ keel; slew, boom, jib for the crane):
   in   reference     trajectory_msgs/JointTrajectory   q_d, q_dot_d, q_ddot_d of t_k
   in   estimate      sensor_msgs/JointState   (q_hat, omega_hat, n_hat) of t_k; only the
                      estimates of the selected observer (header.frame_id) are used
-  in   heel          sensor_msgs/Imu          the boat's heel / the ship's roll
-                     (law exact_linearization)
+  in   heel          sensor_msgs/Imu          the boat's heel / the ship's roll as the IMU
+                     gives it (the laws that use it: `laws.HEEL_LAWS`)
   out  valve_command sensor_msgs/JointState   <joint>_valve: effort = valve voltage [V],
                      stamped t_k;
                      header.frame_id the observer whose estimate it used ("" for none: safe state,
@@ -39,8 +39,10 @@ Stale measurements (realtime): when no measurement has arrived for
 valve to null every 10 ms and says so on /diagnostics, until measurements return. (In
 lockstep the plant paces time; a silent plant is the launcher's stall report.)
 Saturation: each torque demand is limited to 0.9 D_m (p_S - p_T) and each valve to
-+/-10 V; no law has an integrator, and the observers take the *measured* torque, so
-nothing winds up while saturated.
++/-10 V; the observers take the *measured* torque, and the laws with a state of their own
+(the integrator of exact_linearization_integral, ARC's theta_hat) stop integrating in the
+direction of a saturated command, so nothing winds up while saturated. A redesign (a
+tunable parameter set) keeps that state.
 """
 from __future__ import annotations
 
@@ -61,10 +63,10 @@ from hydro_observer.estimate import Estimate
 from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import resolve
 
-from .laws import CONTROLLERS, ControlLaw, check_law
+from .laws import CONTROLLERS, HEEL_LAWS, ControlLaw, check_law
 from .supervision import ObserverSupervisor, Switch
 
-TUNABLE = ("controller_bandwidth", "pressure_bandwidth")
+TUNABLE = ("controller_bandwidth", "pressure_bandwidth", "adrc_observer_bandwidth")
 
 
 class ControllerNode(Node):
@@ -73,8 +75,7 @@ class ControllerNode(Node):
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or YAML path", read_only=True)
         self.law_name = ri.declare(self, "law", "nec",
-                                   "nec | exact_linearization | pd | bls_quadratic",
-                                   read_only=True)
+                                   " | ".join(CONTROLLERS), read_only=True)
         self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)
         if self.law_name not in CONTROLLERS:
             raise ValueError(f"parameter 'law' must be one of {', '.join(CONTROLLERS)}, got "
@@ -95,6 +96,8 @@ class ControllerNode(Node):
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
         ri.declare(self, "pressure_bandwidth", float(c["pressure_bandwidth"]),
                    "inner load-pressure loop bandwidth [rad/s]", 1.0, 2000.0)
+        ri.declare(self, "adrc_observer_bandwidth", float(c["adrc_observer_bandwidth"]),
+                   "law adrc: the LESO's poles at -omega_o [rad/s]", 1.0, 2000.0)
         active = ri.declare(self, "active_observer", "nec_observer",
                             "node whose estimates are used; set it to swap observers")
         ri.declare(self, "swap_at", -1.0,
@@ -118,7 +121,7 @@ class ControllerNode(Node):
         inputs = [(ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory)]
         if self.law.needs_observer:
             inputs.append((ri.ESTIMATE, JointState))
-        if self.law_name == "exact_linearization":
+        if self.law_name in HEEL_LAWS:
             inputs.append((ri.HEEL, Imu))
         # lockstep waits for every input of t_k; realtime runs on each measurement with the newest
         # rest
@@ -177,7 +180,9 @@ class ControllerNode(Node):
                                    f"(t = {step * self.period:.3f} s)")
         if touched:
             try:
-                self.law = ControlLaw(self.law_name, self.scenario, **tuning)
+                law = ControlLaw(self.law_name, self.scenario, **tuning)
+                law.set_state(self.law.get_state())
+                self.law = law
             except (ValueError, TypeError, ArithmeticError) as exc:
                 return SetParametersResult(successful=False,
                                            reason=f"controller redesign failed: {exc}")

@@ -1,13 +1,24 @@
 """
 The control laws, for N joints: torque demands per joint, then each joint's inner torque loop.
 
+Every torque law is tuned by one rule, the position loop's poles at omega_c
+(``controller_bandwidth``): (s + omega_c)^2 for the laws without integral action,
+(s + omega_c)^3 for those with it. Each has the same sensors: q, q_dot, the motor torque
+(p_A - p_B) and the heel as the IMU gives it.
+
 - ``nec``: decentralised NEC (eq. 44-51): each axis its own law with M0_j (the keel's J;
   for the crane the mean diagonal of the nominal M(q) along the move, eq. 22-24) and its
   own observer's n_hat; gravity, friction, heel and coupling are all in n_j.
 - ``exact_linearization``: computed torque (eq. 6-9) with the full nominal model,
   ``tau = M(q) (q_ddot_d + 2 w_c e_dot + w_c^2 e) + h(q, q_dot, phi) + F(q_dot)``, measured
   q, q_dot and heel; centralised where the joints couple.
-- ``pd``: independent-joint PD, ``M0_j (w_c^2 e + 2 w_c e_dot)``.
+- ``exact_linearization_integral``: the same with integral action and anti-windup
+  (`integral_action`), ``v = q_ddot_d + 3 w_c e_dot + 3 w_c^2 e + w_c^3 int(e)``.
+- ``adrc``: linear ADRC (`adrc`): Gao's LESO at the observer bandwidth, b0 = 1/M0_j.
+- ``arc``: adaptive robust control after Yao (`arc`): gravity scale and Coulomb level
+  adapted with projection, with a robust feedback term.
+- ``pd``: independent-joint PD with the nominal gravity fed forward,
+  ``M0_j (w_c^2 e + 2 w_c e_dot) + g_j(q, phi)``.
 - ``bls_quadratic``: the bilinear quadratic regulator of eq. 19, valve volts directly
   (one joint only: it is designed on one drive's bilinear model).
 """
@@ -18,12 +29,20 @@ import numpy as np
 from hydro_plant import bilinear
 from hydro_plant.scenario import Scenario
 
+from .adrc import LinearESO
+from .arc import AdaptiveRobust, ARCDesign, max_gravity_torques
 from .baselines import BLSQuadraticFeedback, nominal_friction, pd_torque
+from .integral_action import IntegralAction, integral_gains, saturation_direction
 from .nec import NECDesign, NECGains
 from .torque_loop import TorqueCommand, TorqueLoop
 from .trajectory import joint_references
 
-CONTROLLERS = ("nec", "exact_linearization", "pd", "bls_quadratic")
+CONTROLLERS = ("nec", "exact_linearization", "exact_linearization_integral", "adrc", "arc", "pd",
+               "bls_quadratic")
+# the laws that use the heel (the IMU's): the nominal model's gravity about the heeled vertical
+HEEL_LAWS = ("exact_linearization", "exact_linearization_integral", "arc", "pd")
+# the laws that keep a state of their own from step to step (integrator, LESO, theta_hat)
+STATEFUL = ("exact_linearization_integral", "adrc", "arc")
 ONE_JOINT_ONLY = ("bls_quadratic",)
 
 
@@ -68,29 +87,66 @@ class ControlLaw:
         self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"])
                              for d in self.drives]
         self.needs_observer = name == "nec"
-        if name == "nec":
+        # the estimates a law makes itself (ADRC's LESO), for the log; None for the others
+        self.internal_estimates: list | None = None
+        self.control_period = scenario.control_period
+        n = scenario.axes
+        if name in ("nec", "adrc"):
             self.gains = [NECGains(NECDesign(nominal_inertia=float(m),
                                              controller_bandwidth=self.omega_c))
                           for m in self.m0]
+        if name == "exact_linearization_integral":
+            self.k_p, self.k_v, self.k_i = integral_gains(self.omega_c)
+            self.integral = IntegralAction(self.control_period, n)
+        if name == "adrc":
+            self.observer_bandwidth = float(c["adrc_observer_bandwidth"])
+            self.esos = [LinearESO(float(m), self.observer_bandwidth, self.control_period)
+                         for m in self.m0]
+            self.applied = np.zeros(n)        # last step's torque demand after the limit [N*m]
+        if name == "arc":
+            self.arc = AdaptiveRobust(
+                ARCDesign.for_scenario(scenario, self.omega_c, max_gravity_torques(
+                    self.mechanics, self.system.joints, scenario.heel[0])), self.control_period)
         if name == "bls_quadratic":
             self.bls = BLSQuadraticFeedback(bilinear.analytic(self.drives[0]), self.drives[0])
 
+    def gravity(self, angles: np.ndarray, heel: float) -> np.ndarray:
+        """Return the nominal model's gravity torque g(q, phi) per joint [N*m]."""
+        return self.mechanics.bias_torques(angles, np.zeros(len(angles)), heel)
+
     def torques(self, angles: np.ndarray, speeds: np.ndarray, estimates, references: np.ndarray,
                 heel: float = 0.0) -> np.ndarray:
-        """Torque demand per joint [N*m]; references (joints, 3) of [q_d, q_dot_d, q_ddot_d]."""
+        """
+        Torque demand per joint [N*m]; references (joints, 3) of [q_d, q_dot_d, q_ddot_d].
+
+        A stateful law (`STATEFUL`) advances its state by one control period here.
+        """
         w = self.omega_c
-        if self.name == "nec":
+        if self.name in ("nec", "adrc"):
+            if self.name == "adrc":
+                estimates = self.internal_estimates = [
+                    eso.update(q, u) for eso, q, u in zip(self.esos, angles, self.applied)]
             return np.array([gains.torque(est.angle, est.speed, est.disturbance, tuple(ref))
                              for gains, est, ref in zip(self.gains, estimates, references)])
         e, e_dot = references[:, 0] - angles, references[:, 1] - speeds
-        if self.name == "exact_linearization":
-            accel = references[:, 2] + 2.0 * w * e_dot + w * w * e
+        if self.name == "arc":
+            gravity = self.gravity(references[:, 0], heel)
+            known = self.mechanics.bias_torques(references[:, 0], references[:, 1],
+                                                heel) - gravity
+            return self.arc.torques(angles, speeds, references, gravity, known)
+        if self.name.startswith("exact_linearization"):
+            if self.name == "exact_linearization":
+                accel = references[:, 2] + 2.0 * w * e_dot + w * w * e
+            else:
+                accel = (references[:, 2] + self.k_v * e_dot + self.k_p * e
+                         + self.k_i * self.integral.update(e))
             friction = np.array([nominal_friction(d, s) for d, s in zip(self.drives, speeds)])
             return (self.mechanics.mass_matrix(angles) @ accel
                     + self.mechanics.bias_torques(angles, speeds, heel)
                     + friction)
         return np.array([pd_torque(m * w * w, 2.0 * m * w, q, s, tuple(r))
-                         for m, q, s, r in zip(self.m0, angles, speeds, references)])
+                         for m, q, s, r in zip(self.m0, angles, speeds, references)]) + \
+            self.gravity(angles, heel)
 
     def commands(self, readings, estimates, references: np.ndarray,
                  heel: float = 0.0) -> list[TorqueCommand]:
@@ -103,8 +159,42 @@ class ControlLaw:
         angles = np.array([m.angle for m in readings])
         speeds = np.array([m.speed for m in readings])
         tau = self.torques(angles, speeds, estimates, np.asarray(references, dtype=float), heel)
-        return [loop.command(t, m.speed, m.load_pressure) for loop, t,
-                m in zip(self.torque_loops, tau, readings)]
+        commands = [loop.command(t, m.speed, m.load_pressure) for loop, t,
+                    m in zip(self.torque_loops, tau, readings)]
+        if self.name == "adrc":
+            self.applied = np.array([c.torque_demand for c in commands])
+        elif self.name in ("exact_linearization_integral", "arc"):
+            cut = np.array([saturation_direction(t, c, loop.volt_limit) for t, c,
+                            loop in zip(tau, commands, self.torque_loops)])
+            (self.arc if self.name == "arc" else self.integral).saturated(cut)
+        return commands
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Return the law's own state (empty for a memoryless law), to hand over on a redesign."""
+        if self.name == "exact_linearization_integral":
+            return {"integral": self.integral.integral.copy(),
+                    "blocked": self.integral.blocked.copy()}
+        if self.name == "adrc":
+            return {"eso": np.array([e.core.get_state() for e in self.esos]),
+                    "initialised": np.array([e.initialised for e in self.esos], dtype=float),
+                    "applied": self.applied.copy()}
+        if self.name == "arc":
+            return {"theta": self.arc.theta.copy(), "blocked": self.arc.blocked.copy()}
+        return {}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from `get_state()` of the same law (a redesign keeps what was learnt)."""
+        if self.name == "exact_linearization_integral":
+            self.integral.integral = np.array(state["integral"], dtype=float)
+            self.integral.blocked = np.array(state["blocked"], dtype=float)
+        elif self.name == "adrc":
+            for eso, x, started in zip(self.esos, state["eso"], state["initialised"]):
+                eso.core.set_state(x)
+                eso.initialised = bool(started)
+            self.applied = np.array(state["applied"], dtype=float)
+        elif self.name == "arc":
+            self.arc.theta = np.array(state["theta"], dtype=float)
+            self.arc.blocked = np.array(state["blocked"], dtype=float)
 
 
 def decentralisation_margin(scenario: Scenario, samples: int = 101) -> float:

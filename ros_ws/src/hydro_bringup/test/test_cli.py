@@ -45,7 +45,10 @@ def test_sim_writes_the_documented_json_and_the_figure(tmp_path):
                  "--plot", str(out_png)]) == 0
     report = json.loads(out_json.read_text())
     assert report["scenario"] == "mismatch" and report["duration_s"] == 3.0
-    assert set(report["controllers"]) == {"nec", "exact_linearization", "pd", "bls_quadratic"}
+    # the seven laws (issue 15: the strong baselines with the paper's three and PD)
+    assert set(report["controllers"]) == {"nec", "exact_linearization",
+                                           "exact_linearization_integral", "adrc", "arc", "pd",
+                                           "bls_quadratic"}
     keys = {"rms_error_rad", "max_error_rad", "rms_position_error_m", "max_position_error_m",
             "rms_disturbance_error_Nm", "observer_settle_time_s", "valve_saturation_fraction",
             "max_pressure_Pa",

@@ -48,7 +48,8 @@ def test_sim_runs_exactly_the_laws_asked_for(tmp_path):
     assert report["controllers"]["nec"]["rms_error_rad"] > 0
 
 
-ARM = "scenario multi_axis has 3 joints: --controller must be one of nec, exact_linearization, pd"
+ARM = ("scenario multi_axis has 3 joints: --controller must be one of nec, exact_linearization, "
+       "exact_linearization_integral, adrc, arc, pd")
 ONE_RUN = "--log and --record keep one run: give one law, not "
 ALONE = "--controller all stands alone"
 
@@ -57,15 +58,15 @@ ALONE = "--controller all stands alone"
     (["sim", "--scenario", "nominal", "--controller", "all", "pd"], ALONE),
     (["sim", "--scenario", "nominal", "--engine", "compiled", "--controller", "nec",
       "bls_quadratic"],
-     "--engine compiled: --controller must be one of nec, exact_linearization, pd (or several, "
-     "or all), got bls_quadratic"),
+     "--engine compiled: --controller must be one of nec, exact_linearization, "
+     "exact_linearization_integral, adrc, arc, pd (or several, or all), got bls_quadratic"),
     (["sim", "--scenario", "multi_axis", "--controller", "bls_quadratic"], ARM),
     (["sweep", "--scenario", "nominal", "--vary", "payload_factor=0.6:1.6",
       "--controller", "pd", "all"], ALONE),
     (["launch", "--scenario", "nominal", "--controller", "nec", "pd", "--log", "x.npz"],
      ONE_RUN + "nec pd (several laws run the suite once each)"),
     (["launch", "--scenario", "nominal", "--controller", "all", "--record", "bag"],
-     ONE_RUN + "nec exact_linearization pd bls_quadratic"),
+     ONE_RUN + "nec exact_linearization exact_linearization_integral adrc arc pd bls_quadratic"),
     (["launch", "--scenario", "multi_axis", "--controller", "pd", "bls_quadratic"], ARM),
 ])
 def test_a_bad_choice_of_laws_is_one_line_and_exit_2(argv, message, capsys):

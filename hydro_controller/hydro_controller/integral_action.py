@@ -1,0 +1,67 @@
+"""
+Integral action with anti-windup, for computed torque (exact linearisation with an integrator).
+
+Computed torque (eq. 6-9) makes each joint a double integrator ``q_ddot = v``; with
+
+    v = q_ddot_d + k_v e_dot + k_p e + k_i int(e),   e = q_d - q,
+
+the error obeys ``e''' + k_v e'' + k_p e' + k_i e = 0``; the tuning rule puts all three poles
+at -omega_c: ``k_v = 3 omega_c, k_p = 3 omega_c^2, k_i = omega_c^3`` (the position loop's
+poles at omega_c, as for the other laws).
+
+Anti-windup is conditional integration (clamping; Astrom & Hagglund 2006, "Advanced PID
+Control", §3.5): while the previous command was saturated, the error is not integrated in
+the direction that pushes further into the saturation.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .torque_loop import TorqueCommand
+
+
+def integral_gains(controller_bandwidth: float) -> tuple[float, float, float]:
+    """Return (k_p [1/s^2], k_v [1/s], k_i [1/s^3]) for poles (s + omega_c)^3."""
+    w = controller_bandwidth
+    return 3.0 * w * w, 3.0 * w, w * w * w
+
+
+def saturation_direction(requested_torque: float, command: TorqueCommand,
+                         volt_limit: float) -> float:
+    """
+    Return the sign in which a command was cut (+1, -1), or 0 if it was not.
+
+    A torque limit cuts in the direction of the requested excess; a valve limit in the
+    direction of the voltage.
+    """
+    if not command.saturated:
+        return 0.0
+    if command.torque_demand != requested_torque:
+        return math.copysign(1.0, requested_torque - command.torque_demand)
+    return math.copysign(1.0, command.volts) if abs(command.volts) >= volt_limit else 0.0
+
+
+@dataclass
+class IntegralAction:
+    """The integral of the angle error of each joint [rad*s], with clamping anti-windup."""
+
+    control_period: float                     # [s]
+    joints: int
+
+    def __post_init__(self) -> None:
+        self.integral = np.zeros(self.joints)
+        self.blocked = np.zeros(self.joints)  # the direction of the last step's saturation
+
+    def update(self, errors: np.ndarray) -> np.ndarray:
+        """Integrate this step's errors e_k [rad] (forward rectangle) and return the integrals."""
+        for j, e in enumerate(errors):
+            if self.blocked[j] * e <= 0.0:        # does not push further into the saturation
+                self.integral[j] += e * self.control_period
+        return self.integral
+
+    def saturated(self, directions: np.ndarray) -> None:
+        """Record the direction (+1, -1 or 0) in which each joint's command was cut."""
+        self.blocked = np.asarray(directions, dtype=float).copy()

@@ -1,0 +1,130 @@
+"""
+The strong baselines (issue 15): each law does what its equations promise, and the claims.
+
+Figures measured with `hydro sim --scenario S --controller all` (12 s, noise on).
+"""
+import math
+
+import numpy as np
+import pytest
+
+from hydro_controller.adrc import LinearESO
+from hydro_controller.arc import AdaptiveRobust, ARCDesign, max_gravity_torques
+from hydro_controller.closed_loop import run
+from hydro_controller.integral_action import IntegralAction, integral_gains
+from hydro_controller.laws import ControlLaw
+from hydro_plant.scenario import resolve
+
+STRONG = ("exact_linearization_integral", "adrc", "arc")
+
+
+def test_integral_gains_put_all_three_error_poles_at_minus_omega_c():
+    k_p, k_v, k_i = integral_gains(6.0)
+    # e''' + k_v e'' + k_p e' + k_i e = 0
+    assert np.allclose(np.poly([-6.0] * 3), [1.0, k_v, k_p, k_i])
+
+
+def test_the_integrator_stops_in_the_direction_of_a_saturated_command_only():
+    action = IntegralAction(control_period=1e-3, joints=2)
+    action.saturated(np.array([1.0, -1.0]))
+    # joint 0 cut at its upper limit: a positive error would push further, a negative one unwinds
+    action.update(np.array([0.2, 0.2]))
+    assert action.integral.tolist() == [0.0, pytest.approx(2e-4)]
+    action.update(np.array([-0.1, -0.1]))
+    assert action.integral.tolist() == [pytest.approx(-1e-4), pytest.approx(2e-4)]
+
+
+def test_the_leso_has_gaos_poles_and_finds_a_constant_disturbance():
+    m0, omega_o, T = 1.05e5, 100.0, 1e-3
+    eso = LinearESO(m0, omega_o, T)
+    assert np.allclose(eso.core.equivalent_poles.real, -omega_o, rtol=1e-3)
+    # a double integrator M0 q_ddot = u - n with n = 5 kN m and a known input
+    n, q, w, u = 5000.0, 0.1, 0.0, 2000.0
+    for k in range(int(0.2 / T)):
+        est = eso.update(q, u if k else 0.0)
+        a = (u - n) / m0
+        q, w = q + w * T + 0.5 * a * T * T, w + a * T
+    # three poles at -100 rad/s: settled within 0.2 s to far better than 1 %
+    assert est.disturbance == pytest.approx(n, rel=1e-3)
+
+
+def _rigid_keel_with_arc(theta_true, seconds=40.0, T=1e-3):
+    """ARC on J q_ddot = tau - theta_1 G sin q - theta_2 tanh(q_dot/v_s), the nominal keel's J."""
+    sc = resolve("nominal")
+    drive = sc.nominal.drives[0]
+    gravity = max_gravity_torques(sc.nominal.mechanics, sc.nominal.joints, 0.0)
+    design = ARCDesign.for_scenario(sc, 6.0, gravity)
+    arc = AdaptiveRobust(design, T)
+    J, G, v_s = drive.inertia, drive.gravity_moment, drive.friction_smoothing_velocity
+    q, w, errors, inside = 0.3, 0.0, [], True
+    for k in range(int(seconds / T)):
+        t = k * T
+        ref = np.array([[0.3 * math.cos(0.5 * t), -0.15 * math.sin(0.5 * t),
+                         -0.075 * math.cos(0.5 * t)]])
+        tau = arc.torques(np.array([q]), np.array([w]), ref, np.array([G * math.sin(ref[0, 0])]),
+                          np.zeros(1))[0]
+        a = (tau - theta_true[0] * G * math.sin(q) - theta_true[1] * math.tanh(w / v_s)
+             - drive.viscous_friction * w) / J
+        q, w = q + w * T + 0.5 * a * T * T, w + a * T
+        errors.append(ref[0, 0] - q)
+        inside &= bool(np.all(arc.theta >= design.lower) and np.all(arc.theta <= design.upper))
+    return arc, np.array(errors), inside
+
+
+def test_arc_learns_the_gravity_scale_and_stays_in_its_projection_box():
+    arc, errors, inside = _rigid_keel_with_arc((1.3, 6000.0))
+    assert inside
+    assert arc.theta[0, 0] == pytest.approx(1.3, abs=0.03)      # weighed 1.0, truth 1.3
+    # the last 10 s: unadapted, the 30 % gravity error (36 kN m at 0.3 rad) alone would leave
+    # 36e3 / (J w_c^2) = 9.5 mrad; measured 0.13 mrad, the friction reversals' share
+    assert np.max(np.abs(errors[-10000:])) < 2.5e-4
+
+
+def test_arc_projection_holds_theta_at_the_bound_when_the_truth_is_outside():
+    arc, _, inside = _rigid_keel_with_arc((2.6, 2000.0), seconds=20.0)
+    assert inside and arc.theta[0, 0] == pytest.approx(2.0)     # the box's upper bound
+
+
+def test_a_redesign_keeps_what_a_stateful_law_has_learnt():
+    sc = resolve("mismatch")
+    for name in STRONG:
+        law = ControlLaw(name, sc)
+        readings = sc.nominal.readings([0.5], [0.0], [1.0e5])
+        for _ in range(50):
+            law.commands(readings, None, np.array([[0.52, 0.0, 0.0]]), 0.0)
+        again = ControlLaw(name, sc, controller_bandwidth=4.0)
+        again.set_state(law.get_state())
+        for key, value in law.get_state().items():
+            assert np.array_equal(again.get_state()[key], value), (name, key)
+        assert any(np.any(v != 0) for v in law.get_state().values()), name
+
+
+@pytest.fixture(scope="module")
+def table():
+    return {sc: {law: run(resolve(sc), law).metrics["rms_error_rad"]
+                 for law in ("nec", "pd", *STRONG)} for sc in ("nominal", "mismatch", "impact")}
+
+
+@pytest.mark.slow
+def test_nec_beats_the_best_strong_baseline_where_the_model_is_wrong(table):
+    # measured: mismatch NEC 0.324 mrad vs best 0.586 (arc) -> 0.55; impact 0.250 vs 0.409 (adrc)
+    # -> 0.61
+    for scenario, bound in (("mismatch", 0.7), ("impact", 0.7)):
+        best = min(table[scenario][law] for law in STRONG)
+        assert table[scenario]["nec"] < bound * best, scenario
+
+
+@pytest.mark.slow
+def test_with_the_exact_model_integral_action_beats_nec(table):
+    # the honest other side: on nominal (model exact) computed torque with an integrator and ARC
+    # track to ~0.02 mrad, NEC to 0.26 (its n_hat starts at 0 and lags the gravity ramp)
+    assert table["nominal"]["exact_linearization_integral"] < 0.2 * table["nominal"]["nec"]
+
+
+@pytest.mark.slow
+def test_pd_with_gravity_feed_forward_holds_the_keel_against_its_weight(table):
+    sc = resolve("nominal")
+    drive, m0 = sc.nominal.drives[0], sc.nominal_inertias[0]
+    sag = drive.gravity_moment * math.sin(math.radians(30.0)) / (m0 * 6.0 ** 2)
+    # a PD without the feed-forward would sag 32 mrad at 30 deg; with it, measured 1.9 mrad RMS
+    assert table["nominal"]["pd"] < 0.1 * sag
