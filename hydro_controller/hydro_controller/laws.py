@@ -39,6 +39,8 @@ from .trajectory import joint_references
 
 CONTROLLERS = ("nec", "exact_linearization", "exact_linearization_integral", "adrc", "arc", "pd",
                "bls_quadratic")
+# the strongest baselines with NEC's information: what NEC is compared with (docs/laws.md)
+STRONG_BASELINES = ("exact_linearization_integral", "adrc", "arc")
 # the laws that use the heel (the IMU's): the nominal model's gravity about the heeled vertical
 HEEL_LAWS = ("exact_linearization", "exact_linearization_integral", "arc", "pd")
 # the laws that keep a state of their own from step to step (integrator, LESO, theta_hat)

@@ -58,6 +58,22 @@ class SweepResult:
         return np.array([np.nan if f[figure] is None else f[figure]
                          for f in self.figures[controller]])
 
+    def against_best(self, controller: str, others: tuple[str, ...]) -> dict | None:
+        """
+        Return `controller`'s RMS figure over the best of `others` in each sample, summarised.
+
+        Median, 95th percentile, worst and the count of samples where it is below 1; None when
+        the law or none of the others was run.
+        """
+        present = [o for o in others if o in self.figures]
+        if controller not in self.figures or not present:
+            return None
+        best = np.min([self.column(o, self.rms_figure) for o in present], axis=0)
+        ratio = self.column(controller, self.rms_figure) / best
+        return {"against": present, "median": float(np.median(ratio)),
+                "p95": float(np.percentile(ratio, 95)), "worst": float(ratio.max()),
+                "better_in": int(np.sum(ratio < 1.0)), "samples": int(ratio.size)}
+
     def summary(self) -> dict:
         """Per controller: median, 95th percentile and worst of the RMS and max tracking error."""
         out = {}

@@ -128,3 +128,20 @@ def test_pd_with_gravity_feed_forward_holds_the_keel_against_its_weight(table):
     sag = drive.gravity_moment * math.sin(math.radians(30.0)) / (m0 * 6.0 ** 2)
     # a PD without the feed-forward would sag 32 mrad at 30 deg; with it, measured 1.9 mrad RMS
     assert table["nominal"]["pd"] < 0.1 * sag
+
+
+@pytest.mark.slow
+def test_adrc_observer_bandwidth_is_the_fastest_that_keeps_the_valve_off_its_stops():
+    # the rule of docs/laws.md: the largest omega_o of 25, 50, 100, 150 rad/s with the valve
+    # saturated in < 1 % of the nominal run's steps (measured 0.5 % at 100, 6.6 % at 150)
+    import dataclasses
+
+    sc = resolve("nominal")
+    assert sc.controller["adrc_observer_bandwidth"] == 100.0
+
+    def saturation(omega_o):
+        s = dataclasses.replace(sc, controller={**sc.controller,
+                                                "adrc_observer_bandwidth": omega_o})
+        return run(s, "adrc").metrics["valve_saturation_fraction"]
+
+    assert saturation(100.0) < 0.01 < saturation(150.0)

@@ -99,20 +99,23 @@ def plot_arm_runs(runs: list, path: str | Path, title: str = "") -> Path:
     return _save(plt, fig, axes, title, path, dpi=80)
 
 
+W = 28           # the controller column: the longest law name, exact_linearization_integral
+
+
 def format_arm_table(runs: list) -> str:
     """Return the printed summary for several axes: the end point (eq. 59), then each axis."""
-    rows = [f"{'controller':20s} {'rms P_err':>10s} {'max P_err':>10s} {'rms x':>8s} "
+    rows = [f"{'controller':{W}s} {'rms P_err':>10s} {'max P_err':>10s} {'rms x':>8s} "
             f"{'rms y':>8s} {'rms z':>8s}",
-            f"{'':20s} {'[mm]':>10s} {'[mm]':>10s} {'[mm]':>8s} {'[mm]':>8s} {'[mm]':>8s}"]
+            f"{'':{W}s} {'[mm]':>10s} {'[mm]':>10s} {'[mm]':>8s} {'[mm]':>8s} {'[mm]':>8s}"]
     for r in runs:
         m = r.metrics
         x, y, z = (1e3 * v for v in m["rms_position_error_xyz_m"])
-        rows.append(f"{r.controller:20s} {1e3 * m['rms_position_error_m']:10.2f} "
+        rows.append(f"{r.controller:{W}s} {1e3 * m['rms_position_error_m']:10.2f} "
                     f"{1e3 * m['max_position_error_m']:10.2f} {x:8.2f} {y:8.2f} {z:8.2f}")
     rows += ["",
-             f"{'controller':20s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} "
+             f"{'controller':{W}s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} "
              f"{'sat':>6s} {'max p':>7s} {'range':>16s}",
-             f"{'':20s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} "
+             f"{'':{W}s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} "
              f"{'[bar]':>7s} {'[deg]':>16s}"]
     for r in runs:
         for name, a in r.metrics["axes"].items():
@@ -120,7 +123,7 @@ def format_arm_table(runs: list) -> str:
                      else f"{a['rms_disturbance_error_Nm'] / 1e3:.2f}")
             q_range = (f"{math.degrees(a['min_angle_rad']):.1f}.."
                        f"{math.degrees(a['max_angle_rad']):.1f}")
-            rows.append(f"{r.controller:20s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} "
+            rows.append(f"{r.controller:{W}s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} "
                         f"{1e3 * a['max_error_rad']:9.3f} {n_err:>10s} "
                         f"{100 * a['valve_saturation_fraction']:6.2f} "
                         f"{a['max_pressure_Pa'] / 1e5:7.1f} {q_range:>16s}")
@@ -135,11 +138,11 @@ def format_table(runs: list) -> str:
     """
     if len(runs[0].joints) > 1:
         return format_arm_table(runs)
-    head = (f"{'controller':20s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} "
+    head = (f"{'controller':{W}s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} "
             f"{'max P_err':>10s} {'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'max p':>7s} "
             f"{'q range':>15s}")
-    units = (f"{'':20s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} "
-             f"{'[s]':>7s} {'[%]':>6s} {'[bar]':>7s} {'[deg]':>15s}")
+    units = (f"{'':{W}s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} "
+             f"{'[kN m]':>10s} {'[s]':>7s} {'[%]':>6s} {'[bar]':>7s} {'[deg]':>15s}")
     rows = [head, units]
     for r in runs:
         m = r.metrics
@@ -148,7 +151,7 @@ def format_table(runs: list) -> str:
         settle = ("-" if m["observer_settle_time_s"] is None
                   else f"{m['observer_settle_time_s']:.3f}")
         q_range = f"{math.degrees(m['min_angle_rad']):.1f}..{math.degrees(m['max_angle_rad']):.1f}"
-        rows.append(f"{r.controller:20s} {1e3 * m['rms_error_rad']:9.3f} "
+        rows.append(f"{r.controller:{W}s} {1e3 * m['rms_error_rad']:9.3f} "
                     f"{1e3 * m['max_error_rad']:9.3f} {1e3 * m['rms_position_error_m']:10.2f} "
                     f"{1e3 * m['max_position_error_m']:10.2f} {n_err:>10s} {settle:>7s} "
                     f"{100 * m['valve_saturation_fraction']:6.2f} "

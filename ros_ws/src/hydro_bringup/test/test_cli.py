@@ -47,8 +47,8 @@ def test_sim_writes_the_documented_json_and_the_figure(tmp_path):
     assert report["scenario"] == "mismatch" and report["duration_s"] == 3.0
     # the seven laws (issue 15: the strong baselines with the paper's three and PD)
     assert set(report["controllers"]) == {"nec", "exact_linearization",
-                                           "exact_linearization_integral", "adrc", "arc", "pd",
-                                           "bls_quadratic"}
+                                          "exact_linearization_integral", "adrc", "arc", "pd",
+                                          "bls_quadratic"}
     keys = {"rms_error_rad", "max_error_rad", "rms_position_error_m", "max_position_error_m",
             "rms_disturbance_error_Nm", "observer_settle_time_s", "valve_saturation_fraction",
             "max_pressure_Pa",
@@ -85,7 +85,9 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
     report = json.loads(out_json.read_text())
     assert (report["joints"] == ["slew", "boom", "jib"]
             and len(report["nominal_inertias_kg_m2"]) == 3)
-    assert set(report["controllers"]) == {"nec", "exact_linearization", "pd"}
+    # every law but bls_quadratic (one joint only)
+    assert set(report["controllers"]) == {"nec", "exact_linearization",
+                                          "exact_linearization_integral", "adrc", "arc", "pd"}
     for name, figures in report["controllers"].items():
         assert set(figures["axes"]) == {"slew", "boom", "jib"}, name
         assert 0 < figures["rms_position_error_m"] <= figures["max_position_error_m"]
@@ -100,7 +102,8 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
     assert out_png.stat().st_size > 10_000
     out = hydro("sim", "--scenario", "multi_axis", "--controller", "bls_quadratic")
     assert out.returncode == 2 and ("has 3 joints: --controller must be one of nec, "
-                                    "exact_linearization, pd") in out.stderr
+                                    "exact_linearization, exact_linearization_integral, adrc, "
+                                    "arc, pd") in out.stderr
 
 
 @pytest.mark.slow                  # three-axis closed-loop runs
@@ -131,7 +134,8 @@ def test_sweep_writes_every_sample_and_the_figure(tmp_path):
                 "--plot", str(out_png))
     assert res.returncode == 0, res.stderr
     # the progress bar
-    assert "6/12 runs" in res.stderr or "12/12 runs" in res.stderr
+    # every law by default: 6 samples x 6 compiled laws
+    assert "36/36 runs" in res.stderr
     report = json.loads(out_json.read_text())
     assert report["samples"] == 6 and report["method"] == "monte-carlo" and report["seed"] == 2
     assert report["varied"] == {"payload_factor": [0.6, 1.6], "friction_factor": [0.5, 3.0]}
@@ -139,7 +143,8 @@ def test_sweep_writes_every_sample_and_the_figure(tmp_path):
     for r in report["runs"]:
         assert 0.6 <= r["payload_factor"] <= 1.6 and 0.5 <= r["friction_factor"] <= 3.0
         assert r["nec"]["rms_error_rad"] < r["exact_linearization"]["rms_error_rad"]
-    assert set(report["summary"]) == {"nec", "exact_linearization"}
+    assert set(report["summary"]) == {"nec", "exact_linearization",
+                                      "exact_linearization_integral", "adrc", "arc", "pd"}
     assert out_png.read_bytes()[:4] == b"\x89PNG"
 
 

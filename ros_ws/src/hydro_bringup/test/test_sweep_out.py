@@ -9,7 +9,8 @@ from hydro_controller.distributed_sweep import chunk_size, parse_scheduler
 from hydro_testing import hydro
 
 SWEEP = ["sweep", "--scenario", "mismatch", "--duration", "0.1", "--vary",
-         "payload_factor=0.6:1.6", "--samples", "4", "--seed", "3"]
+         "payload_factor=0.6:1.6", "--samples", "4", "--seed", "3", "--controller", "nec",
+         "exact_linearization"]
 
 
 def records(path):

@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="instead: a full grid of K values per factor")
     p.add_argument("--seed", type=int, default=1, metavar="S",
                    help="seed of the Monte-Carlo samples (default 1)")
-    add_controller_argument(p, LAWS, ["nec", "exact_linearization"], "controllers to compare")
+    add_controller_argument(p, LAWS, ["all"], "controllers to compare")
     p.add_argument("--duration", type=arguments.duration, metavar="S",
                    help="simulated time per sample [s] (default: the scenario's)")
     p.add_argument("--threads", type=arguments.count, metavar="N",
@@ -75,10 +75,9 @@ class Progress:
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
-    import numpy as np
-
     from hydro_controller import sweep
     from hydro_controller.batch import LAWS
+    from hydro_controller.laws import STRONG_BASELINES
     from hydro_plant.durations import check_duration
     from hydro_plant.scenario import SECTIONS, resolve
 
@@ -117,24 +116,29 @@ def run(args: argparse.Namespace) -> int:
           f"({n * len(laws) / wall:.1f} runs/s)")
     summary = result.summary()
     what, unit = ("P_err", "[mm]") if arm else ("err", "[mrad]")       # both figures x 1e3
-    print(f"{'controller':<22}{f'rms {what} median':>16}{'p95':>10}"
+    print(f"{'controller':<30}{f'rms {what} median':>16}{'p95':>10}"
           f"{'worst':>10}{f'max {what} worst':>17}")
-    print(f"{'':<22}{unit:>16}{unit:>10}{unit:>10}{unit:>17}")
+    print(f"{'':<30}{unit:>16}{unit:>10}{unit:>10}{unit:>17}")
     for c, s in summary.items():
         r = s[result.rms_figure]
-        print(f"{c:<22}{1e3 * r['median']:>16.3f}{1e3 * r['p95']:>10.3f}{1e3 * r['worst']:>10.3f}"
+        print(f"{c:<30}{1e3 * r['median']:>16.3f}{1e3 * r['p95']:>10.3f}{1e3 * r['worst']:>10.3f}"
               f"{1e3 * s[result.peak_figure]['worst']:>17.3f}")
-    if "nec" in summary and "exact_linearization" in summary:
-        ratio = result.column("nec", result.rms_figure) / result.column("exact_linearization",
-                                                                        result.rms_figure)
-        print(f"NEC / exact linearisation RMS {'end-point ' if arm else ''}error, per sample: "
-              f"median {float(np.median(ratio)):.3f}, worst {float(ratio.max()):.3f}")
+    ratios = {"exact_linearization": result.against_best("nec", ("exact_linearization",)),
+              "best_strong_baseline": result.against_best("nec", STRONG_BASELINES)}
+    for name, r in ratios.items():
+        if r is not None:
+            best = " (the best of them in each sample)" if len(r["against"]) > 1 else ""
+            print(f"NEC / {' or '.join(r['against'])}{best}, RMS "
+                  f"{'end-point ' if arm else ''}error: median {r['median']:.3f}, p95 "
+                  f"{r['p95']:.3f}, worst {r['worst']:.3f}; NEC better in {r['better_in']} of "
+                  f"{r['samples']} samples")
     if args.json:
         report = {"scenario": scenario.name, "duration_s": scenario.duration,
                   "method": result.method,
                   "seed": result.seed, "samples": n,
                   "varied": {name: [lo, hi] for name, lo, hi in ranges},
                   "wall_time_s": wall, "summary": summary,
+                  "nec_ratio": {k: v for k, v in ratios.items() if v is not None},
                   "runs": [{**dict(zip(result.names, map(float, row))),
                             **{c: result.figures[c][i] for c in result.figures}}
                            for i, row in enumerate(result.factors)]}

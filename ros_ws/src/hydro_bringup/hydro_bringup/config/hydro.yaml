@@ -23,7 +23,8 @@ bilinear_observer:
     disturbance_intensity: 1.0e+9
 nec_controller:
   ros__parameters:
-    law: nec                   # nec | exact_linearization | pd | bls_quadratic
+    law: nec                   # nec | exact_linearization | exact_linearization_integral | adrc | arc | pd | bls_quadratic
+    adrc_observer_bandwidth: 100.0  # rad/s (law adrc)
     controller_bandwidth: 6.0  # rad/s
     pressure_bandwidth: 150.0  # rad/s
 trajectory_node:
