@@ -30,7 +30,7 @@ from typing import Callable
 import numpy as np
 from numba import njit
 
-from hydro_observer.factory import make_observers
+from hydro_observer.factory import make_observers, takes_known_bias
 from hydro_plant import crane
 from hydro_plant import dynamics as dyn
 from hydro_plant.mechanics import KEEL
@@ -107,13 +107,15 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
                  noise_std,
                  resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
                  k_x, k_w1, k_w2,
-                 tl, nominal_mech, nominal_cs, k_p, k_v, k_i, omega_c, m0, bulb_arm, arc):
+                 tl, nominal_mech, nominal_cs, k_p, k_v, k_i, omega_c, m0, bulb_arm, arc,
+                 known_bias):
     """
     One scenario's run over N joints.
 
     Returns (axes (N, 7) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
-    |y| |z| [m]). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit); `arc` (N, 14) the ARC design (`_arc_columns`).
+    |y| |z| [m]). `tl` (N, 9) = torque loops (displacement, k_h, k_q, k_qp, leak,
+    pressure_bandwidth, torque_limit, volt_limit, pressure_integral_bandwidth); `arc` (N, 14)
+    the ARC design (`_arc_columns`); `known_bias`: NEC's observers take the nominal h as known.
     """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
@@ -124,6 +126,9 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     applied = np.zeros(n)          # ADRC: last step's torque demand after the limit [N*m]
     integral = np.zeros(n)         # exact_linearization_integral: int(e) [rad*s]
     blocked = np.zeros(n)          # direction of last step's saturation (anti-windup)
+    p_int = np.zeros(n)            # each torque loop's int(p_L,des - p_L) dt [Pa*s]
+    known = np.zeros(n)            # NEC with known_bias: the nominal h at the measurements [N*m]
+    n_hat = np.zeros(n)            # the observers' n_hat [N*m]
     theta = arc[:, 10:12].copy() if law == ARC else np.zeros((n, 2))
     zero_speed = np.zeros(n)
     observed = law == NEC or law == ADRC
@@ -155,18 +160,23 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
         # --- NEC's extended observers (hydro_observer.nec_observer, current-estimator form) or
         # ADRC's LESO (adrc.LinearESO: the commanded torque held, y = q)
         if observed:
+            if known_bias:
+                # NEC's known input: the nominal h(q, q_dot, heel) at the measurements
+                known[:] = _nominal_bias(kind, nominal_mech, nominal_cs, q_m, w_m, hl)
             for j in range(n):
                 if not initialised:
                     z[j, 0], z[j, 1], z[j, 2] = q_m[j], w_m[j] if law == NEC else 0.0, 0.0
                 else:
-                    v = 0.5 * (last_torque[j] + torque_m[j]) if law == NEC else applied[j]
+                    v = (0.5 * (last_torque[j] + torque_m[j] - known[j]) if law == NEC
+                         else applied[j])
                     z[j] = obs_phi[j] @ z[j] + obs_gamma[j] @ (obs_b[j] * v)
                     y[0] = q_m[j]
                     if measure_speed:
                         y[1] = w_m[j]
                     z[j] = z[j] + obs_m[j] @ (y - obs_c[j] @ z[j])
-                last_torque[j] = torque_m[j]
-                tau[j] = (-(k_x[j, 0] * z[j, 0] + k_x[j, 1] * z[j, 1]) - k_w1[j] * z[j, 2]
+                last_torque[j] = torque_m[j] - known[j]
+                n_hat[j] = z[j, 2] + known[j]
+                tau[j] = (-(k_x[j, 0] * z[j, 0] + k_x[j, 1] * z[j, 1]) - k_w1[j] * n_hat[j]
                           - (k_w2[j, 0] * reference[k, j, 0] + k_w2[j, 1] * reference[k, j, 1]
                              + k_w2[j, 2] * reference[k, j, 2]))
             initialised = True
@@ -209,12 +219,16 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             c = tl[j]
             tau_lim = min(max(tau[j], -c[6]), c[6])
             p_des = tau_lim / c[0]
-            q_des = c[0] * w_m[j] + c[4] * p_l[j] + c[5] / c[1] * (p_des - p_l[j])
+            q_des = (c[0] * w_m[j] + c[4] * p_l[j]
+                     + c[5] / c[1] * (p_des - p_l[j] + c[8] * p_int[j]))
             sign = 1.0 if q_des >= 0.0 else -1.0
             gain = max(c[2] - c[3] * sign * p_l[j], 0.1 * c[2])
             volts[j] = q_des / gain
+            cut = tau_lim != tau[j]
             if abs(volts[j]) > c[7]:
-                volts[j] = sign * c[7]
+                volts[j], cut = sign * c[7], True
+            if not cut and c[8] > 0.0:
+                p_int[j] += (p_des - p_l[j]) * dt
             # integral_action.saturation_direction
             blocked[j] = (math.copysign(1.0, tau[j] - tau_lim) if tau_lim != tau[j]
                           else (math.copysign(1.0, volts[j]) if abs(volts[j]) >= c[7] else 0.0))
@@ -230,7 +244,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             sums[j, 1] = max(sums[j, 1], abs(e))
             if observed:
                 n_true = cs[j].disp * (x[b + 2] - x[b + 3]) - m0[j] * dx[b + 1]
-                sums[j, 2] += (z[j, 2] - n_true) ** 2
+                sums[j, 2] += (n_hat[j] - n_true) ** 2
             if abs(volts[j]) >= tl[j, 7]:
                 sums[j, 3] += 1.0
             sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
@@ -311,8 +325,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     else:
         k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
     tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
-                    t.torque_limit,
-                    t.volt_limit] for t in law.torque_loops])
+                    t.torque_limit, t.volt_limit, t.pressure_integral_bandwidth]
+                   for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
     k_p, k_v, k_i = (law.k_p, law.k_v, law.k_i) if controller == "exact_linearization_integral" \
@@ -331,7 +345,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                           np.ascontiguousarray(k_x), k_w1, np.ascontiguousarray(k_w2), tl,
                           np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
                           tuple(dyn.constants(d) for d in nominal.drives), k_p, k_v, k_i, w,
-                          law.m0, bulb_arm, _arc_columns(law, n)),
+                          law.m0, bulb_arm, _arc_columns(law, n),
+                          controller == "nec" and takes_known_bias("nec", scenario)),
                     joints=scenario.joint_names)
 
 

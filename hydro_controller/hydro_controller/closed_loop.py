@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hydro_observer.factory import make_observers, observe
+from hydro_observer.factory import make_observers, observe, takes_known_bias
 from hydro_observer.nec_observer import TrajectoryObserver
 from hydro_plant.plant import HydrostaticPlant
 from hydro_plant.scenario import Scenario
@@ -76,6 +76,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
     refs = joint_references(scenario)
     law = ControlLaw(controller, scenario)
     observers = make_observers(observer, scenario) if law.needs_observer else None
+    known_bias = observers is not None and takes_known_bias(observer, scenario)
     traj_obs = [TrajectoryObserver(control_period=scenario.control_period) for _ in refs] \
         if law.needs_observer and scenario.controller["reference"] == "observer" else None
     n = scenario.axes
@@ -87,15 +88,16 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
     for k in range(steps):
         t = plant.time
         measured = plant.measure()
+        heel = plant.heel_angle()
         readings = scenario.nominal.readings([m.angle for m in measured],
                                              [m.speed for m in measured],
-                                             [m.motor_torque for m in measured])
+                                             [m.motor_torque for m in measured],
+                                             heel if known_bias else None)
         reference = references_at(refs, t)
         if traj_obs is not None:
             reference = np.array([o.update(r[0]) for o, r in zip(traj_obs, reference)])
         estimates = ([observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
                      if observers else None)
-        heel = plant.heel_angle()
         commands = law.commands(readings, estimates, reference, heel)
         estimates = estimates or law.internal_estimates
         volts = np.array([c.volts for c in commands])

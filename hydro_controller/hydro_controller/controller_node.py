@@ -66,7 +66,8 @@ from hydro_plant.scenario import resolve
 from .laws import CONTROLLERS, HEEL_LAWS, ControlLaw, check_law
 from .supervision import ObserverSupervisor, Switch
 
-TUNABLE = ("controller_bandwidth", "pressure_bandwidth", "adrc_observer_bandwidth")
+TUNABLE = ("controller_bandwidth", "pressure_bandwidth", "pressure_integral_bandwidth",
+           "adrc_observer_bandwidth")
 
 
 class ControllerNode(Node):
@@ -96,6 +97,8 @@ class ControllerNode(Node):
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
         ri.declare(self, "pressure_bandwidth", float(c["pressure_bandwidth"]),
                    "inner load-pressure loop bandwidth [rad/s]", 1.0, 2000.0)
+        ri.declare(self, "pressure_integral_bandwidth", float(c["pressure_integral_bandwidth"]),
+                   "integral corner of the load-pressure loop [rad/s]; 0: none", 0.0, 200.0)
         ri.declare(self, "adrc_observer_bandwidth", float(c["adrc_observer_bandwidth"]),
                    "law adrc: the LESO's poles at -omega_o [rad/s]", 1.0, 2000.0)
         active = ri.declare(self, "active_observer", "nec_observer",

@@ -48,6 +48,20 @@ STATEFUL = ("exact_linearization_integral", "adrc", "arc")
 ONE_JOINT_ONLY = ("bls_quadratic",)
 
 
+def paper_form(scenario: Scenario) -> Scenario:
+    """
+    Return the scenario with NEC and its inner loop as the paper prints them.
+
+    Everything in n (no known bias: n_hat converges from 0, Fig. 3) and a proportional
+    load-pressure loop; hydro's defaults add both (docs/laws.md).
+    """
+    import dataclasses
+
+    return dataclasses.replace(
+        scenario, observer={**scenario.observer, "known_bias": False},
+        controller={**scenario.controller, "pressure_integral_bandwidth": 0.0})
+
+
 def laws_for(scenario: Scenario) -> tuple[str, ...]:
     """Return the laws that apply to a scenario's system."""
     return (CONTROLLERS if scenario.axes == 1
@@ -86,7 +100,10 @@ class ControlLaw:
         self.mechanics = scenario.nominal.mechanics
         self.drives = scenario.nominal.drives
         self.m0 = scenario.nominal_inertias
-        self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"])
+        self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"],
+                                        pressure_integral_bandwidth=c[
+                                            "pressure_integral_bandwidth"],
+                                        control_period=scenario.control_period)
                              for d in self.drives]
         self.needs_observer = name == "nec"
         # the estimates a law makes itself (ADRC's LESO), for the log; None for the others
@@ -172,20 +189,24 @@ class ControlLaw:
         return commands
 
     def get_state(self) -> dict[str, np.ndarray]:
-        """Return the law's own state (empty for a memoryless law), to hand over on a redesign."""
+        """Return the law's state and its torque loops', to hand over on a redesign."""
+        loops = {"pressure_integral": np.array([t.pressure_error_integral
+                                                for t in self.torque_loops])}
         if self.name == "exact_linearization_integral":
-            return {"integral": self.integral.integral.copy(),
+            return {**loops, "integral": self.integral.integral.copy(),
                     "blocked": self.integral.blocked.copy()}
         if self.name == "adrc":
-            return {"eso": np.array([e.core.get_state() for e in self.esos]),
+            return {**loops, "eso": np.array([e.core.get_state() for e in self.esos]),
                     "initialised": np.array([e.initialised for e in self.esos], dtype=float),
                     "applied": self.applied.copy()}
         if self.name == "arc":
-            return {"theta": self.arc.theta.copy(), "blocked": self.arc.blocked.copy()}
-        return {}
+            return {**loops, "theta": self.arc.theta.copy(), "blocked": self.arc.blocked.copy()}
+        return loops
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `get_state()` of the same law (a redesign keeps what was learnt)."""
+        for loop, value in zip(self.torque_loops, state["pressure_integral"]):
+            loop.pressure_error_integral = float(value)
         if self.name == "exact_linearization_integral":
             self.integral.integral = np.array(state["integral"], dtype=float)
             self.integral.blocked = np.array(state["blocked"], dtype=float)

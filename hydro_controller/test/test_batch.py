@@ -2,9 +2,9 @@
 The compiled closed loop against the reference loop, and the robustness claim over a range.
 
 Measured (mismatch scenario, 12 s, noise on): every figure of the compiled loop equals
-closed_loop.run's to < 1e-13 relative. Over a 3 x 3 grid of payload 0.6..1.6 and friction
-0.5..3: NEC's RMS error 0.28..0.77 mrad, exact linearisation's 2.5..14.8 mrad; NEC / EL at
-most 0.115 (at payload 1.1, where the nominal model is nearly right).
+closed_loop.run's to < 1e-12 relative. Over a 3 x 3 grid of payload 0.6..1.6 and friction
+0.5..3: NEC's RMS error 0.18..0.69 mrad, exact linearisation's 2.5..14.8 mrad; NEC / EL at
+most 0.072 (at payload 1.1, where the nominal model is nearly right).
 """
 import numpy as np
 import pytest
@@ -53,8 +53,8 @@ def test_nec_is_robust_over_the_whole_range_where_exact_linearization_is_not(gri
     nec = grid.column("nec", "rms_error_rad")
     el = grid.column("exact_linearization", "rms_error_rad")
     assert len(nec) == 9 and np.all(np.isfinite(nec))
-    assert nec.max() < 1.0e-3                     # measured 0.77 mrad at payload 0.6
-    # the paper's claim, at every point (measured <= 0.115)
+    assert nec.max() < 1.0e-3                     # measured 0.69 mrad at payload 0.6
+    # the paper's claim, at every point (measured <= 0.072)
     assert np.all(nec / el < 0.2)
     payload = grid.factors[:, 0]
     off, near = np.abs(payload - 1.0) > 0.3, np.abs(payload - 1.0) < 0.2

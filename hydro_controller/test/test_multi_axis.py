@@ -26,7 +26,7 @@ def mismatch():
 
 @pytest.fixture(scope="module")
 def known():
-    scenario = resolve("multi_axis_nominal")
+    scenario = laws.paper_form(resolve("multi_axis_nominal"))
     return scenario, {c: closed_loop.run(scenario, c) for c in ("nec", "exact_linearization")}
 
 
@@ -61,7 +61,7 @@ def test_decentralised_nec_beats_exact_linearisation_under_payload_and_friction_
 
 def test_with_known_parameters_exact_linearisation_tracks_and_nec_is_close(known):
     """
-    Paper experiment 1 for N joints.
+    Paper experiment 1 for N joints, NEC in the paper's form (`laws.paper_form`).
 
     Centralised exact linearisation has M(q) and h exactly (measured 0.74 mm RMS, 1.0 mm max); NEC,
     knowing only M0, leaves more (2.1 mm RMS).

@@ -1,6 +1,9 @@
 """
 The paper's three experiments (§4, Fig. 3-5) on the shipped scenarios, with measured margins.
 
+NEC and its inner loop in the paper's form (`laws.paper_form`: everything in n, n_hat from 0,
+a proportional load-pressure loop); hydro's defaults are in test_strong_baselines.py.
+
 Measured on keel_vo70 with noise on (seed 1), 1 ms control, tack 30 -> -30 deg in 8 s:
   nominal:  EL rms 0.15 mrad; NEC max error 0.87 mrad at 0.19 s (observer converging),
             0.48 mrad at most after 1 s
@@ -12,6 +15,7 @@ import pytest
 
 from hydro_plant.scenario import resolve
 from hydro_controller.closed_loop import run
+from hydro_controller.laws import paper_form
 from hydro_observer.factory import make_observers
 
 
@@ -19,7 +23,7 @@ from hydro_observer.factory import make_observers
 def runs():
     out = {}
     for name in ("nominal", "mismatch", "impact"):
-        scenario = resolve(name)
+        scenario = paper_form(resolve(name))
         out[name] = {c: run(scenario, c) for c in ("nec", "exact_linearization")}
     return out
 
@@ -53,7 +57,7 @@ def test_mismatch_nec_rms_error_at_most_a_fifth_of_exact_linearization(runs):
 
 def test_impact_n_hat_follows_the_step_within_the_designed_time(runs):
     nec = runs["impact"]["nec"]
-    log, scenario = nec.joint_log(), resolve("impact")
+    log, scenario = nec.joint_log(), paper_form(resolve("impact"))
     t0, torque, duration, rise = scenario.impacts[0]
     t = log["time"]
     before = log["disturbance_true"][(t > t0 - 0.05) & (t < t0)].mean()

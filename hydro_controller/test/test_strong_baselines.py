@@ -107,9 +107,9 @@ def table():
 
 @pytest.mark.slow
 def test_nec_beats_the_best_strong_baseline_where_the_model_is_wrong(table):
-    # measured: mismatch NEC 0.324 mrad vs best 0.586 (arc) -> 0.55; impact 0.250 vs 0.409 (adrc)
-    # -> 0.61
-    for scenario, bound in (("mismatch", 0.7), ("impact", 0.7)):
+    # measured: mismatch NEC 0.212 mrad vs best 0.586 (arc) -> 0.36; impact 0.201 vs 0.409 (adrc)
+    # -> 0.49
+    for scenario, bound in (("mismatch", 0.5), ("impact", 0.65)):
         best = min(table[scenario][law] for law in STRONG)
         assert table[scenario]["nec"] < bound * best, scenario
 
@@ -117,8 +117,20 @@ def test_nec_beats_the_best_strong_baseline_where_the_model_is_wrong(table):
 @pytest.mark.slow
 def test_with_the_exact_model_integral_action_beats_nec(table):
     # the honest other side: on nominal (model exact) computed torque with an integrator and ARC
-    # track to ~0.02 mrad, NEC to 0.26 (its n_hat starts at 0 and lags the gravity ramp)
+    # track to ~0.02 mrad, NEC to 0.16: fed the measured torque, it does not integrate out the
+    # inner loop's static torque error
     assert table["nominal"]["exact_linearization_integral"] < 0.2 * table["nominal"]["nec"]
+
+
+@pytest.mark.slow
+def test_the_known_bias_makes_nec_better_than_the_papers_form(table):
+    # the nominal model's h(q, q_dot, heel) as a known input of the observer: measured 0.263 ->
+    # 0.161 (nominal), 0.324 -> 0.212 (mismatch), 0.250 -> 0.201 (impact)
+    from hydro_controller.laws import paper_form
+
+    for scenario in ("nominal", "mismatch", "impact"):
+        paper = run(paper_form(resolve(scenario)), "nec").metrics["rms_error_rad"]
+        assert table[scenario]["nec"] < 0.85 * paper, scenario
 
 
 @pytest.mark.slow

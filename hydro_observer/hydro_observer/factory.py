@@ -19,12 +19,15 @@ from .nec_observer import NECObserver, NECObserverConfig
 from .protocol import Observer, Reading
 
 
-def _nec(p: PlantParameters, common: dict, torque_noise: float) -> NECObserver:
+def _nec(p: PlantParameters, common: dict, torque_noise: float,
+         known_bias: bool) -> NECObserver:
     return NECObserver(NECObserverConfig(nominal_inertia=p.inertia, torque_noise=torque_noise,
-                                         **common))
+                                         known_bias=known_bias, **common))
 
 
-def _bilinear(p: PlantParameters, common: dict, torque_noise: float) -> BilinearObserver:
+def _bilinear(p: PlantParameters, common: dict, torque_noise: float,
+              known_bias: bool) -> BilinearObserver:
+    """Return the bilinear observer (its own model holds gravity: no known bias)."""
     return BilinearObserver(bilinear.analytic(p), BilinearObserverConfig(
         inertia=p.inertia, displacement=p.displacement, torque_noise=torque_noise,
         pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
@@ -51,7 +54,12 @@ def make_observer(kind: str, axis: "AxisView", **overrides) -> Observer:
                   speed_noise=max(p.speed_noise, p.speed_resolution / math.sqrt(12)),
                   disturbance_intensity=o["disturbance_intensity"])
     torque_noise = p.displacement * math.sqrt(2.0) * max(p.pressure_noise, 1.0)
-    return BUILDERS[kind](p, common, torque_noise)
+    return BUILDERS[kind](p, common, torque_noise, bool(o["known_bias"]))
+
+
+def takes_known_bias(kind: str, scenario: Scenario) -> bool:
+    """Return whether observers `kind` of a scenario take the nominal bias torque and heel."""
+    return kind == "nec" and bool(scenario.observer["known_bias"])
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,20 @@ torque loop cannot wind the estimate up.
 
 Gains: "quadratic optimal" (eq. 41: a Kalman/LQE design from the sensor noise and a
 random-walk intensity of n) or all poles at -observer_bandwidth.
+
+Known bias (`known_bias`, the default; observer section of a scenario): what the nominal
+model knows of n, its bias torque h(q, q_dot, phi) at the measured q, q_dot and heel
+(`JointReading.known_torque`: gravity about the heeled vertical, fin damping, the crane's
+Coriolis terms), is taken as a known input, ``M0 q_ddot = tau - h_k - n_r``, and the
+observer estimates only the rest n_r (friction, mismatch, impacts, coupling); it reports
+``n_hat = h_k + n_r_hat``, the same n of eq. 23-24 as without. The constant-disturbance
+model (W1 = 0) then has to follow only what the model does not know, not the whole
+gravity torque as it ramps with the cant, and it starts from the model's n, not 0.
+`known_bias: false` is the paper's form (everything in n, n_hat from 0: Fig. 3).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +51,7 @@ class NECObserverConfig:
     torque_noise: float = 70.0             # [N*m] std per sample of the measured torque
     # [(N*m)^2/s] random-walk intensity of n (LQE): ~20 ms n_hat rise
     disturbance_intensity: float = 1e9
+    known_bias: bool = True                # take the nominal model's h(q, q_dot, phi) as known
 
     def __post_init__(self) -> None:
         if self.design not in DESIGNS:
@@ -88,7 +100,8 @@ class NECObserver:
             self.L = lqe(self.A, self.C, q, np.diag(std ** 2 * T), state_scale=STATE_SCALE)
             self.core = DiscreteObserver.from_kalman(self.A, self.C, T, q, std, STATE_SCALE)
         self.initialised = False
-        self._last_torque = 0.0
+        self._last_torque = 0.0        # the last measured torque less the known bias [N*m]
+        self._known = 0.0              # the last known bias torque h_k [N*m]
 
     @property
     def poles(self) -> np.ndarray:
@@ -107,8 +120,12 @@ class NECObserver:
         return np.array([angle, speed]) if self.config.measure_speed else np.array([angle])
 
     def reset(self, angle: float, speed: float, disturbance: float = 0.0) -> None:
-        """Start from a measurement with n_hat = 0: the observer must converge (paper Fig. 3)."""
-        self.core.set_state(np.array([angle, speed, disturbance]))
+        """
+        Start from a measurement with n_hat = `disturbance` + nothing unknown.
+
+        Without a known bias n_hat starts at 0: the observer must converge (paper Fig. 3).
+        """
+        self.core.set_state(np.array([angle, speed, disturbance - self._known]))
         self.initialised = True
 
     def update(self, reading: Reading, previous_volts: float = 0.0) -> Estimate:
@@ -117,22 +134,27 @@ class NECObserver:
 
         A reading that is not finite is not used: the observer coasts on its model.
         """
-        if not finite(reading):
+        known = getattr(reading, "known_torque", 0.0) if self.config.known_bias else 0.0
+        if not finite(reading) or not math.isfinite(known):
             return self.coast(previous_volts)
-        return self.step(reading.angle, reading.speed, reading.motor_torque)
+        return self.step(reading.angle, reading.speed, reading.motor_torque, known)
 
-    def step(self, angle: float, speed: float, motor_torque: float) -> Estimate:
+    def step(self, angle: float, speed: float, motor_torque: float,
+             known_torque: float = 0.0) -> Estimate:
         """
         One control period with the measurements q [rad], omega [rad/s], tau [N*m] of this step.
 
-        The torque over the last period is taken as the mean of its two end samples.
+        The torque over the last period (less the known bias h_k [N*m]) is taken as the mean of
+        its two end samples.
         """
+        torque = motor_torque - known_torque
+        self._known = known_torque
         if not self.initialised:
-            self.reset(angle, speed)
+            self.reset(angle, speed, known_torque)
         else:
-            self.core.predict(self.B[:, 0] * 0.5 * (self._last_torque + motor_torque))
+            self.core.predict(self.B[:, 0] * 0.5 * (self._last_torque + torque))
             self.core.correct(self._outputs(angle, speed))
-        self._last_torque = motor_torque
+        self._last_torque = torque
         return self.estimate()
 
     def coast(self, valve_volts: float = 0.0) -> Estimate:
@@ -147,7 +169,7 @@ class NECObserver:
 
     def estimate(self) -> Estimate:
         q, w, n = self.core.x
-        return Estimate(angle=float(q), speed=float(w), disturbance=float(n))
+        return Estimate(angle=float(q), speed=float(w), disturbance=float(n + self._known))
 
     @property
     def latest(self) -> Estimate:
@@ -155,17 +177,18 @@ class NECObserver:
 
     def get_state(self) -> ObserverState:
         """Return the estimator state [q, omega, n] and the last measured torque."""
-        return ObserverState(kind=self.name, x=self.core.get_state(), held=(self._last_torque,))
+        return ObserverState(kind=self.name, x=self.core.get_state(),
+                             held=(self._last_torque, self._known))
 
     def set_state(self, state: ObserverState) -> None:
         state.check(self.name)
         self.core.set_state(state.x)
-        (self._last_torque,) = state.held
+        self._last_torque, self._known = state.held
         self.initialised = True
 
     def handover(self, estimate: Estimate) -> None:
         """Take over from another observer: start from its (q_hat, omega_hat, n_hat)."""
-        self.core.set_state(estimate.as_array())
+        self.core.set_state(estimate.as_array() - np.array([0.0, 0.0, self._known]))
         self.initialised = True
 
 

@@ -2,7 +2,9 @@
 ROS 2 lifecycle nodes of the observers: `bilinear_observer` and `nec_observer`.
 
 Both take the plant's measurements (joint_states: q, omega and the motor torque per
-joint, so p_L = torque / D_m) and the valve commands, and publish (q_hat, omega_hat,
+joint, so p_L = torque / D_m; for NEC with `known_bias`, the scenario's default, also the
+heel, for the nominal model's h(q, q_dot, heel)) and the valve commands, and publish
+(q_hat, omega_hat,
 n_hat) of every joint on the one shared topic `estimate` (sensor_msgs/JointState with
 the joints' names: position q_hat [rad], velocity omega_hat [rad/s], effort n_hat
 [N*m]). Each joint has its own observer (decentralised, eq. 22-24: the keel's is the one
@@ -36,17 +38,16 @@ import time
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import Imu, JointState
 
 from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import resolve
 
 from .estimate import Estimate
-from .factory import make_observers, observe
+from .factory import make_observers, observe, takes_known_bias
 from .protocol import Observer
 
 TUNABLE = ("design", "observer_bandwidth", "disturbance_intensity")
-MEASUREMENT_TOPICS = [ri.JOINT_STATES]
 
 
 class ObserverNode(LifecycleNode):
@@ -67,6 +68,9 @@ class ObserverNode(LifecycleNode):
                                  f"{value!r}")
         self.scenario = resolve(scenario_ref)
         self.names = self.scenario.joint_names
+        # NEC with a known bias reads the heel (the IMU's), for the nominal h(q, q_dot, heel)
+        self.known_bias = takes_known_bias(self.kind, self.scenario)
+        self.newest_heel: Imu | None = None
         o = self.scenario.observer
         ri.declare(self, "design", o["design"],
                    "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)")
@@ -133,7 +137,10 @@ class ObserverNode(LifecycleNode):
     # --- lifecycle
     def on_configure(self, state: State) -> TransitionCallbackReturn:
         self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
-        self.sync = ri.StampSync(MEASUREMENT_TOPICS, self._on_measurement, self._republish)
+        # lockstep waits for the heel of t_k too; realtime takes the newest
+        synced = [ri.JOINT_STATES] + ([ri.HEEL] if self.known_bias and self.mode == "lockstep"
+                                      else [])
+        self.sync = ri.StampSync(synced, self._on_measurement, self._republish)
         qos = ri.subscription_qos(self.mode)
         self.subs = [
             self.create_subscription(JointState, ri.JOINT_STATES,
@@ -141,6 +148,8 @@ class ObserverNode(LifecycleNode):
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
             self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
+        if self.known_bias:
+            self.subs.append(self.create_subscription(Imu, ri.HEEL, self._on_heel, qos))
         self.get_logger().info(f"{self.kind} observer configured "
                                f"({self.get_parameter('design').value}); "
                                "shadowing until activated")
@@ -185,6 +194,11 @@ class ObserverNode(LifecycleNode):
     def _on_input(self, topic: str, msg) -> None:
         self.sync.add(topic, ri.step_of_stamp(msg.header.stamp, self.period), msg)
 
+    def _on_heel(self, msg: Imu) -> None:
+        self.newest_heel = msg
+        if self.mode == "lockstep":
+            self._on_input(ri.HEEL, msg)
+
     def _on_estimate(self, msg: JointState) -> None:
         """Remember the other observers' estimates (for a state handover on activation)."""
         if msg.header.frame_id != self.get_name():
@@ -211,8 +225,12 @@ class ObserverNode(LifecycleNode):
             self._update(self.waiting.pop(step + 1))
 
     def _on_measurement(self, step: int, msgs: dict) -> None:
+        heel = None
+        if self.known_bias:
+            heel_msg = msgs.get(ri.HEEL, self.newest_heel)
+            heel = ri.heel_of(heel_msg) if heel_msg is not None else 0.0
         readings = self.scenario.nominal.readings(
-            *ri.joints_values(msgs[ri.JOINT_STATES], len(self.names)))
+            *ri.joints_values(msgs[ri.JOINT_STATES], len(self.names)), heel)
         self.last_input_wall = time.monotonic()
         initialised = all(o.initialised for o in self.observers)
         if not all(r.finite for r in readings):

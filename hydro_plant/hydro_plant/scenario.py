@@ -20,9 +20,11 @@ impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]
                            # keel: torque N*m; crane: force N at the jib tip
 noise: {enabled: true, seed: 1}
 observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9,
-           measure_speed: true}
+           measure_speed: true,
+           known_bias: true}       # NEC's observer takes the nominal h(q, q_dot, heel) as known
 controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, reference: generator,
-             adrc_observer_bandwidth: 100.0}   # rad/s; the LESO of law adrc
+             pressure_integral_bandwidth: 0.0,   # rad/s; 0: a P load-pressure loop
+             adrc_observer_bandwidth: 100.0}     # rad/s; the LESO of law adrc
 ```
 
 Every section but `params`, `duration` and `trajectory` is optional. Unknown keys and
@@ -59,9 +61,10 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
     "noise": {"enabled": (bool, True, 0, 1), "seed": (int, 1, 0, 2 ** 31 - 1)},
     "observer": {"design": (str, "lqe", 0, 0), "observer_bandwidth": (float, 25.0, 0.1, 1000.0),
                  "disturbance_intensity": (float, 1e9, 1.0, 1e16),
-                 "measure_speed": (bool, True, 0, 1)},
+                 "measure_speed": (bool, True, 0, 1), "known_bias": (bool, True, 0, 1)},
     "controller": {"controller_bandwidth": (float, 6.0, 0.1, 200.0),
                    "pressure_bandwidth": (float, 150.0, 1.0, 2000.0),
+                   "pressure_integral_bandwidth": (float, 0.0, 0.0, 200.0),
                    "adrc_observer_bandwidth": (float, 100.0, 1.0, 2000.0),
                    "reference": (str, "generator", 0, 0)},
 }

@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
 import yaml
 
 from . import parameters
@@ -59,18 +60,21 @@ class JointReading:
 
     The measured angle [rad], speed [rad/s] and motor torque D_m (p_A - p_B) [N*m], with the load
     pressure taken as torque / D_m [Pa], so that one JointState (effort = torque) carries
-    everything per joint.
+    everything per joint. `known_torque` is the nominal model's bias torque h_j(q, q_dot, phi)
+    at the measured q, q_dot and heel [N*m], for an observer that takes it as a known input (0
+    when the readings were made without a heel).
     """
 
     angle: float
     speed: float
     motor_torque: float
     load_pressure: float
+    known_torque: float = 0.0
 
     @property
     def finite(self) -> bool:
-        return all(map(math.isfinite,
-                       (self.angle, self.speed, self.motor_torque, self.load_pressure)))
+        return all(map(math.isfinite, (self.angle, self.speed, self.motor_torque,
+                                       self.load_pressure, self.known_torque)))
 
 
 @dataclass(frozen=True)
@@ -103,10 +107,20 @@ class DriveSystem:
         return self.mechanics.truth_factors
 
     def readings(self, angles: Sequence[float], speeds: Sequence[float],
-                 torques: Sequence[float]) -> list[JointReading]:
-        """Per-joint readings from measured angles, speeds and motor torques."""
-        return [JointReading(float(q), float(w), float(t), float(t) / j.drive.displacement)
-                for q, w, t, j in zip(angles, speeds, torques, self.joints)]
+                 torques: Sequence[float], heel: float | None = None) -> list[JointReading]:
+        """
+        Per-joint readings from measured angles, speeds and motor torques.
+
+        With the measured `heel` [rad], each carries the nominal model's bias torque
+        h_j(q, q_dot, heel) (gravity about the heeled vertical, damping, Coriolis) as known_torque.
+        """
+        known = [0.0] * len(self.joints)
+        if heel is not None:            # NaN in, NaN out: such a reading is not `finite`
+            known = self.mechanics.bias_torques(np.asarray(angles, dtype=float),
+                                                np.asarray(speeds, dtype=float), float(heel))
+        return [JointReading(float(q), float(w), float(t), float(t) / j.drive.displacement,
+                             float(k))
+                for q, w, t, j, k in zip(angles, speeds, torques, self.joints, known)]
 
     def scaled(self, payload_factor: float = 1.0, inertia_factor: float = 1.0,
                friction_factor: float = 1.0,

@@ -27,6 +27,7 @@ nec_controller:
     adrc_observer_bandwidth: 100.0  # rad/s (law adrc)
     controller_bandwidth: 6.0  # rad/s
     pressure_bandwidth: 150.0  # rad/s
+    pressure_integral_bandwidth: 0.0   # rad/s; 0: a P load-pressure loop
 trajectory_node:
   ros__parameters:
     trajectory_yaml: ""        # e.g. "{kind: step, end_deg: 10}"; empty: the scenario's
