@@ -107,6 +107,6 @@ def swap_bound(scenario_name: str, swap_on: float, swap_off: float) -> float:
                      + abs(ea[j].disturbance - eb[j].disturbance) / (m0[j] * wc * wc))
                 worst = max(worst, d)
         volts = np.array([c.volts for c in law.commands(readings, ea, references_at(refs, plant.time),
-                                                       plant.heel_angle())])
+                                                       plant.measured_heel())])
         plant.step(volts)
     return worst

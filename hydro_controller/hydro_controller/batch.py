@@ -87,7 +87,8 @@ def _nominal_torques(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarr
 
 
 @njit(cache=True, nogil=True)
-def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, reference, noise,
+def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, substeps, dt,
+                 reference, noise,
                  noise_std,
                  resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
                  k_x, k_w1, k_w2,
@@ -97,7 +98,8 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
 
     Returns (axes (N, 7) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
     |y| |z| [m]). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit).
+    pressure_bandwidth, torque_limit, volt_limit); `heel_measured` (steps,) the heel the IMU
+    gives at each step [rad] (`HydrostaticPlant.measured_heel_series`), what the laws read.
     """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
@@ -129,7 +131,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             pb_m = _quantise(x[b + 3] + noise_std[j, 3] * noise[k, j, 3], resolution[j, 3])
             torque_m[j] = cs[j].disp * (pa_m - pb_m)
             p_l[j] = torque_m[j] / disp[j]
-        hl = dyn.heel_angle(t, heel)
+        hl = heel_measured[k]           # the IMU's heel (the truth plant's own is in `heel`)
         # --- the NEC extended observers (hydro_observer.nec_observer, current-estimator form)
         if law == 0:
             for j in range(n):
@@ -171,7 +173,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
                 volts[j] = sign * c[7]
         # --- figures at this step (true state, as closed_loop.run logs it)
         if law == 0:
-            system_rhs(x, u0, t, kind, mech, cs, zeros, heel, impacts, dx)
+            system_rhs(x, u0, t, kind, mech, cs, zeros, heel, impacts, sea, dx)
         for j in range(n):
             b = 6 * j
             q_true[j] = x[b]
@@ -195,7 +197,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             point[2 + i] += d[i] * d[i]
             point[5 + i] = max(point[5 + i], abs(d[i]))
         # --- the truth plant over one period
-        x = advance(x, volts, t, dt, substeps, kind, mech, cs, zeros, heel, impacts)
+        x = advance(x, volts, t, dt, substeps, kind, mech, cs, zeros, heel, impacts, sea)
     axes = np.empty((n, 7))
     for j in range(n):
         axes[j, 0] = math.sqrt(sums[j, 0] / steps)
@@ -262,8 +264,9 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     w = law.omega_c
     bulb_arm = scenario.truth.drives[0].bulb_arm
     return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros,
-                          plant.heel,
-                          plant.impacts, plant.substeps, scenario.control_period,
+                          plant.heel, plant.impacts, plant.sea,
+                          plant.measured_heel_series(steps), plant.substeps,
+                          scenario.control_period,
                           np.ascontiguousarray(reference),
                           np.ascontiguousarray(noise), noise_std, resolution,
                           np.array([d.displacement for d in nominal.drives]),

@@ -32,7 +32,8 @@ class RunResult:
     """
     A run's per-step log and figures.
 
-    ``log``: "time" and "heel" (steps,), every AXIS_FIELDS entry (steps, joints), "end_point" and
+    ``log``: "time", "heel" (the true heel) and "heel_measured" (the IMU's, what the laws read)
+    (steps,) [s, rad], every AXIS_FIELDS entry (steps, joints), "end_point" and
     "end_point_ref" (steps, 3) [m].
     """
 
@@ -44,13 +45,13 @@ class RunResult:
     metrics: dict = field(default_factory=dict)
 
     def joint_log(self, j: int = 0) -> dict[str, np.ndarray]:
-        """One joint's columns (steps,): "time", "heel" and every AXIS_FIELDS entry."""
+        """One joint's columns (steps,): "time", the heels and every AXIS_FIELDS entry."""
         return joint_columns(self.log, j)
 
 
 def joint_columns(log: dict[str, np.ndarray], j: int = 0) -> dict[str, np.ndarray]:
-    """Joint j's columns of a log (steps,): "time", "heel" and every AXIS_FIELDS entry."""
-    return {"time": log["time"], "heel": log["heel"],
+    """Joint j's columns of a log (steps,): "time", the heels and every AXIS_FIELDS entry."""
+    return {"time": log["time"], "heel": log["heel"], "heel_measured": log["heel_measured"],
             **{name: log[name][:, j] for name in AXIS_FIELDS}}
 
 
@@ -59,6 +60,7 @@ def empty_log(steps: int, joints: int) -> dict[str, np.ndarray]:
     log = {name: np.full((steps, joints), np.nan) for name in AXIS_FIELDS}
     log["time"] = np.full(steps, np.nan)
     log["heel"] = np.full(steps, np.nan)
+    log["heel_measured"] = np.full(steps, np.nan)
     return log
 
 
@@ -95,12 +97,13 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
             reference = np.array([o.update(r[0]) for o, r in zip(traj_obs, reference)])
         estimates = ([observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
                      if observers else None)
-        heel = plant.heel_angle()
+        heel = plant.measured_heel()            # the IMU's, as every law reads it
         commands = law.commands(readings, estimates, reference, heel)
         volts = np.array([c.volts for c in commands])
         x = plant.state.reshape(n, 6)
         log["time"][k] = t
-        log["heel"][k] = heel
+        log["heel"][k] = plant.heel_angle()
+        log["heel_measured"][k] = heel
         row = dict(angle=x[:, 0], speed=x[:, 1], pressure_a=x[:, 2], pressure_b=x[:, 3],
                    angle_ref=reference[:, 0],
                    speed_ref=reference[:, 1], accel_ref=reference[:, 2],

@@ -3,8 +3,10 @@ Right-hand side of the truth plant (DESIGN.md §1, paper eq. 55-58), compiled wi
 
 State ``x = [q, omega, p_A, p_B, s, s_dot]`` (rad, rad/s, Pa gauge, Pa gauge, spool travel
 -1..1, 1/s); input ``u`` the valve voltage [V]. The environment is the heel angle
-``phi(t) = mean + amplitude * sin(2 pi t / period)`` and a list of impacts, each a torque
-pulse ``(start [s], torque [N*m], duration [s], rise [s])`` with raised-cosine edges.
+``phi(t) = mean + amplitude * sin(2 pi t / period + phase) + roll * sin(2 pi t / roll_period)``
+(the sailing heel and the wave roll), a list of impacts, each a torque pulse
+``(start [s], torque [N*m], duration [s], rise [s])`` with raised-cosine edges, and the sea
+(`sea_torque`, docs/sea.md): the fin's and bulb's lift, the wave forces, the roll's inertia.
 
 Everything here is a pure function of its arguments so that the offline simulation,
 the ROS plant node and the vectorised sweep run the same arithmetic.
@@ -87,18 +89,117 @@ def constants(p: PlantParameters) -> PlantConstants:
 
 
 def environment(heel_mean: float = 0.0, heel_amplitude: float = 0.0, heel_period: float = 8.0,
-                impacts: list[tuple[float, float, float, float]] | None = None
+                impacts: list[tuple[float, float, float, float]] | None = None,
+                heel_phase: float = 0.0, roll_amplitude: float = 0.0, roll_period: float = 8.0
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pack heel (rad, rad, s) and impacts ``(start s, torque N*m, duration s, rise s)``."""
-    heel = np.array([heel_mean, heel_amplitude, heel_period], dtype=np.float64)
+    """
+    Pack the heel and the impacts ``(start s, torque N*m, duration s, rise s)``.
+
+    The heel: the sailing heel (mean rad, amplitude rad, period s, phase rad) and the wave
+    roll (amplitude rad, period s) that adds to it.
+    """
+    heel = np.array([heel_mean, heel_amplitude, heel_period, heel_phase, roll_amplitude,
+                     roll_period], dtype=np.float64)
     imp = np.zeros((0, 4)) if not impacts else np.asarray(impacts, dtype=np.float64).reshape(-1, 4)
     return heel, np.ascontiguousarray(imp)
 
 
 @njit(cache=True)
+def sailing_heel(t: float, heel: np.ndarray) -> float:
+    """Return the sailing heel, the `heel` section's mean + sine [rad]; its sign is the tack."""
+    return heel[0] + heel[1] * math.sin(2.0 * math.pi * t / heel[2] + heel[3])
+
+
+@njit(cache=True)
 def heel_angle(t: float, heel: np.ndarray) -> float:
-    """Heel angle of the boat phi(t) [rad]."""
-    return heel[0] + heel[1] * math.sin(2.0 * math.pi * t / heel[2])
+    """Heel angle of the boat phi(t) [rad]: the sailing heel plus the wave roll (`sea.roll`)."""
+    phi = sailing_heel(t, heel)
+    if heel[4] != 0.0:
+        phi += heel[4] * math.sin(2.0 * math.pi * t / heel[5])
+    return phi
+
+
+@njit(cache=True)
+def heel_rate(t: float, heel: np.ndarray) -> float:
+    """Return d phi / dt [rad/s]."""
+    w_s, w_r = 2.0 * math.pi / heel[2], 2.0 * math.pi / heel[5]
+    return heel[1] * w_s * math.cos(w_s * t + heel[3]) + heel[4] * w_r * math.cos(w_r * t)
+
+
+@njit(cache=True)
+def heel_acceleration(t: float, heel: np.ndarray) -> float:
+    """Return d^2 phi / dt^2 [rad/s^2]."""
+    w_s, w_r = 2.0 * math.pi / heel[2], 2.0 * math.pi / heel[5]
+    return -(heel[1] * w_s * w_s * math.sin(w_s * t + heel[3])
+             + heel[4] * w_r * w_r * math.sin(w_r * t))
+
+
+# The packed sea (hydro_plant.sea.pack): row 0 the scalars at these columns, then one row per
+# wave component at the WAVE_* columns. No rows: no sea (the plant of a scenario without `sea:`).
+SEA_COLUMNS = 10
+(SEA_SPEED, SEA_LEEWAY, SEA_LEEWAY_HEEL, SEA_FIN_LIFT, SEA_FIN_ARM, SEA_BULB_LIFT, SEA_BULB_ARM,
+ SEA_BULB_INERTIA, SEA_PIVOT_DEPTH) = range(9)
+WAVE_AMPLITUDE, WAVE_LATERAL, WAVE_FREQUENCY, WAVE_NUMBER, WAVE_ENCOUNTER, WAVE_PHASE = range(6)
+
+
+@njit(cache=True)
+def no_sea() -> np.ndarray:
+    """Return the packed sea of a scenario without `sea:` (no rows)."""
+    return np.zeros((0, SEA_COLUMNS))
+
+
+@njit(cache=True)
+def wave_kinematics(t: float, z_fin: float, z_bulb: float, sea: np.ndarray) -> tuple:
+    """
+    Return the waves' lateral orbital velocity at the fin and the bulb, and acceleration there.
+
+    Linear (Airy) deep-water waves, a sum over the packed components: velocity
+    ``sum a_i w_i sin(beta) e^(-k_i z) cos(w_e,i t + eps_i)`` [m/s] at depth z [m] below the
+    still waterline, acceleration ``-sum a_i w_i^2 sin(beta) e^(-k_i z) sin(...)`` [m/s^2]
+    (its time derivative in the earth frame, at the boat's place).
+    """
+    v_fin, v_bulb, a_bulb = 0.0, 0.0, 0.0
+    for i in range(1, sea.shape[0]):
+        lateral, w, k = sea[i, WAVE_LATERAL], sea[i, WAVE_FREQUENCY], sea[i, WAVE_NUMBER]
+        phase = sea[i, WAVE_ENCOUNTER] * t + sea[i, WAVE_PHASE]
+        c, s = math.cos(phase), math.sin(phase)
+        fin = lateral * w * math.exp(-k * z_fin)
+        bulb = lateral * w * math.exp(-k * z_bulb)
+        v_fin += fin * c
+        v_bulb += bulb * c
+        a_bulb -= bulb * w * s
+    return v_fin, v_bulb, a_bulb
+
+
+@njit(cache=True)
+def sea_torque(q: float, w: float, t: float, inertia: float, heel: np.ndarray,
+               sea: np.ndarray) -> float:
+    """
+    Return the sea's torque on the keel about the cant pivot [N*m] (docs/sea.md); 0 without sea.
+
+    With theta = q - phi the keel's angle from the true vertical and U the boat speed:
+    the lift of fin and bulb, ``K_p U ((U lambda + v_p) cos(theta) - r_p theta_dot)`` each
+    (K_p = rho A_p a_p r_p / 2; leeway lambda toward windward, following the tack as
+    tanh(sailing heel / leeway_heel); v_p the waves' lateral velocity at its depth), the
+    bulb's wave inertia force ``rho V_b (1 + C_a) a_b r_b cos(theta)`` and the hull's roll,
+    ``J phi_ddot``: q is measured from the hull, whose roll turns the keel's frame.
+    """
+    if sea.shape[0] == 0:
+        return 0.0
+    h = sea[0]
+    phi = heel_angle(t, heel)
+    cos_theta = math.cos(q - phi)
+    theta_dot = w - heel_rate(t, heel)
+    speed = h[SEA_SPEED]
+    leeway = h[SEA_LEEWAY] * math.tanh(sailing_heel(t, heel) / h[SEA_LEEWAY_HEEL])
+    r_fin, r_bulb = h[SEA_FIN_ARM], h[SEA_BULB_ARM]
+    z_fin = max(h[SEA_PIVOT_DEPTH] + r_fin * cos_theta, 0.0)
+    z_bulb = max(h[SEA_PIVOT_DEPTH] + r_bulb * cos_theta, 0.0)
+    v_fin, v_bulb, a_bulb = wave_kinematics(t, z_fin, z_bulb, sea)
+    fin = h[SEA_FIN_LIFT] * speed * ((speed * leeway + v_fin) * cos_theta - r_fin * theta_dot)
+    bulb = h[SEA_BULB_LIFT] * speed * ((speed * leeway + v_bulb) * cos_theta - r_bulb * theta_dot)
+    return fin + bulb + h[SEA_BULB_INERTIA] * a_bulb * cos_theta + inertia * heel_acceleration(
+        t, heel)
 
 
 @njit(cache=True)
@@ -213,23 +314,26 @@ def drive_rhs(x: np.ndarray, u: float, c: PlantConstants, dx: np.ndarray) -> tup
 
 @njit(cache=True)
 def keel_acceleration(q: float, w: float, t: float, torque: float, friction: float, stop: float,
-                      c: PlantConstants, heel: np.ndarray, impacts: np.ndarray) -> float:
+                      c: PlantConstants, heel: np.ndarray, impacts: np.ndarray,
+                      sea: np.ndarray) -> float:
     """
-    Return the keel's mechanics (eq. 55).
+    Return the keel's mechanics (eq. 55, with the sea of docs/sea.md).
 
-    J q_ddot = tau - T_fric - m g l sin(q - phi) - c_h w|w| + T_ext + T_stop.
+    J q_ddot = tau - T_fric - m g l sin(q - phi) - c_h w|w| + T_ext + T_stop + T_sea.
     """
     gravity = c.gravity_moment * math.sin(q - heel_angle(t, heel))
     load = friction + gravity + c.hydro_c * w * abs(w) - external_torque(t, impacts) - stop
+    if sea.shape[0] > 0:
+        load -= sea_torque(q, w, t, c.inertia, heel, sea)
     return (torque - load) / c.inertia
 
 
 @njit(cache=True)
 def rhs(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
-        impacts: np.ndarray, dx: np.ndarray) -> None:
+        impacts: np.ndarray, sea: np.ndarray, dx: np.ndarray) -> None:
     """dx/dt of the one-joint keel plant, written into dx (eq. 55-58 in DESIGN.md §1's reading)."""
     torque, friction, stop = drive_rhs(x, u, c, dx)
-    dx[W] = keel_acceleration(x[Q], x[W], t, torque, friction, stop, c, heel, impacts)
+    dx[W] = keel_acceleration(x[Q], x[W], t, torque, friction, stop, c, heel, impacts, sea)
 
 
 @njit(cache=True)
@@ -272,7 +376,7 @@ def substeps_for(c: PlantConstants, control_period: float, step_factor: float = 
 
 
 def power_terms(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
-                impacts: np.ndarray) -> dict[str, float]:
+                impacts: np.ndarray, sea: np.ndarray | None = None) -> dict[str, float]:
     """
     Instantaneous powers [W] for an energy audit of the plant.
 
@@ -281,10 +385,12 @@ def power_terms(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.n
     ``relief`` (minus what the make-up valves bring, ``makeup``) and ``compression``
     (p V / beta * dp/dt, energy stored in the oil). The motor power goes into
     ``friction``, ``hydro_damping``, the end stops (``end_stop``, elastic and damping),
-    kinetic and potential energy, with ``external`` the impacts' power into the keel.
+    kinetic and potential energy, with ``external`` the impacts' power into the keel (and
+    ``sea`` the sea's, `sea_torque`).
     """
+    sea = no_sea() if sea is None else sea
     dx = np.empty(6)
-    rhs(x, u, t, c, heel, impacts, dx)
+    rhs(x, u, t, c, heel, impacts, sea, dx)
     q, w, pa, pb = x[Q], x[W], x[PA], x[PB]
     q_pa, q_at, q_pb, q_bt, q_rva, q_rvb, q_mka, q_mkb, q_int, q_ea, q_eb = flows(x, c)
     va, vb = c.va0 + c.disp * q, c.vb0 - c.disp * q
@@ -300,6 +406,7 @@ def power_terms(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.n
         "hydro_damping": c.hydro_c * w * w * abs(w),
         "end_stop": -end_stop_torque(q, w, c) * w,
         "external": external_torque(t, impacts) * w,
+        "sea": sea_torque(q, w, t, c.inertia, heel, sea) * w,
     }
 
 

@@ -147,12 +147,16 @@ class CraneMechanics:
 def joint_accelerations(kind: int, mech: np.ndarray, theta: np.ndarray, omega: np.ndarray,
                         t: float,
                         torque: np.ndarray, friction: np.ndarray, stop: np.ndarray, cs,
-                        heel: np.ndarray, impacts: np.ndarray, acc: np.ndarray) -> None:
-    """q_ddot of every joint from the drives' torques, written into acc [rad/s^2]."""
+                        heel: np.ndarray, impacts: np.ndarray, sea: np.ndarray,
+                        acc: np.ndarray) -> None:
+    """
+    Return q_ddot of every joint from the drives' torques, written into acc [rad/s^2].
+
+    The sea (`dynamics.sea_torque`) acts on the keel; a crane scenario has none (refused).
+    """
     if kind == KEEL:
         acc[0] = dyn.keel_acceleration(theta[0], omega[0], t, torque[0], friction[0], stop[0],
-                                       cs[0],
-                                       heel, impacts)
+                                       cs[0], heel, impacts, sea)
         return
     tau = torque - (friction - stop)
     roll = dyn.heel_angle(t, heel)

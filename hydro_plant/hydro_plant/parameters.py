@@ -2,7 +2,8 @@
 Physical parameter sets of the hydrostatic drive, loaded from YAML and validated.
 
 A parameter file lists every key of `SCHEMA` exactly once as
-``key: {value: ..., unit: ..., source: ...}``. Values are SI; the unit string must
+``key: {value: ..., unit: ..., source: ...}``, and the keel's hydrodynamics (`HYDRODYNAMICS`,
+what a scenario's ``sea:`` needs) all or none. Values are SI; the unit string must
 equal the schema's so that a file written in bar or litres is refused instead of
 silently misread. Loading refuses unknown keys, missing keys, wrong units and values
 outside the physically meaningful range, naming the key and the range.
@@ -103,6 +104,20 @@ SCHEMA: dict[str, Spec] = {
     "spool_noise": Spec("1", 0.0, 0.1, "spool position sensor noise (std)"),
     "spool_resolution": Spec("1", 0.0, 0.1, "spool position quantisation step"),
 }
+# The keel in the sea (docs/sea.md): all or none in a set; a scenario's `sea:` needs them.
+HYDRODYNAMICS: dict[str, Spec] = {
+    "water_density": Spec("kg/m^3", 990.0, 1050.0, "density of the water the keel is in"),
+    "pivot_depth": Spec("m", 0.0, 10.0, "depth of the cant pivot below the still waterline"),
+    "fin_area": Spec("m^2", 0.0, 100.0, "lateral (planform) area of the fin"),
+    "fin_lift_slope": Spec("1/rad", 0.0, 6.3, "lift curve slope dC_L/d alpha of the fin"),
+    "fin_centre_of_effort": Spec("m", 0.01, 20.0,
+                                 "pivot to the fin's centre of effort, along its span"),
+    "bulb_lift_area": Spec("m^2", 0.0, 50.0, "reference (planform) area of the bulb's lift"),
+    "bulb_lift_slope": Spec("1/rad", 0.0, 6.3, "lift curve slope of the bulb on that area"),
+    "bulb_volume": Spec("m^3", 0.0, 20.0, "displaced volume of the bulb"),
+    "bulb_added_mass_coefficient": Spec("1", 0.0, 5.0,
+                                        "lateral added mass of the bulb / its displaced mass"),
+}
 
 
 @dataclass(frozen=True)
@@ -159,6 +174,21 @@ class PlantParameters:
     flow_resolution: float
     spool_noise: float
     spool_resolution: float
+    # the keel in the sea (HYDRODYNAMICS): all None for a set without them
+    water_density: float | None = None
+    pivot_depth: float | None = None
+    fin_area: float | None = None
+    fin_lift_slope: float | None = None
+    fin_centre_of_effort: float | None = None
+    bulb_lift_area: float | None = None
+    bulb_lift_slope: float | None = None
+    bulb_volume: float | None = None
+    bulb_added_mass_coefficient: float | None = None
+
+    @property
+    def has_hydrodynamics(self) -> bool:
+        """Whether the set carries the keel's hydrodynamics (what `sea:` needs)."""
+        return self.fin_area is not None
 
     @property
     def gravity_moment(self) -> float:
@@ -195,7 +225,7 @@ def check_number(where: str, value: Any, unit: str, low: float, high: float,
 
 
 def _check_value(key: str, value: Any) -> float:
-    spec = SCHEMA[key]
+    spec = SCHEMA.get(key) or HYDRODYNAMICS[key]
     return check_number(f"parameter '{key}'", value, spec.unit, spec.low, spec.high, spec.doc)
 
 
@@ -240,14 +270,19 @@ def _check_consistency(v: Mapping[str, float]) -> None:
 
 def from_values(values: Mapping[str, Any], name: str = "custom") -> PlantParameters:
     """Validate a plain mapping of SI values (no units) into `PlantParameters`."""
-    unknown = sorted(set(values) - set(SCHEMA))
+    unknown = sorted(set(values) - set(SCHEMA) - set(HYDRODYNAMICS))
     if unknown:
         raise ParameterError(f"unknown parameter(s) {', '.join(map(repr, unknown))}; "
-                             f"known: {', '.join(SCHEMA)}")
+                             f"known: {', '.join([*SCHEMA, *HYDRODYNAMICS])}")
     missing = [k for k in SCHEMA if k not in values]
     if missing:
         raise ParameterError(f"missing parameter(s) {', '.join(map(repr, missing))}")
-    checked = {k: _check_value(k, values[k]) for k in SCHEMA}
+    hydro = [k for k in HYDRODYNAMICS if values.get(k) is not None]
+    if hydro and len(hydro) < len(HYDRODYNAMICS):
+        absent = [k for k in HYDRODYNAMICS if k not in hydro]
+        raise ParameterError(f"missing parameter(s) {', '.join(map(repr, absent))}: the keel's "
+                             "hydrodynamics are all or none")
+    checked = {k: _check_value(k, values[k]) for k in [*SCHEMA, *hydro]}
     _check_consistency(checked)
     return PlantParameters(name=name, **checked)
 
@@ -262,10 +297,11 @@ def parse(document: Any, name: str = "custom") -> PlantParameters:
                              "parameter file")
     values: dict[str, Any] = {}
     for key, entry in document["parameters"].items():
-        if key not in SCHEMA:
+        spec = SCHEMA.get(key) or HYDRODYNAMICS.get(key)
+        if spec is None:
             values[key] = None  # reported as unknown by from_values
             continue
-        values[key] = entry_value(f"parameter '{key}'", entry, SCHEMA[key].unit)
+        values[key] = entry_value(f"parameter '{key}'", entry, spec.unit)
     return from_values(values, name=str(document.get("name", name)))
 
 

@@ -17,18 +17,20 @@ from numba import njit
 from scipy.optimize import fsolve
 
 from . import dynamics as dyn
-from .mechanics import joint_accelerations
-from .sensors import Measurement, SensorModel
+from .mechanics import KEEL, joint_accelerations
+from .sea import pack
+from .sensors import HEEL_NOISE_STD, HeelSensor, Measurement, SensorModel, heel_orientation
 from .system import DriveSystem
 
 DEFAULT_CONTROL_PERIOD = 1e-3  # s
 SENSOR_SEED_STRIDE = 7919      # joint j's sensors are seeded with seed + 7919 j
+HEEL_SEED_OFFSET = 1000 * SENSOR_SEED_STRIDE   # the heel sensor: seed + this (no joint's seed)
 
 
 @njit(cache=True)
 def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarray, cs,
-               zeros: np.ndarray,
-               heel: np.ndarray, impacts: np.ndarray, dx: np.ndarray) -> None:
+               zeros: np.ndarray, heel: np.ndarray, impacts: np.ndarray, sea: np.ndarray,
+               dx: np.ndarray) -> None:
     """dx/dt of the whole plant: each joint's drive (`dynamics.drive_rhs`), then the mechanics."""
     n = zeros.shape[0]
     theta = np.empty(n)
@@ -49,7 +51,7 @@ def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarr
         for i in range(6):
             dx[6 * j + i] = dxj[i]
     joint_accelerations(kind, mech, theta, omega, t, torque, friction, stop, cs, heel, impacts,
-                        acc)
+                        sea, acc)
     for j in range(n):
         dx[6 * j + 1] = acc[j]
 
@@ -57,7 +59,8 @@ def system_rhs(x: np.ndarray, u: np.ndarray, t: float, kind: int, mech: np.ndarr
 @njit(cache=True)
 def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, kind: int,
             mech: np.ndarray, cs,
-            zeros: np.ndarray, heel: np.ndarray, impacts: np.ndarray) -> np.ndarray:
+            zeros: np.ndarray, heel: np.ndarray, impacts: np.ndarray,
+            sea: np.ndarray) -> np.ndarray:
     """Integrate the plant over one control period with `substeps` classical RK4 steps."""
     h = dt / substeps
     size = x.shape[0]
@@ -69,16 +72,16 @@ def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, k
     tmp = np.empty(size)
     for i in range(substeps):
         t = t0 + i * h
-        system_rhs(y, u, t, kind, mech, cs, zeros, heel, impacts, k1)
+        system_rhs(y, u, t, kind, mech, cs, zeros, heel, impacts, sea, k1)
         for j in range(size):
             tmp[j] = y[j] + 0.5 * h * k1[j]
-        system_rhs(tmp, u, t + 0.5 * h, kind, mech, cs, zeros, heel, impacts, k2)
+        system_rhs(tmp, u, t + 0.5 * h, kind, mech, cs, zeros, heel, impacts, sea, k2)
         for j in range(size):
             tmp[j] = y[j] + 0.5 * h * k2[j]
-        system_rhs(tmp, u, t + 0.5 * h, kind, mech, cs, zeros, heel, impacts, k3)
+        system_rhs(tmp, u, t + 0.5 * h, kind, mech, cs, zeros, heel, impacts, sea, k3)
         for j in range(size):
             tmp[j] = y[j] + h * k3[j]
-        system_rhs(tmp, u, t + h, kind, mech, cs, zeros, heel, impacts, k4)
+        system_rhs(tmp, u, t + h, kind, mech, cs, zeros, heel, impacts, sea, k4)
         for j in range(size):
             y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         for j in range(size // 6):
@@ -91,17 +94,21 @@ class HydrostaticPlant:
     The truth plant of a system (the keel, the crane) with its environment and sensors.
 
     Parameters are the *true* ones (a scenario may scale them away from the nominal system
-    the controllers know). ``heel`` is (mean rad, amplitude rad, period s): the boat's heel
-    for the keel, the ship's roll for the crane; ``impacts`` a sequence of (start s, value,
+    the controllers know). ``heel`` is (mean rad, amplitude rad, period s[, phase rad]): the
+    boat's sailing heel for the keel, the ship's roll for the crane; ``roll`` (amplitude rad,
+    period s) the wave roll that adds to it; ``impacts`` a sequence of (start s, value,
     duration s, rise s) with value a torque [N*m] for the keel, a vertical force at the
-    jib tip [N] for the crane.
+    jib tip [N] for the crane; ``sea`` the packed sea of `hydro_plant.sea.pack` (None: no
+    sea); ``heel_sensor`` (noise std rad, bias rad) of the IMU that measures the heel.
     """
 
     def __init__(self, system: DriveSystem, control_period: float = DEFAULT_CONTROL_PERIOD,
                  initial_angles: Sequence[float] | None = None,
-                 heel: tuple[float, float, float] = (0.0, 0.0, 8.0),
+                 heel: Sequence[float] = (0.0, 0.0, 8.0),
                  impacts: Sequence[tuple[float, float, float, float]] = (),
-                 sensor_noise: bool = True, seed: int = 0, substeps: int | None = None) -> None:
+                 sensor_noise: bool = True, seed: int = 0, substeps: int | None = None,
+                 roll: tuple[float, float] = (0.0, 8.0), sea: np.ndarray | None = None,
+                 heel_sensor: tuple[float, float] = (HEEL_NOISE_STD, 0.0)) -> None:
         if not control_period > 0.0:
             raise ValueError(f"control_period must be > 0 s, got {control_period}")
         self.system = system
@@ -111,7 +118,11 @@ class HydrostaticPlant:
         self.kind = system.mechanics.kind
         self.mech = np.ascontiguousarray(system.mechanics.packed(), dtype=float)
         self.zeros = np.array([j.zero_angle for j in system.joints])
-        self.heel, self.impacts = dyn.environment(*heel, impacts=list(impacts))
+        mean, amplitude, period, *phase = heel
+        self.heel, self.impacts = dyn.environment(mean, amplitude, period, impacts=list(impacts),
+                                                  heel_phase=phase[0] if phase else 0.0,
+                                                  roll_amplitude=roll[0], roll_period=roll[1])
+        self.sea = dyn.no_sea() if sea is None else np.ascontiguousarray(sea, dtype=float)
         if substeps is None:
             inertias = system.mechanics.min_inertias(system.joints)
             substeps = max(dyn.substeps_for(c._replace(inertia=float(m)), self.control_period)
@@ -119,6 +130,8 @@ class HydrostaticPlant:
         self.substeps = substeps
         self.sensors = [SensorModel(d, enabled=sensor_noise, seed=seed + SENSOR_SEED_STRIDE * i)
                         for i, d in enumerate(system.drives)]
+        self.heel_sensor = HeelSensor(*heel_sensor, enabled=sensor_noise,
+                                      seed=seed + HEEL_SEED_OFFSET)
         self.time = 0.0
         self.steps = 0
         start = self.zeros if initial_angles is None else np.asarray(initial_angles, dtype=float)
@@ -131,17 +144,20 @@ class HydrostaticPlant:
 
         Offline and ROS runs build the same.
         """
+        sea = scenario.sea
         return cls(scenario.truth, control_period=scenario.control_period,
                    initial_angles=scenario.start_angles,
                    heel=scenario.heel, impacts=scenario.impacts, sensor_noise=scenario.noise,
-                   seed=scenario.seed)
+                   seed=scenario.seed,
+                   roll=(sea["roll"]["amplitude"], sea["roll"]["period"]) if sea else (0.0, 8.0),
+                   sea=pack(sea, scenario.truth.drives[0]) if sea else None,
+                   heel_sensor=scenario.heel_sensor)
 
     def rhs(self, x: np.ndarray, volts: np.ndarray, t: float) -> np.ndarray:
         """dx/dt at state x, valve voltages `volts` and time t."""
         dx = np.empty(x.size)
         system_rhs(x, np.asarray(volts, dtype=float), t, self.kind, self.mech, self.constants,
-                   self.zeros,
-                   self.heel, self.impacts, dx)
+                   self.zeros, self.heel, self.impacts, self.sea, dx)
         return dx
 
     def hold_state(self, angles: np.ndarray) -> np.ndarray:
@@ -184,7 +200,7 @@ class HydrostaticPlant:
             raise ValueError(f"need {self.axes} finite valve command(s), got {volts!r}")
         self.state = advance(self.state, u, self.time, self.control_period, self.substeps,
                              self.kind, self.mech,
-                             self.constants, self.zeros, self.heel, self.impacts)
+                             self.constants, self.zeros, self.heel, self.impacts, self.sea)
         self.steps += 1
         self.time = self.steps * self.control_period
 
@@ -213,10 +229,45 @@ class HydrostaticPlant:
             out.append(sensors.read(s[dyn.Q], s[dyn.W], s[dyn.PA], s[dyn.PB], qa, qb, s[dyn.S]))
         return out
 
+    def _heel_raw(self) -> float:
+        return self.heel_sensor.raw(self.heel_angle(), self.heel_sensor.noise_at(self.steps))
+
+    def measured_heel(self) -> float:
+        """
+        Return the heel (the crane: the roll) as the IMU gives it at this step [rad].
+
+        The same number however often a step asks (`sensors.HeelSensor`); what the plant node
+        publishes on `heel` and a node decodes from it, to the last bit.
+        """
+        return self.heel_sensor.reading(self.heel_angle(), self.heel_sensor.noise_at(self.steps))
+
+    def measured_heel_orientation(self) -> tuple[float, float]:
+        """Return the IMU orientation quaternion (x, w) of `measured_heel`."""
+        return heel_orientation(self._heel_raw())
+
+    def measured_heel_series(self, steps: int) -> np.ndarray:
+        """
+        Return the measured heel of steps 0..steps-1 of a fresh plant [rad] (the kernel's).
+
+        Takes the heel sensor's draws of those steps, as stepping and reading would.
+        """
+        draws = self.heel_sensor.draw_noise(steps)
+        return np.array([self.heel_sensor.reading(dyn.heel_angle(k * self.control_period,
+                                                                 self.heel), float(draws[k]))
+                         for k in range(steps)])
+
     # --- true signals, for evaluation
     def heel_angle(self) -> float:
         """Return the boat's heel (the keel) or the ship's roll (the crane) now [rad]."""
         return dyn.heel_angle(self.time, self.heel)
+
+    def sea_torque(self) -> float:
+        """Return the sea's torque on the keel now [N*m] (`dynamics.sea_torque`; 0 without sea)."""
+        if self.kind != KEEL or self.sea.shape[0] == 0:
+            return 0.0
+        x = self.state
+        return dyn.sea_torque(x[0], x[1], self.time, self.constants[0].inertia, self.heel,
+                              self.sea)
 
     def motor_torques(self) -> np.ndarray:
         """D_m (p_A - p_B) per joint [N*m]."""

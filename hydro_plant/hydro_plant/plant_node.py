@@ -10,9 +10,11 @@ boom, jib for the crane; see hydro_plant.ros_interface and docs/nodes.md):
   out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1];
                                                  per joint
   out  heel           sensor_msgs/Imu            the boat's heel (keel) or the ship's roll (crane)
+                                                 as its IMU measures it (noise, bias)
   out  truth          sensor_msgs/JointState     the joints: true q, omega, n_j [N*m] as effort;
                                                  then <joint>_chamber_a/_b: true gauge pressure
-                                                 [Pa] as position
+                                                 [Pa] as position; then heel: the true heel
+                                                 [rad] as position
   out  /clock         rosgraph_msgs/Clock        sim time
   out  /diagnostics   diagnostic_msgs/DiagnosticArray, 1 Hz wall
   in   valve_command  sensor_msgs/JointState     effort[j] = joint j's valve voltage [V],
@@ -94,8 +96,9 @@ class PlantNode(Node):
         self.nominal_inertias = self.scenario.nominal_inertias
         self.names = self.scenario.joint_names
         self.chamber_names = [f"{n}_chamber_{c}" for n in self.names for c in "ab"]
-        self.truth_names = self.names + self.chamber_names
-        self.no_chamber_values = [float("nan")] * len(self.chamber_names)   # velocity, effort
+        self.truth_names = self.names + self.chamber_names + [ri.TRUTH_HEEL]
+        # velocity, effort of the chambers and the heel
+        self.no_chamber_values = [float("nan")] * (len(self.chamber_names) + 1)
 
         qos = ri.LOOP_QOS
         self.pubs = {topic: self.create_publisher(kind, topic, qos) for topic, kind in (
@@ -184,11 +187,12 @@ class PlantNode(Node):
                 ri.fluid_pressure(stamp, m.pressure_b + atm, var, name))
             self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool,
                                                            name))
-        self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.heel_angle()))
+        self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.measured_heel(),
+                                               p.measured_heel_orientation()))
         x = p.state.reshape(p.axes, 6)
         nan = self.no_chamber_values
         self.pubs[ri.TRUTH].publish(ri.joints_message(
-            stamp, self.truth_names, list(x[:, 0]) + list(x[:, 2:4].ravel()),
+            stamp, self.truth_names, list(x[:, 0]) + list(x[:, 2:4].ravel()) + [p.heel_angle()],
             list(x[:, 1]) + nan, list(p.disturbance_torques(self.nominal_inertias)) + nan))
 
     def _publish_diagnostics(self) -> None:

@@ -8,8 +8,6 @@ header stamp; nodes act on the stamp, never on arrival order (DESIGN.md §6).
 """
 from __future__ import annotations
 
-import math
-
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
@@ -20,6 +18,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 # the nodes' lockstep bookkeeping, ROS-free (hydro_plant.lockstep), here for the nodes' use
 from .lockstep import BurstLog, StampSync  # noqa: F401
+from .sensors import heel_of_orientation, heel_orientation
 
 JOINT = "keel_cant"
 
@@ -29,9 +28,11 @@ JOINT_STATES = "joint_states"
 PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
 PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
 VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
-HEEL = "heel"                      # Imu: orientation = boat roll (heel) quaternion
-# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
+# Imu: orientation = the MEASURED boat roll (heel) quaternion (sensors.HeelSensor)
+HEEL = "heel"
+# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]; then the true heel [rad]
 TRUTH = "truth"
+TRUTH_HEEL = "heel"                # the truth's last name: position = the true heel [rad]
 # JointState: effort[0] = valve voltage [V]; frame_id = observer used
 VALVE_COMMAND = "valve_command"
 # JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
@@ -96,22 +97,25 @@ def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float,
     return msg
 
 
-def heel_imu(stamp: Time, heel: float) -> Imu:
+def heel_imu(stamp: Time, heel: float, orientation: tuple[float, float] | None = None) -> Imu:
     """
     Return the boat's roll as an IMU orientation (rotation about x).
 
-    Other fields unknown (-1 covariance).
+    `orientation` (x, w), when given, is sent as it is (the plant's measured quaternion, so
+    that `heel_of` gives the plant's measured heel to the last bit); else that of `heel`
+    [rad]. Other fields unknown (-1 covariance).
     """
     msg = Imu()
     msg.header.stamp = stamp
-    msg.orientation.x, msg.orientation.w = math.sin(0.5 * heel), math.cos(0.5 * heel)
+    msg.orientation.x, msg.orientation.w = orientation or heel_orientation(heel)
     msg.angular_velocity_covariance[0] = -1.0
     msg.linear_acceleration_covariance[0] = -1.0
     return msg
 
 
 def heel_of(msg: Imu) -> float:
-    return 2.0 * math.atan2(msg.orientation.x, msg.orientation.w)
+    """Return the roll about x of an IMU message [rad]."""
+    return heel_of_orientation(msg.orientation.x, msg.orientation.w)
 
 
 def first(values) -> float:

@@ -14,8 +14,17 @@ truth:                     # how the simulated system differs from the nominal m
   friction_factor: 1.0     # every friction level x
   stribeck: true
   hydro_damping_factor: 1.0   # keel only
-heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}
-                           # the boat's heel; the crane: the ship's roll
+heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0, phase_deg: 0.0}
+                           # the boat's sailing heel; the crane: the ship's roll
+heel_sensor: {noise_deg: 0.1, bias_deg: 0.0}
+                           # the IMU the laws read the heel from (noise off with noise.enabled)
+sea:                       # the keel only (docs/sea.md); none: no lift, waves or roll
+  boat_speed_kn: 20.0
+  leeway_deg: 3.0          # toward leeward; the lift it makes acts to windward
+  leeway_heel_deg: 2.0     # leeway follows the tack: leeway * tanh(sailing heel / this)
+  waves: {significant_height_m: 3.0, peak_period_s: 8.0, direction_deg: 135.0,
+          peak_enhancement: 3.3, components: 128, seed: 1}
+  roll: {amplitude_deg: 4.0, period_s: 6.0}
 impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]
                            # keel: torque N*m; crane: force N at the jib tip
 noise: {enabled: true, seed: 1}
@@ -41,8 +50,11 @@ import yaml
 
 from . import system
 from .durations import check_duration
+from .mechanics import KEEL
 from .parameters import ParameterError
 from .safe_yaml import load_yaml
+from .sea import KNOT
+from .sensors import HEEL_NOISE_DEG
 from .system import DriveSystem
 
 DEFAULT_IMPACT_RISE = 0.005  # s
@@ -54,7 +66,9 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
               "friction_factor": (float, 1.0, 0.0, 20.0), "stribeck": (bool, True, 0, 1),
               "hydro_damping_factor": (float, 1.0, 0.0, 20.0)},
     "heel": {"mean_deg": (float, 0.0, -45.0, 45.0), "amplitude_deg": (float, 0.0, 0.0, 45.0),
-             "period": (float, 8.0, 0.5, 600.0)},
+             "period": (float, 8.0, 0.5, 600.0), "phase_deg": (float, 0.0, -360.0, 360.0)},
+    "heel_sensor": {"noise_deg": (float, HEEL_NOISE_DEG, 0.0, 10.0),
+                    "bias_deg": (float, 0.0, -10.0, 10.0)},
     "noise": {"enabled": (bool, True, 0, 1), "seed": (int, 1, 0, 2 ** 31 - 1)},
     "observer": {"design": (str, "lqe", 0, 0), "observer_bandwidth": (float, 25.0, 0.1, 1000.0),
                  "disturbance_intensity": (float, 1e9, 1.0, 1e16),
@@ -67,8 +81,16 @@ CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
            ("controller", "reference"): ("generator", "observer")}
 IMPACT_KEYS = {"time": (0.0, 1e6), "torque": (-1e7, 1e7), "duration": (1e-4, 1e6),
                "rise": (0.0, 10.0)}
+# the `sea:` section (docs/sea.md) and its `waves:` and `roll:` mappings
+SEA = {"boat_speed_kn": (float, 0.0, 0.0, 40.0), "leeway_deg": (float, 0.0, 0.0, 15.0),
+       "leeway_heel_deg": (float, 2.0, 0.1, 30.0)}
+SEA_WAVES = {"significant_height_m": (float, 0.0, 0.0, 15.0),
+             "peak_period_s": (float, 8.0, 2.0, 25.0), "direction_deg": (float, 135.0, 0.0, 180.0),
+             "peak_enhancement": (float, 3.3, 1.0, 7.0), "components": (int, 128, 16, 1000),
+             "seed": (int, 1, 0, 2 ** 31 - 1)}
+SEA_ROLL = {"amplitude_deg": (float, 0.0, 0.0, 30.0), "period_s": (float, 6.0, 1.0, 60.0)}
 TOP_LEVEL = {"params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
-             "description",
+             "description", "sea",
              *SECTIONS}
 
 
@@ -91,8 +113,8 @@ class Scenario:
     duration: float                   # s
     control_period: float             # s
     trajectory: dict                  # joint name -> trajectory mapping (joint angles in degrees)
-    # mean rad, amplitude rad, period s (the crane: the ship's roll)
-    heel: tuple[float, float, float]
+    # sailing heel: mean rad, amplitude rad, period s, phase rad (the crane: the ship's roll)
+    heel: tuple[float, float, float, float]
     # start s, torque N*m (crane: force N), duration s, rise s
     impacts: list[tuple[float, float, float, float]]
     noise: bool
@@ -104,6 +126,10 @@ class Scenario:
     source: str = ""
     # the `truth:` section the truth plant was made with
     truth_factors: dict = field(default_factory=dict)
+    # the heel IMU: noise std rad, bias rad (the noise is off when `noise` is)
+    heel_sensor: tuple[float, float] = (math.radians(HEEL_NOISE_DEG), 0.0)
+    # the `sea:` section in SI (`_sea`), None without one
+    sea: dict | None = None
 
     @property
     def axes(self) -> int:
@@ -294,6 +320,42 @@ def _initial_angles(raw: Any, nominal: DriveSystem) -> np.ndarray | None:
     return np.array(out)
 
 
+def _sea(doc: dict, nominal: DriveSystem) -> dict | None:
+    """
+    Check the `sea:` section; return it in SI (m/s, rad, m, s) or None without one.
+
+    The keel only, and only with a parameter set that has the keel's hydrodynamics.
+    """
+    raw = doc.get("sea")
+    if raw is None:
+        return None
+    if not isinstance(raw, dict):
+        raise ScenarioError("'sea' must be a mapping")
+    if nominal.mechanics.kind != KEEL:
+        raise ScenarioError("'sea' applies to the keel only: the crane's ship motion is its "
+                            "'heel' section (the roll), and it has no fin or bulb in the water")
+    drive = nominal.drives[0]
+    if not drive.has_hydrodynamics:
+        raise ScenarioError(f"'sea' needs the keel's hydrodynamics (fin_area, ... in the "
+                            f"parameter set); {drive.name!r} has none")
+    unknown = sorted(set(raw) - set(SEA) - {"waves", "roll"})
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {', '.join(f'sea.{k}' for k in unknown)}; "
+                            f"allowed: {', '.join([*SEA, 'waves', 'roll'])}")
+    top = _section({"sea": {k: v for k, v in raw.items() if k in SEA}}, "sea", SEA)
+    waves = _section({"sea.waves": raw.get("waves")}, "sea.waves", SEA_WAVES)
+    roll = _section({"sea.roll": raw.get("roll")}, "sea.roll", SEA_ROLL)
+    return {"boat_speed": top["boat_speed_kn"] * KNOT, "leeway": math.radians(top["leeway_deg"]),
+            "leeway_heel": math.radians(top["leeway_heel_deg"]),
+            "waves": {"significant_height": waves["significant_height_m"],
+                      "peak_period": waves["peak_period_s"],
+                      "direction": math.radians(waves["direction_deg"]),
+                      "peak_enhancement": waves["peak_enhancement"],
+                      "components": waves["components"], "seed": waves["seed"]},
+            "roll": {"amplitude": math.radians(roll["amplitude_deg"]),
+                     "period": roll["period_s"]}}
+
+
 def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario document."""
     if not isinstance(doc, dict):
@@ -303,18 +365,23 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
     trajectory = trajectory_specs(doc["trajectory"], nominal)
     truth = _section(doc, "truth")
     heel = _section(doc, "heel")
+    heel_sensor = _section(doc, "heel_sensor")
     noise = _section(doc, "noise")
+    sea = _sea(doc, nominal)
     impacts = _impacts(doc.get("impacts") or [], nominal.mechanics.impact_unit)
     initial = _initial_angles(doc.get("initial_angle_deg"), nominal)
     scenario = Scenario(name=name, nominal=nominal, truth=nominal.scaled(**truth),
                         duration=duration,
                         control_period=control_period, trajectory=trajectory,
                         heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]),
-                              heel["period"]),
+                              heel["period"], math.radians(heel["phase_deg"])),
                         impacts=impacts, noise=noise["enabled"], seed=noise["seed"],
                         initial_angles=initial,
                         observer=_section(doc, "observer"), controller=_section(doc, "controller"),
-                        description=str(doc.get("description", "")), truth_factors=dict(truth))
+                        description=str(doc.get("description", "")), truth_factors=dict(truth),
+                        heel_sensor=(math.radians(heel_sensor["noise_deg"]),
+                                     math.radians(heel_sensor["bias_deg"])),
+                        sea=sea)
     if nominal.axes > 1:
         for joint in nominal.joints:
             spec = scenario.trajectory[joint.name]

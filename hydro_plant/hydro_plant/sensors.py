@@ -1,11 +1,15 @@
 """Sensor model: what the drive's transducers report, with seeded noise and quantisation."""
 from __future__ import annotations
 
+import math
 from dataclasses import astuple, dataclass, fields
 
 import numpy as np
 
 from .parameters import PlantParameters
+
+HEEL_NOISE_DEG = 0.1          # deg: the heel IMU's default noise (std), a MEMS IMU's roll
+HEEL_NOISE_STD = math.radians(HEEL_NOISE_DEG)   # rad
 
 MEASUREMENT_UNITS = {
     "angle": "rad", "speed": "rad/s", "pressure_a": "Pa", "pressure_b": "Pa",
@@ -96,3 +100,59 @@ class SensorModel:
         return Measurement(angle=q, speed=w, pressure_a=pa, pressure_b=pb,
                            motor_torque=self._displacement * (pa - pb), flow_a=qa, flow_b=qb,
                            spool=s)
+
+
+def heel_orientation(heel: float) -> tuple[float, float]:
+    """Return the IMU orientation quaternion (x, w) of a roll `heel` about x [rad]."""
+    return math.sin(0.5 * heel), math.cos(0.5 * heel)
+
+
+def heel_of_orientation(x: float, w: float) -> float:
+    """Return the roll about x [rad] of an IMU orientation quaternion (x, w)."""
+    return 2.0 * math.atan2(x, w)
+
+
+class HeelSensor:
+    """
+    The boat's heel (the crane: the ship's roll) as an IMU gives it.
+
+    Reading k is ``phi(t_k) + bias + noise_std * n_k`` with n_k the k-th draw of its own
+    seeded stream (one draw per control step, whether or not a step was read), carried as
+    the IMU's orientation quaternion: `reading` returns the angle that quaternion gives
+    back, to the last bit what a node decodes from the `heel` message. ``enabled=False``
+    (the scenario's ``noise: {enabled: false}``) removes the noise; the bias stays.
+    """
+
+    def __init__(self, noise_std: float, bias: float, enabled: bool = True,
+                 seed: int = 0) -> None:
+        self.noise_std = float(noise_std) if enabled else 0.0
+        self.bias = float(bias)
+        self.enabled = enabled
+        self._rng = np.random.default_rng(seed)
+        self._drawn = 0                 # draws taken so far; the last is self._draw
+        self._draw = 0.0
+
+    def draw_noise(self, steps: int) -> np.ndarray:
+        """Return the standard-normal draws of the next `steps` steps (zeros when disabled)."""
+        if not self.enabled:
+            return np.zeros(steps)
+        self._drawn += steps
+        return self._rng.standard_normal(steps)
+
+    def noise_at(self, step: int) -> float:
+        """Return the draw of control step `step` (>= every step asked before)."""
+        if not self.enabled:
+            return 0.0
+        if step >= self._drawn:
+            self._draw = float(self.draw_noise(step + 1 - self._drawn)[-1])
+        elif step != self._drawn - 1:
+            raise ValueError(f"heel reading of step {step} asked after step {self._drawn - 1}")
+        return self._draw
+
+    def raw(self, true_heel: float, draw: float) -> float:
+        """Return the IMU's heel before its quaternion: truth + bias + noise [rad]."""
+        return true_heel + self.bias + self.noise_std * draw
+
+    def reading(self, true_heel: float, draw: float) -> float:
+        """Return the heel the IMU's orientation carries [rad]."""
+        return heel_of_orientation(*heel_orientation(self.raw(true_heel, draw)))

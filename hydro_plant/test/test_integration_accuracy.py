@@ -30,7 +30,7 @@ def test_matches_tight_solve_ivp_over_a_valve_step_and_an_impact(name, volts):
     dx = np.empty(6)
 
     def f(t, x, u):
-        dyn.rhs(x, u, t, plant.constants[0], plant.heel, plant.impacts, dx)
+        dyn.rhs(x, u, t, plant.constants[0], plant.heel, plant.impacts, plant.sea, dx)
         return dx.copy()
 
     times = np.arange(n + 1) * dt

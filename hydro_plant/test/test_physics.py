@@ -100,14 +100,14 @@ def test_linearised_hydraulic_natural_frequency_matches_the_textbook_formula():
     plant = keel_plant(frictionless, initial_angle=0.0, sensor_noise=False)
     x0, c = plant.state, plant.constants[0]
     f0 = np.empty(6)
-    dyn.rhs(x0, 0.0, 0.0, c, plant.heel, plant.impacts, f0)
+    dyn.rhs(x0, 0.0, 0.0, c, plant.heel, plant.impacts, plant.sea, f0)
     jac = np.empty((6, 6))
     for j in range(6):
         h = 1e-7 * max(1.0, abs(x0[j]))
         xp = x0.copy()
         xp[j] += h
         fp = np.empty(6)
-        dyn.rhs(xp, 0.0, 0.0, c, plant.heel, plant.impacts, fp)
+        dyn.rhs(xp, 0.0, 0.0, c, plant.heel, plant.impacts, plant.sea, fp)
         jac[:, j] = (fp - f0) / h
     # mechanics and chambers (spool decoupled at null)
     modes = np.linalg.eigvals(jac[:4, :4])

@@ -52,3 +52,13 @@ parameters:
   flow_resolution: {value: 1.0e-7, unit: m^3/s, source: "flow signal quantisation"}
   spool_noise: {value: 1.0e-3, unit: "1", source: "LVDT spool position noise, 0.1 % of travel"}
   spool_resolution: {value: 1.0e-4, unit: "1", source: "spool signal quantisation"}
+  # --- the keel in the sea (docs/sea.md): what a scenario's sea: needs
+  water_density: {value: 1025.0, unit: kg/m^3, source: "sea water at about 15 C and 35 g/kg salinity (ITTC 2011, fresh water and seawater properties)"}
+  pivot_depth: {value: 0.3, unit: m, source: "VO70 draft 4.5 m less the bulb arm 4.2 m: the cant pivot sits about 0.3 m below the waterline, inside the canoe body"}
+  fin_area: {value: 2.5, unit: m^2, source: "fin span ~3.6 m x mean chord ~0.7 m (the 2.5 m^2 of hydro_damping's source)"}
+  fin_lift_slope: {value: 4.3, unit: 1/rad, source: "Helmbold's low-aspect-ratio wing 2 pi A / (2 + sqrt(A^2 + 4)) with A = 3.6^2 / 2.5 = 5.2 (Larsson & Eliasson, Principles of Yacht Design: lift of keels); no end-plate gain, the canted root has a gap"}
+  fin_centre_of_effort: {value: 2.0, unit: m, source: "centre of area of a near-constant-chord fin from 0.2 to 3.9 m below the pivot"}
+  bulb_lift_area: {value: 1.5, unit: m^2, source: "bulb planform: length ~4 m x diameter ~0.5 m x 0.75 fullness"}
+  bulb_lift_slope: {value: 0.5, unit: 1/rad, source: "estimate: a body of revolution that closes at its tail carries no potential-flow lift (slender-body theory, Newman 1977, Marine Hydrodynamics); its viscous lift is a fraction of a wing's"}
+  bulb_volume: {value: 0.45, unit: m^3, source: "about 5 t of lead (11.3 t/m^3) in its fairing"}
+  bulb_added_mass_coefficient: {value: 1.0, unit: "1", source: "lateral added mass of a slender body of revolution: per strip that of a circle, its displaced mass (Newman 1977, Marine Hydrodynamics, ch. 4)"}

@@ -46,7 +46,7 @@ def plant_speed(sim_seconds: float = 20.0, reference_seconds: float = 0.5) -> di
         dx = np.empty(6)
 
         def f(t, x, u):
-            dyn.rhs(x, u, t, c, heel, imp, dx)
+            dyn.rhs(x, u, t, c, heel, imp, plant.sea, dx)
             return dx.copy()
 
         x, n = plant.state.copy(), int(reference_seconds / dt)
@@ -249,7 +249,7 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
     dx = np.empty(6)
 
     def f(t, x, u):
-        dyn.rhs(x, u, t, c, heel, imp, dx)
+        dyn.rhs(x, u, t, c, heel, imp, plant.sea, dx)
         return dx.copy()
 
     n, volts = int(seconds / dt), 0.0
@@ -259,7 +259,7 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
         m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque])
         est = observe(obs, m[0], volts)
         volts = law.commands(m, [est], np.array([traj.sample(k * dt)]),
-                             plant.heel_angle())[0].volts
+                             plant.measured_heel())[0].volts
         plant.state = solve_ivp(f, (k * dt, (k + 1) * dt), plant.state, args=(volts,)).y[:, -1]
         plant.steps += 1
         plant.time = plant.steps * dt

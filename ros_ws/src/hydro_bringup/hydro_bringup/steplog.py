@@ -6,6 +6,9 @@ columns of the offline `hydro sim` log (`closed_loop.run`), for any number of jo
 every summary, plot and evaluation works on a DDS run or a recording exactly as on an
 offline one. Bags of the one-axis suite before the N-joint core read the same way (their
 truth names the chambers chamber_a/_b instead of <joint>_chamber_a/_b, at the same places).
+The `heel` topic is the measured heel ("heel_measured"), the truth's last entry the true
+one ("heel"); a bag from before the heel sensor has no true heel (NaN), and its `heel`
+topic, then the true heel, reads as "heel_measured".
 """
 from __future__ import annotations
 
@@ -76,6 +79,8 @@ class StepLog:
                 chambers = np.array(position[n: 3 * n]).reshape(n, 2)
                 log["pressure_a"][k], log["pressure_b"][k] = chambers[:, 0], chambers[:, 1]
                 log["motor_torque"][k] = disp * (chambers[:, 0] - chambers[:, 1])
+                if len(position) > 3 * n:
+                    log["heel"][k] = position[3 * n]
         for k, ref in self.reference.items():
             if 0 <= k < steps:
                 ref = np.array(ref)
@@ -90,7 +95,7 @@ class StepLog:
                 log["saturated"][k] = np.abs(np.array(volts)) >= limit
         for k, heel in self.heel.items():
             if 0 <= k < steps:
-                log["heel"][k] = heel
+                log["heel_measured"][k] = heel
         return finish_log(log, scenario)
 
     def measurements(self, scenario: Scenario) -> list[tuple[int, list]]:
