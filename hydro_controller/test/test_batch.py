@@ -14,7 +14,7 @@ from hydro_controller.closed_loop import run
 from hydro_plant.scenario import resolve
 
 
-@pytest.mark.parametrize("scenario", ["mismatch", "impact"])
+@pytest.mark.parametrize("scenario", ["mismatch", "impact", "offshore"])
 @pytest.mark.parametrize("controller", batch.LAWS)
 def test_compiled_loop_equals_the_reference_loop(scenario, controller):
     sc = resolve(scenario)

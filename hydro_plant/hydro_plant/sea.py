@@ -35,10 +35,10 @@ def jonswap(omega: np.ndarray, significant_height: float, peak_period: float,
     w = np.asarray(omega, dtype=float)
     wp = 2.0 * math.pi / peak_period
     sigma = np.where(w <= wp, 0.07, 0.09)
-    pm = 5.0 / 16.0 * significant_height ** 2 * wp ** 4 * w ** -5.0 * np.exp(-1.25 * (w / wp)
-                                                                            ** -4.0)
-    return (1.0 - 0.287 * math.log(gamma)) * pm * gamma ** np.exp(-(w - wp) ** 2
-                                                                  / (2.0 * sigma ** 2 * wp ** 2))
+    pierson_moskowitz = (5.0 / 16.0 * significant_height ** 2 * wp ** 4 * w ** -5.0
+                         * np.exp(-1.25 * (w / wp) ** -4.0))
+    peak = gamma ** np.exp(-(w - wp) ** 2 / (2.0 * sigma ** 2 * wp ** 2))
+    return (1.0 - 0.287 * math.log(gamma)) * pierson_moskowitz * peak
 
 
 def wave_components(significant_height: float, peak_period: float, gamma: float,
@@ -75,8 +75,8 @@ def pack(sea: dict | None, drive: PlantParameters) -> np.ndarray:
     if sea is None:
         return dyn.no_sea()
     if not drive.has_hydrodynamics:
-        raise ValueError(f"parameter set {drive.name!r} has no keel hydrodynamics (fin_area, ...): "
-                         "the sea needs them")
+        raise ValueError(f"parameter set {drive.name!r} has no keel hydrodynamics (fin_area, "
+                         "...): the sea needs them")
     p = drive
     waves = sea["waves"]
     rows = 1 + (waves["components"] if waves["significant_height"] > 0.0 else 0)

@@ -30,7 +30,7 @@ def test_the_documented_example_loads_with_its_meaning(tmp_path):
     assert sc.axes == 1 and sc.joint_names == ["keel_cant"]
     assert truth.keel_mass == pytest.approx(1.3 * nominal.keel_mass)
     assert truth.coulomb_friction_positive == pytest.approx(3 * nominal.coulomb_friction_positive)
-    assert sc.heel == (0.0, pytest.approx(math.radians(2.0)), 8.0)
+    assert sc.heel == (0.0, pytest.approx(math.radians(2.0)), 8.0, 0.0)
     assert sc.impacts == [(0.15, 40000.0, 0.05, S.DEFAULT_IMPACT_RISE)]
     assert sc.observer["design"] == "lqe" and sc.controller["reference"] == "generator"
 
