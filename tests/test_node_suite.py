@@ -36,8 +36,11 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
     assert not np.isnan(dds["angle"]).any() and len(dds["angle"]) == 1000
     # bit for bit: the nodes compute with the same library calls on the same numbers
     for field in ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "disturbance_hat",
-                  "disturbance_true", "valve_volts"):
+                  "disturbance_true", "valve_volts", "heel", "heel_measured"):
         assert np.array_equal(dds[field], offline[field]), field
+    # `heel` carries the IMU's heel (0.1 deg noise about mismatch's level boat), `truth` the true
+    assert np.all(dds["heel"] == 0.0)
+    assert np.std(dds["heel_measured"]) == pytest.approx(np.radians(0.1), rel=0.15)
     report = json.loads((tmp_path / "run.json").read_text())
     assert set(report["controllers"]["nec"]) >= {"rms_error_rad", "max_pressure_Pa", "observer_settle_time_s"}
     assert all(code == 0 for code in report["node_exit_codes"].values())
