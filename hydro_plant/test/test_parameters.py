@@ -18,8 +18,9 @@ def test_shipped_sets_load_with_every_key_sourced(name):
     keys = set(doc["parameters"])
     assert keys - set(P.HYDRODYNAMICS) == set(P.SCHEMA)
     # the keel in the sea: all or none (keel_vo70 has them, the bench rig is not in the water)
-    assert (keys & set(P.HYDRODYNAMICS)) == (set(P.HYDRODYNAMICS) if name == "keel_vo70" else set())
-    assert params.has_hydrodynamics == (name == "keel_vo70")
+    in_the_sea = name == "keel_vo70"
+    assert (keys & set(P.HYDRODYNAMICS)) == (set(P.HYDRODYNAMICS) if in_the_sea else set())
+    assert params.has_hydrodynamics == in_the_sea
     assert all(str(e["source"]).strip() for e in doc["parameters"].values())
     assert params.name == name
 

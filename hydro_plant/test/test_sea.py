@@ -23,7 +23,7 @@ KEEL = P.load("keel_vo70")
 
 def sea_section(speed_kn=20.0, leeway_deg=3.0, hs=0.0, tp=8.0, direction_deg=135.0,
                 roll_deg=0.0, roll_period=6.0, components=128, seed=1):
-    """A validated sea: section in SI, as `scenario._sea` gives it."""
+    """Return a validated sea: section in SI, as `scenario._sea` gives it."""
     return {"boat_speed": speed_kn * KNOT, "leeway": math.radians(leeway_deg),
             "leeway_heel": math.radians(2.0),
             "waves": {"significant_height": hs, "peak_period": tp,
@@ -33,7 +33,7 @@ def sea_section(speed_kn=20.0, leeway_deg=3.0, hs=0.0, tp=8.0, direction_deg=135
 
 
 def steady_heel(deg):
-    """A constant sailing heel [deg], no roll: the heel array of the plant."""
+    """Return the plant's heel array of a constant sailing heel [deg] and no roll."""
     return dyn.environment(math.radians(deg), 0.0, 8.0)[0]
 
 
