@@ -4,7 +4,8 @@
 (2) a realtime run at 1 kHz completes and reports its late-command count;
 (3) Ctrl-C on the launcher leaves no process behind;
 (4) a node killed mid-run makes the launcher exit non-zero, naming the node;
-(5) several laws run the suite once each, each equal to `hydro sim` of that law.
+(5) several laws run the suite once each, each equal to `hydro sim` of that law;
+(6) offshore (the sea, a heeled boat, the IMU heel) over DDS equals `hydro sim` bit for bit.
 """
 from __future__ import annotations
 
@@ -44,6 +45,25 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
     report = json.loads((tmp_path / "run.json").read_text())
     assert set(report["controllers"]["nec"]) >= {"rms_error_rad", "max_pressure_Pa", "observer_settle_time_s"}
     assert all(code == 0 for code in report["node_exit_codes"].values())
+
+
+def test_offshore_over_dds_feeds_exact_linearization_the_imu_heel_bit_for_bit(tmp_path):
+    """The sea in the node's plant, and a heeled boat: the heel quaternion's path matters."""
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    log = tmp_path / "offshore.npz"
+    proc = start_hydro("launch", "--scenario", "offshore", "--duration", "0.3", "--no-standby",
+                       "--controller", "exact_linearization", "--log", str(log))
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    dds = np.load(log)
+    offline = run(resolve("offshore"), "exact_linearization", duration=0.3).log
+    for field in ("angle", "pressure_a", "valve_volts", "disturbance_true", "heel",
+                  "heel_measured"):
+        assert np.array_equal(dds[field], offline[field]), field
+    assert np.degrees(dds["heel"]).min() > 10.0            # the sailing heel, about 14 deg
+    assert 0.0 < np.std(dds["heel_measured"] - dds["heel"]) < np.radians(0.2)
 
 
 def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
