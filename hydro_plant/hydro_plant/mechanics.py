@@ -5,8 +5,9 @@ The drive physics is one (`dynamics.drive_rhs`: chambers, valve, relief and make
 spool, friction, end stops, per joint); what the joints move is one of:
 
 - `KeelMechanics`, one joint (the canting keel, paper eq. 55): ``M = J``,
-  ``h = m g l sin(q - phi(t)) + c_h q_dot |q_dot| - T_ext(t)`` with the boat's heel ``phi``
-  and wave impacts ``T_ext`` [N*m];
+  ``h = m g l sin(q - phi(t)) + c_h q_dot |q_dot| - T_ext(t) - T_sea`` with the boat's heel
+  ``phi``, wave impacts ``T_ext`` and, with a scenario's ``sea:``, the sea's torque
+  (`dynamics.sea_torque`, docs/sea.md) [N*m];
 - `CraneMechanics`, three joints (a knuckle-boom deck crane, paper eq. 3 and 54): ``M(q)``
   and ``h(q, q_dot)`` of `crane`, the ship's roll ``phi(t)`` tilting gravity, and a load
   snatch as a vertical force at the jib tip [N] (``tau_ext = J_z(q)^T F``).
