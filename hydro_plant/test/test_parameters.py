@@ -15,7 +15,12 @@ def shipped_document(name="keel_vo70"):
 def test_shipped_sets_load_with_every_key_sourced(name):
     params = P.load(name)
     doc = shipped_document(name)
-    assert set(doc["parameters"]) == set(P.SCHEMA)
+    keys = set(doc["parameters"])
+    assert keys - set(P.HYDRODYNAMICS) == set(P.SCHEMA)
+    # the keel in the sea: all or none (keel_vo70 has them, the bench rig is not in the water)
+    in_the_sea = name == "keel_vo70"
+    assert (keys & set(P.HYDRODYNAMICS)) == (set(P.HYDRODYNAMICS) if in_the_sea else set())
+    assert params.has_hydrodynamics == in_the_sea
     assert all(str(e["source"]).strip() for e in doc["parameters"].values())
     assert params.name == name
 
