@@ -94,7 +94,8 @@ def test_a_crane_bag_plots_and_evaluates(crane_run):
 def test_crane_launch_refuses_a_one_joint_law_in_one_line():
     res = hydro("launch", "--scenario", "multi_axis", "--duration", "0.1", "--controller", "bls_quadratic",
                 timeout=60)
-    assert res.returncode == 2 and "has 3 joints: --controller must be one of nec, exact_linearization, pd" in res.stderr, res.stderr
+    assert res.returncode == 2 and ("has 3 joints: --controller must be one of nec, exact_linearization, "
+                                  "exact_linearization_integral, adrc, arc, pd") in res.stderr, res.stderr
     assert "Traceback" not in res.stderr
 
 

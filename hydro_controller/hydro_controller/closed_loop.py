@@ -90,7 +90,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
     for k in range(steps):
         t = plant.time
         measured = plant.measure()
-        heel = plant.measured_heel()            # the IMU's, as every law and NEC's observer read it
+        heel = plant.measured_heel()        # the IMU's: what every law and NEC's observer read
         readings = scenario.nominal.readings([m.angle for m in measured],
                                              [m.speed for m in measured],
                                              [m.motor_torque for m in measured],
