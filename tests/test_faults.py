@@ -40,7 +40,7 @@ class Probe:
 
     def __init__(self, node, ns: str) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
-        from sensor_msgs.msg import JointState
+        from sensor_msgs.msg import Imu, JointState
         from trajectory_msgs.msg import JointTrajectory
 
         from hydro_plant import ros_interface as ri
@@ -48,7 +48,8 @@ class Probe:
         self.node, self.ri = node, ri
         q = ri.LOOP_QOS
         self.pubs = {t: node.create_publisher(k, f"{ns}/{t}", q) for t, k in (
-            (ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory), (ri.VALVE_COMMAND, JointState))}
+            (ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory), (ri.VALVE_COMMAND, JointState),
+            (ri.HEEL, Imu))}
         self.got: dict[str, dict[int, object]] = {ri.ESTIMATE: {}, ri.VALVE_COMMAND: {}}
         self.diagnostics: list[dict] = []
         self.subs = [node.create_subscription(JointState, f"{ns}/{t}", lambda m, t=t: self._on(t, m), q)
@@ -67,12 +68,14 @@ class Probe:
 
     @staticmethod
     def as_received(scenario, m):
-        """The reading the node under test takes from the joint_states of a plant Measurement."""
-        return scenario.nominal.readings([m.angle], [m.speed], [m.motor_torque])[0]
+        """The reading the node under test takes from the joint_states (and the level heel) of a
+        plant Measurement."""
+        return scenario.nominal.readings([m.angle], [m.speed], [m.motor_torque], 0.0)[0]
 
     def measure(self, k: int, m) -> None:
-        """joint_states of step k from a plant Measurement."""
+        """joint_states of step k from a plant Measurement, and the heel of step k (level)."""
         ri = self.ri
+        self.pubs[ri.HEEL].publish(ri.heel_imu(ri.stamp_of_step(k, 1e-3), 0.0))
         self.pubs[ri.JOINT_STATES].publish(ri.joint_state(ri.stamp_of_step(k, 1e-3), m.angle, m.speed,
                                                           m.motor_torque))
 
@@ -124,7 +127,7 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
     proc = start_node("hydro_observer.observer_node", ns, "scenario:=nominal")
     probe = Probe(ros_node, ns)
     try:
-        probe.wait_matched([ri.JOINT_STATES, ri.VALVE_COMMAND])
+        probe.wait_matched([ri.JOINT_STATES, ri.VALVE_COMMAND, ri.HEEL])
         plant, offline = HydrostaticPlant.for_scenario(sc), make_observers("nec", sc)[0]
         expected = {}
         for k in range(6):
@@ -159,7 +162,7 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
     proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd")
     probe = Probe(ros_node, ns)
     try:
-        probe.wait_matched([ri.JOINT_STATES, ri.REFERENCE])
+        probe.wait_matched([ri.JOINT_STATES, ri.REFERENCE, ri.HEEL])
         plant, law = HydrostaticPlant.for_scenario(sc), ControlLaw("pd", sc)
         ref = (0.6, 0.0, 0.0)
         bad = {1: ("measurement", "speed"), 2: ("reference", None), 3: ("measurement", "angle")}

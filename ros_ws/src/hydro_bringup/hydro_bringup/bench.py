@@ -256,10 +256,10 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
     start = time.perf_counter()
     for k in range(n):
         r = plant.measure()[0]
-        m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque])
+        heel = plant.measured_heel()
+        m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque], heel)
         est = observe(obs, m[0], volts)
-        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]),
-                             plant.measured_heel())[0].volts
+        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]), heel)[0].volts
         plant.state = solve_ivp(f, (k * dt, (k + 1) * dt), plant.state, args=(volts,)).y[:, -1]
         plant.steps += 1
         plant.time = plant.steps * dt

@@ -99,5 +99,10 @@ class StepLog:
         return finish_log(log, scenario)
 
     def measurements(self, scenario: Scenario) -> list[tuple[int, list]]:
-        """Return (step, per-joint readings) of every measured step, in order (observer input)."""
-        return [(k, scenario.nominal.readings(*self.measured[k])) for k in sorted(self.measured)]
+        """
+        Return (step, per-joint readings) of every measured step, in order (observer input).
+
+        With the step's recorded (IMU) heel, so an observer with a known bias sees what it saw live.
+        """
+        return [(k, scenario.nominal.readings(*self.measured[k], self.heel.get(k)))
+                for k in sorted(self.measured)]
