@@ -280,6 +280,11 @@ def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
     # the same observer offline reproduces what the run's observer published
     assert report["new"]["rms_disturbance_error_Nm"] == pytest.approx(report["recorded"]["rms_disturbance_error_Nm"],
                                                                       rel=1e-9)
+    # the recorded run's valve: 0.5 s of `impact` (noise on): a command that moves, within its
+    # +/-10 V, no limit cycle (the detector needs at least four periods of a line >= 3 Hz)
+    valve = report["valve"]["keel_cant"]
+    assert 0.0 < valve["valve_chatter_V"] < 10.0 and 0.0 <= valve["valve_saturation_fraction"] <= 1
+    assert "recorded valve" in out.stdout and "chatter [V]" in out.stdout
     other = hydro("evaluate", str(suite_bag), "--observer", "bilinear")
     assert other.returncode == 0 and "bilinear observer (offline)" in other.stdout
     png = tmp_path / "run.png"

@@ -39,13 +39,14 @@ from hydro_plant.scenario import Scenario
 
 from .laws import ControlLaw, check_law
 from .trajectory import joint_references
+from .valve_figures import limit_cycle, window_steps
 
 LAWS = ("nec", "exact_linearization", "pd")
 _LAW_CODE = {name: i for i, name in enumerate(LAWS)}
 # the figures the kernel returns per joint, in this order
 AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
                 "valve_saturation_fraction",
-                "max_pressure_Pa", "min_angle_rad", "max_angle_rad")
+                "max_pressure_Pa", "min_angle_rad", "max_angle_rad", "valve_chatter_V")
 
 
 @njit(cache=True)
@@ -91,12 +92,13 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
                  noise_std,
                  resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
                  k_x, k_w1, k_w2,
-                 tl, nominal_mech, nominal_cs, k_p, k_v, omega_c, m0, bulb_arm):
+                 tl, nominal_mech, nominal_cs, k_p, k_v, omega_c, m0, bulb_arm, tail_steps):
     """
     One scenario's run over N joints.
 
-    Returns (axes (N, 7) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
-    |y| |z| [m]). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
+    Returns (axes (N, 8) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
+    |y| |z| [m], tail (N, tail_steps): the tracking error of the last steps [rad], for the
+    limit-cycle detector). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
     pressure_bandwidth, torque_limit, volt_limit).
     """
     steps, n = reference.shape[0], reference.shape[1]
@@ -110,8 +112,11 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     tau, volts, q_true = np.empty(n), np.empty(n), np.empty(n)
     ny = obs_c.shape[1]
     y = np.empty(ny)
-    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q
-    sums = np.zeros((n, 7))
+    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q, sum (u_k - u_k-1)^2
+    sums = np.zeros((n, 8))
+    last_volts = np.zeros(n)
+    tail = np.empty((n, tail_steps))
+    tail_start = steps - tail_steps
     sums[:, 4] = -np.inf
     sums[:, 5] = np.inf
     sums[:, 6] = -np.inf
@@ -186,6 +191,11 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
             sums[j, 5] = min(sums[j, 5], x[b])
             sums[j, 6] = max(sums[j, 6], x[b])
+            if k > 0:
+                sums[j, 7] += (volts[j] - last_volts[j]) ** 2
+            last_volts[j] = volts[j]
+            if k >= tail_start:
+                tail[j, k - tail_start] = e
         d = _end_point(kind, mech, bulb_arm,
                        reference[k, :, 0].copy()) - _end_point(kind, mech, bulb_arm, q_true)
         norm2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
@@ -196,8 +206,9 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             point[5 + i] = max(point[5 + i], abs(d[i]))
         # --- the truth plant over one period
         x = advance(x, volts, t, dt, substeps, kind, mech, cs, zeros, heel, impacts)
-    axes = np.empty((n, 7))
+    axes = np.empty((n, 8))
     for j in range(n):
+        axes[j, 7] = math.sqrt(sums[j, 7] / (steps - 1)) if steps > 1 else np.nan
         axes[j, 0] = math.sqrt(sums[j, 0] / steps)
         axes[j, 1] = sums[j, 1]
         axes[j, 2] = math.sqrt(sums[j, 2] / steps) if law == 0 else np.nan
@@ -211,7 +222,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     for i in range(3):
         out[2 + i] = math.sqrt(point[2 + i] / steps)
         out[5 + i] = point[5 + i]
-    return axes, out
+    return axes, out, tail
 
 
 @dataclass
@@ -220,6 +231,7 @@ class Prepared:
 
     args: tuple
     joints: list[str]
+    control_period: float = 1e-3       # s
 
 
 def sampled_reference(scenario: Scenario) -> np.ndarray:
@@ -275,8 +287,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                           np.ascontiguousarray(k_x), k_w1, np.ascontiguousarray(k_w2), tl,
                           np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
                           tuple(dyn.constants(d) for d in nominal.drives), w * w, 2 * w, w, law.m0,
-                          bulb_arm),
-                    joints=scenario.joint_names)
+                          bulb_arm, window_steps(scenario.control_period, steps)),
+                    joints=scenario.joint_names, control_period=scenario.control_period)
 
 
 def figures(prepared: Prepared) -> dict:
@@ -285,10 +297,14 @@ def figures(prepared: Prepared) -> dict:
 
     There is no observer settle time.
     """
-    axes, point = _closed_loop(*prepared.args)
+    axes, point, tail = _closed_loop(*prepared.args)
     value = lambda v: None if math.isnan(v) else float(v)   # noqa: E731
-    per_axis = {name: {f: value(v) for f, v in zip(AXIS_FIGURES, row)} for name,
-                row in zip(prepared.joints, axes)}
+    per_axis = {}
+    for name, row, error in zip(prepared.joints, axes, tail):
+        amplitude, frequency = limit_cycle(error, prepared.control_period)
+        per_axis[name] = {**{f: value(v) for f, v in zip(AXIS_FIGURES, row)},
+                          "limit_cycle_amplitude_rad": amplitude,
+                          "limit_cycle_frequency_Hz": frequency}
     out = {"rms_position_error_m": float(point[0]), "max_position_error_m": float(point[1])}
     if len(prepared.joints) == 1:
         out.update(next(iter(per_axis.values())))

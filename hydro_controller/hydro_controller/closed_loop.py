@@ -19,6 +19,7 @@ from hydro_plant.scenario import Scenario
 
 from .laws import CONTROLLERS, ControlLaw  # noqa: F401  (re-exported: the laws' names)
 from .trajectory import joint_references, references_at
+from .valve_figures import limit_cycle, valve_chatter, window_steps
 
 AXIS_FIELDS = ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "speed_ref", "accel_ref",
                "angle_hat",
@@ -141,9 +142,11 @@ def _rms(v) -> float:
     return float(np.sqrt(np.nanmean(np.asarray(v, dtype=float) ** 2)))
 
 
-def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float) -> dict:
-    """Return the figures of joint j."""
+def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float,
+                 control_period: float) -> dict:
+    """Return the figures of joint j (valve figures and limit cycle: `valve_figures`)."""
     e = log["angle_ref"][:, j] - log["angle"][:, j]
+    amplitude, frequency = limit_cycle(e[-window_steps(control_period, e.size):], control_period)
     n_err = log["disturbance_hat"][:, j] - log["disturbance_true"][:, j]
     has_estimate = not np.all(np.isnan(log["disturbance_hat"][:, j]))
     band = 0.05 * float(np.nanmax(np.abs(log["disturbance_true"][:, j])))
@@ -153,6 +156,8 @@ def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float) -> dict:
         "observer_settle_time_s": settle_time(log["time"], n_err, band) if has_estimate else None,
         "valve_saturation_fraction": float(np.mean(np.abs(log["valve_volts"][:, j])
                                                    >= volt_limit)),
+        "valve_chatter_V": valve_chatter(log["valve_volts"][:, j]),
+        "limit_cycle_amplitude_rad": amplitude, "limit_cycle_frequency_Hz": frequency,
         "max_pressure_Pa": float(max(np.nanmax(log["pressure_a"][:, j]),
                                      np.nanmax(log["pressure_b"][:, j]))),
         "min_angle_rad": float(np.nanmin(log["angle"][:, j])),
@@ -169,8 +174,8 @@ def metrics(log: dict[str, np.ndarray], scenario: Scenario) -> dict:
     """
     d = log["end_point_ref"] - log["end_point"]
     p_err = np.linalg.norm(d, axis=1)                              # eq. 59
-    axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit) for i,
-            j in enumerate(scenario.nominal.joints)}
+    axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit, scenario.control_period)
+            for i, j in enumerate(scenario.nominal.joints)}
     out = {"rms_position_error_m": _rms(p_err), "max_position_error_m": float(np.nanmax(p_err))}
     if scenario.axes == 1:
         out.update(next(iter(axes.values())))

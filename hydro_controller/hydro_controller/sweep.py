@@ -58,16 +58,34 @@ class SweepResult:
         return np.array([np.nan if f[figure] is None else f[figure]
                          for f in self.figures[controller]])
 
+    def axis_column(self, controller: str, figure: str) -> np.ndarray:
+        """Per sample, the largest of a per-joint figure over the joints (NaN: none has it)."""
+        out = []
+        for f in self.figures[controller]:
+            values = [a[figure] for a in f["axes"].values() if a.get(figure) is not None]
+            out.append(max(values) if values else np.nan)
+        return np.array(out, dtype=float)
+
     def summary(self) -> dict:
-        """Per controller: median, 95th percentile and worst of the RMS and max tracking error."""
+        """
+        Per controller: median, 95th percentile and worst of the RMS and max tracking error.
+
+        And of the valve (the worst joint of each sample): saturation fraction, chatter [V], and
+        how many samples end in a limit cycle (`valve_figures`).
+        """
+        spread = lambda v: {"median": float(np.median(v)),  # noqa: E731
+                            "p95": float(np.percentile(v, 95)), "worst": float(np.max(v))}
         out = {}
         for c in self.figures:
             rms, peak = self.column(c, self.rms_figure), self.column(c, self.peak_figure)
-            out[c] = {self.rms_figure: {"median": float(np.median(rms)),
-                                        "p95": float(np.percentile(rms, 95)),
-                                        "worst": float(rms.max())},
+            cycles = np.isfinite(self.axis_column(c, "limit_cycle_amplitude_rad"))
+            out[c] = {self.rms_figure: spread(rms),
                       self.peak_figure: {"median": float(np.median(peak)),
-                                         "worst": float(peak.max())}}
+                                         "worst": float(peak.max())},
+                      "valve_saturation_fraction": spread(
+                          self.axis_column(c, "valve_saturation_fraction")),
+                      "valve_chatter_V": spread(self.axis_column(c, "valve_chatter_V")),
+                      "limit_cycle_samples": int(cycles.sum())}
         return out
 
 

@@ -111,9 +111,9 @@ def format_arm_table(runs: list) -> str:
                     f"{1e3 * m['max_position_error_m']:10.2f} {x:8.2f} {y:8.2f} {z:8.2f}")
     rows += ["",
              f"{'controller':20s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} "
-             f"{'sat':>6s} {'max p':>7s} {'range':>16s}",
+             f"{'sat':>6s} {'chatter':>8s} {'limit cycle':>17s} {'max p':>7s} {'range':>16s}",
              f"{'':20s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} "
-             f"{'[bar]':>7s} {'[deg]':>16s}"]
+             f"{'[V]':>8s} {'[mrad @ Hz]':>17s} {'[bar]':>7s} {'[deg]':>16s}"]
     for r in runs:
         for name, a in r.metrics["axes"].items():
             n_err = ("-" if a["rms_disturbance_error_Nm"] is None
@@ -122,9 +122,18 @@ def format_arm_table(runs: list) -> str:
                        f"{math.degrees(a['max_angle_rad']):.1f}")
             rows.append(f"{r.controller:20s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} "
                         f"{1e3 * a['max_error_rad']:9.3f} {n_err:>10s} "
-                        f"{100 * a['valve_saturation_fraction']:6.2f} "
+                        f"{100 * a['valve_saturation_fraction']:6.2f} {_valve(a)} "
                         f"{a['max_pressure_Pa'] / 1e5:7.1f} {q_range:>16s}")
     return "\n".join(rows)
+
+
+def _valve(figures: dict) -> str:
+    """Return the chatter [V] and limit-cycle [mrad @ Hz] columns of a joint's figures."""
+    chatter = figures.get("valve_chatter_V")
+    amplitude = figures.get("limit_cycle_amplitude_rad")
+    cycle = ("none" if amplitude is None
+             else f"{1e3 * amplitude:.3f} @ {figures['limit_cycle_frequency_Hz']:.1f}")
+    return f"{'-' if chatter is None else f'{chatter:.3f}':>8s} {cycle:>17s}"
 
 
 def format_table(runs: list) -> str:
@@ -136,10 +145,11 @@ def format_table(runs: list) -> str:
     if len(runs[0].joints) > 1:
         return format_arm_table(runs)
     head = (f"{'controller':20s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} "
-            f"{'max P_err':>10s} {'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'max p':>7s} "
-            f"{'q range':>15s}")
+            f"{'max P_err':>10s} {'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'chatter':>8s} "
+            f"{'limit cycle':>17s} {'max p':>7s} {'q range':>15s}")
     units = (f"{'':20s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} "
-             f"{'[s]':>7s} {'[%]':>6s} {'[bar]':>7s} {'[deg]':>15s}")
+             f"{'[s]':>7s} {'[%]':>6s} {'[V]':>8s} {'[mrad @ Hz]':>17s} {'[bar]':>7s} "
+             f"{'[deg]':>15s}")
     rows = [head, units]
     for r in runs:
         m = r.metrics
@@ -151,7 +161,7 @@ def format_table(runs: list) -> str:
         rows.append(f"{r.controller:20s} {1e3 * m['rms_error_rad']:9.3f} "
                     f"{1e3 * m['max_error_rad']:9.3f} {1e3 * m['rms_position_error_m']:10.2f} "
                     f"{1e3 * m['max_position_error_m']:10.2f} {n_err:>10s} {settle:>7s} "
-                    f"{100 * m['valve_saturation_fraction']:6.2f} "
+                    f"{100 * m['valve_saturation_fraction']:6.2f} {_valve(m)} "
                     f"{m['max_pressure_Pa'] / 1e5:7.1f} {q_range:>15s}")
     return "\n".join(rows)
 

@@ -49,7 +49,8 @@ def test_sim_writes_the_documented_json_and_the_figure(tmp_path):
     keys = {"rms_error_rad", "max_error_rad", "rms_position_error_m", "max_position_error_m",
             "rms_disturbance_error_Nm", "observer_settle_time_s", "valve_saturation_fraction",
             "max_pressure_Pa",
-            "min_angle_rad", "max_angle_rad"}
+            "min_angle_rad", "max_angle_rad", "valve_chatter_V", "limit_cycle_amplitude_rad",
+            "limit_cycle_frequency_Hz"}
     for name, figures in report["controllers"].items():
         assert keys <= set(figures), name
     # no observer: null
@@ -91,8 +92,8 @@ def test_sim_runs_several_axes_with_per_axis_figures_and_the_end_point_error(tmp
                                                                 rel=1e-9)
         for axis in figures["axes"].values():
             assert {"rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
-                    "valve_saturation_fraction",
-                    "max_pressure_Pa"} <= set(axis)
+                    "valve_saturation_fraction", "valve_chatter_V",
+                    "limit_cycle_amplitude_rad", "max_pressure_Pa"} <= set(axis)
     assert report["controllers"]["pd"]["axes"]["boom"]["rms_disturbance_error_Nm"] is None
     assert out_png.stat().st_size > 10_000
     out = hydro("sim", "--scenario", "multi_axis", "--controller", "bls_quadratic")

@@ -3,7 +3,9 @@ Try an observer on a recorded run.
 
 Feed the recorded measurements and valve commands through it offline and compare its estimates with
 the recorded truth (and with the estimate the run's own observer published), so a new design can be
-judged on yesterday's run. Prints RMS errors of q_hat, omega_hat and n_hat.
+judged on yesterday's run. Prints RMS errors of q_hat, omega_hat and n_hat, and the recorded
+run's valve figures per joint (saturation fraction, chatter = RMS step-to-step change of the
+command, limit cycle of the tracking error: `hydro_controller.valve_figures`).
 """
 from __future__ import annotations
 
@@ -38,7 +40,25 @@ def _figures(e: np.ndarray) -> dict:
             "rms_disturbance_error_Nm": rms(e[:, 2])}
 
 
+VALVE_FIGURES = ("valve_saturation_fraction", "valve_chatter_V", "limit_cycle_amplitude_rad",
+                 "limit_cycle_frequency_Hz")
+
+
+def _valve_rows(valve: dict) -> list[str]:
+    """Return the printed valve figures of the recorded run, one line per joint."""
+    rows = [f"{'recorded valve':36s} {'sat [%]':>17s} {'chatter [V]':>19s} "
+            f"{'limit cycle [mrad @ Hz]':>24s}"]
+    for name, v in valve.items():
+        cycle = ("none" if v["limit_cycle_amplitude_rad"] is None else
+                 f"{1e3 * v['limit_cycle_amplitude_rad']:.3f} @ "
+                 f"{v['limit_cycle_frequency_Hz']:.1f}")
+        rows.append(f"{name:36s} {100 * v['valve_saturation_fraction']:17.2f} "
+                    f"{v['valve_chatter_V']:19.3f} {cycle:>24s}")
+    return rows
+
+
 def run(args: argparse.Namespace) -> int:
+    from hydro_controller.closed_loop import metrics
     from hydro_observer.factory import make_observers, observe
 
     from ..bag.series import load_run
@@ -76,6 +96,9 @@ def run(args: argparse.Namespace) -> int:
               "new": _figures(new_e.reshape(-1, 3)), "recorded": _figures(rec_e.reshape(-1, 3)),
               "axes": {name: {"new": _figures(new_e[:, j]), "recorded": _figures(rec_e[:, j])}
                        for j, name in enumerate(scenario.joint_names)}}
+    recorded_figures = metrics(log.log(log.last_truth_step + 1, scenario), scenario)["axes"]
+    result["valve"] = {name: {k: a[k] for k in VALVE_FIGURES}
+                       for name, a in recorded_figures.items()}
     print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} "
           f"joint{'s' if n > 1 else ''})")
     print(f"{'estimate':36s} {'rms q err [mrad]':>17s} {'rms w err [mrad/s]':>19s} "
@@ -88,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
                   f"{1e3 * r['rms_angle_error_rad']:17.4f} "
                   f"{1e3 * r['rms_speed_error_rad_s']:19.4f} "
                   f"{r['rms_disturbance_error_Nm'] / 1e3:17.3f}")
+    print("\n".join(_valve_rows(result["valve"])))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)

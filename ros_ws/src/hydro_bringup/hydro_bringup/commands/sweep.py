@@ -6,7 +6,9 @@ per factor). Each sample runs the whole scenario through the compiled closed loo
 (hydro_controller.batch, equal to `hydro sim`'s loop to ~1e-13 in the figures), all
 cores in parallel, for the keel and the crane alike. Prints the median, 95th percentile and
 worst RMS tracking error per controller (the crane, with several joints: the end point's
-eq. 59 error [mm]; its truth factors are payload_factor, friction_factor); --json has every
+eq. 59 error [mm]; its truth factors are payload_factor, friction_factor), and the valve's:
+the worst saturation fraction, the median and worst chatter (RMS step-to-step change of the
+command) and how many samples end in a limit cycle (worst joint per sample); --json has every
 sample, --plot the RMS error against each varied factor.
 """
 from __future__ import annotations
@@ -118,12 +120,17 @@ def run(args: argparse.Namespace) -> int:
     summary = result.summary()
     what, unit = ("P_err", "[mm]") if arm else ("err", "[mrad]")       # both figures x 1e3
     print(f"{'controller':<22}{f'rms {what} median':>16}{'p95':>10}"
-          f"{'worst':>10}{f'max {what} worst':>17}")
-    print(f"{'':<22}{unit:>16}{unit:>10}{unit:>10}{unit:>17}")
+          f"{'worst':>10}{f'max {what} worst':>17}{'sat worst':>10}{'chatter med':>12}"
+          f"{'worst':>8}{'limit cycles':>13}")
+    print(f"{'':<22}{unit:>16}{unit:>10}{unit:>10}{unit:>17}{'[%]':>10}{'[V]':>12}{'[V]':>8}"
+          f"{'[samples]':>13}")
     for c, s in summary.items():
         r = s[result.rms_figure]
+        sat, chatter = s["valve_saturation_fraction"], s["valve_chatter_V"]
         print(f"{c:<22}{1e3 * r['median']:>16.3f}{1e3 * r['p95']:>10.3f}{1e3 * r['worst']:>10.3f}"
-              f"{1e3 * s[result.peak_figure]['worst']:>17.3f}")
+              f"{1e3 * s[result.peak_figure]['worst']:>17.3f}{100 * sat['worst']:>10.2f}"
+              f"{chatter['median']:>12.3f}{chatter['worst']:>8.3f}"
+              f"{s['limit_cycle_samples']:>13d}")
     if "nec" in summary and "exact_linearization" in summary:
         ratio = result.column("nec", result.rms_figure) / result.column("exact_linearization",
                                                                         result.rms_figure)
