@@ -74,8 +74,12 @@ class KeelMechanics:
         return np.array([self.drive.inertia])
 
     def axis_drive(self, drive: PlantParameters, m0: float) -> PlantParameters:
-        """Return the drive as one axis's observer sees it: the keel's own set."""
-        return drive
+        """Return the drive as one axis's observer sees it: the keel's own set, inertia M0."""
+        if float(m0) == drive.inertia:
+            return drive
+        from dataclasses import replace
+
+        return replace(drive, inertia=float(m0))
 
     def scaled(self, drive: PlantParameters) -> "KeelMechanics":
         """Return the keel of a scaled drive set (its mass and inertia live in the drive set)."""
