@@ -98,8 +98,8 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
 
     Returns (axes (N, 8) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
     |y| |z| [m], tail (N, tail_steps): the tracking error of the last steps [rad], for the
-    limit-cycle detector). `tl` (N, 8) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit).
+    limit-cycle detector). `tl` (N, 9) = torque loops (displacement, k_h, k_q, k_qp, leak,
+    pressure_bandwidth, torque_limit, volt_limit, filter_gain).
     """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
@@ -109,7 +109,8 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
     last_torque = np.zeros(n)
     initialised = False
     q_m, w_m, torque_m, p_l = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    tau, volts, q_true = np.empty(n), np.empty(n), np.empty(n)
+    tau, volts, q_true, tau_f = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    tau_f2 = np.empty(n)
     ny = obs_c.shape[1]
     y = np.empty(ny)
     # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q, sum (u_k - u_k-1)^2
@@ -163,10 +164,17 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             for j in range(n):
                 tau[j] = (m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
                           + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
-        # --- each joint's inner torque loop (hydro_controller.torque_loop)
+        # --- each joint's inner torque loop (hydro_controller.torque_loop), its ramp-invariant
+        # demand filter F(s) = (1 + 2 s / w_f) / (1 + s / w_f)^2 first
         for j in range(n):
             c = tl[j]
-            tau_lim = min(max(tau[j], -c[6]), c[6])
+            if k == 0 or not math.isfinite(tau_f[j]):
+                tau_f[j] = tau[j]
+                tau_f2[j] = tau[j]
+            else:
+                tau_f[j] += c[8] * (tau[j] - tau_f[j])
+                tau_f2[j] += c[8] * (tau_f[j] - tau_f2[j])
+            tau_lim = min(max(2.0 * tau_f[j] - tau_f2[j], -c[6]), c[6])
             p_des = tau_lim / c[0]
             q_des = c[0] * w_m[j] + c[4] * p_l[j] + c[5] / c[1] * (p_des - p_l[j])
             sign = 1.0 if q_des >= 0.0 else -1.0
@@ -269,7 +277,7 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
         k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
     tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
                     t.torque_limit,
-                    t.volt_limit] for t in law.torque_loops])
+                    t.volt_limit, t.filter_gain] for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
     bulb_arm = scenario.truth.drives[0].bulb_arm

@@ -65,7 +65,9 @@ class ControlLaw:
         self.mechanics = scenario.nominal.mechanics
         self.drives = scenario.nominal.drives
         self.m0 = scenario.nominal_inertias
-        self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"])
+        self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"],
+                                        demand_filter_bandwidth=c["torque_filter_bandwidth"],
+                                        control_period=scenario.control_period)
                              for d in self.drives]
         self.needs_observer = name == "nec"
         if name == "nec":

@@ -11,11 +11,28 @@ flow term is inverted with the measured load pressure:
 
     u = Q_L,des / (k_q - k_qp sign(Q_L,des) p_L)
 
+The torque demand is first filtered by the ramp-invariant second-order low-pass
+
+    F(s) = (1 + 2 s / omega_f) / (1 + s / omega_f)^2,   omega_f = torque_filter_bandwidth
+
+(two first-order stages x1, x2, each discretised exactly at the control period T with the
+gain ``1 - e^{-omega_f T}``, output ``2 x1 - x2``; started at the first demand). Every law's
+demand carries the speed sensor's noise times its derivative gain (NEC through n_hat,
+whose observer is fed the measured speed; exact linearisation through 2 omega_c M and the
+friction model's slope at rest); unfiltered that reaches the valve as ~0.3 V RMS step to
+step on `nominal`. F rolls off as 2 omega_f / s above omega_f, yet follows a ramp with no
+lag (the two stages' lags cancel in 2 x1 - x2), so the smooth part of the demand (gravity,
+q_ddot_d) is not delayed; its gain peaks at 1.12 (+1 dB) near omega_f. A plain first-order
+filter with the same noise cut lags the demand and doubled NEC's error during the move
+(measured: first order at 100 rad/s, 0.37 mrad against 0.29 mrad RMS over 2-8.5 s).
+0 turns it off.
+
 The torque demand is limited to what the supply can give, the voltage to the valve
 input range; the observers take the *measured* torque, so saturation winds nothing up.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from hydro_plant.bilinear import (load_pressure_gain, null_flow_pressure_coefficient,
@@ -32,9 +49,13 @@ class TorqueCommand:
 
 class TorqueLoop:
     def __init__(self, nominal: PlantParameters, pressure_bandwidth: float = 150.0,
-                 working_load_pressure: float | None = None, torque_margin: float = 0.9) -> None:
+                 working_load_pressure: float | None = None, torque_margin: float = 0.9,
+                 demand_filter_bandwidth: float = 0.0, control_period: float = 1e-3) -> None:
         if not pressure_bandwidth > 0:
             raise ValueError(f"pressure_bandwidth must be > 0 rad/s, got {pressure_bandwidth}")
+        if not demand_filter_bandwidth >= 0:
+            raise ValueError(f"torque_filter_bandwidth must be >= 0 rad/s (0: off), got "
+                             f"{demand_filter_bandwidth}")
         p = nominal
         if working_load_pressure is None:
             working_load_pressure = (p.supply_pressure - p.tank_pressure) / 3.0
@@ -46,11 +67,26 @@ class TorqueLoop:
         self.pressure_bandwidth = pressure_bandwidth
         self.torque_limit = torque_margin * p.displacement * (p.supply_pressure - p.tank_pressure)
         self.volt_limit = p.input_voltage_limit
+        # the demand filter's gain per step (1: no filter)
+        self.filter_gain = (1.0 - math.exp(-demand_filter_bandwidth * control_period)
+                            if demand_filter_bandwidth > 0 else 1.0)
+        self._stages: list[float] | None = None      # x1, x2 [N*m]
+
+    def filtered(self, torque_demand: float) -> float:
+        """Return the demand through F(s) (one control period on), updating its two stages."""
+        x = self._stages
+        if x is None or not math.isfinite(x[0]):
+            x = self._stages = [torque_demand, torque_demand]
+        else:
+            x[0] += self.filter_gain * (torque_demand - x[0])
+            x[1] += self.filter_gain * (x[0] - x[1])
+        return 2.0 * x[0] - x[1]
 
     def command(self, torque_demand: float, speed: float, load_pressure: float) -> TorqueCommand:
         """Return the valve voltage for a torque demand, given speed [rad/s] and p_L [Pa]."""
-        tau = min(max(torque_demand, -self.torque_limit), self.torque_limit)
-        saturated = tau != torque_demand
+        demand = self.filtered(torque_demand)
+        tau = min(max(demand, -self.torque_limit), self.torque_limit)
+        saturated = tau != demand
         p_des = tau / self.displacement
         q_des = (self.displacement * speed + self.leak * load_pressure
                  + self.pressure_bandwidth / self.k_h * (p_des - load_pressure))

@@ -99,9 +99,11 @@ def test_decentralised_nec_needs_the_coupling_condition():
     The shipped move keeps eig(M0 M(q)^-1) below 2 (measured 1.40).
 
     With the jib opened out to -80..-40 deg the coupling is stronger (measured 4.2): decentralised
-    NEC falls into a limit cycle on the valves (measured 51 % of the boom's steps saturated, 158 mm
-    RMS at the end point, worse than exact linearisation's 112 mm), as the small-gain condition
-    warns.
+    NEC with the inner loop as before issue 16 (no demand filter) falls into a limit cycle on the
+    valves (measured 51 % of the boom's steps saturated, a 21 Hz limit cycle, 158 mm RMS at the
+    end point, worse than exact linearisation's 112 mm), as the small-gain condition warns. The
+    demand filter (the default, 25 rad/s) takes the limit cycle out, but the valve still
+    saturates (measured 16 % of the boom's steps, 0.63 V chatter, 37 mm RMS).
     """
     scenario = resolve("multi_axis")
     assert laws.decentralisation_margin(scenario) < 2.0
@@ -109,6 +111,12 @@ def test_decentralised_nec_needs_the_coupling_condition():
                       jib={**scenario.trajectory["jib"], "start_deg": -80, "end_deg": -40})
     strong = dataclasses.replace(scenario, trajectory=trajectory)
     assert laws.decentralisation_margin(strong) > 2.0
-    nec = closed_loop.run(strong, "nec").metrics
+    unfiltered = dataclasses.replace(strong, controller={**strong.controller,
+                                                         "torque_filter_bandwidth": 0.0})
+    nec = closed_loop.run(unfiltered, "nec").metrics
     assert nec["rms_position_error_m"] > 0.05
     assert nec["axes"]["boom"]["valve_saturation_fraction"] > 0.2
+    assert nec["axes"]["boom"]["limit_cycle_amplitude_rad"] is not None
+    filtered = closed_loop.run(strong, "nec").metrics["axes"]["boom"]
+    assert filtered["limit_cycle_amplitude_rad"] is None
+    assert filtered["valve_saturation_fraction"] > 0.05

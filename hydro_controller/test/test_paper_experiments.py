@@ -64,8 +64,9 @@ def test_impact_n_hat_follows_the_step_within_the_designed_time(runs):
     reached = (log["disturbance_hat"] - before) / step >= 0.9
     t90 = t[(t >= t0) & reached][0] - t0
     designed = make_observers("nec", scenario)[0].disturbance_rise_time()
-    # the impact itself rises over `rise`
-    assert t90 <= designed + rise
+    # the impact itself rises over `rise`; the inner loop's demand filter (torque_loop) slows
+    # the drive's answer that n_hat also sees by about a control period (measured 20 -> 24 ms)
+    assert t90 <= designed + rise + 2 * scenario.control_period
     e, _ = error(nec)
     window = (t >= t0) & (t <= t0 + duration + 0.5)
     el_e, _ = error(runs["impact"]["exact_linearization"])

@@ -28,3 +28,43 @@ def test_torque_and_voltage_limits():
     assert abs(big.volts) <= KEEL.input_voltage_limit
     fast = loop.command(torque_demand=0.0, speed=5.0, load_pressure=0.0)
     assert fast.saturated and fast.volts == KEEL.input_voltage_limit
+
+
+def test_the_demand_filter_follows_a_ramp_without_lag_and_cuts_step_to_step_noise():
+    import numpy as np
+
+    T, w_f = 1e-3, 25.0
+    loop = TorqueLoop(KEEL, demand_filter_bandwidth=w_f, control_period=T)
+    ramp = 4e4 * np.arange(2000) * T                       # 40 kN*m/s, as gravity in a tack
+    out = np.array([loop.filtered(x) for x in ramp])
+    # ramp-invariant: after the transient (~10 / w_f) no lag, where a first-order filter at
+    # w_f would lag by 40 kN*m/s / w_f = 1600 N*m
+    assert abs(out[-1] - ramp[-1]) < 1.0
+    noisy = TorqueLoop(KEEL, demand_filter_bandwidth=w_f, control_period=T)
+    white = 1e3 * np.random.default_rng(1).standard_normal(20000)
+    through = np.array([noisy.filtered(x) for x in white])
+    # rolls off as 2 w_f / s: the step-to-step change of white noise drops by more than 10x
+    assert np.std(np.diff(through)) < 0.1 * np.std(np.diff(white))
+    off = TorqueLoop(KEEL, demand_filter_bandwidth=0.0)
+    assert [off.filtered(x) for x in (1.0, -5.0, 7.0)] == [1.0, -5.0, 7.0]
+    with pytest.raises(ValueError, match="torque_filter_bandwidth"):
+        TorqueLoop(KEEL, demand_filter_bandwidth=-1.0)
+
+
+@pytest.mark.parametrize("law", ["nec", "exact_linearization"])
+def test_the_filter_brings_the_noise_at_the_valve_down_at_the_same_tracking(law):
+    """On `nominal` with noise: <= 0.1 V RMS step to step, RMS error <= 1.2x unfiltered."""
+    import dataclasses
+
+    from hydro_controller import batch
+    from hydro_plant.scenario import resolve
+
+    sc = resolve("nominal")
+    assert sc.noise and sc.controller["torque_filter_bandwidth"] == 25.0      # the default
+    unfiltered = dataclasses.replace(sc, controller={**sc.controller,
+                                                     "torque_filter_bandwidth": 0.0})
+    got, before = (batch.figures(batch.prepare(s, law)) for s in (sc, unfiltered))
+    # measured: NEC 0.30 -> 0.087 V, 0.263 -> 0.271 mrad; EL 0.31 -> 0.038 V, 0.146 -> 0.143 mrad
+    assert before["valve_chatter_V"] > 0.25
+    assert got["valve_chatter_V"] <= 0.1
+    assert got["rms_error_rad"] <= 1.2 * before["rms_error_rad"]

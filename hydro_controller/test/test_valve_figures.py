@@ -2,9 +2,12 @@
 The valve figures: chatter, saturation and the limit-cycle detector, on signals and on runs.
 
 Measured (`mismatch` with a lighter keel, payload 0.75, inertia 0.8, friction 0.5, noise on,
-before the design rule): NEC's valve saturated in 37 % of the steps, chatter 0.99 V, a limit
-cycle of 0.043 mrad at 20.5 Hz in the tracking error; on `nominal` none.
+with the inner loop as before issue 16, no demand filter): NEC's valve saturated in 37 % of
+the steps, chatter 0.99 V, a limit cycle of 0.043 mrad at 20.5 Hz in the tracking error; on
+`nominal` none.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -47,8 +50,11 @@ def test_noise_transients_and_slow_residuals_are_no_limit_cycle(what, e):
 def test_the_light_keel_chatters_where_nominal_does_not():
     light = resolve("mismatch").with_truth(payload_factor=0.75, inertia_factor=0.8,
                                            friction_factor=0.5)
-    got = {name: batch.figures(batch.prepare(sc, "nec"))
-           for name, sc in (("nominal", resolve("nominal")), ("light", light))}
+    # the inner loop as before issue 16 (no demand filter), where this shows
+    unfiltered = {"torque_filter_bandwidth": 0.0}
+    got = {name: batch.figures(batch.prepare(
+        dataclasses.replace(sc, controller={**sc.controller, **unfiltered}), "nec"))
+        for name, sc in (("nominal", resolve("nominal")), ("light", light))}
     assert got["nominal"]["limit_cycle_amplitude_rad"] is None
     assert got["nominal"]["valve_saturation_fraction"] < 0.01
     cycle = got["light"]

@@ -21,7 +21,9 @@ impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]
 noise: {enabled: true, seed: 1}
 observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9,
            measure_speed: true}
-controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, reference: generator}
+controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, torque_filter_bandwidth: 25.0,
+             reference: generator}   # torque_filter_bandwidth rad/s (the inner loop's
+                                     # demand filter, hydro_controller.torque_loop), 0: off
 ```
 
 Every section but `params`, `duration` and `trajectory` is optional. Unknown keys and
@@ -61,6 +63,7 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
                  "measure_speed": (bool, True, 0, 1)},
     "controller": {"controller_bandwidth": (float, 6.0, 0.1, 200.0),
                    "pressure_bandwidth": (float, 150.0, 1.0, 2000.0),
+                   "torque_filter_bandwidth": (float, 25.0, 0.0, 10000.0),
                    "reference": (str, "generator", 0, 0)},
 }
 CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
