@@ -98,8 +98,9 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
 
     Returns (axes (N, 8) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
     |y| |z| [m], tail (N, tail_steps): the tracking error of the last steps [rad], for the
-    limit-cycle detector). `tl` (N, 9) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit, filter_gain).
+    limit-cycle detector). `tl` (N, 13) = torque loops (displacement, k_h, k_q, k_qp, leak,
+    pressure_bandwidth, torque_limit, volt_limit, filter_gain, torque_margin, pressure_span,
+    authority, leak_flow).
     """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
@@ -174,7 +175,12 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, substeps, dt, referen
             else:
                 tau_f[j] += c[8] * (tau[j] - tau_f[j])
                 tau_f2[j] += c[8] * (tau_f[j] - tau_f2[j])
-            tau_lim = min(max(2.0 * tau_f[j] - tau_f2[j], -c[6]), c[6])
+            demand = 2.0 * tau_f[j] - tau_f2[j]
+            cap = c[6]                      # torque_cap: holding or braking
+            if demand * w_m[j] > 0.0:       # driving: what the flow leaves of the span
+                flow = c[0] * abs(w_m[j]) + c[12]
+                cap = c[9] * c[0] * max(c[10] - c[11] * flow * flow, 0.0)
+            tau_lim = min(max(demand, -cap), cap)
             p_des = tau_lim / c[0]
             q_des = c[0] * w_m[j] + c[4] * p_l[j] + c[5] / c[1] * (p_des - p_l[j])
             sign = 1.0 if q_des >= 0.0 else -1.0
@@ -277,7 +283,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
         k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
     tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
                     t.torque_limit,
-                    t.volt_limit, t.filter_gain] for t in law.torque_loops])
+                    t.volt_limit, t.filter_gain, t.torque_margin, t.pressure_span, t.authority,
+                    t.leak_flow] for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
     bulb_arm = scenario.truth.drives[0].bulb_arm

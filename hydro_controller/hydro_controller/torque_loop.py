@@ -27,8 +27,15 @@ filter with the same noise cut lags the demand and doubled NEC's error during th
 (measured: first order at 100 rad/s, 0.37 mrad against 0.29 mrad RMS over 2-8.5 s).
 0 turns it off.
 
-The torque demand is limited to what the supply can give, the voltage to the valve
-input range; the observers take the *measured* torque, so saturation winds nothing up.
+The torque demand is then limited to what valve authority gives (`torque_cap`): at full
+spool the orifice law passes ``Q = K sqrt((p_S - p_T - p_L) / 2)`` (K = rated flow /
+sqrt(rated drop / 2)), so a drive that must also pass the flow ``D_m |omega| + C_l (p_S -
+p_T)`` can hold at most ``p_L = p_S - p_T - 2 (Q / K)^2`` while the torque drives the motion;
+holding or braking (torque against the speed) it can hold the whole span ``p_S - p_T``. Of
+that, `torque_margin` (0.97) is used, the rest left for the pressure loop to regulate with
+(the cap was a fixed 0.9 D_m (p_S - p_T), which left 10 % of the stall torque unused). The
+voltage is limited to the valve input range; the observers take the *measured* torque, so
+saturation winds nothing up.
 """
 from __future__ import annotations
 
@@ -49,7 +56,7 @@ class TorqueCommand:
 
 class TorqueLoop:
     def __init__(self, nominal: PlantParameters, pressure_bandwidth: float = 150.0,
-                 working_load_pressure: float | None = None, torque_margin: float = 0.9,
+                 working_load_pressure: float | None = None, torque_margin: float = 0.97,
                  demand_filter_bandwidth: float = 0.0, control_period: float = 1e-3) -> None:
         if not pressure_bandwidth > 0:
             raise ValueError(f"pressure_bandwidth must be > 0 rad/s, got {pressure_bandwidth}")
@@ -65,7 +72,15 @@ class TorqueLoop:
         self.leak = (p.internal_leakage + 0.5 * p.external_leakage
                      + null_flow_pressure_coefficient(p))
         self.pressure_bandwidth = pressure_bandwidth
-        self.torque_limit = torque_margin * p.displacement * (p.supply_pressure - p.tank_pressure)
+        # valve authority (torque_cap): span [Pa], 2 / K^2 [Pa s^2/m^6], leakage flow [m^3/s]
+        self.pressure_span = p.supply_pressure - p.tank_pressure
+        full_spool = p.valve_rated_flow / math.sqrt(0.5 * p.valve_rated_pressure_drop)   # K
+        self.authority = 2.0 / full_spool ** 2
+        self.leak_flow = (p.internal_leakage + 0.5 * p.external_leakage) * self.pressure_span
+        self.torque_margin = torque_margin
+        # holding or braking: the whole span, less what the leakage flow costs [N*m]
+        self.torque_limit = torque_margin * p.displacement * (
+            self.pressure_span - self.authority * self.leak_flow ** 2)
         self.volt_limit = p.input_voltage_limit
         # the demand filter's gain per step (1: no filter)
         self.filter_gain = (1.0 - math.exp(-demand_filter_bandwidth * control_period)
@@ -82,10 +97,19 @@ class TorqueLoop:
             x[1] += self.filter_gain * (x[0] - x[1])
         return 2.0 * x[0] - x[1]
 
+    def torque_cap(self, torque: float, speed: float) -> float:
+        """Return the largest |torque| [N*m] the valve gives a demand of this sign at a speed."""
+        if torque * speed <= 0.0:                 # holding or braking
+            return self.torque_limit
+        flow = self.displacement * abs(speed) + self.leak_flow
+        return self.torque_margin * self.displacement * max(
+            self.pressure_span - self.authority * flow * flow, 0.0)
+
     def command(self, torque_demand: float, speed: float, load_pressure: float) -> TorqueCommand:
         """Return the valve voltage for a torque demand, given speed [rad/s] and p_L [Pa]."""
         demand = self.filtered(torque_demand)
-        tau = min(max(demand, -self.torque_limit), self.torque_limit)
+        cap = self.torque_cap(demand, speed)
+        tau = min(max(demand, -cap), cap)
         saturated = tau != demand
         p_des = tau / self.displacement
         q_des = (self.displacement * speed + self.leak * load_pressure

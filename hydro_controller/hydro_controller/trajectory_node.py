@@ -10,10 +10,12 @@ The profiles are the scenario's `trajectory` (or `trajectory_yaml`, a mapping in
 scenario's form, e.g. ``"{kind: step, end_deg: 10}"`` for one joint, one such mapping
 per joint name for several), each built within its joint's range (2 deg inside the end
 stops), speed and acceleration limits; one reference is published per sim-time step in
-both modes.
+both modes. At start it warns of a move that needs more torque than the drive's valve
+authority gives (`capacity.shortfalls`: gravity, heel envelope, declared uncertainty).
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 
@@ -25,6 +27,7 @@ from trajectory_msgs.msg import JointTrajectory
 from hydro_plant import ros_interface as ri
 from hydro_plant.scenario import resolve, trajectory_specs
 
+from .capacity import shortfalls
 from .trajectory import joint_references
 
 
@@ -54,6 +57,8 @@ class TrajectoryNode(Node):
         for name, ref in zip(self.names, self.references):
             for note in ref.adjusted:
                 self.get_logger().warning(f"trajectory of {name} adjusted: {note}")
+        for item in shortfalls(dataclasses.replace(self.scenario, trajectory=specs)):
+            self.get_logger().warning(f"capacity: {item.message()}")
         self.period = self.scenario.control_period
         self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
         self.create_subscription(Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)

@@ -21,18 +21,27 @@ impacts: [{time: 0.15, torque: 40000.0, duration: 0.05}]
 noise: {enabled: true, seed: 1}
 observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9,
            measure_speed: true}
+uncertainty:               # the range the design must hold (optional; hydro design, margins)
+  payload_factor: [0.5, 1.6]
+  inertia_factor: [0.6, 1.5]     # keel only
+  friction_factor: [0.5, 3.0]
 controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, torque_filter_bandwidth: 25.0,
              reference: generator}   # torque_filter_bandwidth rad/s (the inner loop's
                                      # demand filter, hydro_controller.torque_loop), 0: off
 ```
 
-Every section but `params`, `duration` and `trajectory` is optional. Unknown keys and
+With an `uncertainty:` section the design rule applies: M0_j (`Scenario.nominal_inertias`)
+is taken at the lightest corner of the declared range (so M0 M^-1 <= 1 at every corner,
+half the small-gain bound of 2, `laws.decentralisation_margin`); `hydro design` prints the
+margins this gives at every corner. Every section but `params`, `duration` and `trajectory`
+is optional. Unknown keys and
 bad values are refused with a message naming them. Each joint's trajectory mapping is
 checked in full by `hydro_controller.trajectory.make_trajectory`.
 """
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -70,8 +79,9 @@ CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
            ("controller", "reference"): ("generator", "observer")}
 IMPACT_KEYS = {"time": (0.0, 1e6), "torque": (-1e7, 1e7), "duration": (1e-4, 1e6),
                "rise": (0.0, 10.0)}
+UNCERTAIN = ("payload_factor", "inertia_factor", "friction_factor")   # what `uncertainty:` ranges
 TOP_LEVEL = {"params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
-             "description",
+             "description", "uncertainty",
              *SECTIONS}
 
 
@@ -107,6 +117,8 @@ class Scenario:
     source: str = ""
     # the `truth:` section the truth plant was made with
     truth_factors: dict = field(default_factory=dict)
+    # the `uncertainty:` section: factor -> (low, high); empty: none declared
+    uncertainty: dict = field(default_factory=dict)
 
     @property
     def axes(self) -> int:
@@ -157,9 +169,28 @@ class Scenario:
         M0_j of eq. 22-24 [kg*m^2].
 
         The keel's nominal J; for the crane the mean diagonal of the nominal M(q) along the
-        straight joint-space path from the start to the end angles.
+        straight joint-space path from the start to the end angles. With an `uncertainty:`
+        section, the design rule: the smallest of these over the corners of the declared range.
         """
-        return self.nominal.mechanics.nominal_inertias(self.start_angles, self._path_end("end"))
+        start, end = self.start_angles, self._path_end("end")
+        if not self.uncertainty:
+            return self.nominal.mechanics.nominal_inertias(start, end)
+        return np.min([system.mechanics.nominal_inertias(start, end)
+                       for _, system in self.corners()], axis=0)
+
+    def corners(self) -> list[tuple[dict, DriveSystem]]:
+        """
+        Return every corner of the declared `uncertainty:` range: (factors, system).
+
+        The nominal model scaled by each combination of the ranges' ends (the Stribeck
+        peak and fin damping as the nominal's); none without the section.
+        """
+        names = list(self.uncertainty)
+        out = []
+        for ends in itertools.product(*(self.uncertainty[n] for n in names)):
+            factors = dict(zip(names, map(float, ends)))
+            out.append((factors, self.nominal.scaled(**factors)))
+        return out
 
 
 def _degrees(value: Any) -> float:
@@ -297,6 +328,33 @@ def _initial_angles(raw: Any, nominal: DriveSystem) -> np.ndarray | None:
     return np.array(out)
 
 
+def _uncertainty(raw: Any, nominal: DriveSystem) -> dict:
+    """Return the `uncertainty:` ranges, factor -> (low, high), checked against the truth's."""
+    if raw is None:
+        return {}
+    applies = [k for k in UNCERTAIN if k in nominal.truth_factors]
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"'uncertainty' must be a mapping of {', '.join(applies)} to "
+                            f"[low, high]")
+    unknown = sorted(set(raw) - set(applies))
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {', '.join(f'uncertainty.{k}' for k in unknown)}; "
+                            f"allowed for this system: {', '.join(applies)}")
+    out = {}
+    for key in applies:
+        if key not in raw:
+            continue
+        pair = raw[key]
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise ScenarioError(f"'uncertainty.{key}' must be [low, high], got {pair!r}")
+        _, _, low, high = SECTIONS["truth"][key]
+        lo, hi = (_number(f"uncertainty.{key}", v, float, low, high) for v in pair)
+        if lo > hi:
+            raise ScenarioError(f"'uncertainty.{key}' = [{lo:g}, {hi:g}]: low must be <= high")
+        out[key] = (lo, hi)
+    return out
+
+
 def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario document."""
     if not isinstance(doc, dict):
@@ -317,7 +375,8 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
                         impacts=impacts, noise=noise["enabled"], seed=noise["seed"],
                         initial_angles=initial,
                         observer=_section(doc, "observer"), controller=_section(doc, "controller"),
-                        description=str(doc.get("description", "")), truth_factors=dict(truth))
+                        description=str(doc.get("description", "")), truth_factors=dict(truth),
+                        uncertainty=_uncertainty(doc.get("uncertainty"), nominal))
     if nominal.axes > 1:
         for joint in nominal.joints:
             spec = scenario.trajectory[joint.name]

@@ -66,3 +66,42 @@ def test_not_a_mapping_and_not_yaml(tmp_path):
     p.write_text("duration: [\n")
     with pytest.raises(S.ScenarioError, match="not valid YAML"):
         S.load(p)
+
+
+def test_the_uncertainty_section_gives_corners_and_the_lightest_corner_as_m0(tmp_path):
+    doc = dict(BASE, uncertainty={"payload_factor": [0.5, 1.6], "inertia_factor": [0.6, 1.5],
+                                  "friction_factor": [0.5, 3.0]})
+    sc = S.load(write(tmp_path, doc))
+    assert sc.uncertainty == {"payload_factor": (0.5, 1.6), "inertia_factor": (0.6, 1.5),
+                              "friction_factor": (0.5, 3.0)}
+    corners = sc.corners()
+    assert len(corners) == 8
+    inertias = [system.drives[0].inertia for _, system in corners]
+    # the design rule: M0 at the lightest corner (payload 0.5, inertia 0.6), below nominal J
+    lightest = next(system for f, system in corners
+                    if f["payload_factor"] == 0.5 and f["inertia_factor"] == 0.6)
+    assert sc.nominal_inertias[0] == pytest.approx(min(inertias))
+    assert sc.nominal_inertias[0] == pytest.approx(lightest.drives[0].inertia)
+    assert sc.nominal_inertias[0] < 0.5 * sc.nominal.drives[0].inertia
+    # no section: M0 is the nominal J, as before
+    assert S.load(write(tmp_path, BASE)).nominal_inertias[0] == sc.nominal.drives[0].inertia
+
+
+@pytest.mark.parametrize("section, message", [
+    ({"payload": [1, 2]}, "unknown key(s) uncertainty.payload"),
+    ({"payload_factor": 1.2}, "'uncertainty.payload_factor' must be [low, high]"),
+    ({"payload_factor": [1.6, 0.5]}, "low must be <= high"),
+    ({"friction_factor": [0.5, 99]}, "'uncertainty.friction_factor' = 99 is out of range"),
+    ([0.5, 1.6], "'uncertainty' must be a mapping"),
+])
+def test_a_bad_uncertainty_section_is_refused_by_name(tmp_path, section, message):
+    with pytest.raises(S.ScenarioError) as err:
+        S.load(write(tmp_path, dict(BASE, uncertainty=section)))
+    assert message in str(err.value)
+
+
+def test_the_crane_declares_payload_and_friction_only(tmp_path):
+    crane = yaml.safe_load((S.SCENARIO_DIR / "multi_axis.yaml").read_text())
+    with pytest.raises(S.ScenarioError, match="allowed for this system: payload_factor, "
+                                              "friction_factor"):
+        S.load(write(tmp_path, dict(crane, uncertainty={"inertia_factor": [0.8, 1.2]})))

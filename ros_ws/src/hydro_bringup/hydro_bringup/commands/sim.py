@@ -8,7 +8,10 @@ Prints one row per controller and optionally writes the figures as JSON
 a PNG. A scenario is a shipped name (nominal, mismatch, impact, demo, soak; multi_axis and
 multi_axis_nominal for the three-axis crane) or a YAML path; docs/architecture.md has the keys.
 With several axes the table and the JSON give the end point's eq. 59 error and, under
-"axes", each joint's figures; the plot is the paper's Fig. 4-5 (x and y error).
+"axes", each joint's figures; the plot is the paper's Fig. 4-5 (x and y error). A move that
+needs more torque than the drive's valve authority gives (against gravity and the heel
+envelope, at every corner of a declared `uncertainty:` range: hydro_controller.capacity)
+is said before the table ("capacity: ...") and listed in the JSON's "capacity_shortfalls".
 """
 from __future__ import annotations
 
@@ -109,6 +112,17 @@ def run(args: argparse.Namespace) -> int:
     report = {"scenario": scenario.name, "duration_s": duration,
               "control_period_s": scenario.control_period,
               "observer": args.observer, "joints": scenario.joint_names}
+    from hydro_controller.capacity import shortfalls
+
+    short = shortfalls(scenario)
+    for item in short:
+        print(f"capacity: {item.message()}")
+    report["capacity_shortfalls"] = [item.as_dict() for item in short]
+    if scenario.uncertainty:
+        declared = ", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in scenario.uncertainty.items())
+        print(f"uncertainty: {declared}; design rule: M0 at the lightest corner = "
+              f"{', '.join(f'{m:.4g}' for m in scenario.nominal_inertias)} kg m^2 "
+              f"(hydro design --scenario {args.scenario} for the margins)")
     if n > 1:
         m0 = scenario.nominal_inertias
         margin = decentralisation_margin(scenario)
