@@ -25,16 +25,19 @@ uncertainty:               # the range the design must hold (optional; hydro des
   payload_factor: [0.5, 1.6]
   inertia_factor: [0.6, 1.5]     # keel only
   friction_factor: [0.5, 3.0]
-controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, torque_filter_bandwidth: 25.0,
-             reference: generator}   # torque_filter_bandwidth rad/s (the inner loop's
-                                     # demand filter, hydro_controller.torque_loop), 0: off
+controller: {controller_bandwidth: 6.0, pressure_bandwidth: 130.0, torque_filter_bandwidth: 25.0,
+             nominal_inertia_ratio: 1.5, reference: generator}
+    # torque_filter_bandwidth rad/s: the inner loop's demand filter (torque_loop), 0: off;
+    # nominal_inertia_ratio: with an uncertainty: section, M0 = this x J at its lightest corner
 ```
 
 With an `uncertainty:` section the design rule applies: M0_j (`Scenario.nominal_inertias`)
-is taken at the lightest corner of the declared range (so M0 M^-1 <= 1 at every corner,
-half the small-gain bound of 2, `laws.decentralisation_margin`); `hydro design` prints the
-margins this gives at every corner. Every section but `params`, `duration` and `trajectory`
-is optional. Unknown keys and
+is `controller.nominal_inertia_ratio` (default 1.5) times the M0_j of the lightest corner of
+the declared range, so M0 M^-1 <= 1.5 at every corner (NEC's linearised loop turns unstable
+near J/M0 = 0.43, `hydro margins`), and no less M0 than that, which would leave the heavy
+corners' hydraulic mode undamped; `hydro design` searches the ratio and the inner loop's
+bandwidth and prints the margins at every corner (`robust.yaml`: the sweep's range). Every section but `params`, `duration`
+and `trajectory` is optional. Unknown keys and
 bad values are refused with a message naming them. Each joint's trajectory mapping is
 checked in full by `hydro_controller.trajectory.make_trajectory`.
 """
@@ -71,8 +74,9 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
                  "disturbance_intensity": (float, 1e9, 1.0, 1e16),
                  "measure_speed": (bool, True, 0, 1)},
     "controller": {"controller_bandwidth": (float, 6.0, 0.1, 200.0),
-                   "pressure_bandwidth": (float, 150.0, 1.0, 2000.0),
+                   "pressure_bandwidth": (float, 130.0, 1.0, 2000.0),
                    "torque_filter_bandwidth": (float, 25.0, 0.0, 10000.0),
+                   "nominal_inertia_ratio": (float, 1.5, 0.1, 10.0),
                    "reference": (str, "generator", 0, 0)},
 }
 CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
@@ -170,13 +174,15 @@ class Scenario:
 
         The keel's nominal J; for the crane the mean diagonal of the nominal M(q) along the
         straight joint-space path from the start to the end angles. With an `uncertainty:`
-        section, the design rule: the smallest of these over the corners of the declared range.
+        section, the design rule: `controller.nominal_inertia_ratio` times the smallest of these
+        over the corners of the declared range.
         """
         start, end = self.start_angles, self._path_end("end")
         if not self.uncertainty:
             return self.nominal.mechanics.nominal_inertias(start, end)
-        return np.min([system.mechanics.nominal_inertias(start, end)
-                       for _, system in self.corners()], axis=0)
+        ratio = self.controller.get("nominal_inertia_ratio", 1.0)
+        return ratio * np.min([system.mechanics.nominal_inertias(start, end)
+                               for _, system in self.corners()], axis=0)
 
     def corners(self) -> list[tuple[dict, DriveSystem]]:
         """

@@ -16,6 +16,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
     "sweep": ("sweep",
               "robustness sweep: vary truth factors, compare controllers over the whole range"),
+    "margins": ("margins", "margins of the linearised sampled loop at the valve input, per law; "
+                           "stability boundaries; noise to the valve"),
+    "design": ("design", "the design rule over a declared uncertainty range: M0, bandwidths, "
+                         "the worst corner and its margins"),
     "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
     "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
     "bag": ("bag", "inspect (info) or repair (recover) a bag"),

@@ -187,3 +187,21 @@ def plot_sweep(result, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def plot_loop_gains(scenario, laws: list[str], path: str | Path) -> Path:
+    """Bode plot of each law's loop gain L at the valve input (first joint, middle point)."""
+    from hydro_controller.margins import loop_gain_at
+
+    plt = pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 8), sharex=True)
+    for law in laws:
+        omega, loop = loop_gain_at(scenario, law)
+        axes[0].semilogx(omega, 20 * np.log10(np.abs(loop)), label=law, lw=1)
+        axes[1].semilogx(omega, np.degrees(np.unwrap(np.angle(loop))), label=law, lw=1)
+    axes[0].axhline(0.0, color="k", lw=0.8)
+    axes[1].axhline(-180.0, color="k", lw=0.8)
+    axes[0].set_ylabel("|L| [dB]")
+    axes[1].set_ylabel("phase of L [deg]")
+    axes[1].set_xlabel("frequency [rad/s]")
+    return _save(plt, fig, axes, f"{scenario.name}: loop gain at the valve input", path, dpi=90)

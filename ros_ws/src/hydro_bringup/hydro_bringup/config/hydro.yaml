@@ -25,7 +25,7 @@ nec_controller:
   ros__parameters:
     law: nec                   # nec | exact_linearization | pd | bls_quadratic
     controller_bandwidth: 6.0  # rad/s
-    pressure_bandwidth: 150.0  # rad/s
+    pressure_bandwidth: 130.0  # rad/s (the margins: hydro margins)
 trajectory_node:
   ros__parameters:
     trajectory_yaml: ""        # e.g. "{kind: step, end_deg: 10}"; empty: the scenario's
