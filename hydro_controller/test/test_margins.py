@@ -6,7 +6,6 @@ exact linearisation alike GM 6.0-6.4 dB, PM 42-46 deg, delay 6 control periods a
 move (the inner loop at ~125 rad/s limits both); NEC's inertia boundary at J/M0 = 0.43, and
 in simulation the valve saturates in 36 % of the steps at inertia factor 0.42, 0.9 % at 0.46.
 """
-import dataclasses
 import math
 
 import numpy as np
@@ -32,8 +31,8 @@ def test_the_linearised_plant_is_the_integrator_s_one_period_map(nominal, middle
     pmap = margins.PlantMap(nominal)
     # a small valve step: the linear map predicts the integrator's next state
     du = np.array([0.02])
-    exact = pmap.step(middle.x, middle.u + du, middle.time) - pmap.step(middle.x, middle.u,
-                                                                         middle.time)
+    exact = (pmap.step(middle.x, middle.u + du, middle.time)
+             - pmap.step(middle.x, middle.u, middle.time))
     predicted = lin.Gamma @ du
     scale = np.array([1e-6, 1e-5, 1e3, 1e3, 1e-4, 1e-1])
     assert np.all(np.abs(exact - predicted) <= 1e-3 * np.abs(predicted) + 1e-3 * scale)

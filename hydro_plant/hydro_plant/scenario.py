@@ -34,11 +34,10 @@ controller: {controller_bandwidth: 6.0, pressure_bandwidth: 130.0, torque_filter
 With an `uncertainty:` section the design rule applies: M0_j (`Scenario.nominal_inertias`)
 is `controller.nominal_inertia_ratio` (default 1.5) times the M0_j of the lightest corner of
 the declared range, so M0 M^-1 <= 1.5 at every corner (NEC's linearised loop turns unstable
-near J/M0 = 0.43, `hydro margins`), and no less M0 than that, which would leave the heavy
-corners' hydraulic mode undamped; `hydro design` searches the ratio and the inner loop's
-bandwidth and prints the margins at every corner (`robust.yaml`: the sweep's range). Every section but `params`, `duration`
-and `trajectory` is optional. Unknown keys and
-bad values are refused with a message naming them. Each joint's trajectory mapping is
+near J/M0 = 0.43, `hydro margins`); a smaller M0 would leave the heavy corners' hydraulic
+mode undamped. `hydro design` searches the ratio and the inner loop's bandwidth and prints
+the margins at every corner (`robust.yaml`: the sweep's range). Every section but `params`,
+`duration` and `trajectory` is optional. Unknown keys and bad values are refused with a message naming them. Each joint's trajectory mapping is
 checked in full by `hydro_controller.trajectory.make_trajectory`.
 """
 from __future__ import annotations
