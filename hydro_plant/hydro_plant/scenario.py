@@ -37,8 +37,9 @@ the declared range, so M0 M^-1 <= 1.5 at every corner (NEC's linearised loop tur
 near J/M0 = 0.43, `hydro margins`); a smaller M0 would leave the heavy corners' hydraulic
 mode undamped. `hydro design` searches the ratio and the inner loop's bandwidth and prints
 the margins at every corner (`robust.yaml`: the sweep's range). Every section but `params`,
-`duration` and `trajectory` is optional. Unknown keys and bad values are refused with a message naming them. Each joint's trajectory mapping is
-checked in full by `hydro_controller.trajectory.make_trajectory`.
+`duration` and `trajectory` is optional. Unknown keys and bad values are refused with a
+message naming them. Each joint's trajectory mapping is checked in full by
+`hydro_controller.trajectory.make_trajectory`.
 """
 from __future__ import annotations
 
