@@ -2,9 +2,10 @@
 Margins of the linearised sampled loop, and the stability boundary against simulation.
 
 Measured (`hydro margins --scenario nominal`, the default inner loop at 130 rad/s): NEC and
-exact linearisation alike GM 6.0-6.4 dB, PM 42-46 deg, delay 6 control periods along the
-move (the inner loop at ~125 rad/s limits both); NEC's inertia boundary at J/M0 = 0.43, and
-in simulation the valve saturates in 36 % of the steps at inertia factor 0.42, 0.9 % at 0.46.
+exact linearisation alike GM 6.3-6.7 dB, PM 38-42 deg, delay 6.0-6.7 control periods along
+the move (the inner loop, crossing over at ~110 rad/s, limits both); NEC's inertia boundary
+at J/M0 = 0.43, and in simulation the valve saturates in 65 % of the steps 10 % below it
+(inertia factor 0.39), 0.6 % 10 % above it (0.47).
 """
 import math
 
@@ -74,10 +75,10 @@ def test_the_noise_to_valve_transfer_adds_up_per_sensor(nominal, middle):
 def test_the_inertia_boundary_matches_where_simulation_starts_to_chatter(nominal, middle):
     """Within 10 %: the sim chatters 10 % below the predicted J/M0 and not 10 % above."""
     predicted = margins.boundary(nominal, "nec", middle, "inertia_factor", 0.1, 1.0)
-    assert predicted is not None and 0.2 < predicted < 0.8        # measured 0.427
+    assert predicted is not None and 0.2 < predicted < 0.8        # measured 0.432
     below, above = (batch.figures(batch.prepare(nominal.with_truth(inertia_factor=f), "nec"))
                     for f in (0.9 * predicted, 1.1 * predicted))
-    assert below["valve_saturation_fraction"] > 0.05               # measured 72 %
+    assert below["valve_saturation_fraction"] > 0.05               # measured 65 %
     assert below["valve_chatter_V"] > 3 * above["valve_chatter_V"]
-    assert above["valve_saturation_fraction"] < 0.02               # measured 0.9 %
+    assert above["valve_saturation_fraction"] < 0.02               # measured 0.6 %
     assert above["limit_cycle_amplitude_rad"] is None
