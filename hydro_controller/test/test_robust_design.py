@@ -7,9 +7,10 @@ lightest corner's J, inner loop 115 rad/s): NEC's valve saturated in at most 0.2
 steps, chatter 0.067 V median and 0.078 V worst (0.075 V on `nominal`), no limit cycle, RMS
 error at most 0.154 x exact linearisation's. On the 3 x 3 x 3 grid, which has samples at
 payload 1.05 where exact linearisation's gravity model is right: at most 0.52 x there
-(payload 1.05, inertia 1.5, friction 0.5: EL 1.01 mrad, NEC 0.52 mrad), at most 0.06 x
-wherever the payload is off by more than 10 % (measured 0.057). `hydro design --scenario robust`: every corner
-holds, the worst (payload 0.5, inertia 0.6, friction 3) at 7.9 dB, 31.7 deg, 5.8 periods.
+(payload 1.05, inertia 1.5, friction 0.5: EL 1.01 mrad, NEC 0.52 mrad), at most 0.057 x
+wherever the payload is off by more than 10 %. `hydro design --scenario robust`: every
+corner holds, the worst (payload 0.5, inertia 0.6, friction 3) at 7.9 dB, 31.7 deg, 5.8
+periods.
 """
 import numpy as np
 import pytest
