@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -419,6 +420,15 @@ def meets(m: Margins) -> list[str]:
 
 def analyse(scenario: Scenario, law: str, times: list[float] | None = None,
             boundaries: bool = True) -> dict:
+    """Return `_analyse` (below), quiet about the ill-conditioned solves of unstable loops."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return _analyse(scenario, law, times, boundaries)
+
+
+def _analyse(scenario: Scenario, law: str, times: list[float] | None,
+             boundaries: bool) -> dict:
     """
     Return one law's margins per joint at each time, the worst, the boundaries and the noise.
 

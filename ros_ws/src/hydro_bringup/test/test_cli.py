@@ -69,8 +69,8 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
             and "Traceback" not in out.stderr)
     out = hydro("sim", "--scenario", "no_such")
     assert out.returncode == 2 and ("no scenario named 'no_such'; shipped: demo, impact, "
-                                    "mismatch, multi_axis, multi_axis_nominal, nominal, soak"
-                                    in out.stderr)
+                                    "mismatch, multi_axis, multi_axis_nominal, nominal, robust, "
+                                    "soak" in out.stderr)
 
 
 @pytest.mark.slow                  # three-axis closed-loop runs
@@ -259,3 +259,39 @@ def test_a_yaml_bomb_scenario_is_one_line_at_once(tmp_path):
                     "trajectory: {kind: step, end_deg: 5}\ndescription: *l8\n")
     res = hydro("sim", "--scenario", str(path), "--duration", "0.1")
     one_line_refusal(res, f"scenario file {path}: its aliases expand it beyond")
+
+
+def test_margins_prints_and_writes_each_law_s_margins(tmp_path):
+    out_json = tmp_path / "m.json"
+    res = hydro("margins", "--scenario", "nominal", "--controller", "nec", "--no-boundaries",
+                "--json", str(out_json))
+    assert res.returncode == 0, res.stderr
+    assert "GM" in res.stdout and "[dB]" in res.stdout and "noise to valve" in res.stdout
+    report = json.loads(out_json.read_text())
+    (law,) = report["laws"]
+    points = law["joints"]["keel_cant"]["points"]
+    assert len(points) == 3 and all(p["stable"] for p in points)
+    # the design margins hold on nominal with the default inner loop (measured >= 6.3 dB)
+    assert law["joints"]["keel_cant"]["short_of_required"] == []
+    assert 0 < law["noise_to_valve_V"]["all"][0] < 0.1
+    bad = hydro("margins", "--scenario", "nominal", "--times", "99")
+    assert bad.returncode == 2 and "--times must be inside" in bad.stderr
+
+
+@pytest.mark.slow                  # about 15 s of linearisations
+def test_design_names_the_corner_that_fails(tmp_path):
+    """
+    A range no M0 holds: inertia 0.2..3 x nominal (J/M0 spans 15x).
+
+    Measured: M0 at the light end holds it (6.4 dB), the heavy end's hydraulic mode is then
+    left undamped (spectral radius 1.0004); a larger M0 puts the light end out.
+    """
+    path = tmp_path / "wide.yaml"
+    path.write_text("params: keel_vo70\nduration: 12\ntrajectory: {kind: tack, start_deg: 30, "
+                    "end_deg: -30, start_time: 0.5, move_time: 8.0}\n"
+                    "uncertainty: {inertia_factor: [0.2, 3.0]}\n")
+    res = hydro("design", "--scenario", str(path), "--json", str(tmp_path / "d.json"))
+    report = json.loads((tmp_path / "d.json").read_text())
+    assert res.returncode == 1 and "cannot be held with these margins" in res.stdout
+    assert not report["holds"] and report["worst_corner"]["factors"] == {"inertia_factor": 3.0}
+    assert "worst corner: inertia_factor 3" in res.stdout and "M0 =" in res.stdout
