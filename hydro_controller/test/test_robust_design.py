@@ -61,3 +61,19 @@ def test_nec_holds_the_whole_range_without_chatter():
     off = np.abs(result.factors[:, 0] - 1.0) > 0.1                 # the payload model wrong
     assert np.all(nec[off] <= 0.5 * best[off])                     # measured <= 0.057
     assert np.all(nec <= 0.6 * best)                               # measured 0.52 at 1.05
+
+
+@pytest.mark.slow
+def test_the_crane_holds_its_payload_and_friction_range():
+    """multi_axis_robust: measured <= 0.11 % saturated, <= 0.068 V, <= 0.185x EL (grid 3)."""
+    nominal = batch.figures(batch.prepare(resolve("multi_axis_nominal"), "nec"))
+    worst_nominal = max(a["valve_chatter_V"] for a in nominal["axes"].values())
+    result = sweep.run(resolve("multi_axis_robust"), [("payload_factor", 0.6, 1.6),
+                                                      ("friction_factor", 0.5, 3.0)],
+                       count=2, grid=True, controllers=("nec", *STRONG_BASELINES))
+    assert np.all(result.axis_column("nec", "valve_saturation_fraction") < 0.02)
+    assert np.all(result.axis_column("nec", "valve_chatter_V") <= 1.5 * worst_nominal)
+    assert np.all(np.isnan(result.axis_column("nec", "limit_cycle_amplitude_rad")))
+    nec = result.column("nec", "rms_position_error_m")
+    best = np.min([result.column(b, "rms_position_error_m") for b in STRONG_BASELINES], axis=0)
+    assert np.all(nec <= 0.5 * best)

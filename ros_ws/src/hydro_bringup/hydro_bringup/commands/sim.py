@@ -5,8 +5,9 @@ Truth plant, observer, controller and trajectory at the control period.
 
 Prints one row per controller and optionally writes the figures as JSON
 ({"scenario", "duration_s", "controllers": {name: {...}}}) and the paper's Fig. 3-5 as
-a PNG. A scenario is a shipped name (nominal, mismatch, impact, demo, soak; multi_axis and
-multi_axis_nominal for the three-axis crane) or a YAML path; docs/architecture.md has the keys.
+a PNG. A scenario is a shipped name (nominal, mismatch, impact, demo, soak, robust;
+multi_axis, multi_axis_nominal and multi_axis_robust for the three-axis crane) or a YAML
+path; docs/architecture.md has the keys.
 With several axes the table and the JSON give the end point's eq. 59 error and, under
 "axes", each joint's figures; the plot is the paper's Fig. 4-5 (x and y error). A move that
 needs more torque than the drive's valve authority gives (against gravity and the heel
