@@ -1,5 +1,5 @@
 """
-Near the drive's capacity: does a move need more torque than the nominal drive can give?
+Near the drive's capacity: a move that needs more torque than the nominal drive can give.
 
 Along each joint's reference, the nominal model's torque ``M(q_d) q_ddot_d + h(q_d,
 q_dot_d, phi) + F(q_dot_d)`` (exact linearisation's feed-forward with no error, so gravity,

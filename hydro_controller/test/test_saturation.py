@@ -40,7 +40,8 @@ def slam(tmp_path_factory):
 def test_the_slam_saturates_the_drive_and_the_limits_hold(slam):
     scenario, log = slam
     p = scenario.nominal.drives[0]
-    limit = 0.9 * p.displacement * (p.supply_pressure - p.tank_pressure)
+    # the valve-authority cap (torque_loop.TorqueLoop.torque_cap): at most the stall torque's 0.97
+    limit = 0.97 * p.displacement * (p.supply_pressure - p.tank_pressure)
     t = log["time"]
     plateau = (t >= START + 0.05) & (t < END - 0.01)
     assert log["saturated"][plateau].mean() > 0.9

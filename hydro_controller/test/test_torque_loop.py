@@ -52,8 +52,8 @@ def test_the_demand_filter_follows_a_ramp_without_lag_and_cuts_step_to_step_nois
 
 
 @pytest.mark.parametrize("law", ["nec", "exact_linearization"])
-def test_the_filter_brings_the_noise_at_the_valve_down_at_the_same_tracking(law):
-    """On `nominal` with noise: <= 0.1 V RMS step to step, RMS error <= 1.2x unfiltered."""
+def test_the_inner_loop_brings_the_noise_at_the_valve_down_at_the_same_tracking(law):
+    """On `nominal` with noise: <= 0.1 V RMS step to step, RMS error <= 1.2x as before."""
     import dataclasses
 
     from hydro_controller import batch
@@ -61,10 +61,11 @@ def test_the_filter_brings_the_noise_at_the_valve_down_at_the_same_tracking(law)
 
     sc = resolve("nominal")
     assert sc.noise and sc.controller["torque_filter_bandwidth"] == 25.0      # the default
-    unfiltered = dataclasses.replace(sc, controller={**sc.controller,
-                                                     "torque_filter_bandwidth": 0.0})
-    got, before = (batch.figures(batch.prepare(s, law)) for s in (sc, unfiltered))
-    # measured: NEC 0.30 -> 0.087 V, 0.263 -> 0.271 mrad; EL 0.31 -> 0.038 V, 0.146 -> 0.143 mrad
+    # the inner loop before issue 16: no demand filter, the pressure loop at 150 rad/s
+    old = dataclasses.replace(sc, controller={**sc.controller, "torque_filter_bandwidth": 0.0,
+                                              "pressure_bandwidth": 150.0})
+    got, before = (batch.figures(batch.prepare(s, law)) for s in (sc, old))
+    # measured: NEC 0.30 -> 0.075 V, 0.263 -> 0.288 mrad; EL 0.31 -> 0.033 V, 0.146 -> 0.164 mrad
     assert before["valve_chatter_V"] > 0.25
     assert got["valve_chatter_V"] <= 0.1
     assert got["rms_error_rad"] <= 1.2 * before["rms_error_rad"]

@@ -77,12 +77,15 @@ def test_the_uncertainty_section_gives_corners_and_the_lightest_corner_as_m0(tmp
     corners = sc.corners()
     assert len(corners) == 8
     inertias = [system.drives[0].inertia for _, system in corners]
-    # the design rule: M0 at the lightest corner (payload 0.5, inertia 0.6), below nominal J
+    # the design rule: M0 = nominal_inertia_ratio (default 1.5) x the lightest corner's J
+    # (payload 0.5, inertia 0.6), below the nominal J
     lightest = next(system for f, system in corners
                     if f["payload_factor"] == 0.5 and f["inertia_factor"] == 0.6)
-    assert sc.nominal_inertias[0] == pytest.approx(min(inertias))
-    assert sc.nominal_inertias[0] == pytest.approx(lightest.drives[0].inertia)
-    assert sc.nominal_inertias[0] < 0.5 * sc.nominal.drives[0].inertia
+    assert lightest.drives[0].inertia == pytest.approx(min(inertias))
+    ratio = sc.controller["nominal_inertia_ratio"]
+    assert ratio == 1.5
+    assert sc.nominal_inertias[0] == pytest.approx(ratio * lightest.drives[0].inertia)
+    assert sc.nominal_inertias[0] < sc.nominal.drives[0].inertia
     # no section: M0 is the nominal J, as before
     assert S.load(write(tmp_path, BASE)).nominal_inertias[0] == sc.nominal.drives[0].inertia
 
