@@ -39,6 +39,7 @@ from hydro_plant.scenario import Scenario
 
 from .laws import ControlLaw, check_law
 from .trajectory import joint_references
+from .valve_figures import limit_cycle, window_steps
 
 LAWS = ("nec", "exact_linearization", "exact_linearization_integral", "adrc", "arc", "pd")
 _LAW_CODE = {name: i for i, name in enumerate(LAWS)}
@@ -49,7 +50,7 @@ NEC, EL, ELI, ADRC, ARC, PD = range(len(LAWS))
 # the figures the kernel returns per joint, in this order
 AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
                 "valve_saturation_fraction",
-                "max_pressure_Pa", "min_angle_rad", "max_angle_rad")
+                "max_pressure_Pa", "min_angle_rad", "max_angle_rad", "valve_chatter_V")
 
 
 @njit(cache=True)
@@ -109,14 +110,16 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
                  resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
                  k_x, k_w1, k_w2,
                  tl, nominal_mech, nominal_cs, k_p, k_v, k_i, omega_c, m0, bulb_arm, arc,
-                 known_bias):
+                 known_bias, tail_steps):
     """
     One scenario's run over N joints.
 
-    Returns (axes (N, 7) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
-    |y| |z| [m]). `tl` (N, 9) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit, pressure_integral_bandwidth); `arc` (N, 14)
-    the ARC design (`_arc_columns`); `known_bias`: NEC's observers take the nominal h as known;
+    Returns (axes (N, 8) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
+    |y| |z| [m], tail (N, tail_steps): the tracking error of the last steps [rad], for the
+    limit-cycle detector). `tl` (N, 14) = torque loops (displacement, k_h, k_q, k_qp, leak,
+    pressure_bandwidth, torque_limit, volt_limit, filter_gain, torque_margin, pressure_span,
+    authority, leak_flow, pressure_integral_bandwidth); `arc` (N, 14) the ARC design
+    (`_arc_columns`); `known_bias`: NEC's observers take the nominal h as known;
     `heel_measured` (steps,) the heel the IMU gives at each step [rad]
     (`HydrostaticPlant.measured_heel_series`), what the laws read.
     """
@@ -137,11 +140,15 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
     observed = law == NEC or law == ADRC
     initialised = False
     q_m, w_m, torque_m, p_l = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    tau, volts, q_true = np.empty(n), np.empty(n), np.empty(n)
+    tau, volts, q_true, tau_f = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    tau_f2 = np.empty(n)
     ny = obs_c.shape[1]
     y = np.empty(ny)
-    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q
-    sums = np.zeros((n, 7))
+    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q, sum (u_k - u_k-1)^2
+    sums = np.zeros((n, 8))
+    last_volts = np.zeros(n)
+    tail = np.empty((n, tail_steps))
+    tail_start = steps - tail_steps
     sums[:, 4] = -np.inf
     sums[:, 5] = np.inf
     sums[:, 6] = -np.inf
@@ -197,7 +204,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
             # arc.AdaptiveRobust.torques, desired-compensation form
             q_d, w_d = reference[k, :, 0].copy(), reference[k, :, 1].copy()
             gravity = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, zero_speed, hl)
-            known = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, w_d, hl) - gravity
+            known_ref = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, w_d, hl) - gravity
             for j in range(n):
                 a = arc[j]
                 e_dot = w_d[j] - w_m[j]
@@ -205,7 +212,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
                 phi1, phi2 = gravity[j], math.tanh(w_d[j] / a[12])
                 tau[j] = (a[0] * (reference[k, j, 2] + omega_c * e_dot)
                           + (phi1 * theta[j, 0] + phi2 * theta[j, 1])
-                          + known[j] + a[13] * w_d[j]
+                          + known_ref[j] + a[13] * w_d[j]
                           + a[1] * sv + a[2] * math.tanh(sv / a[3]))
                 if blocked[j] * sv <= 0.0:
                     theta[j, 0] = min(max(theta[j, 0] + dt * a[4] * phi1 * sv, a[6]), a[7])
@@ -217,24 +224,40 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
                 tau[j] = ((m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
                            + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
                           + gravity[j])
-        # --- each joint's inner torque loop (hydro_controller.torque_loop)
+        # --- each joint's inner torque loop (hydro_controller.torque_loop), its ramp-invariant
+        # demand filter F(s) = (1 + 2 s / w_f) / (1 + s / w_f)^2 first
         for j in range(n):
             c = tl[j]
-            tau_lim = min(max(tau[j], -c[6]), c[6])
+            if k == 0 or not math.isfinite(tau_f[j]):
+                tau_f[j] = tau[j]
+                tau_f2[j] = tau[j]
+            else:
+                tau_f[j] += c[8] * (tau[j] - tau_f[j])
+                tau_f2[j] += c[8] * (tau_f[j] - tau_f2[j])
+            demand = 2.0 * tau_f[j] - tau_f2[j]
+            cap = c[6]                      # torque_cap: holding or braking
+            if demand * w_m[j] > 0.0:       # driving: what the flow leaves of the span
+                flow = c[0] * abs(w_m[j]) + c[12]
+                cap = c[9] * c[0] * max(c[10] - c[11] * flow * flow, 0.0)
+            tau_lim = min(max(demand, -cap), cap)
             p_des = tau_lim / c[0]
             q_des = (c[0] * w_m[j] + c[4] * p_l[j]
-                     + c[5] / c[1] * (p_des - p_l[j] + c[8] * p_int[j]))
+                     + c[5] / c[1] * (p_des - p_l[j] + c[13] * p_int[j]))
             sign = 1.0 if q_des >= 0.0 else -1.0
             gain = max(c[2] - c[3] * sign * p_l[j], 0.1 * c[2])
             volts[j] = q_des / gain
-            cut = tau_lim != tau[j]
+            cut = tau_lim != demand
             if abs(volts[j]) > c[7]:
                 volts[j], cut = sign * c[7], True
-            if not cut and c[8] > 0.0:
+            if not cut and c[13] > 0.0:
                 p_int[j] += (p_des - p_l[j]) * dt
-            # integral_action.saturation_direction
-            blocked[j] = (math.copysign(1.0, tau[j] - tau_lim) if tau_lim != tau[j]
-                          else (math.copysign(1.0, volts[j]) if abs(volts[j]) >= c[7] else 0.0))
+            # integral_action.saturation_direction (tau[j]: the law's demand, before the filter)
+            if not cut:
+                blocked[j] = 0.0
+            elif tau_lim != tau[j]:
+                blocked[j] = math.copysign(1.0, tau[j] - tau_lim)
+            else:
+                blocked[j] = math.copysign(1.0, volts[j]) if abs(volts[j]) >= c[7] else 0.0
             applied[j] = tau_lim
         # --- figures at this step (true state, as closed_loop.run logs it)
         if observed:
@@ -253,6 +276,11 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
             sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
             sums[j, 5] = min(sums[j, 5], x[b])
             sums[j, 6] = max(sums[j, 6], x[b])
+            if k > 0:
+                sums[j, 7] += (volts[j] - last_volts[j]) ** 2
+            last_volts[j] = volts[j]
+            if k >= tail_start:
+                tail[j, k - tail_start] = e
         d = _end_point(kind, mech, bulb_arm,
                        reference[k, :, 0].copy()) - _end_point(kind, mech, bulb_arm, q_true)
         norm2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
@@ -263,8 +291,9 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
             point[5 + i] = max(point[5 + i], abs(d[i]))
         # --- the truth plant over one period
         x = advance(x, volts, t, dt, substeps, kind, mech, cs, zeros, heel, impacts, sea)
-    axes = np.empty((n, 7))
+    axes = np.empty((n, 8))
     for j in range(n):
+        axes[j, 7] = math.sqrt(sums[j, 7] / (steps - 1)) if steps > 1 else np.nan
         axes[j, 0] = math.sqrt(sums[j, 0] / steps)
         axes[j, 1] = sums[j, 1]
         axes[j, 2] = math.sqrt(sums[j, 2] / steps) if observed else np.nan
@@ -278,7 +307,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
     for i in range(3):
         out[2 + i] = math.sqrt(point[2 + i] / steps)
         out[5 + i] = point[5 + i]
-    return axes, out
+    return axes, out, tail
 
 
 @dataclass
@@ -287,6 +316,7 @@ class Prepared:
 
     args: tuple
     joints: list[str]
+    control_period: float = 1e-3       # s
 
 
 def sampled_reference(scenario: Scenario) -> np.ndarray:
@@ -328,8 +358,9 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     else:
         k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
     tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
-                    t.torque_limit, t.volt_limit, t.pressure_integral_bandwidth]
-                   for t in law.torque_loops])
+                    t.torque_limit,
+                    t.volt_limit, t.filter_gain, t.torque_margin, t.pressure_span, t.authority,
+                    t.leak_flow, t.pressure_integral_bandwidth] for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
     k_p, k_v, k_i = (law.k_p, law.k_v, law.k_i) if controller == "exact_linearization_integral" \
@@ -350,8 +381,9 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                           np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
                           tuple(dyn.constants(d) for d in nominal.drives), k_p, k_v, k_i, w,
                           law.m0, bulb_arm, _arc_columns(law, n),
-                          controller == "nec" and takes_known_bias("nec", scenario)),
-                    joints=scenario.joint_names)
+                          controller == "nec" and takes_known_bias("nec", scenario),
+                          window_steps(scenario.control_period, steps)),
+                    joints=scenario.joint_names, control_period=scenario.control_period)
 
 
 def _arc_columns(law: ControlLaw, joints: int) -> np.ndarray:
@@ -371,10 +403,14 @@ def figures(prepared: Prepared) -> dict:
 
     There is no observer settle time.
     """
-    axes, point = _closed_loop(*prepared.args)
+    axes, point, tail = _closed_loop(*prepared.args)
     value = lambda v: None if math.isnan(v) else float(v)   # noqa: E731
-    per_axis = {name: {f: value(v) for f, v in zip(AXIS_FIGURES, row)} for name,
-                row in zip(prepared.joints, axes)}
+    per_axis = {}
+    for name, row, error in zip(prepared.joints, axes, tail):
+        amplitude, frequency = limit_cycle(error, prepared.control_period)
+        per_axis[name] = {**{f: value(v) for f, v in zip(AXIS_FIGURES, row)},
+                          "limit_cycle_amplitude_rad": amplitude,
+                          "limit_cycle_frequency_Hz": frequency}
     out = {"rms_position_error_m": float(point[0]), "max_position_error_m": float(point[1])}
     if len(prepared.joints) == 1:
         out.update(next(iter(per_axis.values())))

@@ -103,6 +103,7 @@ class ControlLaw:
         self.torque_loops = [TorqueLoop(d, pressure_bandwidth=c["pressure_bandwidth"],
                                         pressure_integral_bandwidth=c[
                                             "pressure_integral_bandwidth"],
+                                        demand_filter_bandwidth=c["torque_filter_bandwidth"],
                                         control_period=scenario.control_period)
                              for d in self.drives]
         self.needs_observer = name == "nec"
@@ -190,8 +191,7 @@ class ControlLaw:
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Return the law's state and its torque loops', to hand over on a redesign."""
-        loops = {"pressure_integral": np.array([t.pressure_error_integral
-                                                for t in self.torque_loops])}
+        loops = {"torque_loops": np.array([t.get_state() for t in self.torque_loops])}
         if self.name == "exact_linearization_integral":
             return {**loops, "integral": self.integral.integral.copy(),
                     "blocked": self.integral.blocked.copy()}
@@ -205,8 +205,8 @@ class ControlLaw:
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `get_state()` of the same law (a redesign keeps what was learnt)."""
-        for loop, value in zip(self.torque_loops, state["pressure_integral"]):
-            loop.pressure_error_integral = float(value)
+        for loop, loop_state in zip(self.torque_loops, state["torque_loops"]):
+            loop.set_state(tuple(loop_state))
         if self.name == "exact_linearization_integral":
             self.integral.integral = np.array(state["integral"], dtype=float)
             self.integral.blocked = np.array(state["blocked"], dtype=float)

@@ -7,19 +7,45 @@ loop with the motor flow fed forward asks for the load flow
     Q_L,des = D_m omega + C_l p_L + (omega_p / k_h) (p_L,des - p_L + omega_i int(p_L,des - p_L))
 
 (so that ``p_L_dot = omega_p (p_L,des - p_L)`` in the bilinear model), and the bilinear
-flow term is inverted with the measured load pressure. The integral term (corner
-``omega_i`` = `pressure_integral_bandwidth`, 0 for none) removes the static error the
-leakage and null-flow model leaves: without it the drive delivers a torque a few hundred
-N*m off the demand at rest, which a law fed the *measured* torque (NEC) never integrates
-out. It is not integrated while the command is cut (clamping anti-windup).
+flow term is inverted with the measured load pressure:
 
     u = Q_L,des / (k_q - k_qp sign(Q_L,des) p_L)
 
-The torque demand is limited to what the supply can give, the voltage to the valve
-input range; the observers take the *measured* torque, so saturation winds nothing up.
+The integral term (corner ``omega_i`` = `pressure_integral_bandwidth`, 0 for none, the
+default) removes the static error the leakage and null-flow model leaves: without it the
+drive delivers a torque a few hundred N*m off the demand at rest, which a law fed the
+*measured* torque (NEC) never integrates out. It is not integrated while the command is
+cut (clamping anti-windup).
+
+The torque demand is first filtered by the ramp-invariant second-order low-pass
+
+    F(s) = (1 + 2 s / omega_f) / (1 + s / omega_f)^2,   omega_f = torque_filter_bandwidth
+
+(two first-order stages x1, x2, each discretised exactly at the control period T with the
+gain ``1 - e^{-omega_f T}``, output ``2 x1 - x2``; started at the first demand). Every law's
+demand carries the speed sensor's noise times its derivative gain (NEC through n_hat,
+whose observer is fed the measured speed; exact linearisation through 2 omega_c M and the
+friction model's slope at rest); unfiltered that reaches the valve as ~0.3 V RMS step to
+step on `nominal`. F rolls off as 2 omega_f / s above omega_f, yet follows a ramp with no
+lag (the two stages' lags cancel in 2 x1 - x2), so the smooth part of the demand (gravity,
+q_ddot_d) is not delayed; its gain peaks at 1.12 (+1 dB) near omega_f. A plain first-order
+filter with the same noise cut lags the demand and doubled NEC's error during the move
+(measured: first order at 100 rad/s, 0.37 mrad against 0.29 mrad RMS over 2-8.5 s).
+0 turns it off.
+
+The torque demand is then limited to what valve authority gives (`torque_cap`): at full
+spool the orifice law passes ``Q = K sqrt((p_S - p_T - p_L) / 2)`` (K = rated flow /
+sqrt(rated drop / 2)), so a drive that must also pass the flow ``D_m |omega| + C_l (p_S -
+p_T)`` can hold at most ``p_L = p_S - p_T - 2 (Q / K)^2`` while the torque drives the motion;
+holding or braking (torque against the speed) it can hold the whole span ``p_S - p_T``. Of
+that, `torque_margin` (0.97) is used, the rest left for the pressure loop to regulate with
+(the cap was a fixed 0.9 D_m (p_S - p_T), which left 10 % of the stall torque unused). The
+voltage is limited to the valve input range; the observers take the *measured* torque, so
+saturation winds nothing up.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from hydro_plant.bilinear import (load_pressure_gain, null_flow_pressure_coefficient,
@@ -36,10 +62,14 @@ class TorqueCommand:
 
 class TorqueLoop:
     def __init__(self, nominal: PlantParameters, pressure_bandwidth: float = 150.0,
-                 working_load_pressure: float | None = None, torque_margin: float = 0.9,
-                 pressure_integral_bandwidth: float = 0.0, control_period: float = 1e-3) -> None:
+                 working_load_pressure: float | None = None, torque_margin: float = 0.97,
+                 demand_filter_bandwidth: float = 0.0, control_period: float = 1e-3,
+                 pressure_integral_bandwidth: float = 0.0) -> None:
         if not pressure_bandwidth > 0:
             raise ValueError(f"pressure_bandwidth must be > 0 rad/s, got {pressure_bandwidth}")
+        if not demand_filter_bandwidth >= 0:
+            raise ValueError(f"torque_filter_bandwidth must be >= 0 rad/s (0: off), got "
+                             f"{demand_filter_bandwidth}")
         if not pressure_integral_bandwidth >= 0:
             raise ValueError(f"pressure_integral_bandwidth must be >= 0 rad/s, got "
                              f"{pressure_integral_bandwidth}")
@@ -52,16 +82,58 @@ class TorqueLoop:
         self.leak = (p.internal_leakage + 0.5 * p.external_leakage
                      + null_flow_pressure_coefficient(p))
         self.pressure_bandwidth = pressure_bandwidth
-        self.torque_limit = torque_margin * p.displacement * (p.supply_pressure - p.tank_pressure)
+        # valve authority (torque_cap): span [Pa], 2 / K^2 [Pa s^2/m^6], leakage flow [m^3/s]
+        self.pressure_span = p.supply_pressure - p.tank_pressure
+        full_spool = p.valve_rated_flow / math.sqrt(0.5 * p.valve_rated_pressure_drop)   # K
+        self.authority = 2.0 / full_spool ** 2
+        self.leak_flow = (p.internal_leakage + 0.5 * p.external_leakage) * self.pressure_span
+        self.torque_margin = torque_margin
+        # holding or braking: the whole span, less what the leakage flow costs [N*m]
+        self.torque_limit = torque_margin * p.displacement * (
+            self.pressure_span - self.authority * self.leak_flow ** 2)
         self.volt_limit = p.input_voltage_limit
         self.pressure_integral_bandwidth = pressure_integral_bandwidth
         self.control_period = control_period
         self.pressure_error_integral = 0.0      # int(p_L,des - p_L) dt [Pa*s]
+        # the demand filter's gain per step (1: no filter)
+        self.filter_gain = (1.0 - math.exp(-demand_filter_bandwidth * control_period)
+                            if demand_filter_bandwidth > 0 else 1.0)
+        self._stages: list[float] | None = None      # x1, x2 [N*m]
+
+    def filtered(self, torque_demand: float) -> float:
+        """Return the demand through F(s) (one control period on), updating its two stages."""
+        x = self._stages
+        if x is None or not math.isfinite(x[0]):
+            x = self._stages = [torque_demand, torque_demand]
+        else:
+            x[0] += self.filter_gain * (torque_demand - x[0])
+            x[1] += self.filter_gain * (x[0] - x[1])
+        return 2.0 * x[0] - x[1]
+
+    def torque_cap(self, torque: float, speed: float) -> float:
+        """Return the largest |torque| [N*m] the valve gives a demand of this sign at a speed."""
+        if torque * speed <= 0.0:                 # holding or braking
+            return self.torque_limit
+        flow = self.displacement * abs(speed) + self.leak_flow
+        return self.torque_margin * self.displacement * max(
+            self.pressure_span - self.authority * flow * flow, 0.0)
+
+    def get_state(self) -> tuple[float, float, float]:
+        """Return the filter's two stages (NaN before the first demand) and the pressure integral."""
+        x1, x2 = self._stages if self._stages is not None else (math.nan, math.nan)
+        return x1, x2, self.pressure_error_integral
+
+    def set_state(self, state: tuple[float, float, float]) -> None:
+        """Continue from `get_state()` (a redesigned loop keeps its filter and integral)."""
+        x1, x2, self.pressure_error_integral = map(float, state)
+        self._stages = None if math.isnan(x1) else [x1, x2]
 
     def command(self, torque_demand: float, speed: float, load_pressure: float) -> TorqueCommand:
         """Return the valve voltage for a torque demand, given speed [rad/s] and p_L [Pa]."""
-        tau = min(max(torque_demand, -self.torque_limit), self.torque_limit)
-        saturated = tau != torque_demand
+        demand = self.filtered(torque_demand)
+        cap = self.torque_cap(demand, speed)
+        tau = min(max(demand, -cap), cap)
+        saturated = tau != demand
         p_des = tau / self.displacement
         q_des = (self.displacement * speed + self.leak * load_pressure
                  + self.pressure_bandwidth / self.k_h

@@ -31,18 +31,32 @@ noise: {enabled: true, seed: 1}
 observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9,
            measure_speed: true,
            known_bias: true}       # NEC's observer takes the nominal h(q, q_dot, heel) as known
-controller: {controller_bandwidth: 6.0, pressure_bandwidth: 150.0, reference: generator,
+uncertainty:               # the range the design must hold (optional; hydro design, margins)
+  payload_factor: [0.5, 1.6]
+  inertia_factor: [0.6, 1.5]     # keel only
+  friction_factor: [0.5, 3.0]
+controller: {controller_bandwidth: 6.0, pressure_bandwidth: 130.0, torque_filter_bandwidth: 25.0,
+             nominal_inertia_ratio: 1.5, reference: generator,
              pressure_integral_bandwidth: 0.0,   # rad/s; 0: a P load-pressure loop
              adrc_observer_bandwidth: 100.0}     # rad/s; the LESO of law adrc
+    # torque_filter_bandwidth rad/s: the inner loop's demand filter (torque_loop), 0: off;
+    # nominal_inertia_ratio: with an uncertainty: section, M0 = this x J at its lightest corner
 ```
 
-Every section but `params`, `duration` and `trajectory` is optional. Unknown keys and
-bad values are refused with a message naming them. Each joint's trajectory mapping is
-checked in full by `hydro_controller.trajectory.make_trajectory`.
+With an `uncertainty:` section the design rule applies: M0_j (`Scenario.nominal_inertias`)
+is `controller.nominal_inertia_ratio` (default 1.5) times the M0_j of the lightest corner of
+the declared range, so M0 M^-1 <= 1.5 at every corner (NEC's linearised loop turns unstable
+near J/M0 = 0.43, `hydro margins`); a smaller M0 would leave the heavy corners' hydraulic
+mode undamped. `hydro design` searches the ratio and the inner loop's bandwidth and prints
+the margins at every corner (`robust.yaml`: the sweep's range). Every section but `params`,
+`duration` and `trajectory` is optional. Unknown keys and bad values are refused with a
+message naming them. Each joint's trajectory mapping is checked in full by
+`hydro_controller.trajectory.make_trajectory`.
 """
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -77,7 +91,9 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
                  "disturbance_intensity": (float, 1e9, 1.0, 1e16),
                  "measure_speed": (bool, True, 0, 1), "known_bias": (bool, True, 0, 1)},
     "controller": {"controller_bandwidth": (float, 6.0, 0.1, 200.0),
-                   "pressure_bandwidth": (float, 150.0, 1.0, 2000.0),
+                   "pressure_bandwidth": (float, 130.0, 1.0, 2000.0),
+                   "torque_filter_bandwidth": (float, 25.0, 0.0, 10000.0),
+                   "nominal_inertia_ratio": (float, 1.5, 0.1, 10.0),
                    "pressure_integral_bandwidth": (float, 0.0, 0.0, 200.0),
                    "adrc_observer_bandwidth": (float, 100.0, 1.0, 2000.0),
                    "reference": (str, "generator", 0, 0)},
@@ -94,8 +110,9 @@ SEA_WAVES = {"significant_height_m": (float, 0.0, 0.0, 15.0),
              "peak_enhancement": (float, 3.3, 1.0, 7.0), "components": (int, 128, 16, 1000),
              "seed": (int, 1, 0, 2 ** 31 - 1)}
 SEA_ROLL = {"amplitude_deg": (float, 0.0, 0.0, 30.0), "period_s": (float, 6.0, 1.0, 60.0)}
+UNCERTAIN = ("payload_factor", "inertia_factor", "friction_factor")   # what `uncertainty:` ranges
 TOP_LEVEL = {"params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
-             "description", "sea",
+             "description", "sea", "uncertainty",
              *SECTIONS}
 
 
@@ -135,6 +152,8 @@ class Scenario:
     heel_sensor: tuple[float, float] = (math.radians(HEEL_NOISE_DEG), 0.0)
     # the `sea:` section in SI (`_sea`), None without one
     sea: dict | None = None
+    # the `uncertainty:` section: factor -> (low, high); empty: none declared
+    uncertainty: dict = field(default_factory=dict)
 
     @property
     def axes(self) -> int:
@@ -185,9 +204,30 @@ class Scenario:
         M0_j of eq. 22-24 [kg*m^2].
 
         The keel's nominal J; for the crane the mean diagonal of the nominal M(q) along the
-        straight joint-space path from the start to the end angles.
+        straight joint-space path from the start to the end angles. With an `uncertainty:`
+        section, the design rule: `controller.nominal_inertia_ratio` times the smallest of these
+        over the corners of the declared range.
         """
-        return self.nominal.mechanics.nominal_inertias(self.start_angles, self._path_end("end"))
+        start, end = self.start_angles, self._path_end("end")
+        if not self.uncertainty:
+            return self.nominal.mechanics.nominal_inertias(start, end)
+        ratio = self.controller.get("nominal_inertia_ratio", 1.0)
+        return ratio * np.min([system.mechanics.nominal_inertias(start, end)
+                               for _, system in self.corners()], axis=0)
+
+    def corners(self) -> list[tuple[dict, DriveSystem]]:
+        """
+        Return every corner of the declared `uncertainty:` range: (factors, system).
+
+        The nominal model scaled by each combination of the ranges' ends (the Stribeck
+        peak and fin damping as the nominal's); none without the section.
+        """
+        names = list(self.uncertainty)
+        out = []
+        for ends in itertools.product(*(self.uncertainty[n] for n in names)):
+            factors = dict(zip(names, map(float, ends)))
+            out.append((factors, self.nominal.scaled(**factors)))
+        return out
 
 
 def _degrees(value: Any) -> float:
@@ -361,6 +401,33 @@ def _sea(doc: dict, nominal: DriveSystem) -> dict | None:
                      "period": roll["period_s"]}}
 
 
+def _uncertainty(raw: Any, nominal: DriveSystem) -> dict:
+    """Return the `uncertainty:` ranges, factor -> (low, high), checked against the truth's."""
+    if raw is None:
+        return {}
+    applies = [k for k in UNCERTAIN if k in nominal.truth_factors]
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"'uncertainty' must be a mapping of {', '.join(applies)} to "
+                            f"[low, high]")
+    unknown = sorted(set(raw) - set(applies))
+    if unknown:
+        raise ScenarioError(f"unknown key(s) {', '.join(f'uncertainty.{k}' for k in unknown)}; "
+                            f"allowed for this system: {', '.join(applies)}")
+    out = {}
+    for key in applies:
+        if key not in raw:
+            continue
+        pair = raw[key]
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise ScenarioError(f"'uncertainty.{key}' must be [low, high], got {pair!r}")
+        _, _, low, high = SECTIONS["truth"][key]
+        lo, hi = (_number(f"uncertainty.{key}", v, float, low, high) for v in pair)
+        if lo > hi:
+            raise ScenarioError(f"'uncertainty.{key}' = [{lo:g}, {hi:g}]: low must be <= high")
+        out[key] = (lo, hi)
+    return out
+
+
 def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario document."""
     if not isinstance(doc, dict):
@@ -386,7 +453,8 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
                         description=str(doc.get("description", "")), truth_factors=dict(truth),
                         heel_sensor=(math.radians(heel_sensor["noise_deg"]),
                                      math.radians(heel_sensor["bias_deg"])),
-                        sea=sea)
+                        sea=sea,
+                        uncertainty=_uncertainty(doc.get("uncertainty"), nominal))
     if nominal.axes > 1:
         for joint in nominal.joints:
             spec = scenario.trajectory[joint.name]

@@ -26,7 +26,7 @@ nec_controller:
     law: nec                   # nec | exact_linearization | exact_linearization_integral | adrc | arc | pd | bls_quadratic
     adrc_observer_bandwidth: 100.0  # rad/s (law adrc)
     controller_bandwidth: 6.0  # rad/s
-    pressure_bandwidth: 150.0  # rad/s
+    pressure_bandwidth: 130.0  # rad/s (the margins: hydro margins)
     pressure_integral_bandwidth: 0.0   # rad/s; 0: a P load-pressure loop
 trajectory_node:
   ros__parameters:
