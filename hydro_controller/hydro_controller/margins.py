@@ -138,6 +138,21 @@ class Margins:
                 for k, v in out.items()}
 
 
+# the entries of a law's state (`ControlLaw.get_state`) held, not linearised (the saturation
+# direction, off at an operating point; ARC's theta_hat, frozen as adaptive-control margins
+# are taken), and the finite-difference steps of the others, in their units (the last axis of
+# each entry)
+HELD_LAW_STATE = ("blocked", "theta")   # ARC: frozen-parameter margins
+LAW_STATE_SCALE = {
+    "torque_loops": np.array([1.0, 1.0, 1e-2]),   # filter stages [N*m], pressure integral [Pa*s]
+    "integral": np.array([1e-7]),                 # int(e) [rad*s]
+    "eso": np.array([1e-6, 1e-5, 1.0]),           # q [rad], q_dot [rad/s], n [N*m]
+    "applied": np.array([1.0]),                   # torque [N*m]
+    "initialised": np.array([1e-3]),              # ADRC's LESO started (a flag: stays set)
+    "theta": np.array([1e-6, 1.0]),               # gravity scale [1], Coulomb level [N*m]
+}
+
+
 class ControllerMap:
     """The controller of `closed_loop.run` as a map on a state vector: (c, y) -> (c', u)."""
 
@@ -149,26 +164,60 @@ class ControllerMap:
         self.n = scenario.axes
         self.reference = np.zeros((self.n, 3))
         self.heel = 0.0
+        # the law's own state in the vector (`ControlLaw.get_state`), but for the flags a step
+        # switches (saturation direction, "started"), which are held as they are
+        self._law_layout = [(k, np.shape(v)) for k, v in self.law.get_state().items()
+                            if k not in HELD_LAW_STATE]
+        # a load-pressure integral that is off (bandwidth 0) never moves: not a state
+        self._pressure_integral = any(t.pressure_integral_bandwidth > 0
+                                      for t in self.law.torque_loops)
 
     def state(self) -> np.ndarray:
-        """Return the present state vector of the observers and the demand filters."""
+        """
+        Return the present state vector.
+
+        The observers' (estimate and held inputs) and the law's own (`ControlLaw.get_state`:
+        the torque loops' filters and integral, the integrator, the LESO, theta_hat).
+        """
         parts = []
         for o in self.observers:
             s = o.get_state()
             parts += [*s.x, *s.held]
-        for loop in self.law.torque_loops:
-            parts += list(loop._stages or [0.0, 0.0])
+        law_state = self.law.get_state()
+        for key, _ in self._law_layout:
+            parts += list(np.ravel(self._moving(key, law_state[key])))
+        return np.array(parts, dtype=float)
+
+    def _moving(self, key: str, value: np.ndarray) -> np.ndarray:
+        """Return the entries of a law state that move (the torque loops' integral when on)."""
+        return value if key != "torque_loops" or self._pressure_integral else value[:, :2]
+
+    def scale(self) -> np.ndarray:
+        """Return the finite-difference step of each entry of `state()`, in its unit."""
+        parts = []
+        for o in self.observers:
+            parts += [1e-6, 1e-5, 1.0] + [1.0] * len(o.get_state().held)
+        for key, shape in self._law_layout:
+            unit = LAW_STATE_SCALE.get(key, np.ones(shape[-1:] if shape else ()))
+            parts += list(np.ravel(self._moving(key, np.broadcast_to(unit, shape))))
         return np.array(parts, dtype=float)
 
     def set_state(self, c: np.ndarray) -> None:
-        """Put a state vector into the observers and the demand filters."""
+        """Put a state vector of `state()` into the observers and the law."""
         i = 0
         for o in self.observers:
-            o.set_state(ObserverState(kind=o.name, x=np.array(c[i:i + 3]), held=(c[i + 3],)))
-            i += 4
-        for loop in self.law.torque_loops:
-            loop._stages = [float(c[i]), float(c[i + 1])]
-            i += 2
+            held = len(o.get_state().held)
+            o.set_state(ObserverState(kind=o.name, x=np.array(c[i:i + 3]),
+                                      held=tuple(float(v) for v in c[i + 3:i + 3 + held])))
+            i += 3 + held
+        law_state = self.law.get_state()
+        for key, shape in self._law_layout:
+            value = np.array(law_state[key], dtype=float)
+            moving = self._moving(key, value)
+            moving[...] = np.asarray(c[i:i + moving.size], dtype=float).reshape(moving.shape)
+            i += moving.size
+            law_state[key] = value
+        self.law.set_state(law_state)
 
     def step(self, c: np.ndarray | None, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
@@ -180,7 +229,7 @@ class ControllerMap:
         if c is not None:
             self.set_state(c)
         y = np.asarray(y, dtype=float).reshape(self.n, 3)
-        readings = self.scenario.nominal.readings(y[:, 0], y[:, 1], y[:, 2])
+        readings = self.scenario.nominal.readings(y[:, 0], y[:, 1], y[:, 2], self.heel)
         estimates = ([observe(o, r, 0.0) for o, r in zip(self.observers, readings)]
                      if self.observers else None)
         commands = self.law.commands(readings, estimates, self.reference, self.heel)
@@ -207,7 +256,7 @@ class PlantMap:
         p = self.plant
         kind, mech, cs, zeros, heel, impacts = self.args
         return advance(np.asarray(x, dtype=float), np.asarray(u, dtype=float), t,
-                       p.control_period, p.substeps, kind, mech, cs, zeros, heel, impacts)
+                       p.control_period, p.substeps, kind, mech, cs, zeros, heel, impacts, p.sea)
 
 
 def _jacobian(f, x0: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -225,8 +274,7 @@ def _plant_scale(n: int) -> np.ndarray:
 
 
 def _controller_scale(cmap: ControllerMap) -> np.ndarray:
-    return np.concatenate([np.tile([1e-6, 1e-5, 1.0, 1.0], len(cmap.observers)),
-                           np.tile([1.0, 1.0], len(cmap.law.torque_loops))])
+    return cmap.scale()
 
 
 @dataclass
