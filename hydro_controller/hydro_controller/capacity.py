@@ -61,7 +61,9 @@ class Shortfall:
 def shortfalls(scenario: Scenario, samples: int = 801) -> list[Shortfall]:
     """Return, per joint whose move needs more than its drive's cap somewhere, the worst point."""
     refs = joint_references(scenario)
-    mean, amplitude, _ = scenario.heel
+    mean, amplitude = scenario.heel[0], scenario.heel[1]     # the sailing heel [rad]
+    if scenario.sea is not None:
+        amplitude += scenario.sea["roll"]["amplitude"]          # and the wave roll on it
     heels = sorted({mean - amplitude, mean + amplitude})
     samples_r = [(float(t), references_at(refs, float(t)))
                  for t in np.linspace(0.0, scenario.duration, samples)]
