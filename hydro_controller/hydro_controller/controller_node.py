@@ -68,8 +68,8 @@ TUNABLE = ("controller_bandwidth", "pressure_bandwidth")
 
 
 class ControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("nec_controller")
+    def __init__(self, **node_options) -> None:
+        super().__init__("nec_controller", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or YAML path", read_only=True)
         self.law_name = ri.declare(self, "law", "nec",

@@ -29,8 +29,8 @@ from .trajectory import joint_references
 
 
 class TrajectoryNode(Node):
-    def __init__(self) -> None:
-        super().__init__("trajectory_node")
+    def __init__(self, **node_options) -> None:
+        super().__init__("trajectory_node", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or YAML path", read_only=True)
         override = ri.declare(self, "trajectory_yaml", "",

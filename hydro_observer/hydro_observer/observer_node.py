@@ -52,8 +52,8 @@ MEASUREMENT_TOPICS = [ri.JOINT_STATES]
 class ObserverNode(LifecycleNode):
     kind = "nec"
 
-    def __init__(self) -> None:
-        super().__init__(f"{self.kind}_observer")
+    def __init__(self, **node_options) -> None:
+        super().__init__(f"{self.kind}_observer", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or YAML path", read_only=True)
         self.mode = ri.declare(self, "mode", "lockstep", "lockstep | realtime", read_only=True)

@@ -129,6 +129,9 @@ class Stepped(Protocol):
         """Control periods taken so far: the step whose command the plant waits for."""
 
 
+STARTUP_S = 1.0     # s of sim time: the start-up, after which no command may time out
+
+
 class LockstepStepping(Generic[Command]):
     """
     When a plant node steps, for the one-axis and the arm plant.
@@ -165,6 +168,9 @@ class LockstepStepping(Generic[Command]):
         self.command_wall: float | None = None   # wall time it arrived
         self.published_wall = clock()            # when the current step's measurement went out
         self.missing = self.timeouts = self.late = 0
+        # command timeouts after the start-up second (sim time): what a run must not have
+        self.timeouts_after_startup = 0
+        self.startup_steps = int(round(STARTUP_S / period))
 
     @property
     def finished(self) -> bool:
@@ -224,7 +230,7 @@ class LockstepStepping(Generic[Command]):
         if self.command_step >= 0 and age <= self.command_timeout:
             self._advance(self.command)
             return
-        self.timeouts += 1
+        self._count_timeout()
         self.timeout_log.reject(f"no valid command for {age * 1e3:.0f} ms of sim time at step "
                                 f"{self.plant.steps}")
         self._advance(self.null_command)
@@ -240,7 +246,7 @@ class LockstepStepping(Generic[Command]):
             return
         command, age = self.command, self.clock() - self.command_wall
         if age > self.command_timeout:
-            self.timeouts += 1
+            self._count_timeout()
             self.timeout_log.reject(f"newest command {age:.3f} s old")
             command = self.null_command
         else:
@@ -248,6 +254,10 @@ class LockstepStepping(Generic[Command]):
             if self.command_step < self.plant.steps:
                 self.late += 1                      # not computed from the latest measurement
         self._advance(command)
+
+    def _count_timeout(self) -> None:
+        self.timeouts += 1
+        self.timeouts_after_startup += int(self.plant.steps >= self.startup_steps)
 
     def _advance(self, command: Command) -> None:
         self.advance(command)

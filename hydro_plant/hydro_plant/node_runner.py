@@ -42,7 +42,7 @@ def make_executor(context=None):
     return SingleThreadedExecutor(context=context)
 
 
-def _refuse_unknown_parameters(node: Node) -> None:
+def refuse_unknown_parameters(node: Node) -> None:
     """
     Refuse overrides (-p, --params-file) of undeclared parameters.
 
@@ -56,7 +56,7 @@ def _refuse_unknown_parameters(node: Node) -> None:
                                                         "start_type_description_service"})))
 
 
-def _check_params_files(argv: list[str]) -> None:
+def check_params_files(argv: list[str]) -> None:
     """
     Every --params-file must be a ROS 2 parameter file.
 
@@ -88,51 +88,85 @@ def _check_params_files(argv: list[str]) -> None:
                                  "'ros__parameters' mapping")
 
 
+def help_requested(argv: list[str]) -> bool:
+    """Return whether -h/--help comes before any --ros-args in `argv` (program name first)."""
+    user_args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
+    return "-h" in user_args or "--help" in user_args
+
+
+def start_error(exc: Exception) -> str | None:
+    """
+    Return the one line for an error at start (bad argument, parameter or file), else None.
+
+    None: not an error of the user's input, to be raised as it is.
+    """
+    from rclpy.exceptions import InvalidParameterValueException, ParameterException
+
+    from .parameters import ParameterError
+
+    if type(exc).__name__ == "UnknownROSArgsError":
+        return f"unknown ROS argument(s) {str(exc).split(', at /')[0].strip('[]')}"
+    # RCLError is a RuntimeError: bad --ros-args
+    if isinstance(exc, (ParameterError, ParameterException, InvalidParameterValueException,
+                        ValueError, RuntimeError)):
+        return str(exc).split(", at /")[0]
+    return None
+
+
+def install_stop_handlers() -> None:
+    """SIGINT and SIGTERM only set a flag: the spin loop stops between callbacks."""
+    signal.signal(signal.SIGINT, _request_stop)
+    signal.signal(signal.SIGTERM, _request_stop)
+
+
+def spin_until_stopped(executor, each_round: Callable[[], None] | None = None) -> None:
+    """
+    Spin `executor` until SIGINT/SIGTERM or shutdown, calling `each_round()` between callbacks.
+
+    spin_once in a Python loop: the EventsExecutor's spin() does not run timers here, and the
+    loop lets the signal handlers run between callbacks (seen within 0.1 s).
+    """
+    try:
+        while rclpy.ok() and not _STOP["requested"]:
+            executor.spin_once(timeout_sec=0.1)
+            if each_round is not None:
+                each_round()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
-    user_args = argv[1:argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    if "-h" in user_args or "--help" in user_args:
+    if help_requested(argv):
         module = sys.modules.get(getattr(factory, "__module__", ""), None)
         print((module.__doc__ if module is not None else None) or factory.__doc__ or "")
         print("Run with: ros2 run <package> <executable> --ros-args -p name:=value | "
               "--params-file FILE")
         return 0
-    # SIGINT and SIGTERM only set a flag; the spin loop below sees it within 0.1 s and the
-    # node shuts down in order (never in the middle of a callback).
     name = os.path.basename(argv[0]) if argv else getattr(factory, "__name__", "node")
     try:
-        _check_params_files(argv)
+        check_params_files(argv)
         rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    except (ValueError, RuntimeError) as exc:      # RCLError is a RuntimeError: bad --ros-args
-        text = str(exc).split(", at /")[0]
-        if type(exc).__name__ == "UnknownROSArgsError":
-            text = f"unknown ROS argument(s) {text.strip('[]')}"
-        print(f"{name}: refusing to start: {text}", file=sys.stderr)
+    except (ValueError, RuntimeError) as exc:
+        print(f"{name}: refusing to start: {start_error(exc)}", file=sys.stderr)
         return 2
-    signal.signal(signal.SIGINT, _request_stop)
-    signal.signal(signal.SIGTERM, _request_stop)
+    install_stop_handlers()
     node = None
     try:
         node = factory()
-        _refuse_unknown_parameters(node)
+        refuse_unknown_parameters(node)
         executor = make_executor()
         executor.add_node(node)
-        # spin_once in a Python loop: the EventsExecutor's spin() does not run timers here,
-        # and the loop lets the signal handlers above run between callbacks
-        while rclpy.ok() and not _STOP["requested"]:
-            executor.spin_once(timeout_sec=0.1)
+        spin_until_stopped(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as exc:  # parameter and file errors: one clear line, no traceback
-        from .parameters import ParameterError
-        from rclpy.exceptions import ParameterException, InvalidParameterValueException
-
-        if isinstance(exc, (ParameterError, ParameterException, InvalidParameterValueException,
-                            ValueError)):
-            print(f"{name}: refusing to start: {exc}", file=sys.stderr)
-            rclpy.try_shutdown()
-            return 2
-        raise
+        text = start_error(exc) if not isinstance(exc, RuntimeError) else None
+        if text is None:
+            raise
+        print(f"{name}: refusing to start: {text}", file=sys.stderr)
+        rclpy.try_shutdown()
+        return 2
     finally:
         if node is not None:
             try:

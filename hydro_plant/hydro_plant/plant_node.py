@@ -58,8 +58,8 @@ from .scenario import resolve
 
 
 class PlantNode(Node):
-    def __init__(self) -> None:
-        super().__init__("plant")
+    def __init__(self, **node_options) -> None:
+        super().__init__("plant", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or scenario YAML path",
                                   read_only=True)
@@ -212,6 +212,7 @@ class PlantNode(Node):
             "sim_time_s": f"{self.plant.time:.6f}", "steps": self.plant.steps,
             "step_rate_hz": f"{rate:.1f}",
             "late_commands": st.late, "command_timeouts": st.timeouts,
+            "command_timeouts_after_startup": st.timeouts_after_startup,
             "rejected_commands": self.rejections.total,
             "steps_without_command": st.missing,
             "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode,

@@ -85,7 +85,7 @@ def test_bombs_in_a_parameter_set_an_arm_set_and_a_node_parameter_file_are_refus
     node_params.write_text("plant:\n  ros__parameters:\n    mode: lockstep\n" + bomb_under("x"))
     argv = ["plant_node", "--ros-args", "--params-file", str(node_params)]
     with pytest.raises(ValueError, match="its aliases expand"):
-        node_runner._check_params_files(argv)
+        node_runner.check_params_files(argv)
 
 
 def test_numbers_are_read_as_yaml_1_2_writes_them_and_quoted_ones_stay_strings():

@@ -23,5 +23,6 @@ setup(
     license="Apache-2.0",
     entry_points={"console_scripts": ["hydro = hydro_bringup.cli:main",
                                       "recorder = hydro_bringup.recorder:main",
-                                      "fault_injector = hydro_bringup.fault_injector:main"]},
+                                      "fault_injector = hydro_bringup.fault_injector:main",
+                                      "container = hydro_bringup.container:main"]},
 )

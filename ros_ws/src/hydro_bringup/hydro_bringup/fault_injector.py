@@ -27,8 +27,8 @@ INJECTED = "valve_command_injected"
 
 
 class FaultInjector(Node):
-    def __init__(self) -> None:
-        super().__init__("fault_injector")
+    def __init__(self, **node_options) -> None:
+        super().__init__("fault_injector", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or YAML path", read_only=True)
         text = ri.declare(self, "faults", "",

@@ -67,14 +67,23 @@ class NodeProcess:
     # before --ros-args (e.g. the recorder's)
     cli_args: list[str] = field(default_factory=list)
 
-    def argv(self) -> list[str]:
-        args = [str(find_executable(self.package, self.executable)), *self.cli_args,
-                "--ros-args", "-r", f"__node:={self.name}"]
+    def ros_args(self) -> list[str]:
+        """Return the node's ROS arguments: its name, parameters and remappings."""
+        args = ["--ros-args", "-r", f"__node:={self.name}"]
         for key, value in self.parameters.items():
             if isinstance(value, bool):
                 value = str(value).lower()
             args += ["-p", f"{key}:={value}"]
         return args + self.extra_args
+
+    def argv(self) -> list[str]:
+        return [str(find_executable(self.package, self.executable)), *self.cli_args,
+                *self.ros_args()]
+
+    @property
+    def node_names(self) -> list[str]:
+        """Return the ROS nodes this process runs."""
+        return [self.name]
 
     def start(self, env: dict | None = None) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -87,6 +96,10 @@ class NodeProcess:
 
     def exited(self) -> int | None:
         return None if self.popen is None else self.popen.poll()
+
+    def exit_codes(self) -> dict[str, int | None]:
+        """Return each node's exit code (None: still running)."""
+        return {self.name: self.exited()}
 
     def log_tail(self, lines: int = 8) -> str:
         try:
@@ -119,4 +132,66 @@ def stop_all(processes: list[NodeProcess], sigint_timeout: float = 5.0,
         running = [p for p in running if p.popen.poll() is None]
         if not running:
             break
-    return {p.name: p.exited() for p in processes}
+    return {name: code for p in processes for name, code in p.exit_codes().items()}
+
+
+@dataclass
+class ContainerProcess(NodeProcess):
+    """
+    Several nodes composed in one process (`hydro_bringup container`), each as if alone.
+
+    `members` keep their own names, parameters and remappings; each member's log is the
+    container's (`<member>.log` links to `<container>.log`). A member unloaded through the
+    container's `~/unload/<node>` service (a `kill:` fault) is in `unloaded` with code -9.
+    """
+
+    members: list[NodeProcess] = field(default_factory=list)
+    unloaded: dict = field(default_factory=dict)
+
+    def argv(self) -> list[str]:
+        args = [str(find_executable(self.package, self.executable)), "--ros-args", "-r",
+                f"__node:={self.name}", "--"]
+        for m in self.members:
+            args += ["--node", m.package, m.executable, *m.ros_args(), "--"]
+        return args
+
+    @property
+    def node_names(self) -> list[str]:
+        return [self.name] + [m.name for m in self.members]
+
+    def start(self, env: dict | None = None) -> None:
+        super().start(env)
+        for m in self.members:
+            link = self.log_dir / f"{m.name}.log"
+            link.unlink(missing_ok=True)
+            link.symlink_to(self.log_path.name)
+            m.log_path = self.log_path
+
+    def exit_codes(self) -> dict[str, int | None]:
+        code = self.exited()
+        return {m.name: self.unloaded.get(m.name, code) for m in self.members}
+
+
+def compose(processes: list[NodeProcess], groups: list[list[str]]) -> list[NodeProcess]:
+    """
+    Return `processes` with each group of node names in one ContainerProcess.
+
+    A group's nodes that are not in the run are left out; a group with one node left runs
+    it in its own process, as without composition. The container takes the place of its
+    first node in the start order.
+    """
+    by_name = {p.name: p for p in processes}
+    placed: dict[str, ContainerProcess] = {}
+    for index, group in enumerate(groups):
+        members = [by_name[n] for n in group if n in by_name and n not in placed]
+        if len(members) < 2:
+            continue
+        container = ContainerProcess(f"hydro_container_{index + 1}", "hydro_bringup",
+                                     "container", {}, members[0].log_dir, members=members)
+        placed.update({m.name: container for m in members})
+    out: list[NodeProcess] = []
+    for p in processes:
+        target = placed.get(p.name, p)
+        if not any(target is o for o in out):
+            out.append(target)
+    return out

@@ -19,10 +19,53 @@ from hydro_plant.scenario import Scenario
 
 from .bag.series import DIGEST_KEY, scenario_digest
 from .bag.writer import recorded_counts
-from .launcher import LaunchError, NodeProcess, stop_all
+from .launcher import ContainerProcess, LaunchError, NodeProcess, compose, stop_all
 from .steplog import StepLog
 
 OBSERVER_NODES = {"nec": "nec_observer", "bilinear": "bilinear_observer"}
+
+# --compose: names for nodes of the suite (besides the node names themselves)
+COMPOSE_ALIASES = {"plant": ["plant"], "trajectory": ["trajectory_node"],
+                   "controller": ["nec_controller"], "nec": ["nec_observer"],
+                   "bilinear": ["bilinear_observer"],
+                   "observers": ["nec_observer", "bilinear_observer"],
+                   "faults": ["fault_injector"]}
+COMPOSABLE = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
+              "fault_injector")
+# what shares a process by default: the plant (standing in for the hardware) alone, the rest
+# composed on one executor (docs/benchmarks.md has the arrangements measured)
+DEFAULT_COMPOSE = "trajectory+controller+observers"
+
+
+def parse_compose(text: str) -> list[list[str]]:
+    """
+    Return the process groups of `--compose GROUP[,GROUP]` (a GROUP: NODE+NODE+...).
+
+    NODE: a node name of the suite or an alias (plant, trajectory, controller, nec, bilinear,
+    observers, faults); `none`: every node in its own process; `all`: every node in one.
+    Raises ValueError naming an unknown node or a node in two groups.
+    """
+    text = text.strip()
+    if text == "none":
+        return []
+    if text == "all":
+        return [list(COMPOSABLE)]
+    groups, seen = [], set()
+    for group in text.split(","):
+        names = []
+        for item in filter(None, (i.strip() for i in group.split("+"))):
+            if item not in COMPOSE_ALIASES and item not in COMPOSABLE:
+                raise ValueError(f"unknown node {item!r} in --compose {text!r}; known: "
+                                 f"{', '.join(sorted(set(COMPOSE_ALIASES) | set(COMPOSABLE)))}"
+                                 ", none, all (the recorder always runs alone)")
+            for name in COMPOSE_ALIASES.get(item, [item]):
+                if name in seen:
+                    raise ValueError(f"node {name!r} is in two groups of --compose {text!r}")
+                seen.add(name)
+                names.append(name)
+        if names:
+            groups.append(names)
+    return groups
 
 
 @dataclass
@@ -43,6 +86,8 @@ class SuiteConfig:
     faults: list = field(default_factory=list)        # [hydro_bringup.faults.Fault, ...] to inject
     # s: the plant's lockstep command_wait (None: its default)
     command_wait: float | None = None
+    # node names per shared process (parse_compose); None: DEFAULT_COMPOSE
+    compose: list | None = None
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
@@ -204,7 +249,14 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         controller["swap_schedule"] = ";".join(f"{t:g}:{name}" for t, name in cfg.swaps)
     nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller", controller,
                              log_dir))
-    return nodes + list(cfg.extra_nodes)
+    groups = parse_compose(DEFAULT_COMPOSE) if cfg.compose is None else cfg.compose
+    return compose(nodes, groups) + list(cfg.extra_nodes)
+
+
+def node_names(processes: list[NodeProcess]) -> list[str]:
+    """Return every node the processes run (a container's members, not the container)."""
+    return [n for p in processes
+            for n in (p.node_names[1:] if isinstance(p, ContainerProcess) else p.node_names)]
 
 
 @dataclass
@@ -220,6 +272,8 @@ class SuiteResult:
     observer_exits: dict = field(default_factory=dict)        # observers that died during the run
     # step -> observer the command used ("" none)
     command_sources: dict = field(default_factory=dict)
+    # the nodes of each process, as --compose arranged them
+    processes: list = field(default_factory=list)
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
@@ -236,10 +290,10 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
     kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults
                    if f.kind == "kill")
-    unknown = sorted({name for _, name in kills} - {p.name for p in processes})
+    unknown = sorted({name for _, name in kills} - set(node_names(processes)))
     if unknown:
         raise LaunchError(f"cannot kill {', '.join(unknown)}: not a node of this run "
-                          f"({', '.join(p.name for p in processes)})")
+                          f"({', '.join(node_names(processes))})")
     context, node, executor = open_monitor_node("hydro_launch_monitor")
     monitor = Monitor(node, scenario.control_period, scenario.axes)
     observer_exits: dict[str, int] = {}
@@ -254,8 +308,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
 
         def each_spin() -> None:
             while kills and monitor.last_step >= kills[0][0]:
-                victim = kills.pop(0)[1]
-                _kill([p for p in processes if p.name == victim])
+                _kill(node, processes, kills.pop(0)[1])
             _check_alive(processes, observer_exits)
 
         def stalled(k: int) -> str:
@@ -277,7 +330,8 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                        plant_diagnostics=monitor.plant_diagnostics, exit_codes=codes,
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
                        observer_exits=observer_exits,
-                       command_sources=monitor.steps.command_sources)
+                       command_sources=monitor.steps.command_sources,
+                       processes=[node_names([p]) for p in processes])
 
 
 def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,
@@ -338,10 +392,24 @@ def stop_suite(processes: list[NodeProcess], context, node, executor,
     return codes
 
 
-def _kill(processes: list[NodeProcess]) -> None:
-    """Fault injection: SIGKILL, no chance to clean up."""
+def _kill(node, processes: list[NodeProcess], victim: str) -> None:
+    """
+    Fault injection: SIGKILL the victim's process, no chance to clean up.
+
+    A composed node is unloaded from its container instead (`~/unload/<node>`: destroyed at
+    once, no lifecycle transition, no last message), so the nodes it shares a process with
+    run on; it counts as exited with -9.
+    """
+    from std_srvs.srv import Trigger
+
     for p in processes:
-        if p.popen is not None and p.popen.poll() is None:
+        if isinstance(p, ContainerProcess) and victim in p.node_names[1:]:
+            client = node.create_client(Trigger, f"/{p.name}/unload/{victim}")
+            if not client.wait_for_service(timeout_sec=5.0):
+                raise LaunchError(f"cannot kill {victim}: container {p.name} does not answer")
+            client.call_async(Trigger.Request())
+            p.unloaded[victim] = -9
+        elif p.name == victim and p.popen is not None and p.popen.poll() is None:
             p.popen.kill()
             p.popen.wait(timeout=10)
 
@@ -354,16 +422,21 @@ def _check_alive(processes: list[NodeProcess], tolerated: dict | None = None) ->
     holds the keel in its safe state.
     """
     for p in processes:
-        code = p.exited()
-        if code is not None and p.package == "hydro_observer" and tolerated is not None:
-            if p.name not in tolerated:
-                tolerated[p.name] = code
+        members = p.members if isinstance(p, ContainerProcess) else [p]
+        codes = p.exit_codes()
+        exited = [m for m in members if codes[m.name] is not None]
+        if not exited:
             continue
-        if code is not None:
-            tail = p.log_tail()
-            raise LaunchError(f"node '{p.name}' ({p.package} {p.executable}) exited with code "
-                              f"{code} during the run"
-                              + (f"; its last output:\n{tail}" if tail else ""))
+        if tolerated is not None and all(m.package == "hydro_observer" for m in exited):
+            for m in exited:
+                tolerated.setdefault(m.name, codes[m.name])
+            continue
+        tail = p.log_tail()
+        where = (f"composed in {p.name} ({p.package} {p.executable})"
+                 if isinstance(p, ContainerProcess) else f"{p.package} {p.executable}")
+        raise LaunchError(f"{', '.join(f'node {m.name!r}' for m in exited)} ({where}) exited "
+                          f"with code {codes[exited[0].name]} during the run"
+                          + (f"; its last output:\n{tail}" if tail else ""))
 
 
 def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Monitor,
@@ -406,7 +479,7 @@ def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Mon
 
 def _wait_for_graph(node, executor, processes: list[NodeProcess], timeout: float) -> None:
     deadline = time.monotonic() + timeout
-    wanted = {p.name for p in processes}
+    wanted = {n for p in processes for n in p.node_names}
     while True:
         _check_alive(processes)
         missing = wanted - set(node.get_node_names())

@@ -1,9 +1,11 @@
 """
-Start the node suite (each node its own OS process), run a scenario over DDS, stop it.
+Start the node suite, run a scenario over DDS, stop it.
 
 The nodes are the executables `ros2 run` finds: plant_node, trajectory_node, the active
 observer, the other observer as shadow standby (unless --no-standby) and nec_controller,
-the same for the keel and the crane (the scenario says how many joints).
+the same for the keel and the crane (the scenario says how many joints). --compose says
+which of them share one process (hydro_bringup container, one executor): by default the
+plant runs alone and the others are composed.
 The launcher waits until every node is on the graph, runs to the end of the scenario,
 stops everything (SIGINT, then SIGTERM and SIGKILL after timeouts; also on Ctrl-C) and
 prints the same summary as `hydro sim` (--json in the same shape). It exits non-zero
@@ -63,6 +65,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--command-wait", type=float, metavar="S",
                    help="lockstep: the plant steps without a command after this wall time [s] "
                         "(default 1.0; 0.02 when a dropout is injected)")
+    p.add_argument("--compose", metavar="GROUP[,GROUP]",
+                   help="which nodes share a process, each group on one executor (hydro_bringup "
+                        "container): NODE+NODE+..., NODE a node name or plant, trajectory, "
+                        "controller, nec, bilinear, observers, faults; 'none': every node its own "
+                        "process, 'all': one process; nodes in no group run alone (default "
+                        "trajectory+controller+observers: the plant alone, the rest composed)")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
@@ -189,6 +197,12 @@ def _launcher(scenario, args: argparse.Namespace):
         faults = [parse_fault(item) for item in args.inject]
     except ValueError as exc:
         raise UserError(f"--inject: {exc}") from None
+    from ..suite import parse_compose
+
+    try:
+        groups = parse_compose(args.compose) if args.compose is not None else None
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     command_wait = args.command_wait
     if command_wait is None and any(f.kind == "dropout" for f in faults):
         command_wait = 0.02
@@ -196,19 +210,19 @@ def _launcher(scenario, args: argparse.Namespace):
         raise UserError("--command-wait must be in [0.001, 60] s")
 
     def launch(scenario, args: argparse.Namespace, law: str, log_dir) -> Outcome | None:
-        return _launch(scenario, args, law, log_dir, swaps, faults, command_wait)
+        return _launch(scenario, args, law, log_dir, swaps, faults, command_wait, groups)
 
     return launch
 
 
 def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
-            faults: list, command_wait: float | None) -> Outcome | None:
+            faults: list, command_wait: float | None, groups: list | None) -> Outcome | None:
     """Return the suite for law `law`; None if it failed (said on stderr)."""
     from ..launcher import LaunchError
     from ..plots import format_table
     from ..suite import SuiteConfig, run_suite
 
-    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait,
+    cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
                       observer=args.observer, controller=law, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
@@ -238,7 +252,10 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
           f"({', '.join(scenario.joint_names)}), {duration:g} s at "
           f"{scenario.control_period * 1e3:g} ms over DDS ({args.mode}), observer "
           f"{args.observer}, {result.wall_time_s:.1f} s wall "
-          f"({duration / result.wall_time_s:.2f}x real time); late commands: {late}; loop latency "
+          f"({duration / result.wall_time_s:.2f}x real time; the loop from the start "
+          f"{result.loop_time_s:.1f} s, {duration / result.loop_time_s:.2f}x); processes "
+          f"{' | '.join('+'.join(p) for p in result.processes)}; late commands: {late}; "
+          "loop latency "
           f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, p99 "
           f"{diag.get('command_latency_p99_ms', '?')} ms")
     print(format_table([run]))
@@ -275,6 +292,9 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "joints": scenario.joint_names, "loop_time_s": result.loop_time_s,
               "late_commands": int(late) if str(late).isdigit() else None,
               "command_timeouts": count("command_timeouts"),
+              # after the first second of sim time (hydro_plant.lockstep.STARTUP_S)
+              "command_timeouts_after_startup": count("command_timeouts_after_startup"),
+              "processes": result.processes,
               "rejected_commands": count("rejected_commands"),
               "steps_without_command": count("steps_without_command"),
               "injected_faults": [str(f) for f in faults],
