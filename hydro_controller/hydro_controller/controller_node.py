@@ -90,6 +90,9 @@ class ControllerNode(Node):
         self.valve_names = [f"{n}_valve" for n in self.names]
         self.null_command = [0.0] * len(self.names)
         self.no_values = [float("nan")] * len(self.names)     # a command's position, velocity
+        self.command_msg = ri.joints_message(ri.stamp_of_step(0, self.scenario.control_period),
+                                             self.valve_names, self.no_values, self.no_values,
+                                             self.null_command)
         c = self.scenario.controller
         ri.declare(self, "controller_bandwidth", float(c["controller_bandwidth"]),
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
@@ -324,10 +327,12 @@ class ControllerNode(Node):
         self.commands += 1
         self.safe_commands += int(safe)
         self.last_step = max(self.last_step, step)
-        self.last_command = ri.joints_message(ri.stamp_of_step(step, self.period),
-                                              self.valve_names, self.no_values, self.no_values,
-                                              volts, source=source)
-        self.pub.publish(self.last_command)
+        msg = self.command_msg                   # built once, refilled (no constructors per step)
+        ri.set_stamp(msg.header.stamp, step, self.period)
+        msg.header.frame_id = source
+        msg.effort = volts
+        self.last_command = msg
+        self.pub.publish(msg)
 
     def _republish(self, step: int) -> None:
         """

@@ -56,6 +56,8 @@ class TrajectoryNode(Node):
                 self.get_logger().warning(f"trajectory of {name} adjusted: {note}")
         self.period = self.scenario.control_period
         self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
+        self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
+                                       [(0.0, 0.0, 0.0)] * len(self.names))
         self.create_subscription(Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.last_step = -1
@@ -67,8 +69,13 @@ class TrajectoryNode(Node):
         step = ri.step_of_stamp(msg.clock, self.period)    # resends are answered too: a lost
         self.last_step, self.last_wall = step, time.monotonic()   # reference would stall lockstep
         t = step * self.period
-        self.pub.publish(ri.joints_reference(ri.stamp_of_step(step, self.period), self.names,
-                                             [r.sample(t) for r in self.references]))
+        msg, point = self.msg, self.msg.points[0]      # built once, refilled in place
+        ri.set_stamp(msg.header.stamp, step, self.period)
+        refs = [r.sample(t) for r in self.references]
+        point.positions = [r[0] for r in refs]
+        point.velocities = [r[1] for r in refs]
+        point.accelerations = [r[2] for r in refs]
+        self.pub.publish(msg)
         self.published += 1
 
     def _publish_diagnostics(self) -> None:

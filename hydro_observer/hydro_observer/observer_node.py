@@ -91,6 +91,10 @@ class ObserverNode(LifecycleNode):
         self.command_rejections = ri.BurstLog(self.get_logger(), "rejected valve commands")
         self.last_step = -1
         self.last_message: JointState | None = None
+        nothing = [float("nan")] * len(self.names)
+        self.estimate_msg = ri.joints_message(ri.stamp_of_step(0, self.period), self.names,
+                                              nothing, nothing, nothing, source=self.get_name())
+        self.estimate_sub = None
         self.foreign_estimates: dict[int, tuple] = {}
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
@@ -139,8 +143,8 @@ class ObserverNode(LifecycleNode):
             self.create_subscription(JointState, ri.JOINT_STATES,
                                      lambda m: self._on_input(ri.JOINT_STATES, m), qos),
             self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
-            self.create_subscription(JointState, ri.ESTIMATE, self._on_estimate, ri.LOOP_QOS),
         ]
+        self._listen_to_other_estimates(True)
         self.get_logger().info(f"{self.kind} observer configured "
                                f"({self.get_parameter('design').value}); "
                                "shadowing until activated")
@@ -149,6 +153,7 @@ class ObserverNode(LifecycleNode):
     def on_activate(self, state: State) -> TransitionCallbackReturn:
         result = super().on_activate(state)
         self.active = True
+        self._listen_to_other_estimates(False)
         handed = ""
         foreign = self.foreign_estimates.get(self.last_step)
         if (self.get_parameter("handover").value and foreign is not None
@@ -156,7 +161,7 @@ class ObserverNode(LifecycleNode):
             estimates = [Estimate(*values) for values in zip(*foreign)]
             for observer, est in zip(self.observers, estimates):
                 observer.handover(est)
-            self.last_message = self._estimate_message(self.last_message.header.stamp, estimates)
+            self.last_message = self._estimate_message(self.last_step, estimates)
             handed = f", state handed over at step {self.last_step}"
         self.get_logger().info(f"{self.kind} observer active: publishing '{ri.ESTIMATE}'{handed}")
         if self.last_message is not None and self.pub is not None:
@@ -166,13 +171,28 @@ class ObserverNode(LifecycleNode):
 
     def on_deactivate(self, state: State) -> TransitionCallbackReturn:
         self.active = False
+        self._listen_to_other_estimates(True)
         self.get_logger().info(f"{self.kind} observer inactive: shadowing")
         return super().on_deactivate(state)
+
+    def _listen_to_other_estimates(self, listen: bool) -> None:
+        """
+        Take the active observer's estimates while inactive only (for a handover on activation).
+
+        Active, the node would only receive its own: one message per step for nothing.
+        """
+        if listen and self.estimate_sub is None:
+            self.estimate_sub = self.create_subscription(JointState, ri.ESTIMATE,
+                                                         self._on_estimate, ri.LOOP_QOS)
+        elif not listen and self.estimate_sub is not None:
+            self.destroy_subscription(self.estimate_sub)
+            self.estimate_sub = None
 
     def on_cleanup(self, state: State) -> TransitionCallbackReturn:
         for sub in self.subs:
             self.destroy_subscription(sub)
         self.subs = []
+        self._listen_to_other_estimates(False)
         if self.pub is not None:
             self.destroy_lifecycle_publisher(self.pub)
             self.pub = None
@@ -226,10 +246,14 @@ class ObserverNode(LifecycleNode):
             return
         self._update((step, readings))
 
-    def _estimate_message(self, stamp, estimates) -> JointState:
-        return ri.joints_message(stamp, self.names, [e.angle for e in estimates],
-                                 [e.speed for e in estimates],
-                                 [e.disturbance for e in estimates], source=self.get_name())
+    def _estimate_message(self, step: int, estimates) -> JointState:
+        """Refill the one estimate message (built at start, reused) with those of `step`."""
+        msg = self.estimate_msg
+        ri.set_stamp(msg.header.stamp, step, self.period)
+        msg.position = [e.angle for e in estimates]
+        msg.velocity = [e.speed for e in estimates]
+        msg.effort = [e.disturbance for e in estimates]
+        return msg
 
     def _update(self, item: tuple[int, list]) -> None:
         step, readings = item
@@ -249,7 +273,7 @@ class ObserverNode(LifecycleNode):
         estimates = [observe(o, r, v) for o, r, v in zip(self.observers, readings, volts)]
         self.updates += 1
         self.last_step = step
-        self.last_message = self._estimate_message(ri.stamp_of_step(step, self.period), estimates)
+        self.last_message = self._estimate_message(step, estimates)
         if self.active and self.pub is not None:
             self.pub.publish(self.last_message)
 

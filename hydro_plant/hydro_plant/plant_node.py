@@ -120,6 +120,7 @@ class PlantNode(Node):
         self.latencies: collections.deque = collections.deque(maxlen=20000)
         self._diag_steps, self._diag_wall = 0, time.monotonic()
         self.measurement = self.plant.measure()       # sampled once per step, republished as is
+        self._build_messages()
         if self.mode == "realtime":
             self.create_timer(self.period, self.stepping.tick)
         else:
@@ -169,27 +170,54 @@ class PlantNode(Node):
         self._publish()
 
     # --- output
+    def _build_messages(self) -> None:
+        """
+        Build every outgoing message once; each step refills them in place.
+
+        They share one stamp, set once per step (ri.set_stamp); rclpy serializes a message when
+        it is published, so refilling it afterwards changes nothing sent.
+        """
+        self.stamp = ri.stamp_of_step(0, self.period)
+        self.msg_clock = Clock(clock=self.stamp)
+        self.msg_joints = ri.joints_message(self.stamp, self.names, *[[0.0] * len(self.names)] * 3)
+        self.msg_truth = ri.joints_message(self.stamp, self.truth_names,
+                                           *[[0.0] * len(self.truth_names)] * 3)
+        self.msg_pressures = [(ri.fluid_pressure(self.stamp, 0.0, var, name),
+                               ri.fluid_pressure(self.stamp, 0.0, var, name),
+                               ri.valve_flow(self.stamp, 0.0, 0.0, 0.0, name))
+                              for name, var in zip(self.names, self.pressure_variance)]
+        self.msg_heel = ri.heel_imu(self.stamp, 0.0)
+        for msg in (self.msg_joints, self.msg_truth, self.msg_heel,
+                    *(m for per_joint in self.msg_pressures for m in per_joint)):
+            msg.header.stamp = self.stamp
+
     def _publish(self) -> None:
         ms, p = self.measurement, self.plant
-        stamp = ri.stamp_of_step(p.steps, self.period)
+        ri.set_stamp(self.stamp, p.steps, self.period)
         # what the loop waits for first (clock drives the trajectory node), the rest after
-        self.pub_clock.publish(Clock(clock=stamp))
-        self.pubs[ri.JOINT_STATES].publish(ri.joints_message(
-            stamp, self.names, [m.angle for m in ms], [m.speed for m in ms],
-            [m.motor_torque for m in ms]))
-        for name, m, atm, var in zip(self.names, ms, self.p_atm, self.pressure_variance):
-            self.pubs[ri.PRESSURE_A].publish(
-                ri.fluid_pressure(stamp, m.pressure_a + atm, var, name))
-            self.pubs[ri.PRESSURE_B].publish(
-                ri.fluid_pressure(stamp, m.pressure_b + atm, var, name))
-            self.pubs[ri.VALVE_FLOW].publish(ri.valve_flow(stamp, m.flow_a, m.flow_b, m.spool,
-                                                           name))
-        self.pubs[ri.HEEL].publish(ri.heel_imu(stamp, p.heel_angle()))
+        self.pub_clock.publish(self.msg_clock)
+        js = self.msg_joints
+        js.position = [m.angle for m in ms]
+        js.velocity = [m.speed for m in ms]
+        js.effort = [m.motor_torque for m in ms]
+        self.pubs[ri.JOINT_STATES].publish(js)
+        pub_a, pub_b, pub_flow = (self.pubs[t] for t in (ri.PRESSURE_A, ri.PRESSURE_B,
+                                                          ri.VALVE_FLOW))
+        for (msg_a, msg_b, flow), m, atm in zip(self.msg_pressures, ms, self.p_atm):
+            msg_a.fluid_pressure, msg_b.fluid_pressure = m.pressure_a + atm, m.pressure_b + atm
+            flow.vector.x, flow.vector.y, flow.vector.z = m.flow_a, m.flow_b, m.spool
+            pub_a.publish(msg_a)
+            pub_b.publish(msg_b)
+            pub_flow.publish(flow)
+        ri.set_heel(self.msg_heel, p.heel_angle())
+        self.pubs[ri.HEEL].publish(self.msg_heel)
         x = p.state.reshape(p.axes, 6)
         nan = self.no_chamber_values
-        self.pubs[ri.TRUTH].publish(ri.joints_message(
-            stamp, self.truth_names, list(x[:, 0]) + list(x[:, 2:4].ravel()),
-            list(x[:, 1]) + nan, list(p.disturbance_torques(self.nominal_inertias)) + nan))
+        truth = self.msg_truth
+        truth.position = list(x[:, 0]) + list(x[:, 2:4].ravel())
+        truth.velocity = list(x[:, 1]) + nan
+        truth.effort = list(p.disturbance_torques(self.nominal_inertias)) + nan
+        self.pubs[ri.TRUTH].publish(truth)
 
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()

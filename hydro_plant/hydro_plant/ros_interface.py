@@ -61,6 +61,18 @@ def stamp_of_step(step: int, control_period: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+def set_stamp(stamp: Time, step: int, control_period: float) -> Time:
+    """
+    Set a reused stamp to t_k = k T in place; returns it.
+
+    The hot path reuses its messages (and one stamp shared by them): a message built anew costs
+    rosidl's constructors (Header, Time) on every publish.
+    """
+    ns = step * int(round(control_period * 1e9))
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return stamp
+
+
 def step_of_stamp(stamp: Time, control_period: float) -> int:
     """Return the control step k whose sim time t_k = k T the stamp carries."""
     ns = stamp.sec * 1_000_000_000 + stamp.nanosec
@@ -104,10 +116,15 @@ def heel_imu(stamp: Time, heel: float) -> Imu:
     """
     msg = Imu()
     msg.header.stamp = stamp
-    msg.orientation.x, msg.orientation.w = math.sin(0.5 * heel), math.cos(0.5 * heel)
+    set_heel(msg, heel)
     msg.angular_velocity_covariance[0] = -1.0
     msg.linear_acceleration_covariance[0] = -1.0
     return msg
+
+
+def set_heel(msg: Imu, heel: float) -> None:
+    """Set an IMU message's orientation to the roll `heel` [rad] about x, in place."""
+    msg.orientation.x, msg.orientation.w = math.sin(0.5 * heel), math.cos(0.5 * heel)
 
 
 def heel_of(msg: Imu) -> float:

@@ -21,7 +21,8 @@ the node is removed from the executor and destroyed at once, with no lifecycle t
 and no last message, as if its process had been killed (what `hydro launch --inject
 kill:T:NODE` does to a composed node). The other nodes run on: a controller fails over
 from an unloaded observer to a standby as from a dead process. SIGINT and SIGTERM stop
-every node cleanly (exit 0).
+every node cleanly (exit 0). With HYDRO_PROFILE=PREFIX set, the container writes cProfile
+statistics of its spin to PREFIX.<container>.prof when it stops.
 """
 from __future__ import annotations
 
@@ -188,7 +189,16 @@ def main(args: list[str] | None = None) -> int:
     container = None
     try:
         container = Container(nodes)
+        profile = os.environ.get("HYDRO_PROFILE")
+        if profile:                    # where the time goes: cProfile statistics at the end
+            import cProfile
+
+            profiler = cProfile.Profile()
+            profiler.enable()
         node_runner.spin_until_stopped(container.executor, each_round=container.unload_pending)
+        if profile:
+            profiler.disable()
+            profiler.dump_stats(f"{profile}.{container.node.get_name()}.prof")
     except Exception as exc:       # parameter and file errors: one clear line, no traceback
         text = node_runner.start_error(exc) if not isinstance(exc, RuntimeError) else None
         if text is None:
