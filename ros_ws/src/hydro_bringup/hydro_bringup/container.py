@@ -38,6 +38,11 @@ NODES = {
     ("hydro_controller", "nec_controller"): "hydro_controller.controller_node:ControllerNode",
     ("hydro_controller", "trajectory_node"): "hydro_controller.trajectory_node:TrajectoryNode",
     ("hydro_bringup", "fault_injector"): "hydro_bringup.fault_injector:FaultInjector",
+    # the benchmark's skeletons of the suite's nodes (hydro_bringup.skeleton)
+    ("hydro_bringup", "skeleton_plant"): "hydro_bringup.skeleton:SkeletonPlant",
+    ("hydro_bringup", "skeleton_trajectory"): "hydro_bringup.skeleton:SkeletonTrajectory",
+    ("hydro_bringup", "skeleton_observer"): "hydro_bringup.skeleton:SkeletonObserver",
+    ("hydro_bringup", "skeleton_controller"): "hydro_bringup.skeleton:SkeletonController",
 }
 
 

@@ -101,6 +101,14 @@ class NodeProcess:
         """Return each node's exit code (None: still running)."""
         return {self.name: self.exited()}
 
+    def cpu_seconds(self) -> float:
+        """Return the CPU time [s] (user + system) the process has used so far, NaN if gone."""
+        try:
+            fields = Path(f"/proc/{self.popen.pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except (OSError, AttributeError, IndexError):
+            return float("nan")
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
     def log_tail(self, lines: int = 8) -> str:
         try:
             return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
@@ -172,19 +180,20 @@ class ContainerProcess(NodeProcess):
         return {m.name: self.unloaded.get(m.name, code) for m in self.members}
 
 
-def compose(processes: list[NodeProcess], groups: list[list[str]]) -> list[NodeProcess]:
+def compose(processes: list[NodeProcess], groups: list[list[str]],
+            smallest: int = 2) -> list[NodeProcess]:
     """
     Return `processes` with each group of node names in one ContainerProcess.
 
-    A group's nodes that are not in the run are left out; a group with one node left runs
-    it in its own process, as without composition. The container takes the place of its
-    first node in the start order.
+    A group's nodes that are not in the run are left out; a group with fewer than `smallest`
+    nodes left runs them in their own processes, as without composition. The container takes
+    the place of its first node in the start order.
     """
     by_name = {p.name: p for p in processes}
     placed: dict[str, ContainerProcess] = {}
     for index, group in enumerate(groups):
         members = [by_name[n] for n in group if n in by_name and n not in placed]
-        if len(members) < 2:
+        if len(members) < max(smallest, 1):
             continue
         container = ContainerProcess(f"hydro_container_{index + 1}", "hydro_bringup",
                                      "container", {}, members[0].log_dir, members=members)

@@ -88,6 +88,8 @@ class SuiteConfig:
     command_wait: float | None = None
     # node names per shared process (parse_compose); None: DEFAULT_COMPOSE
     compose: list | None = None
+    # run the suite's skeleton instead (hydro_bringup.skeleton: same topics, no work)
+    skeleton: bool = False
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
@@ -250,7 +252,21 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
     nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller", controller,
                              log_dir))
     groups = parse_compose(DEFAULT_COMPOSE) if cfg.compose is None else cfg.compose
+    if cfg.skeleton:
+        return _skeleton_processes(nodes, groups)
     return compose(nodes, groups) + list(cfg.extra_nodes)
+
+
+def _skeleton_processes(nodes: list[NodeProcess], groups: list) -> list[NodeProcess]:
+    """The suite's skeleton in the same processes: each node a container of its group or alone."""
+    from .skeleton import SKELETONS
+
+    for p in nodes:
+        if p.executable in SKELETONS:
+            p.package, p.executable = "hydro_bringup", SKELETONS[p.executable]
+    grouped = {n for g in groups for n in g}
+    return compose(nodes, list(groups) + [[p.name] for p in nodes if p.name not in grouped],
+                   smallest=1)
 
 
 def node_names(processes: list[NodeProcess]) -> list[str]:
@@ -274,6 +290,9 @@ class SuiteResult:
     command_sources: dict = field(default_factory=dict)
     # the nodes of each process, as --compose arranged them
     processes: list = field(default_factory=list)
+    # CPU time [s] per step of each process ('+'-joined node names) over the loop (and its
+    # 1.5 s settle), from /proc
+    cpu_per_step_s: dict = field(default_factory=dict)
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
@@ -316,8 +335,13 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                     f"waiting for {monitor.missing_link(k, cfg.controller == 'nec')} for "
                     f"{cfg.stall_timeout:g} s")
 
+        cpu_start = {p.name: p.cpu_seconds() for p in processes}
+        own_start = time.process_time()
         loop_time = spin_to_end(executor, monitor, final_step, cfg.stall_timeout, each_spin,
                                 stalled, progress)
+        cpu = {"+".join(node_names([p])): (p.cpu_seconds() - cpu_start[p.name]) / final_step
+               for p in processes}
+        cpu["launcher (monitor)"] = (time.process_time() - own_start) / final_step
         wall = time.monotonic() - started
     finally:
         codes = stop_suite(processes, context, node, executor)
@@ -331,7 +355,8 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                        log_dir=log_dir, controller_diagnostics=monitor.controller_diagnostics,
                        observer_exits=observer_exits,
                        command_sources=monitor.steps.command_sources,
-                       processes=[node_names([p]) for p in processes])
+                       processes=[node_names([p]) for p in processes],
+                       cpu_per_step_s=cpu)
 
 
 def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,

@@ -295,6 +295,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               # after the first second of sim time (hydro_plant.lockstep.STARTUP_S)
               "command_timeouts_after_startup": count("command_timeouts_after_startup"),
               "processes": result.processes,
+              "cpu_ms_per_step": {k: 1e3 * v for k, v in result.cpu_per_step_s.items()},
               "rejected_commands": count("rejected_commands"),
               "steps_without_command": count("steps_without_command"),
               "injected_faults": [str(f) for f in faults],
