@@ -46,6 +46,24 @@ def test_the_crane_over_dds_equals_hydro_sim_number_for_number(crane_run):
 
 
 @pytest.mark.dds
+@pytest.mark.parametrize("compose", ["none", "all"])
+def test_the_crane_equals_hydro_sim_however_its_nodes_share_processes(tmp_path, compose):
+    """The default arrangement is the fixture's run; each node alone and all in one process give
+    the same numbers too (0.3 s, three joints)."""
+    from hydro_controller import closed_loop
+    from hydro_plant.scenario import resolve
+
+    res = hydro("launch", "--scenario", "multi_axis", "--duration", "0.3", "--compose", compose,
+                "--log", str(tmp_path / "log.npz"), "--json", str(tmp_path / "run.json"))
+    assert res.returncode == 0, res.stderr
+    dds = np.load(tmp_path / "log.npz")
+    offline = closed_loop.run(resolve("multi_axis"), "nec", duration=0.3).log
+    for field in ("angle", "speed", "pressure_a", "angle_ref", "disturbance_hat", "valve_volts"):
+        assert dds[field].shape == (300, 3) and np.array_equal(dds[field], offline[field]), field
+    assert len(json.loads((tmp_path / "run.json").read_text())["processes"]) == (5 if compose == "none" else 1)
+
+
+@pytest.mark.dds
 def test_the_crane_bag_holds_every_joint_in_one_message(crane_run):
     """A second reader (rosbags) decodes the recorded bag: one JointState per step with all three
     joints, one reference point per step with all three, a chamber pressure per joint named by its

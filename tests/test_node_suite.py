@@ -1,6 +1,7 @@
 """The node suite over real DDS, started by `hydro launch` as separate processes.
 
-(1) a lockstep run through topics equals `hydro sim` of the same scenario, bit for bit;
+(1) a lockstep run through topics equals `hydro sim` of the same scenario, bit for bit, however
+    the nodes share processes (--compose);
 (2) a realtime run at 1 kHz completes and reports its late-command count;
 (3) Ctrl-C on the launcher leaves no process behind;
 (4) a node killed mid-run makes the launcher exit non-zero, naming the node;
@@ -22,18 +23,25 @@ from hydro_testing import alive, descendants, spin_until, start_hydro
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 
-def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
+# every arrangement of the nodes in processes (--compose): the default, each node alone, all in
+# one, and a mix; the numbers must not depend on it
+ARRANGEMENTS = [(None, 1.0, 2), ("none", 0.5, 5), ("all", 0.5, 1),
+                ("plant+controller,trajectory+observers", 0.5, 2)]
+
+
+@pytest.mark.parametrize("compose, duration, processes", ARRANGEMENTS)
+def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path, compose, duration, processes):
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
     log = tmp_path / "run.npz"
-    proc = start_hydro("launch", "--scenario", "mismatch", "--duration", "1.0", "--log", str(log),
-                       "--json", str(tmp_path / "run.json"))
+    proc = start_hydro("launch", "--scenario", "mismatch", "--duration", str(duration), "--log", str(log),
+                       "--json", str(tmp_path / "run.json"), *(["--compose", compose] if compose else []))
     out, err = proc.communicate(timeout=240)
     assert proc.returncode == 0, err
     dds = np.load(log)
-    offline = run(resolve("mismatch"), "nec", duration=1.0).log
-    assert not np.isnan(dds["angle"]).any() and len(dds["angle"]) == 1000
+    offline = run(resolve("mismatch"), "nec", duration=duration).log
+    assert not np.isnan(dds["angle"]).any() and len(dds["angle"]) == round(duration * 1000)
     # bit for bit: the nodes compute with the same library calls on the same numbers
     for field in ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "disturbance_hat",
                   "disturbance_true", "valve_volts"):
@@ -41,6 +49,8 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path):
     report = json.loads((tmp_path / "run.json").read_text())
     assert set(report["controllers"]["nec"]) >= {"rms_error_rad", "max_pressure_Pa", "observer_settle_time_s"}
     assert all(code == 0 for code in report["node_exit_codes"].values())
+    assert len(report["processes"]) == processes and len(report["node_exit_codes"]) == 5
+    assert sorted(n for p in report["processes"] for n in p) == sorted(report["node_exit_codes"])
 
 
 def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
@@ -100,7 +110,7 @@ def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(r
         assert {"late_commands", "rejected_commands", "step_rate_hz"} <= set(seen["hydro_plant: plant"])
         ros_node.destroy_subscription(sub)
         children = descendants(proc.pid)
-        assert len(children) >= 5
+        assert len(children) >= 2          # by default the plant alone, the other nodes composed
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err

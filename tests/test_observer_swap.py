@@ -26,6 +26,7 @@ from hydro_testing import descendants, executable, spin_until, start_hydro, swap
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 SWAP_ON, SWAP_OFF, DURATION = 1.5, 3.0, 4.0
+OBSERVERS_ALONE = "plant+trajectory+controller"     # --compose: each observer its own process
 
 
 def finish(proc, timeout=300):
@@ -76,8 +77,10 @@ def test_sigkill_of_the_active_observer_fails_over_and_the_run_finishes(ros_node
     clock = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
                                        ri.LOOP_QOS)
+    # the observers in their own processes (a process crash takes every node of its process: a
+    # composed observer is killed by unloading it, tests/test_faults.py)
     proc = start_hydro("launch", "--scenario", "impact", "--duration", "2.5", "--json", str(tmp_path / "f.json"),
-                       "--log", str(tmp_path / "f.npz"))
+                       "--log", str(tmp_path / "f.npz"), "--compose", OBSERVERS_ALONE)
     try:
         spin_until(ros_node, lambda: clock and clock[-1] > 600, 120.0, "the loop past 0.6 s")
         victims = [p for p in descendants(proc.pid) if executable(p).endswith("/nec_observer")]
@@ -111,7 +114,7 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
             ros_node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: diag.update(
                 {s.name: (s.level, s.message) for s in m.status}), 50)]
     proc = start_hydro("launch", "--scenario", "nominal", "--duration", "2.0", "--no-standby",
-                       "--log", str(tmp_path / "s.npz"))
+                       "--log", str(tmp_path / "s.npz"), "--compose", OBSERVERS_ALONE)
     try:
         spin_until(ros_node, lambda: clock and clock[-1] > 300, 120.0, "the loop past 0.3 s")
         victim = [p for p in descendants(proc.pid) if executable(p).endswith("/nec_observer")]

@@ -201,8 +201,8 @@ class PlantNode(Node):
         js.velocity = [m.speed for m in ms]
         js.effort = [m.motor_torque for m in ms]
         self.pubs[ri.JOINT_STATES].publish(js)
-        pub_a, pub_b, pub_flow = (self.pubs[t] for t in (ri.PRESSURE_A, ri.PRESSURE_B,
-                                                          ri.VALVE_FLOW))
+        pub_a, pub_b = self.pubs[ri.PRESSURE_A], self.pubs[ri.PRESSURE_B]
+        pub_flow = self.pubs[ri.VALVE_FLOW]
         for (msg_a, msg_b, flow), m, atm in zip(self.msg_pressures, ms, self.p_atm):
             msg_a.fluid_pressure, msg_b.fluid_pressure = m.pressure_a + atm, m.pressure_b + atm
             flow.vector.x, flow.vector.y, flow.vector.z = m.flow_a, m.flow_b, m.spool

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import os
 import platform
 import time
@@ -189,27 +190,16 @@ while not state["done"]:
 """
 
 
-def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
-    """
-    Measure the lockstep steps per second of the node suite against a bare rclpy ring.
-
-    The suite: plant, both observers, controller, trajectory node, as `hydro launch` runs it, no
-    recorder; the ring: three processes (plant -> observer -> controller -> plant) passing a
-    Float64.
-    """
+def ring_loop(trips: int = 3000) -> dict:
+    """Measure round trips per second of a bare rclpy ring: 3 processes passing a Float64."""
     import subprocess
     import sys
 
-    from hydro_plant.scenario import resolve
-
-    from .suite import SuiteConfig, run_suite
-
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    result = run_suite(SuiteConfig(scenario=resolve("nominal"), duration=duration))
-    steps_per_s = int(round(duration / 1e-3)) / result.loop_time_s
     ring = [subprocess.Popen([sys.executable, "-c", RING_NODE, role, str(trips)],
                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
             for role in ("observer", "controller", "plant")]
+    load = os.getloadavg()[0]
     try:
         out, _ = ring[2].communicate(timeout=300)
         ring_per_s = float(out.strip().splitlines()[-1])
@@ -218,13 +208,89 @@ def dds_loop(duration: float = 3.0, trips: int = 3000) -> dict:
             if p.poll() is None:
                 p.terminate()
                 p.wait(timeout=10)
-    return {"figure": "DDS loop: lockstep steps per second (nominal, 5 nodes, no recorder)",
-            "value": steps_per_s,
-            "unit": "steps/s", "reference": ring_per_s,
-            "reference_name": "bare rclpy ring of 3 processes passing a Float64 (EventsExecutor)",
-            "ratio": steps_per_s / ring_per_s,
-            "note": f"{duration:g} s simulated in {result.loop_time_s:.1f} s; ring {trips} round "
-            "trips"}
+    return {"figure": "bare rclpy ring of 3 processes passing a Float64 (EventsExecutor)",
+            "value": ring_per_s, "unit": "round trips/s", "reference": 1000.0,
+            "reference_name": "1 kHz", "ratio": ring_per_s / 1000.0,
+            "note": f"{trips} round trips; load {load:.2f}"}
+
+
+def _cpu_note(result) -> str:
+    """Return CPU time per step of every process of a suite run [us], and their sum."""
+    cpu = result.cpu_per_step_s
+    return (", ".join(f"{name} {1e6 * s:.0f}" for name, s in cpu.items())
+            + f"; sum {1e6 * sum(cpu.values()):.0f} us CPU/step")
+
+
+def _arrangements() -> list[tuple[str, str]]:
+    """Return (label, --compose) of the arrangements measured: alone, the default, all in one."""
+    from .suite import DEFAULT_COMPOSE
+
+    return [("5 processes", "none"), (f"default ({DEFAULT_COMPOSE})", DEFAULT_COMPOSE),
+            ("1 process", "all")]
+
+
+def dds_loop(duration: float = 3.0) -> list[dict]:
+    """
+    Measure the lockstep steps per second of the node suite against its skeleton.
+
+    The suite (plant, both observers, controller, trajectory node; no recorder) as `hydro launch`
+    runs it, in each arrangement; the skeleton (hydro_bringup.skeleton): the same nodes, topics,
+    types, QoS and fan-out per step doing no work, in the same processes, with the same monitor.
+    """
+    from hydro_plant.scenario import resolve
+
+    from .suite import SuiteConfig, parse_compose, run_suite
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rows = []
+    steps = int(round(duration / 1e-3))
+    for label, arrangement in _arrangements():
+        runs = {}
+        for skeleton in (False, True):
+            load = os.getloadavg()[0]
+            result = run_suite(SuiteConfig(scenario=resolve("nominal"), duration=duration,
+                                           compose=parse_compose(arrangement),
+                                           skeleton=skeleton))
+            runs[skeleton] = (steps / result.loop_time_s, result, load)
+        (suite_rate, suite, load), (skeleton_rate, skeleton, skeleton_load) = (runs[False],
+                                                                               runs[True])
+        rows.append({"figure": f"DDS loop, lockstep, nominal, {label}: steps per second",
+                     "value": suite_rate, "unit": "steps/s", "reference": skeleton_rate,
+                     "reference_name": "the suite's skeleton (same topics, types and fan-out, no "
+                                       "work) in the same processes",
+                     "ratio": suite_rate / skeleton_rate,
+                     "note": f"{duration:g} s simulated in {suite.loop_time_s:.2f} s "
+                             f"({duration / suite.loop_time_s:.2f}x real time); CPU per step "
+                             f"[us]: {_cpu_note(suite)}; skeleton: {_cpu_note(skeleton)}; load "
+                             f"{load:.2f} / {skeleton_load:.2f}"})
+    return rows
+
+
+def executors(duration: float = 3.0) -> dict:
+    """Lockstep steps per second of the suite in one process: EventsExecutor against the single."""
+    from hydro_plant.scenario import resolve
+
+    from .suite import SuiteConfig, parse_compose, run_suite
+
+    rates, loads = {}, {}
+    before = os.environ.get("HYDRO_EXECUTOR")
+    try:
+        for kind in ("events", "single"):
+            os.environ["HYDRO_EXECUTOR"] = kind          # the containers inherit it
+            loads[kind] = os.getloadavg()[0]
+            result = run_suite(SuiteConfig(scenario=resolve("nominal"), duration=duration,
+                                           compose=parse_compose("all")))
+            rates[kind] = int(round(duration / 1e-3)) / result.loop_time_s
+    finally:
+        if before is None:
+            os.environ.pop("HYDRO_EXECUTOR", None)
+        else:
+            os.environ["HYDRO_EXECUTOR"] = before
+    return {"figure": "executor: lockstep steps per second, the suite in one process, "
+            "EventsExecutor", "value": rates["events"], "unit": "steps/s",
+            "reference": rates["single"], "reference_name": "SingleThreadedExecutor",
+            "ratio": rates["events"] / rates["single"],
+            "note": f"load {loads['events']:.2f} / {loads['single']:.2f}"}
 
 
 def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
@@ -376,51 +442,69 @@ def dask_sweep(samples: int = 32, duration: float = 3.0) -> list[dict]:
              "note": f"Dask's overhead {overhead_ms:.1f} ms per sample"}]
 
 
-def realtime_latency(duration: float = 5.0) -> list[dict]:
+def realtime(duration: float = 60.0, others: float = 20.0) -> list[dict]:
     """
-    Realtime mode at 500 Hz and 1 kHz.
+    Realtime at 1 kHz on nominal with recording, in each arrangement.
 
-    p99 loop latency (the plant publishing a step's measurement to receiving its command) against
-    the control period, and the late fraction.
+    `duration` s in the default arrangement, `others` s in the others. Late commands against
+    the 1 % target, command timeouts after the first second, p99 loop latency against 1 ms,
+    the RMS error against the lockstep run's (hydro sim: equal to it), and where the time goes:
+    the CPU time per step of every process (the recorder's included) against what two cores
+    give a 1 kHz loop (2 x 1 ms per step).
     """
+    import shutil
     import tempfile
 
-    import yaml
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
 
-    from hydro_plant.scenario import SCENARIO_DIR, resolve
+    from .suite import DEFAULT_COMPOSE, SuiteConfig, parse_compose, run_suite
 
-    from .suite import SuiteConfig, run_suite
-
+    scenario = resolve("nominal")
     rows = []
-    for period in (0.002, 0.001):
-        doc = yaml.safe_load((SCENARIO_DIR / "nominal.yaml").read_text())
-        doc["control_period"] = period
-        path = (Path(tempfile.mkdtemp(prefix="hydro_bench_"))
-                / f"nominal_{int(round(1 / period))}hz.yaml")
-        path.write_text(yaml.safe_dump(doc))
-        result = run_suite(SuiteConfig(scenario=resolve(path), mode="realtime", duration=duration))
+    for label, arrangement in _arrangements():
+        seconds = duration if arrangement == DEFAULT_COMPOSE else others
+        lockstep_rms = run(scenario, "nec", duration=seconds).metrics["rms_error_rad"]
+        bag = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / "bag"
+        load = os.getloadavg()[0]
+        try:
+            result = run_suite(SuiteConfig(scenario=scenario, mode="realtime", duration=seconds,
+                                           compose=parse_compose(arrangement), record=bag))
+        finally:
+            shutil.rmtree(bag.parent, ignore_errors=True)
         d = result.plant_diagnostics
         steps = int(d.get("steps", 0)) or 1
+        late = int(d.get("late_commands", 0)) / steps
         p99 = float(d.get("command_latency_p99_ms", "nan"))
-        rows.append({"figure": f"realtime at {1 / period:.0f} Hz: p99 loop latency (measurement "
-                     "out, command in)",
-                     "value": p99, "unit": "ms", "reference": period * 1e3,
-                     "reference_name": "the control period",
-                     "ratio": p99 / (period * 1e3),
-                     "note": f"p50 {d.get('command_latency_p50_ms')} ms; late commands "
-                             f"{int(d.get('late_commands', 0))}/{steps} = "
-                             f"{int(d.get('late_commands', 0)) / steps:.2f}; command timeouts "
-                             f"{d.get('command_timeouts')}; "
-                             f"{duration * steps / (duration / period) / result.loop_time_s:.2f}x "
-                             "real time; RMS error "
-                             f"{1e3 * result.run.metrics['rms_error_rad']:.2f} mrad"})
+        rms = result.run.metrics["rms_error_rad"]
+        cpu = sum(result.cpu_per_step_s.values())
+        what = f"realtime 1 kHz, {seconds:g} s, nominal, recording, {label}"
+        note = (f"{steps} steps in {result.loop_time_s:.1f} s "
+                f"({steps * 1e-3 / result.loop_time_s:.2f}x real time); command timeouts "
+                f"{d.get('command_timeouts')}, after the first second "
+                f"{d.get('command_timeouts_after_startup')}; p50 "
+                f"{d.get('command_latency_p50_ms')} ms; load {load:.2f} -> "
+                f"{os.getloadavg()[0]:.2f}")
+        rows += [{"figure": f"{what}: late commands", "value": 100 * late, "unit": "%",
+                  "reference": 1.0, "reference_name": "the target, 1 % of steps",
+                  "ratio": 100 * late, "note": note},
+                 {"figure": f"{what}: p99 loop latency (measurement out, command in)",
+                  "value": p99, "unit": "ms", "reference": 1.0,
+                  "reference_name": "the target, 1 ms", "ratio": p99, "note": note},
+                 {"figure": f"{what}: RMS tracking error", "value": 1e3 * rms, "unit": "mrad",
+                  "reference": 1e3 * lockstep_rms, "reference_name": "the lockstep run's "
+                  "(target: within 1.5x)", "ratio": rms / lockstep_rms, "note": note},
+                 {"figure": f"{what}: CPU time per step, every process", "value": 1e6 * cpu,
+                  "unit": "us", "reference": 2000.0,
+                  "reference_name": "what 2 cores give a 1 kHz loop (2 x 1 ms)",
+                  "ratio": cpu / 2e-3, "note": _cpu_note(result)}]
     return rows
 
 
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
-    "dds_loop": dds_loop, "offline_sim": offline_sim, "sweep": sweep_rate,
-    "recorder": recorder_rate,
-    "realtime": realtime_latency, "plant": plant_speed, "dask_sweep": dask_sweep}
+    "dds_loop": dds_loop, "executors": executors, "ring": ring_loop,
+    "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
+    "realtime": realtime, "plant": plant_speed, "dask_sweep": dask_sweep}
 
 
 def machine() -> str:
@@ -447,24 +531,34 @@ def main(argv: list[str] | None = None) -> int:
     unknown = [n for n in args.names if n not in BENCHMARKS]
     if unknown:
         parser.error(f"unknown benchmark(s) {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
-    rows = []
+    out = Path(args.output)
+    # every benchmark's rows, kept beside the markdown: running some updates only theirs
+    store = out.with_suffix(".json")
+    results = json.loads(store.read_text()) if store.exists() else {}
     for name in args.names or list(BENCHMARKS):
         got = BENCHMARKS[name]()
-        for r in got if isinstance(got, list) else [got]:
-            rows.append(r)
+        rows = got if isinstance(got, list) else [got]
+        for r in rows:
             print(f"{r['figure']}: {r['value']:.4g} {r['unit']}; reference "
                   f"({r['reference_name']}): {r['reference']:.4g} {r['unit']}; ratio "
                   f"{r['ratio']:.3g}x  [{r['note']}]", flush=True)
-    out = Path(args.output)
+        results[name] = {"measured": datetime.datetime.now(datetime.timezone.utc)
+                         .strftime("%Y-%m-%d %H:%M UTC"), "machine": machine(), "rows": rows}
     out.parent.mkdir(parents=True, exist_ok=True)
-    lines = ["# Benchmarks", "", f"Measured {datetime.date.today().isoformat()} on {machine()}.",
-             "Each figure is a ratio against a reference measured in the same run (`make bench`).",
-             "",
-             "| figure | value | reference | ratio |", "| --- | --- | --- | --- |"]
-    for r in rows:
-        lines.append(f"| {r['figure']} | {r['value']:.4g} {r['unit']} ({r['note']}) | "
-                     f"{r['reference']:.4g} {r['unit']}: {r['reference_name']} | "
-                     f"{r['ratio']:.3g}x |")
+    store.write_text(json.dumps(results, indent=1) + "\n")
+    lines = ["# Benchmarks", "",
+             "Each figure is a ratio against a reference measured in the same run (`make bench`, "
+             "or `python -m hydro_bringup.bench NAME...` for some); when and where each was "
+             "measured is in its first column.", "",
+             "| benchmark | figure | value | reference | ratio |",
+             "| --- | --- | --- | --- | --- |"]
+    for name in [n for n in BENCHMARKS if n in results]:
+        entry = results[name]
+        for r in entry["rows"]:
+            lines.append(f"| {name} ({entry['measured']}; {entry['machine']}) | {r['figure']} | "
+                         f"{r['value']:.4g} {r['unit']} ({r['note']}) | "
+                         f"{r['reference']:.4g} {r['unit']}: {r['reference_name']} | "
+                         f"{r['ratio']:.3g}x |")
     out.write_text("\n".join(lines) + "\n")
     print(f"written to {out}")
     return 0

@@ -1,0 +1,76 @@
+"""
+What shares a process: --compose groups, the launcher's containers and the container's arguments.
+
+No ROS node starts here (the container over DDS is tested in tests/test_container.py).
+"""
+from pathlib import Path
+
+import pytest
+
+from hydro_bringup.container import ContainerArgumentError, NODES, split_arguments
+from hydro_bringup.launcher import ContainerProcess, NodeProcess, compose
+from hydro_bringup.suite import parse_compose
+from hydro_testing import hydro
+
+SUITE = [("plant", "hydro_plant", "plant_node"), ("trajectory_node", "hydro_controller",
+                                                  "trajectory_node"),
+         ("nec_observer", "hydro_observer", "nec_observer"),
+         ("bilinear_observer", "hydro_observer", "bilinear_observer"),
+         ("nec_controller", "hydro_controller", "nec_controller")]
+
+
+def suite(tmp_path: Path) -> list[NodeProcess]:
+    return [NodeProcess(name, pkg, exe, {"scenario": "nominal"}, tmp_path,
+                        extra_args=["-r", "valve_command:=injected"] if name == "plant" else [])
+            for name, pkg, exe in SUITE]
+
+
+def test_groups_name_nodes_or_aliases_and_refuse_unknown_or_doubled_names():
+    assert parse_compose("trajectory+controller+observers") == [
+        ["trajectory_node", "nec_controller", "nec_observer", "bilinear_observer"]]
+    assert parse_compose("plant+nec,controller+trajectory_node") == [
+        ["plant", "nec_observer"], ["nec_controller", "trajectory_node"]]
+    assert parse_compose("none") == []
+    assert parse_compose("all") == [["plant", "trajectory_node", "nec_observer",
+                                     "bilinear_observer", "nec_controller", "fault_injector"]]
+    with pytest.raises(ValueError, match="unknown node 'recorder'.*the recorder always runs alone"):
+        parse_compose("plant+recorder")
+    with pytest.raises(ValueError, match="node 'nec_observer' is in two groups"):
+        parse_compose("nec+controller,observers")
+
+
+def test_a_container_runs_each_node_with_the_arguments_it_would_have_alone(tmp_path):
+    processes = compose(suite(tmp_path), parse_compose("plant+controller,observers"))
+    assert [p.node_names for p in processes] == [
+        ["hydro_container_1", "plant", "nec_controller"], ["trajectory_node"],
+        ["hydro_container_2", "nec_observer", "bilinear_observer"]]
+    first = processes[0]
+    assert isinstance(first, ContainerProcess) and first.executable == "container"
+    # the container's own arguments, then per node its package, executable and ROS arguments,
+    # exactly the ones it gets when it runs alone
+    own, nodes = split_arguments(first.argv()[1:])
+    assert own == ["--ros-args", "-r", "__node:=hydro_container_1", "--"]
+    alone = {m.name: m.ros_args() for m in first.members}
+    assert nodes == [("hydro_plant", "plant_node", alone["plant"]),
+                     ("hydro_controller", "nec_controller", alone["nec_controller"])]
+    assert "valve_command:=injected" in alone["plant"]
+    # a group with one node of the run left (no standby) runs it alone
+    lone = compose([p for p in suite(tmp_path) if p.name != "bilinear_observer"],
+                   parse_compose("observers"))
+    assert all(not isinstance(p, ContainerProcess) for p in lone) and len(lone) == 4
+
+
+def test_the_container_refuses_a_malformed_command_line_in_one_line():
+    with pytest.raises(ContainerArgumentError, match="no node to run"):
+        split_arguments(["--ros-args", "-r", "__node:=c"])
+    with pytest.raises(ContainerArgumentError, match="no node 'hydro_plant nope' to compose"):
+        split_arguments(["--node", "hydro_plant", "nope"])
+    with pytest.raises(ContainerArgumentError, match="must be ROS arguments"):
+        split_arguments(["--node", "hydro_plant", "plant_node", "-p", "x:=1"])
+    assert ("hydro_plant", "plant_node") in NODES and len(NODES) >= 6
+
+
+def test_hydro_launch_refuses_an_unknown_compose_group_in_one_line():
+    out = hydro("launch", "--scenario", "nominal", "--compose", "plant+rudder")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "unknown node 'rudder' in --compose 'plant+rudder'" in out.stderr
