@@ -132,7 +132,7 @@ class ControllerNode(Node):
         self.latest: dict[str, object] = {}
         qos = ri.subscription_qos(self.mode)
         for topic, kind in inputs:
-            self.create_subscription(kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
+            ri.subscribe(self, kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.lifecycle_clients: dict[str, object] = {}

@@ -58,7 +58,7 @@ class TrajectoryNode(Node):
         self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
         self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
                                        [(0.0, 0.0, 0.0)] * len(self.names))
-        self.create_subscription(Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
+        ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.last_step = -1
         self.published = 0

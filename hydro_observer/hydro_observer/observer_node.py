@@ -140,9 +140,9 @@ class ObserverNode(LifecycleNode):
         self.sync = ri.StampSync(MEASUREMENT_TOPICS, self._on_measurement, self._republish)
         qos = ri.subscription_qos(self.mode)
         self.subs = [
-            self.create_subscription(JointState, ri.JOINT_STATES,
-                                     lambda m: self._on_input(ri.JOINT_STATES, m), qos),
-            self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, qos),
+            ri.subscribe(self, JointState, ri.JOINT_STATES,
+                         lambda m: self._on_input(ri.JOINT_STATES, m), qos),
+            ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, qos),
         ]
         self._listen_to_other_estimates(True)
         self.get_logger().info(f"{self.kind} observer configured "
@@ -182,8 +182,8 @@ class ObserverNode(LifecycleNode):
         Active, the node would only receive its own: one message per step for nothing.
         """
         if listen and self.estimate_sub is None:
-            self.estimate_sub = self.create_subscription(JointState, ri.ESTIMATE,
-                                                         self._on_estimate, ri.LOOP_QOS)
+            self.estimate_sub = ri.subscribe(self, JointState, ri.ESTIMATE, self._on_estimate,
+                                             ri.LOOP_QOS)
         elif not listen and self.estimate_sub is not None:
             self.destroy_subscription(self.estimate_sub)
             self.estimate_sub = None

@@ -103,8 +103,8 @@ class PlantNode(Node):
             (ri.PRESSURE_B, FluidPressure), (ri.VALVE_FLOW, Vector3Stamped), (ri.HEEL, Imu))}
         self.pub_clock = self.create_publisher(Clock, ri.CLOCK, qos)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
-        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command,
-                                 ri.subscription_qos(self.mode))
+        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command,
+                     ri.subscription_qos(self.mode))
         self.create_service(Trigger, "~/start", self._on_start)
 
         self.volt_limits = [d.input_voltage_limit for d in drives]

@@ -9,17 +9,23 @@ header stamp; nodes act on the stamp, never on arrival order (DESIGN.md §6).
 from __future__ import annotations
 
 import math
+import struct
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 # the nodes' lockstep bookkeeping, ROS-free (hydro_plant.lockstep), here for the nodes' use
+from . import raw_messages
 from .lockstep import BurstLog, StampSync  # noqa: F401
+
+_RAW_DECODERS = {JointState: raw_messages.joint_state,
+                 JointTrajectory: raw_messages.joint_trajectory, Clock: raw_messages.clock}
 
 JOINT = "keel_cant"
 
@@ -49,6 +55,27 @@ LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
 REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           reliability=ReliabilityPolicy.RELIABLE,
                           durability=DurabilityPolicy.VOLATILE)
+
+
+def subscribe(node, kind, topic: str, callback, qos):
+    """
+    Subscribe to one of the loop's topics, decoding its serialized bytes (raw_messages).
+
+    JointState, JointTrajectory and Clock arrive as light objects with the fields the nodes
+    read, never as rosidl messages (no constructors per delivery); other types as usual. A
+    message that does not decode (not little-endian XCDR1) is dropped.
+    """
+    decode = _RAW_DECODERS.get(kind)
+    if decode is None:
+        return node.create_subscription(kind, topic, callback, qos)
+
+    def on_bytes(data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except (ValueError, struct.error, UnicodeDecodeError):
+            return
+        callback(msg)
+    return node.create_subscription(kind, topic, on_bytes, qos, raw=True)
 
 
 def subscription_qos(mode: str) -> QoSProfile:
