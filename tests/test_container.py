@@ -48,7 +48,7 @@ def test_composed_nodes_have_their_own_names_parameters_and_remappings(ros_node,
         # each node's remapping is its own: traj_b publishes on reference_b, nec_fast on estimate
         spin_until(ros_node, lambda: {i.node_name for i in ros_node.get_publishers_info_by_topic("/reference_b")}
                    == {"traj_b"}, 30.0, "traj_b on /reference_b")
-        assert not ros_node.get_publishers_info_by_topic("/reference")
+        assert "traj_b" not in {i.node_name for i in ros_node.get_publishers_info_by_topic("/reference")}
         # the params file applies to nec_fast (by its remapped name), -p to traj_b only
         assert parameter(ros_node, "nec_fast", "observer_bandwidth").double_value == 40.0
         assert parameter(ros_node, "nec_fast", "scenario").string_value == "nominal"

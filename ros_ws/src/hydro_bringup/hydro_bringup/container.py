@@ -99,6 +99,15 @@ def _executor_choice(own: list[str]) -> tuple[str | None, list[str]]:
     return own[i + 1], own[:i] + own[i + 2:]
 
 
+def _ignore(*args) -> None:
+    """Take an event of an unloaded node, and do nothing."""
+
+
+def _unanswered(request, response):
+    """Answer a service call to an unloaded node with the empty response."""
+    return response
+
+
 class Container:
     """The nodes of one process, their executor and the container node's unload services."""
 
@@ -155,6 +164,12 @@ class Container:
             member = self.members.pop(name, None)
             if member is None:
                 continue
+            # events of its entities may already be queued in the executor: from now on they
+            # find callbacks that do nothing, so nothing of the node runs after its kill
+            for entity in (*member.subscriptions, *member.timers):
+                entity.callback = _ignore
+            for service in member.services:
+                service.callback = _unanswered
             self.executor.remove_node(member)
             member.destroy_node()
             self.node.get_logger().warning(f"node '{name}' unloaded (killed): the others run on")
