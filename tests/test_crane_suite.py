@@ -46,10 +46,10 @@ def test_the_crane_over_dds_equals_hydro_sim_number_for_number(crane_run):
 
 
 @pytest.mark.dds
-@pytest.mark.parametrize("compose", ["none", "all"])
+@pytest.mark.parametrize("compose", ["none", "trajectory+controller+observers"])
 def test_the_crane_equals_hydro_sim_however_its_nodes_share_processes(tmp_path, compose):
-    """The default arrangement is the fixture's run; each node alone and all in one process give
-    the same numbers too (0.3 s, three joints)."""
+    """The default arrangement (all in one process) is the fixture's run; each node alone and the
+    plant alone with the others composed give the same numbers too (0.3 s, three joints)."""
     from hydro_controller import closed_loop
     from hydro_plant.scenario import resolve
 
@@ -60,7 +60,7 @@ def test_the_crane_equals_hydro_sim_however_its_nodes_share_processes(tmp_path, 
     offline = closed_loop.run(resolve("multi_axis"), "nec", duration=0.3).log
     for field in ("angle", "speed", "pressure_a", "angle_ref", "disturbance_hat", "valve_volts"):
         assert dds[field].shape == (300, 3) and np.array_equal(dds[field], offline[field]), field
-    assert len(json.loads((tmp_path / "run.json").read_text())["processes"]) == (5 if compose == "none" else 1)
+    assert len(json.loads((tmp_path / "run.json").read_text())["processes"]) == (5 if compose == "none" else 2)
 
 
 @pytest.mark.dds

@@ -25,7 +25,7 @@ pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 # every arrangement of the nodes in processes (--compose): the default, each node alone, all in
 # one, and a mix; the numbers must not depend on it
-ARRANGEMENTS = [(None, 1.0, 2), ("none", 0.5, 5), ("all", 0.5, 1),
+ARRANGEMENTS = [(None, 1.0, 1), ("none", 0.5, 5), ("trajectory+controller+observers", 0.5, 2),
                 ("plant+controller,trajectory+observers", 0.5, 2)]
 
 
@@ -110,7 +110,7 @@ def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(r
         assert {"late_commands", "rejected_commands", "step_rate_hz"} <= set(seen["hydro_plant: plant"])
         ros_node.destroy_subscription(sub)
         children = descendants(proc.pid)
-        assert len(children) >= 2          # by default the plant alone, the other nodes composed
+        assert len(children) >= 1          # by default every node in one process
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=60)
         assert proc.returncode == 130, err

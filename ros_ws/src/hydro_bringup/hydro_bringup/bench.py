@@ -222,11 +222,12 @@ def _cpu_note(result) -> str:
 
 
 def _arrangements() -> list[tuple[str, str]]:
-    """Return (label, --compose) of the arrangements measured: alone, the default, all in one."""
+    """Return (label, --compose) of the arrangements measured: alone, the plant alone, default."""
     from .suite import DEFAULT_COMPOSE
 
-    return [("5 processes", "none"), (f"default ({DEFAULT_COMPOSE})", DEFAULT_COMPOSE),
-            ("1 process", "all")]
+    return [("5 processes", "none"),
+            ("2 processes (the plant alone)", "trajectory+controller+observers"),
+            (f"default, 1 process ({DEFAULT_COMPOSE})", DEFAULT_COMPOSE)]
 
 
 def dds_loop(duration: float = 3.0) -> list[dict]:

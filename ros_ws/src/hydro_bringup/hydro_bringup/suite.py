@@ -32,9 +32,9 @@ COMPOSE_ALIASES = {"plant": ["plant"], "trajectory": ["trajectory_node"],
                    "faults": ["fault_injector"]}
 COMPOSABLE = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
               "fault_injector")
-# what shares a process by default: the plant (standing in for the hardware) alone, the rest
-# composed on one executor (docs/benchmarks.md has the arrangements measured)
-DEFAULT_COMPOSE = "trajectory+controller+observers"
+# what shares a process by default: every node (the recorder always runs alone), on one
+# executor: the best measured in lockstep and in realtime (docs/benchmarks.md, docs/nodes.md)
+DEFAULT_COMPOSE = "all"
 
 
 def parse_compose(text: str) -> list[list[str]]:

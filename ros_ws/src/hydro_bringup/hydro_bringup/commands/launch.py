@@ -4,8 +4,8 @@ Start the node suite, run a scenario over DDS, stop it.
 The nodes are the executables `ros2 run` finds: plant_node, trajectory_node, the active
 observer, the other observer as shadow standby (unless --no-standby) and nec_controller,
 the same for the keel and the crane (the scenario says how many joints). --compose says
-which of them share one process (hydro_bringup container, one executor): by default the
-plant runs alone and the others are composed.
+which of them share one process (hydro_bringup container, one executor): by default all
+of them (the recorder always runs alone).
 The launcher waits until every node is on the graph, runs to the end of the scenario,
 stops everything (SIGINT, then SIGTERM and SIGKILL after timeouts; also on Ctrl-C) and
 prints the same summary as `hydro sim` (--json in the same shape). It exits non-zero
@@ -69,8 +69,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="which nodes share a process, each group on one executor (hydro_bringup "
                         "container): NODE+NODE+..., NODE a node name or plant, trajectory, "
                         "controller, nec, bilinear, observers, faults; 'none': every node its own "
-                        "process, 'all': one process; nodes in no group run alone (default "
-                        "trajectory+controller+observers: the plant alone, the rest composed)")
+                        "process, 'all': one process; nodes in no group run alone (default all: "
+                        "the best measured, docs/nodes.md)")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
