@@ -1,4 +1,4 @@
-"""The node suite over real DDS, started by `hydro launch` as separate processes.
+"""The node suite over real DDS, started by `hydro launch` (composed by default, or as separate processes).
 
 (1) a lockstep run through topics equals `hydro sim` of the same scenario, bit for bit, however
     the nodes share processes (--compose);

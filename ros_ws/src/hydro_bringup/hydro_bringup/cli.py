@@ -16,7 +16,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "sim": ("sim", "run plant, observer, controller and trajectory offline; print, JSON, plot"),
     "sweep": ("sweep",
               "robustness sweep: vary truth factors, compare controllers over the whole range"),
-    "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
+    "launch": ("launch", "start the node suite (composed by default) and run a scenario over DDS"),
     "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
     "bag": ("bag", "inspect (info) or repair (recover) a bag"),
     "swap-observer": ("swap_observer", "switch the active observer of a running loop"),

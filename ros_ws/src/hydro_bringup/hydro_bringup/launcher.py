@@ -1,7 +1,8 @@
 """
-Start the node suite as separate OS processes, watch it, and stop it cleanly.
+Start the node suite as OS processes (each node alone or composed), watch it, stop it cleanly.
 
-Each node runs as the executable `ros2 run` would start: found through the ament index
+Each node runs as the executable `ros2 run` would start (a group of composed nodes as
+`hydro_bringup container` with each node's own arguments): found through the ament index
 (a sourced colcon workspace or ROS install) or, failing that, in this Python
 environment's ``<prefix>/lib/<pkg>/<exe>`` (where the venv's editable install puts it).
 Children run in their own session (Ctrl-C reaches only the launcher, which stops them
