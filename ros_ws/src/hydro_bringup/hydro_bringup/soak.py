@@ -2,7 +2,8 @@
 Soak test of the node suite (`make soak`, part of `make bench`; not of `make test`).
 
 Runs the whole suite in realtime mode, recording every topic, for a long time (10 min by
-default) on the `soak` scenario, and reports at the start (after a warm-up) and at the
+default) on the `soak` scenario at 1 kHz (--control-period), in the default arrangement of
+the nodes (hydro launch's: all composed), and reports at the start (after a warm-up) and at the
 end: each process's resident memory, the plant's late commands and command timeouts,
 and the message rate of every loop topic as received by an independent subscriber and
 as written by the recorder. A leak, a growing queue or a recorder falling behind shows
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import os
 import shutil
 import sys
 import tempfile
@@ -88,8 +90,11 @@ def report(first: dict, last: dict, window: float, args, machine: str) -> str:
     s0, s1, e0, e1 = first["before"], first["at"], last["before"], last["at"]
     d_steps_start, d_steps_end = s1["steps"] - s0["steps"], e1["steps"] - e0["steps"]
     late = lambda a, b: (b["late"] - a["late"]) / max(b["steps"] - a["steps"], 1)  # noqa: E731
-    lines = [f"# Soak: {args.minutes:g} min realtime, scenario `{args.scenario}`", "",
-             f"Measured {datetime.date.today().isoformat()} on {machine} (`make soak`). Start = "
+    lines = [f"# Soak: {args.minutes:g} min realtime, scenario `{args.scenario}` at "
+             f"{1 / args.period:.0f} Hz", "",
+             f"Measured {datetime.date.today().isoformat()} on {machine} (`make soak`; load "
+             f"average {args.load_start:.2f} at the start, {os.getloadavg()[0]:.2f} at the end; "
+             f"processes: {args.processes}). Start = "
              f"the {window:g} s window after a {args.warmup:g} s warm-up; end = the last "
              f"{window:g} s.", "",
              "| figure | start | end |", "| --- | --- | --- |",
@@ -130,7 +135,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--minutes", type=float, default=10.0,
                         help="wall time to run [min] (default 10)")
     parser.add_argument("--scenario", default="soak",
-                        help="scenario (default soak: realtime at 500 Hz)")
+                        help="scenario (default soak)")
+    parser.add_argument("--control-period", type=float, default=1e-3, metavar="S",
+                        help="control period [s] the scenario runs at (default 0.001: 1 kHz; 0: "
+                             "the scenario's own, 2 ms for soak)")
     parser.add_argument("--warmup", type=float, default=20.0,
                         help="s before the start snapshot (default 20)")
     parser.add_argument("--window", type=float, default=10.0,
@@ -150,12 +158,23 @@ def main(argv: list[str] | None = None) -> int:
                         open_monitor_node, stop_suite)
 
     scenario = resolve(args.scenario)
-    args.period = scenario.control_period
     tmp = Path(tempfile.mkdtemp(prefix="hydro_soak_"))
+    if args.control_period and args.control_period != scenario.control_period:
+        import yaml
+
+        doc = yaml.safe_load(Path(scenario.source).read_text())
+        doc["control_period"] = args.control_period
+        path = tmp / f"{scenario.name}_{1 / args.control_period:.0f}hz.yaml"
+        path.write_text(yaml.safe_dump(doc))
+        scenario = resolve(path)
+    args.period = scenario.control_period
     bag = tmp / "bag"
     cfg = SuiteConfig(scenario=scenario, mode="realtime", duration=scenario.duration, record=bag,
                       log_dir=tmp / "logs")
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), tmp / "logs")
+    args.load_start = os.getloadavg()[0]
+    args.processes = " | ".join("+".join(p.node_names[1:] if p.executable == "container"
+                                         else p.node_names) for p in processes)
     context, node, executor = open_monitor_node("hydro_soak_monitor")
     monitor = CountingMonitor(node)
     snaps: dict[str, dict] = {}
