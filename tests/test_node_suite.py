@@ -5,7 +5,8 @@
 (2) a realtime run at 1 kHz completes and reports its late-command count;
 (3) Ctrl-C on the launcher leaves no process behind;
 (4) a node killed mid-run makes the launcher exit non-zero, naming the node;
-(5) several laws run the suite once each, each equal to `hydro sim` of that law.
+(5) several laws run the suite once each, each equal to `hydro sim` of that law;
+(6) offshore (the sea, a heeled boat, the IMU heel) over DDS equals `hydro sim` bit for bit.
 """
 from __future__ import annotations
 
@@ -44,13 +45,35 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path, compose, 
     assert not np.isnan(dds["angle"]).any() and len(dds["angle"]) == round(duration * 1000)
     # bit for bit: the nodes compute with the same library calls on the same numbers
     for field in ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "disturbance_hat",
-                  "disturbance_true", "valve_volts"):
+                  "disturbance_true", "valve_volts", "heel", "heel_measured"):
         assert np.array_equal(dds[field], offline[field]), field
+    # `heel` carries the IMU's heel (0.1 deg noise about mismatch's level boat), `truth` the true
+    assert np.all(dds["heel"] == 0.0)
+    assert np.std(dds["heel_measured"]) == pytest.approx(np.radians(0.1), rel=0.15)
     report = json.loads((tmp_path / "run.json").read_text())
     assert set(report["controllers"]["nec"]) >= {"rms_error_rad", "max_pressure_Pa", "observer_settle_time_s"}
     assert all(code == 0 for code in report["node_exit_codes"].values())
     assert len(report["processes"]) == processes and len(report["node_exit_codes"]) == 5
     assert sorted(n for p in report["processes"] for n in p) == sorted(report["node_exit_codes"])
+
+
+def test_offshore_over_dds_feeds_exact_linearization_the_imu_heel_bit_for_bit(tmp_path):
+    """The sea in the node's plant, and a heeled boat: the heel quaternion's path matters."""
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    log = tmp_path / "offshore.npz"
+    proc = start_hydro("launch", "--scenario", "offshore", "--duration", "0.3", "--no-standby",
+                       "--controller", "exact_linearization", "--log", str(log))
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    dds = np.load(log)
+    offline = run(resolve("offshore"), "exact_linearization", duration=0.3).log
+    for field in ("angle", "pressure_a", "valve_volts", "disturbance_true", "heel",
+                  "heel_measured"):
+        assert np.array_equal(dds[field], offline[field]), field
+    assert np.degrees(dds["heel"]).min() > 10.0            # the sailing heel, about 14 deg
+    assert 0.0 < np.std(dds["heel_measured"] - dds["heel"]) < np.radians(0.2)
 
 
 def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
@@ -74,7 +97,8 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
-    laws = ["pd", "exact_linearization"]
+    # pd and exact_linearization read the heel; the other three keep a state of their own
+    laws = ["pd", "exact_linearization", "exact_linearization_integral", "adrc", "arc"]
     proc = start_hydro("launch", "--scenario", "nominal", "--duration", "0.3", "--no-standby",
                        "--controller", *laws, "--json", str(tmp_path / "laws.json"),
                        "--node-logs", str(tmp_path / "logs"))
@@ -89,7 +113,7 @@ def test_several_laws_run_the_suite_once_each_with_the_offline_figures(tmp_path)
         assert got > 0 and abs(got - offline["max_error_rad"]) <= 1e-9, law
         assert all(code == 0 for code in report["runs"][law]["node_exit_codes"].values()), law
         assert (tmp_path / "logs" / law / "nec_controller.log").exists()
-    assert out.count("over DDS (lockstep)") == 2 and "all 2 laws:" in out
+    assert out.count("over DDS (lockstep)") == len(laws) and f"all {len(laws)} laws:" in out
 
 
 def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(ros_node):

@@ -58,6 +58,21 @@ class Clock:
     __slots__ = ("clock",)
 
 
+class Quaternion:
+    __slots__ = ("x", "y", "z", "w")
+
+
+class Imu:
+    """sensor_msgs/Imu as the nodes read it: the header and the orientation."""
+
+    __slots__ = ("header", "orientation")
+
+
+# Imu after its header: orientation (4), its covariance (9), angular velocity (3) and its
+# covariance (9), linear acceleration (3) and its covariance (9): doubles, fixed sizes
+_IMU_DOUBLES = struct.Struct("<37d")
+
+
 class _Reader:
     """Reads CDR fields from `data`, aligned from the end of the encapsulation header."""
 
@@ -159,6 +174,17 @@ def joint_trajectory(data: bytes) -> JointTrajectory:
         r.align(4)
         r.at += 8                                  # time_from_start: int32 sec, uint32 nanosec
         msg.points.append(point)
+    return msg
+
+
+def imu(data: bytes) -> Imu:
+    """Decode a serialized sensor_msgs/Imu (the orientation; the rest is read over)."""
+    r, msg = _Reader(data), Imu()
+    msg.header = r.header()
+    r.align(8)
+    q = Quaternion()
+    q.x, q.y, q.z, q.w = _IMU_DOUBLES.unpack_from(r.data, r.at)[:4]
+    msg.orientation = q
     return msg
 
 

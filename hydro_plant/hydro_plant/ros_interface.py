@@ -8,7 +8,6 @@ header stamp; nodes act on the stamp, never on arrival order (DESIGN.md §6).
 """
 from __future__ import annotations
 
-import math
 import struct
 
 from builtin_interfaces.msg import Time
@@ -23,8 +22,9 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 # the nodes' lockstep bookkeeping, ROS-free (hydro_plant.lockstep), here for the nodes' use
 from . import raw_messages
 from .lockstep import BurstLog, StampSync  # noqa: F401
+from .sensors import heel_of_orientation, heel_orientation
 
-_RAW_DECODERS = {JointState: raw_messages.joint_state,
+_RAW_DECODERS = {JointState: raw_messages.joint_state, Imu: raw_messages.imu,
                  JointTrajectory: raw_messages.joint_trajectory, Clock: raw_messages.clock}
 
 JOINT = "keel_cant"
@@ -35,9 +35,11 @@ JOINT_STATES = "joint_states"
 PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
 PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
 VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
-HEEL = "heel"                      # Imu: orientation = boat roll (heel) quaternion
-# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]
+# Imu: orientation = the MEASURED boat roll (heel) quaternion (sensors.HeelSensor)
+HEEL = "heel"
+# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]; then the true heel [rad]
 TRUTH = "truth"
+TRUTH_HEEL = "heel"                # the truth's last name: position = the true heel [rad]
 # JointState: effort[0] = valve voltage [V]; frame_id = observer used
 VALVE_COMMAND = "valve_command"
 # JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
@@ -61,7 +63,7 @@ def subscribe(node, kind, topic: str, callback, qos):
     """
     Subscribe to one of the loop's topics, decoding its serialized bytes (raw_messages).
 
-    JointState, JointTrajectory and Clock arrive as light objects with the fields the nodes
+    JointState, Imu, JointTrajectory and Clock arrive as light objects with the fields the nodes
     read, never as rosidl messages (no constructors per delivery); other types as usual. A
     message that does not decode (not little-endian XCDR1) is dropped.
     """
@@ -135,27 +137,30 @@ def valve_flow(stamp: Time, flow_a: float, flow_b: float, spool: float,
     return msg
 
 
-def heel_imu(stamp: Time, heel: float) -> Imu:
+def heel_imu(stamp: Time, heel: float, orientation: tuple[float, float] | None = None) -> Imu:
     """
     Return the boat's roll as an IMU orientation (rotation about x).
 
-    Other fields unknown (-1 covariance).
+    `orientation` (x, w), when given, is sent as it is (the plant's measured quaternion, so
+    that `heel_of` gives the plant's measured heel to the last bit); else that of `heel`
+    [rad]. Other fields unknown (-1 covariance).
     """
     msg = Imu()
     msg.header.stamp = stamp
-    set_heel(msg, heel)
+    set_heel(msg, heel, orientation)
     msg.angular_velocity_covariance[0] = -1.0
     msg.linear_acceleration_covariance[0] = -1.0
     return msg
 
 
-def set_heel(msg: Imu, heel: float) -> None:
-    """Set an IMU message's orientation to the roll `heel` [rad] about x, in place."""
-    msg.orientation.x, msg.orientation.w = math.sin(0.5 * heel), math.cos(0.5 * heel)
+def set_heel(msg: Imu, heel: float, orientation: tuple[float, float] | None = None) -> None:
+    """Set an IMU message's orientation in place: `orientation` (x, w), else `heel`'s [rad]."""
+    msg.orientation.x, msg.orientation.w = orientation or heel_orientation(heel)
 
 
 def heel_of(msg: Imu) -> float:
-    return 2.0 * math.atan2(msg.orientation.x, msg.orientation.w)
+    """Return the roll about x of an IMU message [rad]."""
+    return heel_of_orientation(msg.orientation.x, msg.orientation.w)
 
 
 def first(values) -> float:

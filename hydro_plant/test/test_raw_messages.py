@@ -64,6 +64,22 @@ def test_a_reference_decodes_to_the_same_points(points):
             == [bits(r) for r in ri.joints_reference_values(want, 3)])
 
 
+@pytest.mark.parametrize("heel_deg, frame", [(14.0, ""), (-3.0, "imu"), (0.0, "imu_link_x")])
+def test_an_imu_decodes_to_the_same_orientation_and_heel(heel_deg, frame):
+    from sensor_msgs.msg import Imu
+
+    msg = ri.heel_imu(ri.stamp_of_step(777, 1e-3), math.radians(heel_deg))
+    msg.header.frame_id = frame
+    msg.orientation.y, msg.orientation.z = 1e-3, -2e-3          # every component read in place
+    msg.angular_velocity.x = 0.5
+    data = serialize_message(msg)
+    want, got = deserialize_message(data, Imu), raw_messages.imu(data)
+    assert got.header.frame_id == frame and ri.step_of_stamp(got.header.stamp, 1e-3) == 777
+    assert bits([got.orientation.x, got.orientation.y, got.orientation.z, got.orientation.w]) == bits(
+        [want.orientation.x, want.orientation.y, want.orientation.z, want.orientation.w])
+    assert bits([ri.heel_of(got)]) == bits([ri.heel_of(want)])
+
+
 def test_a_clock_decodes_and_a_big_endian_message_is_refused():
     data = serialize_message(Clock(clock=ri.stamp_of_step(2**33 + 7, 1e-3)))
     got = raw_messages.clock(data)
