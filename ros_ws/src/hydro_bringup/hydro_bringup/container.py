@@ -41,7 +41,9 @@ NODES = {
     # the benchmark's skeletons of the suite's nodes (hydro_bringup.skeleton)
     ("hydro_bringup", "skeleton_plant"): "hydro_bringup.skeleton:SkeletonPlant",
     ("hydro_bringup", "skeleton_trajectory"): "hydro_bringup.skeleton:SkeletonTrajectory",
-    ("hydro_bringup", "skeleton_observer"): "hydro_bringup.skeleton:SkeletonObserver",
+    ("hydro_bringup", "skeleton_nec_observer"): "hydro_bringup.skeleton:SkeletonNECObserver",
+    ("hydro_bringup", "skeleton_bilinear_observer"):
+        "hydro_bringup.skeleton:SkeletonBilinearObserver",
     ("hydro_bringup", "skeleton_controller"): "hydro_bringup.skeleton:SkeletonController",
 }
 

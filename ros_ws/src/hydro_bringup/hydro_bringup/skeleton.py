@@ -8,7 +8,9 @@ its step comes in; the skeleton trajectory node answers /clock with a reference;
 skeleton observers take joint_states and valve_command (the inactive one also estimate)
 and the active one answers with an estimate; the skeleton controller waits for
 joint_states, reference and estimate of a step (the suite's StampSync) and answers with
-valve_command. Each message is built once and restamped, no numerics. The launcher runs
+valve_command; with the suite's heel inputs (NEC's observer with known_bias, a law in
+HEEL_LAWS). Each message is built once and restamped, no numerics, and the subscriptions
+decode the serialized bytes as the suite's do (ros_interface.subscribe). The launcher runs
 them exactly as the suite (`SuiteConfig(skeleton=True)`: same processes, same
 --compose, the same monitor and start handshake), each through `hydro_bringup container`.
 """
@@ -28,7 +30,8 @@ from hydro_plant.scenario import resolve
 
 # the suite's nodes -> their skeletons (package, executable of the container's NODES)
 SKELETONS = {"plant_node": "skeleton_plant", "trajectory_node": "skeleton_trajectory",
-             "nec_observer": "skeleton_observer", "bilinear_observer": "skeleton_observer",
+             "nec_observer": "skeleton_nec_observer",
+             "bilinear_observer": "skeleton_bilinear_observer",
              "nec_controller": "skeleton_controller"}
 
 
@@ -90,7 +93,7 @@ class SkeletonPlant(_Skeleton):
         self.pub_flow = self.create_publisher(Vector3Stamped, ri.VALVE_FLOW, q)
         self.pub_heel = self.create_publisher(Imu, ri.HEEL, q)
         self.pub_truth = self.create_publisher(JointState, ri.TRUTH, q)
-        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, q)
+        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, q)
         self.create_service(Trigger, "~/start", self._on_start)
         self.create_timer(self.get_parameter_or("resend_period").value or 0.5, self._publish)
         self.command_step = -1
@@ -139,7 +142,7 @@ class SkeletonTrajectory(_Skeleton):
         self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
                                        [(0.0, 0.0, 0.0)] * len(self.names))
         self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
-        self.create_subscription(Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
+        ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
 
     def _on_clock(self, msg: Clock) -> None:
         ri.set_stamp(self.msg.header.stamp, ri.step_of_stamp(msg.clock, self.period), self.period)
@@ -147,27 +150,47 @@ class SkeletonTrajectory(_Skeleton):
 
 
 class SkeletonObserver(_Skeleton):
-    """The active one answers measurement k and command k-1 with estimate k."""
+    """
+    The active one answers measurement k and command k-1 with estimate k.
+
+    NEC's observer with known_bias waits for the heel of step k too, as the suite's does.
+    """
+
+    kind = "nec"
 
     def __init__(self, **node_options) -> None:
-        super().__init__("skeleton_observer", **node_options)
+        from hydro_observer.factory import takes_known_bias
+
+        super().__init__(f"skeleton_{self.kind}_observer", **node_options)
         self.active = (self.get_parameter_or("autostart").value or "active") == "active"
         self.msg = self.joints(self.names, source=self.get_name())
         self.pub = self.create_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
-        self.create_subscription(JointState, ri.JOINT_STATES, self._on_measurement, ri.LOOP_QOS)
-        self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
+        topics = [ri.JOINT_STATES]
+        ri.subscribe(self, JointState, ri.JOINT_STATES,
+                     lambda m: self.sync.add(ri.JOINT_STATES, self.step_of(m), m), ri.LOOP_QOS)
+        if takes_known_bias(self.kind, self.scenario):
+            topics.append(ri.HEEL)
+            ri.subscribe(self, Imu, ri.HEEL, lambda m: self.sync.add(ri.HEEL, self.step_of(m), m),
+                         ri.LOOP_QOS)
+        self.sync = ri.StampSync(topics, self._on_measurement, self._on_resend)
+        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
         if not self.active:
-            self.create_subscription(JointState, ri.ESTIMATE, lambda m: None, ri.LOOP_QOS)
+            ri.subscribe(self, JointState, ri.ESTIMATE, lambda m: None, ri.LOOP_QOS)
         self.measured = self.commanded = self.answered = -1
 
-    def _on_measurement(self, msg: JointState) -> None:
-        self.measured = ri.step_of_stamp(msg.header.stamp, self.period)
-        if self.active and self.measured == self.answered:
+    def step_of(self, msg) -> int:
+        return ri.step_of_stamp(msg.header.stamp, self.period)
+
+    def _on_resend(self, step: int) -> None:
+        if self.active and step == self.answered:
             self.pub.publish(self.msg)               # a resend: answer it again
+
+    def _on_measurement(self, step: int, msgs: dict) -> None:
+        self.measured = step
         self._answer()
 
-    def _on_command(self, msg: JointState) -> None:
-        self.commanded = ri.step_of_stamp(msg.header.stamp, self.period)
+    def _on_command(self, msg) -> None:
+        self.commanded = self.step_of(msg)
         self._answer()
 
     def _answer(self) -> None:
@@ -179,10 +202,20 @@ class SkeletonObserver(_Skeleton):
             self.pub.publish(self.msg)
 
 
+class SkeletonNECObserver(SkeletonObserver):
+    kind = "nec"
+
+
+class SkeletonBilinearObserver(SkeletonObserver):
+    kind = "bilinear"
+
+
 class SkeletonController(_Skeleton):
-    """Answers joint_states, reference and estimate of step k with valve_command k."""
+    """Answers joint_states, reference, estimate (and heel, for a law that reads it) of step k."""
 
     def __init__(self, **node_options) -> None:
+        from hydro_controller.laws import HEEL_LAWS
+
         super().__init__("nec_controller", **node_options)
         self.diagnostics_name = "hydro_controller: nec_controller"
         self.msg = self.joints([f"{n}_valve" for n in self.names],
@@ -190,9 +223,11 @@ class SkeletonController(_Skeleton):
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         topics = [(ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory),
                   (ri.ESTIMATE, JointState)]
+        if (self.get_parameter_or("law").value or "nec") in HEEL_LAWS:
+            topics.append((ri.HEEL, Imu))
         self.sync = ri.StampSync([t for t, _ in topics], self._on_inputs, self._on_inputs)
         for topic, kind in topics:
-            self.create_subscription(kind, topic, lambda m, t=topic: self.sync.add(
+            ri.subscribe(self, kind, topic, lambda m, t=topic: self.sync.add(
                 t, ri.step_of_stamp(m.header.stamp, self.period), m), ri.LOOP_QOS)
 
     def _on_inputs(self, step: int, msgs: dict | None = None) -> None:
