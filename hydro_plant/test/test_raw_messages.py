@@ -19,6 +19,10 @@ def bits(values) -> list[bytes]:
     return [struct.pack("<d", v) for v in values]
 
 
+def xyzw(q) -> list[bytes]:
+    return bits([q.x, q.y, q.z, q.w])
+
+
 def random_values(rng, count: int) -> list[float]:
     return [float(v) for v in rng.normal(0, 10.0 ** rng.integers(-9, 9), count)]
 
@@ -37,8 +41,8 @@ def test_joint_states_decode_to_the_same_stamp_names_and_doubles(seed):
                             source="o" * int(rng.integers(0, 13)))
     data = serialize_message(msg)
     want, got = deserialize_message(data, JointState), raw_messages.joint_state(data)
-    assert (got.header.stamp.sec, got.header.stamp.nanosec) == (want.header.stamp.sec,
-                                                                  want.header.stamp.nanosec)
+    stamp = want.header.stamp
+    assert (got.header.stamp.sec, got.header.stamp.nanosec) == (stamp.sec, stamp.nanosec)
     assert got.header.frame_id == want.header.frame_id and got.name == list(want.name)
     for field in ("position", "velocity", "effort"):
         assert bits(getattr(got, field)) == bits(getattr(want, field)), field
@@ -75,8 +79,7 @@ def test_an_imu_decodes_to_the_same_orientation_and_heel(heel_deg, frame):
     data = serialize_message(msg)
     want, got = deserialize_message(data, Imu), raw_messages.imu(data)
     assert got.header.frame_id == frame and ri.step_of_stamp(got.header.stamp, 1e-3) == 777
-    assert bits([got.orientation.x, got.orientation.y, got.orientation.z, got.orientation.w]) == bits(
-        [want.orientation.x, want.orientation.y, want.orientation.z, want.orientation.w])
+    assert xyzw(got.orientation) == xyzw(want.orientation)
     assert bits([ri.heel_of(got)]) == bits([ri.heel_of(want)])
 
 

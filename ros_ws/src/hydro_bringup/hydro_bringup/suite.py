@@ -258,7 +258,7 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
 
 
 def _skeleton_processes(nodes: list[NodeProcess], groups: list) -> list[NodeProcess]:
-    """The suite's skeleton in the same processes: each node a container of its group or alone."""
+    """Return the suite's skeleton in the same processes: each node in its group's container."""
     from .skeleton import SKELETONS
 
     for p in nodes:

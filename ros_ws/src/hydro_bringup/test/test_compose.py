@@ -33,7 +33,7 @@ def test_groups_name_nodes_or_aliases_and_refuse_unknown_or_doubled_names():
     assert parse_compose("none") == []
     assert parse_compose("all") == [["plant", "trajectory_node", "nec_observer",
                                      "bilinear_observer", "nec_controller", "fault_injector"]]
-    with pytest.raises(ValueError, match="unknown node 'recorder'.*the recorder always runs alone"):
+    with pytest.raises(ValueError, match="unknown node 'recorder'.*the recorder always runs"):
         parse_compose("plant+recorder")
     with pytest.raises(ValueError, match="node 'nec_observer' is in two groups"):
         parse_compose("nec+controller,observers")
