@@ -71,8 +71,8 @@ TUNABLE = ("controller_bandwidth", "pressure_bandwidth", "pressure_integral_band
 
 
 class ControllerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("nec_controller")
+    def __init__(self, **node_options) -> None:
+        super().__init__("nec_controller", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
                                   "shipped scenario name or YAML path", read_only=True)
         self.law_name = ri.declare(self, "law", "nec",
@@ -92,6 +92,9 @@ class ControllerNode(Node):
         self.valve_names = [f"{n}_valve" for n in self.names]
         self.null_command = [0.0] * len(self.names)
         self.no_values = [float("nan")] * len(self.names)     # a command's position, velocity
+        self.command_msg = ri.joints_message(ri.stamp_of_step(0, self.scenario.control_period),
+                                             self.valve_names, self.no_values, self.no_values,
+                                             self.null_command)
         c = self.scenario.controller
         ri.declare(self, "controller_bandwidth", float(c["controller_bandwidth"]),
                    "closed-loop poles of the position loop at -omega_c [rad/s]", 0.1, 200.0)
@@ -135,7 +138,7 @@ class ControllerNode(Node):
         self.latest: dict[str, object] = {}
         qos = ri.subscription_qos(self.mode)
         for topic, kind in inputs:
-            self.create_subscription(kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
+            ri.subscribe(self, kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.lifecycle_clients: dict[str, object] = {}
@@ -332,10 +335,12 @@ class ControllerNode(Node):
         self.commands += 1
         self.safe_commands += int(safe)
         self.last_step = max(self.last_step, step)
-        self.last_command = ri.joints_message(ri.stamp_of_step(step, self.period),
-                                              self.valve_names, self.no_values, self.no_values,
-                                              volts, source=source)
-        self.pub.publish(self.last_command)
+        msg = self.command_msg                   # built once, refilled (no constructors per step)
+        ri.set_stamp(msg.header.stamp, step, self.period)
+        msg.header.frame_id = source
+        msg.effort = volts
+        self.last_command = msg
+        self.pub.publish(msg)
 
     def _republish(self, step: int) -> None:
         """

@@ -8,17 +8,24 @@ header stamp; nodes act on the stamp, never on arrival order (DESIGN.md §6).
 """
 from __future__ import annotations
 
+import struct
+
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 # the nodes' lockstep bookkeeping, ROS-free (hydro_plant.lockstep), here for the nodes' use
+from . import raw_messages
 from .lockstep import BurstLog, StampSync  # noqa: F401
 from .sensors import heel_of_orientation, heel_orientation
+
+_RAW_DECODERS = {JointState: raw_messages.joint_state, Imu: raw_messages.imu,
+                 JointTrajectory: raw_messages.joint_trajectory, Clock: raw_messages.clock}
 
 JOINT = "keel_cant"
 
@@ -52,6 +59,27 @@ REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                           durability=DurabilityPolicy.VOLATILE)
 
 
+def subscribe(node, kind, topic: str, callback, qos):
+    """
+    Subscribe to one of the loop's topics, decoding its serialized bytes (raw_messages).
+
+    JointState, Imu, JointTrajectory and Clock arrive as light objects with the fields the nodes
+    read, never as rosidl messages (no constructors per delivery); other types as usual. A
+    message that does not decode (not little-endian XCDR1) is dropped.
+    """
+    decode = _RAW_DECODERS.get(kind)
+    if decode is None:
+        return node.create_subscription(kind, topic, callback, qos)
+
+    def on_bytes(data: bytes) -> None:
+        try:
+            msg = decode(data)
+        except (ValueError, struct.error, UnicodeDecodeError):
+            return
+        callback(msg)
+    return node.create_subscription(kind, topic, on_bytes, qos, raw=True)
+
+
 def subscription_qos(mode: str) -> QoSProfile:
     """Return the QoS of the loop's subscriptions in a mode (publishers always use LOOP_QOS)."""
     return REALTIME_QOS if mode == "realtime" else LOOP_QOS
@@ -60,6 +88,18 @@ def subscription_qos(mode: str) -> QoSProfile:
 def stamp_of_step(step: int, control_period: float) -> Time:
     ns = step * int(round(control_period * 1e9))
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def set_stamp(stamp: Time, step: int, control_period: float) -> Time:
+    """
+    Set a reused stamp to t_k = k T in place; returns it.
+
+    The hot path reuses its messages (and one stamp shared by them): a message built anew costs
+    rosidl's constructors (Header, Time) on every publish.
+    """
+    ns = step * int(round(control_period * 1e9))
+    stamp.sec, stamp.nanosec = ns // 1_000_000_000, ns % 1_000_000_000
+    return stamp
 
 
 def step_of_stamp(stamp: Time, control_period: float) -> int:
@@ -107,10 +147,15 @@ def heel_imu(stamp: Time, heel: float, orientation: tuple[float, float] | None =
     """
     msg = Imu()
     msg.header.stamp = stamp
-    msg.orientation.x, msg.orientation.w = orientation or heel_orientation(heel)
+    set_heel(msg, heel, orientation)
     msg.angular_velocity_covariance[0] = -1.0
     msg.linear_acceleration_covariance[0] = -1.0
     return msg
+
+
+def set_heel(msg: Imu, heel: float, orientation: tuple[float, float] | None = None) -> None:
+    """Set an IMU message's orientation in place: `orientation` (x, w), else `heel`'s [rad]."""
+    msg.orientation.x, msg.orientation.w = orientation or heel_orientation(heel)
 
 
 def heel_of(msg: Imu) -> float:

@@ -20,7 +20,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                            "stability boundaries; noise to the valve"),
     "design": ("design", "the design rule over a declared uncertainty range: M0, bandwidths, "
                          "the worst corner and its margins"),
-    "launch": ("launch", "start the node suite as separate processes and run a scenario over DDS"),
+    "launch": ("launch", "start the node suite (composed by default) and run a scenario over DDS"),
     "record": ("record", "record topics to a rosbag2 (MCAP) bag"),
     "bag": ("bag", "inspect (info) or repair (recover) a bag"),
     "swap-observer": ("swap_observer", "switch the active observer of a running loop"),
