@@ -19,7 +19,7 @@ from hydro_testing import hydro, start_hydro
 
 BIN = Path(sys.executable).parent                 # dask, dask-worker: the pinned set's
 SWEEP = ["sweep", "--scenario", "mismatch", "--vary", "payload_factor=0.6:1.6",
-         "--vary", "friction_factor=0.5:3", "--seed", "5"]
+         "--vary", "friction_factor=0.5:3", "--seed", "5", "--controller", "nec", "exact_linearization"]
 
 
 def records(path):

@@ -119,7 +119,7 @@ class TorqueLoop:
             self.pressure_span - self.authority * flow * flow, 0.0)
 
     def get_state(self) -> tuple[float, float, float]:
-        """Return the filter's two stages (NaN before the first demand) and the pressure integral."""
+        """Return the filter's two stages (NaN before the first demand), the pressure integral."""
         x1, x2 = self._stages if self._stages is not None else (math.nan, math.nan)
         return x1, x2, self.pressure_error_integral
 

@@ -143,17 +143,18 @@ def test_pd_with_gravity_feed_forward_holds_the_keel_against_its_weight(table):
 
 
 @pytest.mark.slow
-def test_adrc_observer_bandwidth_is_the_fastest_that_keeps_the_valve_off_its_stops():
-    # the rule of docs/laws.md: the largest omega_o of 25, 50, 100, 150 rad/s with the valve
-    # saturated in < 1 % of the nominal run's steps (measured 0.5 % at 100, 6.6 % at 150)
+def test_adrc_observer_bandwidth_is_the_fastest_that_keeps_the_valve_quiet():
+    # the rule of docs/laws.md: the largest omega_o of 25, 50, 100, 150, 200 rad/s whose valve
+    # chatter on nominal stays within the 0.1 V RMS step to step allowed for sensor noise at the
+    # valve (issue 16); measured 0.086 V at 100, 0.158 V at 150
     import dataclasses
 
     sc = resolve("nominal")
     assert sc.controller["adrc_observer_bandwidth"] == 100.0
 
-    def saturation(omega_o):
+    def chatter(omega_o):
         s = dataclasses.replace(sc, controller={**sc.controller,
                                                 "adrc_observer_bandwidth": omega_o})
-        return run(s, "adrc").metrics["valve_saturation_fraction"]
+        return run(s, "adrc").metrics["valve_chatter_V"]
 
-    assert saturation(100.0) < 0.01 < saturation(150.0)
+    assert chatter(100.0) <= 0.1 < chatter(150.0)

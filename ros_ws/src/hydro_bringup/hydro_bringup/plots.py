@@ -150,9 +150,9 @@ def format_table(runs: list) -> str:
     head = (f"{'controller':{W}s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} "
             f"{'max P_err':>10s} {'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'chatter':>8s} "
             f"{'limit cycle':>17s} {'max p':>7s} {'q range':>15s}")
-    units = (f"{'':{W}s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} {'[kN m]':>10s} "
-             f"{'[s]':>7s} {'[%]':>6s} {'[V]':>8s} {'[mrad @ Hz]':>17s} {'[bar]':>7s} "
-             f"{'[deg]':>15s}")
+    units = (f"{'':{W}s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} "
+             f"{'[kN m]':>10s} {'[s]':>7s} {'[%]':>6s} {'[V]':>8s} {'[mrad @ Hz]':>17s} "
+             f"{'[bar]':>7s} {'[deg]':>15s}")
     rows = [head, units]
     for r in runs:
         m = r.metrics

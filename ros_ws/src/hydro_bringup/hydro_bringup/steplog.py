@@ -102,7 +102,8 @@ class StepLog:
         """
         Return (step, per-joint readings) of every measured step, in order (observer input).
 
-        With the step's recorded (IMU) heel, so an observer with a known bias sees what it saw live.
+        With the step's recorded (IMU) heel, so an observer with a known bias sees what it saw
+        live.
         """
         return [(k, scenario.nominal.readings(*self.measured[k], self.heel.get(k)))
                 for k in sorted(self.measured)]
