@@ -19,6 +19,7 @@ from hydro_plant.scenario import resolve
 OFFSHORE = resolve("offshore")
 
 
+@pytest.mark.slow                  # seven 12 s closed loops
 @pytest.mark.parametrize("law", laws_for(OFFSHORE))
 def test_every_law_runs_offshore_with_finite_figures_inside_the_end_stops(law):
     result = run(OFFSHORE, law)

@@ -18,6 +18,8 @@ from hydro_controller.closed_loop import run
 from hydro_controller.laws import paper_form
 from hydro_observer.factory import make_observers
 
+pytestmark = pytest.mark.slow      # six 12 s closed loops
+
 
 @pytest.fixture(scope="module")
 def runs():

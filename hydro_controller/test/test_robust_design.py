@@ -30,6 +30,7 @@ def test_the_robust_scenario_takes_m0_at_its_lightest_corner():
     assert sc.nominal_inertias[0] < sc.nominal.drives[0].inertia        # lighter than J
 
 
+@pytest.mark.slow                  # margins at every corner
 def test_the_design_checks_every_corner_and_names_the_worst():
     sc = resolve("robust")
     rows = design.corner_margins(sc, middle_only=True)
