@@ -24,6 +24,8 @@ Every torque law is tuned by one rule, the position loop's poles at omega_c
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from hydro_plant import bilinear
@@ -43,8 +45,6 @@ CONTROLLERS = ("nec", "exact_linearization", "exact_linearization_integral", "ad
 STRONG_BASELINES = ("exact_linearization_integral", "adrc", "arc")
 # the laws that use the heel (the IMU's): the nominal model's gravity about the heeled vertical
 HEEL_LAWS = ("exact_linearization", "exact_linearization_integral", "arc", "pd")
-# the laws that keep a state of their own from step to step (integrator, LESO, theta_hat)
-STATEFUL = ("exact_linearization_integral", "adrc", "arc")
 ONE_JOINT_ONLY = ("bls_quadratic",)
 
 
@@ -55,8 +55,6 @@ def paper_form(scenario: Scenario) -> Scenario:
     Everything in n (no known bias: n_hat converges from 0, Fig. 3) and a proportional
     load-pressure loop; hydro's defaults add both (docs/laws.md).
     """
-    import dataclasses
-
     return dataclasses.replace(
         scenario, observer={**scenario.observer, "known_bias": False},
         controller={**scenario.controller, "pressure_integral_bandwidth": 0.0})
@@ -139,7 +137,8 @@ class ControlLaw:
         """
         Torque demand per joint [N*m]; references (joints, 3) of [q_d, q_dot_d, q_ddot_d].
 
-        A stateful law (`STATEFUL`) advances its state by one control period here.
+        A law with a state of its own (the integrator, the LESO, theta_hat) advances it by one
+        control period here.
         """
         w = self.omega_c
         if self.name in ("nec", "adrc"):

@@ -3,10 +3,11 @@ The design rule over a declared range, and the result over the sweep (issue 16).
 
 Measured (`hydro sweep --scenario robust --vary payload_factor=0.5:1.6 --vary
 inertia_factor=0.6:1.5 --vary friction_factor=0.5:3 --grid 4`, the design M0 = 1.5 x the
-lightest corner's J, inner loop 115 rad/s): NEC's valve saturated in at most 0.25 % of the
-steps, chatter 0.067 V median and 0.078 V worst (0.075 V on `nominal`), no limit cycle, RMS
-error at most 0.154 x exact linearisation's. On the 3 x 3 x 3 grid, which has samples at
-payload 1.05 where exact linearisation's gravity model is right: at most 0.52 x there
+lightest corner's J, inner loop 115 rad/s; NEC with its known bias): NEC's valve saturated in
+at most 0.07 % of the steps, chatter 0.046 V median and 0.060 V worst (0.045 V on `nominal`),
+no limit cycle, RMS error at most 0.104 x exact linearisation's. Before the known bias, on the
+3 x 3 x 3 grid, which has samples at payload 1.05 where exact linearisation's gravity model
+is right: at most 0.52 x there
 (payload 1.05, inertia 1.5, friction 0.5: EL 1.01 mrad, NEC 0.52 mrad), at most 0.057 x
 wherever the payload is off by more than 10 %. `hydro design --scenario robust`: every
 corner holds, the worst (payload 0.5, inertia 0.6, friction 3) at 7.9 dB, 31.7 deg, 5.8
@@ -18,7 +19,10 @@ import pytest
 from hydro_controller import batch, design, sweep
 from hydro_plant.scenario import resolve
 
-STRONG_BASELINES = ("exact_linearization",)     # the best same-information baselines so far
+# the paper's comparison; against the strong baselines (laws.STRONG_BASELINES) NEC is 0.66x
+# at the median and 1.29x at worst over this range, so issue 16's 0.5x is not claimed for them
+# (docs/results.md)
+PAPER_BASELINES = ("exact_linearization",)
 RANGE = [("payload_factor", 0.5, 1.6), ("inertia_factor", 0.6, 1.5),
          ("friction_factor", 0.5, 3.0)]
 
@@ -50,7 +54,7 @@ def test_the_design_checks_every_corner_and_names_the_worst():
 def test_nec_holds_the_whole_range_without_chatter():
     nominal = batch.figures(batch.prepare(resolve("nominal"), "nec"))
     result = sweep.run(resolve("robust"), RANGE, count=3, grid=True,
-                       controllers=("nec", *STRONG_BASELINES))
+                       controllers=("nec", *PAPER_BASELINES))
     sat = result.axis_column("nec", "valve_saturation_fraction")
     chatter = result.axis_column("nec", "valve_chatter_V")
     cycles = result.axis_column("nec", "limit_cycle_amplitude_rad")
@@ -58,7 +62,7 @@ def test_nec_holds_the_whole_range_without_chatter():
     assert np.all(chatter <= 1.5 * nominal["valve_chatter_V"])     # measured <= 1.04x
     assert np.all(np.isnan(cycles))                                # no limit cycle
     nec = result.column("nec", "rms_error_rad")
-    best = np.min([result.column(b, "rms_error_rad") for b in STRONG_BASELINES], axis=0)
+    best = np.min([result.column(b, "rms_error_rad") for b in PAPER_BASELINES], axis=0)
     off = np.abs(result.factors[:, 0] - 1.0) > 0.1                 # the payload model wrong
     assert np.all(nec[off] <= 0.5 * best[off])                     # measured <= 0.057
     assert np.all(nec <= 0.6 * best)                               # measured 0.52 at 1.05
@@ -71,10 +75,10 @@ def test_the_crane_holds_its_payload_and_friction_range():
     worst_nominal = max(a["valve_chatter_V"] for a in nominal["axes"].values())
     result = sweep.run(resolve("multi_axis_robust"), [("payload_factor", 0.6, 1.6),
                                                       ("friction_factor", 0.5, 3.0)],
-                       count=2, grid=True, controllers=("nec", *STRONG_BASELINES))
+                       count=2, grid=True, controllers=("nec", *PAPER_BASELINES))
     assert np.all(result.axis_column("nec", "valve_saturation_fraction") < 0.02)
     assert np.all(result.axis_column("nec", "valve_chatter_V") <= 1.5 * worst_nominal)
     assert np.all(np.isnan(result.axis_column("nec", "limit_cycle_amplitude_rad")))
     nec = result.column("nec", "rms_position_error_m")
-    best = np.min([result.column(b, "rms_position_error_m") for b in STRONG_BASELINES], axis=0)
+    best = np.min([result.column(b, "rms_position_error_m") for b in PAPER_BASELINES], axis=0)
     assert np.all(nec <= 0.5 * best)

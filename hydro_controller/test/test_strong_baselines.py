@@ -12,10 +12,9 @@ from hydro_controller.adrc import LinearESO
 from hydro_controller.arc import AdaptiveRobust, ARCDesign, max_gravity_torques
 from hydro_controller.closed_loop import run
 from hydro_controller.integral_action import IntegralAction, integral_gains
+from hydro_controller.laws import STRONG_BASELINES as STRONG
 from hydro_controller.laws import ControlLaw
 from hydro_plant.scenario import resolve
-
-STRONG = ("exact_linearization_integral", "adrc", "arc")
 
 
 def test_integral_gains_put_all_three_error_poles_at_minus_omega_c():
