@@ -162,7 +162,7 @@ def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node):
         assert len(controller) == 1
         os.kill(controller[0], signal.SIGKILL)
         out, err = proc.communicate(timeout=60)
-        assert proc.returncode == 1
+        assert proc.returncode == 1, err[-4000:]   # -11: the launcher crashed; faulthandler's trace
         assert "node 'nec_controller'" in err and "exited with code -9" in err
         assert "Traceback" not in err
     finally:

@@ -21,7 +21,7 @@ setup(
     maintainer_email="dev@hydro.local",
     description="Launcher, recorder, replay and the hydro command line of the hydro suite.",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["hydro = hydro_bringup.cli:main",
+    entry_points={"console_scripts": ["hydro = hydro_bringup.cli:entry",
                                       "recorder = hydro_bringup.recorder:main",
                                       "fault_injector = hydro_bringup.fault_injector:main",
                                       "container = hydro_bringup.container:main"]},

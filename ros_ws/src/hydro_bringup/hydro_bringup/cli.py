@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Callable
 
@@ -65,5 +66,22 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
+def entry() -> None:
+    """
+    Run `hydro` as a program (the console script) and exit with its code.
+
+    At once (os._exit, after flushing) if a launch left its DDS entities standing because
+    a node of the suite died abruptly (suite.ABANDONED): tearing them down, also in the
+    interpreter's finalisation, can crash the launcher.
+    """
+    code = main()
+    suite = sys.modules.get("hydro_bringup.suite")
+    if suite is not None and suite.ABANDONED:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
