@@ -129,6 +129,29 @@ def report(first: dict, last: dict, window: float, args, machine: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def memory_report(memory: list[tuple[float, dict]]) -> str:
+    """
+    Return the resident memory of each process minute by minute, and its growth.
+
+    The growth is over the second half of the run [MiB/min]: start-up and the recorder's
+    catching up are behind it, so a leak shows as a steady slope and a high-water mark as
+    none.
+    """
+    if len(memory) < 2:
+        return ""
+    names = list(memory[0][1])
+    lines = ["", "Resident memory [MiB], sampled each minute:", "",
+             "| minute | " + " | ".join(names) + " |", "| --- |" + " --- |" * len(names)]
+    lines += [f"| {t:.1f} | " + " | ".join(f"{rss.get(n, float('nan')):.1f}" for n in names)
+              + " |" for t, rss in memory]
+    (t_half, half), (t_end, last) = memory[len(memory) // 2], memory[-1]
+    growth = {n: (last[n] - half[n]) / max(t_end - t_half, 1e-9) for n in names}
+    lines += ["", "Growth over the second half (minute "
+              f"{t_half:.1f} to {t_end:.1f}): "
+              + ", ".join(f"{n} {g:+.2f} MiB/min" for n, g in growth.items()) + "."]
+    return "\n".join(lines) + "\n"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hydro_bringup.soak", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -178,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     context, node, executor = open_monitor_node("hydro_soak_monitor")
     monitor = CountingMonitor(node)
     snaps: dict[str, dict] = {}
+    memory: list[tuple[float, dict]] = []      # (minute, RSS [MiB] per process), each minute
     try:
         for p in processes:
             p.start()
@@ -200,6 +224,7 @@ def main(argv: list[str] | None = None) -> int:
             if now - last_print > 60.0:
                 last_print = now
                 s = snapshot(processes, monitor, bag)
+                memory.append(((now - t0) / 60.0, s["rss"]))
                 print(f"  {(now - t0) / 60:4.1f} min: sim {s['sim_time']:.1f} s, late "
                       f"{s['late']}, RSS {', '.join(f'{k} {v:.0f}' for k, v in s['rss'].items())} "
                       "MiB", flush=True)
@@ -221,6 +246,7 @@ def main(argv: list[str] | None = None) -> int:
              "stopped):\n\n| topic | received | in the bag |\n| --- | --- | --- |\n")
     text += "".join(f"| /{t} | {received[t]} | {final.get('/' + t, 0)} |\n"
                     for t in sorted(received))
+    text += memory_report(memory)
     bad = {k: v for k, v in codes.items() if v != 0}
     if bad:
         text += f"\nNodes that did not exit cleanly: {bad}\n"
