@@ -9,6 +9,7 @@ of t_{k-1}; the control law gives the valve commands u_k; the plant integrates
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -74,8 +75,15 @@ def finish_log(log: dict[str, np.ndarray], scenario: Scenario) -> dict[str, np.n
 
 
 def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
-        duration: float | None = None) -> RunResult:
-    """Simulate one controller on a scenario; returns the per-step log and the metrics."""
+        duration: float | None = None,
+        on_step: Callable[[float, list, float, np.ndarray], None] | None = None) -> RunResult:
+    """
+    Simulate one controller on a scenario; returns the per-step log and the metrics.
+
+    `on_step(t, measurements, measured_heel, volts)`, when given, sees each step's sensor
+    readings (`sensors.Measurement` per joint), the IMU's heel [rad] and the valve commands [V]:
+    what a recording of the run holds, for identification without truth.
+    """
     refs = joint_references(scenario)
     law = ControlLaw(controller, scenario)
     observers = make_observers(observer, scenario) if law.needs_observer else None
@@ -104,6 +112,8 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
         commands = law.commands(readings, estimates, reference, heel)
         estimates = estimates or law.internal_estimates
         volts = np.array([c.volts for c in commands])
+        if on_step is not None:
+            on_step(t, measured, heel, volts)
         x = plant.state.reshape(n, 6)
         log["time"][k] = t
         log["heel"][k] = plant.heel_angle()
