@@ -4,6 +4,8 @@ Scenario files: what a run simulates, validated key by key, for any number of jo
 ```yaml
 params: keel_vo70          # a system: a drive set (the one-joint keel) or an arm
                            # (crane_knuckle_boom), or a path
+design_params: keel_vo70   # the set every observer and law designs from (default: params);
+                           # e.g. one `hydro identify` wrote; the plant runs on params
 duration: 8.0              # s
 control_period: 0.001      # s
 trajectory: {kind: tack, start_deg: 30, end_deg: -30, start_time: 0.5, move_time: 8.0}
@@ -111,7 +113,7 @@ SEA_WAVES = {"significant_height_m": (float, 0.0, 0.0, 15.0),
              "seed": (int, 1, 0, 2 ** 31 - 1)}
 SEA_ROLL = {"amplitude_deg": (float, 0.0, 0.0, 30.0), "period_s": (float, 6.0, 1.0, 60.0)}
 UNCERTAIN = ("payload_factor", "inertia_factor", "friction_factor")   # what `uncertainty:` ranges
-TOP_LEVEL = {"params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
+TOP_LEVEL = {"params", "design_params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
              "description", "sea", "uncertainty",
              *SECTIONS}
 
@@ -130,7 +132,7 @@ class Scenario:
     """
 
     name: str
-    nominal: DriveSystem              # what the controllers know
+    nominal: DriveSystem              # what the controllers know (`design_params`, else `params`)
     truth: DriveSystem                # what the simulated system is
     duration: float                   # s
     control_period: float             # s
@@ -154,6 +156,14 @@ class Scenario:
     sea: dict | None = None
     # the `uncertainty:` section: factor -> (low, high); empty: none declared
     uncertainty: dict = field(default_factory=dict)
+    # the `params` system the truth is scaled from, when `design_params` names another set than
+    # the controllers' `nominal`; None: the same (so a scenario without it digests as before)
+    plant: DriveSystem | None = None
+
+    @property
+    def plant_nominal(self) -> DriveSystem:
+        """Return the `params` system before the `truth:` factors (the plant's unscaled set)."""
+        return self.nominal if self.plant is None else self.plant
 
     @property
     def axes(self) -> int:
@@ -174,7 +184,8 @@ class Scenario:
             raise ScenarioError(f"unknown truth factor(s) {', '.join(unknown)}; known: "
                                 f"{', '.join(SECTIONS['truth'])}")
         merged = {**self.truth_factors, **factors}
-        return dataclasses.replace(self, truth=self.nominal.scaled(**merged), truth_factors=merged)
+        return dataclasses.replace(self, truth=self.plant_nominal.scaled(**merged),
+                                   truth_factors=merged)
 
     @property
     def steps(self) -> int:
@@ -278,6 +289,34 @@ def _section(doc: dict, name: str, schema: dict | None = None) -> dict:
     return out
 
 
+def _system_ref(doc: dict, key: str, base_dir: Path | None) -> str:
+    """Return the system reference of `key` (params, design_params), beside the file if one."""
+    ref = doc[key]
+    if not isinstance(ref, str):
+        raise ScenarioError(f"'{key}' must be a parameter set or arm name or path, got {ref!r}")
+    if base_dir is not None and (base_dir / ref).is_file():
+        ref = str(base_dir / ref)
+    return ref
+
+
+def _design_system(doc: dict, base_dir: Path | None, plant: DriveSystem) -> DriveSystem | None:
+    """
+    Return the `design_params` system, None without the key.
+
+    It must have the plant's joints and mechanics (a design for another machine is refused).
+    """
+    if doc.get("design_params") is None:
+        return None
+    design = system.load(_system_ref(doc, "design_params", base_dir))
+    if (design.joint_names != plant.joint_names
+            or design.mechanics.kind != plant.mechanics.kind):
+        raise ScenarioError(f"'design_params' {doc['design_params']!r} is a system with joints "
+                            f"{', '.join(design.joint_names)}; 'params' has "
+                            f"{', '.join(plant.joint_names)}: design from a set of the same "
+                            "machine")
+    return design
+
+
 def _header(doc: dict, base_dir: Path | None) -> tuple[str, float, float]:
     """
     Return the keys, the system reference, duration and control period.
@@ -294,11 +333,7 @@ def _header(doc: dict, base_dir: Path | None) -> tuple[str, float, float]:
     for key in ("params", "duration", "trajectory"):
         if key not in doc:
             raise ScenarioError(f"missing key '{key}'")
-    ref = doc["params"]
-    if not isinstance(ref, str):
-        raise ScenarioError(f"'params' must be a parameter set or arm name or path, got {ref!r}")
-    if base_dir is not None and (base_dir / ref).is_file():
-        ref = str(base_dir / ref)
+    ref = _system_ref(doc, "params", base_dir)
     control_period = _number("control_period", doc.get("control_period", 0.001), float, 1e-4, 0.05)
     duration = check_duration("'duration'", doc["duration"], control_period)
     return ref, duration, control_period
@@ -433,16 +468,18 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
     if not isinstance(doc, dict):
         raise ScenarioError("a scenario file must be a YAML mapping")
     ref, duration, control_period = _header(doc, base_dir)
-    nominal = system.load(ref)
+    plant = system.load(ref)
+    design = _design_system(doc, base_dir, plant)
+    nominal = plant if design is None else design
     trajectory = trajectory_specs(doc["trajectory"], nominal)
     truth = _section(doc, "truth")
     heel = _section(doc, "heel")
     heel_sensor = _section(doc, "heel_sensor")
     noise = _section(doc, "noise")
-    sea = _sea(doc, nominal)
+    sea = _sea(doc, plant)
     impacts = _impacts(doc.get("impacts") or [], nominal.mechanics.impact_unit)
     initial = _initial_angles(doc.get("initial_angle_deg"), nominal)
-    scenario = Scenario(name=name, nominal=nominal, truth=nominal.scaled(**truth),
+    scenario = Scenario(name=name, nominal=nominal, truth=plant.scaled(**truth),
                         duration=duration,
                         control_period=control_period, trajectory=trajectory,
                         heel=(math.radians(heel["mean_deg"]), math.radians(heel["amplitude_deg"]),
@@ -454,7 +491,8 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
                         heel_sensor=(math.radians(heel_sensor["noise_deg"]),
                                      math.radians(heel_sensor["bias_deg"])),
                         sea=sea,
-                        uncertainty=_uncertainty(doc.get("uncertainty"), nominal))
+                        uncertainty=_uncertainty(doc.get("uncertainty"), nominal),
+                        plant=None if design is None else plant)
     if nominal.axes > 1:
         for joint in nominal.joints:
             spec = scenario.trajectory[joint.name]

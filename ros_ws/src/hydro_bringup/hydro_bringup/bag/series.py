@@ -48,6 +48,8 @@ def scenario_digest(scenario) -> str:
     content = _canonical(scenario)
     for key in ("name", "source"):
         content.pop(key, None)
+    if content.get("plant") is None:       # no design_params: the digest of before the key
+        content.pop("plant", None)
     return "sha256:" + hashlib.sha256(json.dumps(content, sort_keys=True).encode()).hexdigest()
 
 
