@@ -586,3 +586,24 @@ def check_document(document: dict) -> PlantParameters:
         return parse(document, name=str(document.get("name", "identified")))
     except ParameterError as exc:
         raise ParameterError(f"the identified set does not validate: {exc}") from None
+
+
+def _yaml_number(value: float) -> str:
+    """Return a float as YAML that every loader reads as a number (1.0e-13, not 1e-13)."""
+    text = f"{value:.10g}"
+    mantissa, _, exponent = text.partition("e")
+    if "." not in mantissa and mantissa not in ("inf", "-inf", "nan"):
+        mantissa += ".0"
+    return mantissa + (f"e{exponent}" if exponent else "")
+
+
+def parameter_yaml(document: Mapping) -> str:
+    """Return a parameter document as the shipped files lay it out: one key per line."""
+    import json
+
+    lines = [f"name: {document['name']}", f"description: {json.dumps(document['description'])}",
+             "parameters:"]
+    for key, entry in document["parameters"].items():
+        lines.append(f"  {key}: {{value: {_yaml_number(entry['value'])}, unit: "
+                     f"{json.dumps(entry['unit'])}, source: {json.dumps(entry['source'])}}}")
+    return "\n".join(lines) + "\n"

@@ -27,6 +27,8 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "replay": ("replay", "republish a bag with its recorded timing and QoS"),
     "evaluate": ("evaluate", "run an observer over a recorded run and compare it with the truth"),
     "plot": ("plot", "plot a recorded run: tracking error, n and n_hat, pressures, valve"),
+    "identify": ("identify", "identify the nominal model from recorded runs (no truth): "
+                             "gravity, inertia, friction, valve, leakage, bulk modulus"),
 }
 
 

@@ -185,6 +185,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="stop after this many seconds (0: run until stopped)")
     p.add_argument("--custom", nargs="*", default=[], metavar="KEY=VALUE",
                    help="entries for the bag's custom_data (metadata.yaml)")
+    p.add_argument("--embed-scenario", metavar="SCENARIO.yaml",
+                   help="store this scenario file and every parameter file it names (their YAML "
+                   "text) in the bag, so evaluate, identify and plot work on it anywhere")
 
 
 def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
@@ -208,10 +211,22 @@ def record(args: argparse.Namespace, ros_args: list[str] | None = None) -> int:
             raise UserError(f"--custom takes KEY=VALUE, got {item!r}")
         key, value = item.split("=", 1)
         custom[key] = value
+    embedded = None
+    if args.embed_scenario:
+        import yaml
+
+        from hydro_plant.parameters import ParameterError
+        from hydro_plant.scenario_files import collect
+
+        try:
+            embedded = collect(args.embed_scenario)
+        except (OSError, ParameterError, yaml.YAMLError) as exc:
+            raise UserError(f"--embed-scenario {args.embed_scenario}: "
+                            f"{getattr(exc, 'strerror', None) or exc}") from None
     try:
         writer = BagWriter(args.output, max_bag_size=args.max_bag_size,
                            max_bag_duration=args.max_bag_duration,
-                           compression=args.compression, custom_data=custom)
+                           compression=args.compression, custom_data=custom, embedded=embedded)
     except BagError as exc:
         raise UserError(str(exc)) from None
     stop = {"requested": False}

@@ -8,7 +8,8 @@ offline one. Bags of the one-axis suite before the N-joint core read the same wa
 truth names the chambers chamber_a/_b instead of <joint>_chamber_a/_b, at the same places).
 The `heel` topic is the measured heel ("heel_measured"), the truth's last entry the true
 one ("heel"); a bag from before the heel sensor has no true heel (NaN), and its `heel`
-topic, then the true heel, reads as "heel_measured".
+topic, then the true heel, reads as "heel_measured". A recording without truth (a real keel)
+gives the measured angle, speed and motor torque in their places.
 """
 from __future__ import annotations
 
@@ -65,6 +66,11 @@ class StepLog:
     def last_truth_step(self) -> int:
         return max(self.truth) if self.truth else -1
 
+    @property
+    def last_step(self) -> int:
+        """Return the last step with truth, else (a recording without it) with measurements."""
+        return self.last_truth_step if self.truth else max(self.measured, default=-1)
+
     def log(self, steps: int, scenario: Scenario) -> dict[str, np.ndarray]:
         """Return the offline log's columns for steps 0..steps-1 (NaN where nothing arrived)."""
         n = self.joints
@@ -81,6 +87,10 @@ class StepLog:
                 log["motor_torque"][k] = disp * (chambers[:, 0] - chambers[:, 1])
                 if len(position) > 3 * n:
                     log["heel"][k] = position[3 * n]
+        for k, (position, velocity, effort) in self.measured.items():
+            if 0 <= k < steps and k not in self.truth:     # no truth (a real keel): as measured
+                log["angle"][k], log["speed"][k], log["motor_torque"][k] = (
+                    position[:n], velocity[:n], effort[:n])
         for k, ref in self.reference.items():
             if 0 <= k < steps:
                 ref = np.array(ref)

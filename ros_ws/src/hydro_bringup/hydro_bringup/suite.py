@@ -230,7 +230,8 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         plant_args = ["-r", f"valve_command:={INJECTED}"]
     if cfg.record:
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
-            "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}",
+            "-a", "-o", str(cfg.record), "--embed-scenario", scenario_path,
+            "--custom", f"hydro_scenario={scenario_path}",
             f"{DIGEST_KEY}={scenario_digest(cfg.scenario)}",
             f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}",
             f"hydro_controller={cfg.controller}",

@@ -20,12 +20,13 @@ from typing import Iterator
 
 import yaml
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
+from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from hydro_plant.safe_yaml import YamlLimitError, load_yaml
 
-from .writer import BagError, FileStats, Topic, bag_metadata, write_metadata
+from .writer import (EMBEDDED_PREFIX, EMBEDDED_RECORD, BagError, FileStats, Topic, bag_metadata,
+                     write_metadata)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -60,6 +61,27 @@ class Bag:
     # type -> (encoding, text)
     schemas: dict[str, tuple[str, str]] = field(default_factory=dict)
     reports: list[FileReport] = field(default_factory=list)
+    # the files' `hydro_files` metadata record (role -> YAML text), {} without one
+    records: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def custom_data(self) -> dict:
+        """Return metadata.yaml's custom_data ({} without either)."""
+        info = (self.metadata or {}).get("rosbag2_bagfile_information") or {}
+        return dict(info.get("custom_data") or {})
+
+    @property
+    def embedded(self) -> dict[str, str]:
+        """
+        Return the scenario and parameter files the run used, role -> text ({} in older bags).
+
+        From metadata.yaml's custom_data when the bag has one (it is the bag's record of the
+        run), else from the MCAP files' own record (a bare file, a directory of files).
+        """
+        if self.metadata is None:
+            return dict(self.records)
+        return {k[len(EMBEDDED_PREFIX):]: v for k, v in self.custom_data.items()
+                if isinstance(k, str) and k.startswith(EMBEDDED_PREFIX) and isinstance(v, str)}
 
     @property
     def damaged(self) -> list[FileReport]:
@@ -201,7 +223,10 @@ def open_bag(path: str | Path) -> Bag:
                 report.intact, report.problem = (
                     False, f"truncated or corrupt after record data: {record[1]}")
                 break
-            if isinstance(record, Schema):
+            if isinstance(record, Metadata) and record.name == EMBEDDED_RECORD:
+                for key, value in record.metadata.items():
+                    bag.records.setdefault(key, value)
+            elif isinstance(record, Schema):
                 schemas[record.id] = record
                 bag.schemas.setdefault(record.name,
                                        (record.encoding, record.data.decode(errors="replace")))
@@ -325,6 +350,8 @@ def recover(path: str | Path) -> list[tuple[Path, int, Path]]:
                                                                 record.message_encoding,
                                                                 schema_map.get(record.schema_id,
                                                                                0), record.metadata)
+                elif isinstance(record, Metadata) and record.name == EMBEDDED_RECORD:
+                    w.add_metadata(record.name, record.metadata)
                 elif isinstance(record, Message) and record.channel_id in channel_map:
                     w.add_message(channel_map[record.channel_id], record.log_time, record.data,
                                   record.publish_time,

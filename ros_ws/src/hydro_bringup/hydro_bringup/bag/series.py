@@ -5,7 +5,10 @@ import dataclasses
 import hashlib
 import json
 import sys
+from pathlib import Path
 from typing import Any, Iterator
+
+import numpy as np
 
 from ..steplog import LOGGED_TOPICS, StepLog
 from .definitions import message_class
@@ -59,7 +62,7 @@ def _check_digest(bag: Bag, scenario, ref: str, force: bool) -> None:
 
     With `force`, or for a bag recorded before digests, warn and go on.
     """
-    custom = (bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data") or {}
+    custom = bag.custom_data
     recorded = custom.get(DIGEST_KEY)
     if recorded is None:
         print(f"warning: '{bag.path}' was recorded without a scenario digest; cannot check that "
@@ -73,22 +76,52 @@ def _check_digest(bag: Bag, scenario, ref: str, force: bool) -> None:
               f"it is now (--force)", file=sys.stderr)
 
 
+def _embedded_scenario(bag: Bag):
+    """
+    Return the scenario the bag carries as text (`scenario_files`), None if it carries none.
+
+    A scenario that loads to other values than the recorded digest (the code reads the same file
+    differently now) is used with a warning: the text is what the run was started with.
+    """
+    import yaml
+
+    from hydro_plant.parameters import ParameterError
+    from hydro_plant.scenario_files import rebuild
+
+    files = bag.embedded
+    if not files:
+        return None
+    name = Path(str(bag.custom_data.get("hydro_scenario") or "recorded")).stem
+    try:
+        scenario = rebuild(files, name)
+    except (ParameterError, yaml.YAMLError) as exc:
+        raise BagError(f"'{bag.path}' carries a scenario that does not load here: {exc}; give "
+                       f"--scenario") from None
+    recorded = bag.custom_data.get(DIGEST_KEY)
+    if recorded is not None and recorded != scenario_digest(scenario):
+        print(f"warning: the scenario '{bag.path}' carries loads to other values here than when "
+              "it was recorded (its digest differs); using it as it loads now", file=sys.stderr)
+    return scenario
+
+
 def scenario_of(bag: Bag, override: str | None = None, force: bool = False):
     """
-    Return the scenario a bag was recorded with (its custom_data), or `override`.
+    Return the scenario a bag was recorded with, or `override`.
 
-    The recorded scenario must still be what the run used (`_check_digest`, unless `force`).
+    The bag's own embedded scenario and parameter files first (a bag copied anywhere); for a bag
+    without them (recorded before they were stored), the scenario file its custom_data names,
+    which must still be what the run used (`_check_digest`, unless `force`).
     """
     from hydro_plant.scenario import resolve
 
-    ref = override
-    if ref is None:
-        custom = ((bag.metadata or {}).get("rosbag2_bagfile_information", {}).get("custom_data")
-                  or {})
-        ref = custom.get("hydro_scenario")
+    if override is None:
+        embedded = _embedded_scenario(bag)
+        if embedded is not None:
+            return embedded
+    ref = override or bag.custom_data.get("hydro_scenario")
     if not ref:
-        raise BagError(f"'{bag.path}' does not say which scenario it ran (no hydro_scenario in "
-                       f"custom_data); give --scenario")
+        raise BagError(f"'{bag.path}' does not say which scenario it ran (no embedded scenario, "
+                       f"no hydro_scenario in custom_data); give --scenario")
     scenario = resolve(ref)
     if override is None:
         _check_digest(bag, scenario, ref, force)
@@ -117,23 +150,102 @@ def _decoded(bag: Bag, topics) -> Iterator[tuple[str, object]]:
         yield m.topic.rsplit("/", 1)[-1], msg
 
 
-def step_log(bag: Bag, scenario) -> StepLog:
-    """Decode every loop topic of the bag into a StepLog (namespaces stripped, resends merged)."""
-    if not any(t.name.endswith("/truth") for t in bag.topics.values()):
+def has_truth(bag: Bag) -> bool:
+    """Whether the bag has the simulation's truth topic (a real keel's recording has none)."""
+    return any(t.name.endswith("/truth") for t in bag.topics.values())
+
+
+def step_log(bag: Bag, scenario, require_truth: bool = True) -> StepLog:
+    """
+    Decode every loop topic of the bag into a StepLog (namespaces stripped, resends merged).
+
+    With `require_truth`, BagError for a bag without truth messages; without, it needs the
+    measurements (joint_states).
+    """
+    if require_truth and not has_truth(bag):
         raise BagError(
             f"'{bag.path}' has no truth topic: it is not a recording of the hydro suite")
     log = StepLog(scenario.control_period, scenario.axes)
     for topic, msg in _decoded(bag, LOGGED_TOPICS):
         log.add(topic, msg)
-    if not log.truth:
+    if require_truth and not log.truth:
         raise BagError(f"'{bag.path}' holds no truth messages")
+    if not log.measured:
+        raise BagError(f"'{bag.path}' holds no joint_states measurements")
     return log
 
 
-def load_run(path: str, scenario_override: str | None = None, force: bool = False):
+def load_run(path: str, scenario_override: str | None = None, force: bool = False,
+             require_truth: bool = True):
     """(bag, scenario, StepLog) of a recorded run; BagError for anything that is not one."""
     from .reader import open_bag, require_intact
 
     bag = require_intact(open_bag(path))
     scenario = scenario_of(bag, scenario_override, force=force)
-    return bag, scenario, step_log(bag, scenario)
+    return bag, scenario, step_log(bag, scenario, require_truth)
+
+
+SIGNAL_TOPICS = ("joint_states", "pressure_a", "pressure_b", "valve_flow", "valve_command", "heel")
+
+
+def _control_period(bag: Bag) -> float:
+    """Return the control period [s] from the joint_states stamps (a bag without a scenario)."""
+    from hydro_plant import ros_interface as ri
+
+    stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+              for topic, m in _decoded(bag, (ri.JOINT_STATES,))]
+    steps = np.diff(np.unique(np.round(np.array(stamps), 9)))
+    if steps.size == 0:
+        raise BagError(f"'{bag.path}' holds fewer than two joint_states messages")
+    return float(np.median(steps))
+
+
+def joint_recordings(bag: Bag, joint_names: list[str], atmospheric_pressures: list[float],
+                     control_period: float | None = None) -> list:
+    """
+    Return one `identification.JointRecording` per joint of a bag's measurements (never truth).
+
+    The measured angle, speed (joint_states), chamber pressures (absolute, made gauge with each
+    joint's `atmospheric_pressures`), spool (valve_flow z), valve command and the IMU's heel, at
+    every step that has them all (the heel 0 where none was recorded). BagError when a topic is
+    missing.
+    """
+    from hydro_plant import ros_interface as ri
+    from hydro_plant.identification import JointRecording
+
+    period = control_period or _control_period(bag)
+    n = len(joint_names)
+    index = {name: j for j, name in enumerate(joint_names)}
+    joints: dict[int, list] = {}
+    per_joint = {t: {} for t in (ri.PRESSURE_A, ri.PRESSURE_B, ri.VALVE_FLOW)}
+    command: dict[int, list] = {}
+    heel: dict[int, float] = {}
+    for topic, msg in _decoded(bag, SIGNAL_TOPICS):
+        k = ri.step_of_stamp(msg.header.stamp, period)
+        if topic == ri.JOINT_STATES:
+            joints[k] = ri.joints_values(msg, n)
+        elif topic == ri.VALVE_COMMAND:
+            command.setdefault(k, ri.joints_values(msg, n)[2])
+        elif topic == ri.HEEL:
+            heel[k] = ri.heel_of(msg)
+        else:
+            j = index.get(msg.header.frame_id, 0 if n == 1 else None)
+            if j is None:
+                continue
+            value = (msg.vector.z if topic == ri.VALVE_FLOW
+                     else msg.fluid_pressure - atmospheric_pressures[j])
+            per_joint[topic].setdefault(k, [np.nan] * n)[j] = value
+    missing = [t for t, have in ((ri.JOINT_STATES, joints), (ri.VALVE_COMMAND, command),
+                                 *per_joint.items()) if not have]
+    if missing:
+        raise BagError(f"'{bag.path}' has no {', '.join(missing)} messages: identification needs "
+                       "the measured angle, speed, both pressures, the spool and the valve command")
+    steps = sorted(set(joints) & set(command) & set(per_joint[ri.PRESSURE_A])
+                   & set(per_joint[ri.PRESSURE_B]) & set(per_joint[ri.VALVE_FLOW]))
+    out = []
+    for j in range(n):
+        rows = [(k * period, joints[k][0][j], joints[k][1][j], per_joint[ri.PRESSURE_A][k][j],
+                 per_joint[ri.PRESSURE_B][k][j], per_joint[ri.VALVE_FLOW][k][j], command[k][j],
+                 heel.get(k, 0.0)) for k in steps]
+        out.append(JointRecording(*np.array(rows, dtype=float).reshape(-1, 8).T))
+    return out

@@ -25,6 +25,10 @@ from .definitions import message_definition
 
 VERSION = 9
 ROS_DISTRO = "jazzy"
+# the scenario and parameter files a run used (hydro_plant.scenario_files roles), as text:
+# custom_data keys EMBEDDED_PREFIX + role, and an MCAP metadata record EMBEDDED_RECORD per file
+EMBEDDED_PREFIX = "hydro_yaml:"
+EMBEDDED_RECORD = "hydro_files"
 
 
 class BagError(Exception):
@@ -78,7 +82,14 @@ class BagWriter:
 
     def __init__(self, directory: str | Path, max_bag_size: int = 0, max_bag_duration: float = 0.0,
                  compression: str = "zstd", chunk_size: int = 256 * 1024,
-                 custom_data: dict | None = None) -> None:
+                 custom_data: dict | None = None, embedded: dict[str, str] | None = None) -> None:
+        """
+        Create the bag directory and its first file.
+
+        `embedded`: the scenario_files texts of the run, role -> YAML text, stored in
+        custom_data (``hydro_yaml:<role>``) and as the MCAP metadata record ``hydro_files`` at
+        the start of every file, so a bag, or one of its files, stands alone.
+        """
         self.directory = Path(directory)
         prepare_directory(self.directory)
         self.name = self.directory.name
@@ -87,7 +98,9 @@ class BagWriter:
         self.compression = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                             "none": CompressionType.NONE}[compression]
         self.chunk_size = chunk_size
-        self.custom_data = dict(custom_data or {})
+        self.embedded = dict(embedded or {})
+        self.custom_data = {**dict(custom_data or {}),
+                            **{EMBEDDED_PREFIX + k: v for k, v in self.embedded.items()}}
         self.topics: dict[str, Topic] = {}
         self.files: list[FileStats] = []
         self._writer: Writer | None = None
@@ -114,6 +127,8 @@ class BagWriter:
                            library="hydro rosbag2-compatible recorder (mcap-python)")
         self._schema_ids, self._channel_ids = {}, {}
         self.files.append(FileStats(path=path.name))
+        if self.embedded:
+            self._writer.add_metadata(EMBEDDED_RECORD, self.embedded)
         for topic in self.topics.values():
             self._register(topic)
 

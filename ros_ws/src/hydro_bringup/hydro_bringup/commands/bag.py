@@ -54,7 +54,11 @@ def info_text(bag) -> str:
         lines.append("Topic information: (none)")
     custom = meta.get("custom_data")
     if custom:
-        lines.append("Custom data:       " + ", ".join(f"{k}={v}" for k, v in custom.items()))
+        from ..bag.writer import EMBEDDED_PREFIX
+
+        shown = [f"{k}={v}" if not str(k).startswith(EMBEDDED_PREFIX)
+                 else f"{k}=({len(str(v).splitlines())} lines of YAML)" for k, v in custom.items()]
+        lines.append("Custom data:       " + ", ".join(shown))
     for r in bag.damaged:
         lines.append(f"Damaged:           {r.path.name}: {r.problem}; {r.message_count} messages "
                      f"readable - run `hydro bag recover {bag.path}`")

@@ -3,7 +3,8 @@ Try an observer on a recorded run.
 
 Feed the recorded measurements and valve commands through it offline and compare its estimates with
 the recorded truth (and with the estimate the run's own observer published), so a new design can be
-judged on yesterday's run. Prints RMS errors of q_hat, omega_hat and n_hat, and the recorded
+judged on yesterday's run. A bag without truth (a real keel) compares the observer with the
+measured angle and speed (its innovations) and with the run's own estimate, and says so. Prints RMS errors of q_hat, omega_hat and n_hat, and the recorded
 run's valve figures per joint (saturation fraction, chatter = RMS step-to-step change of the
 command, limit cycle of the tracking error: `hydro_controller.valve_figures`).
 """
@@ -68,44 +69,63 @@ def run(args: argparse.Namespace) -> int:
 
     check_outputs({"--json": args.json})
     try:
-        bag, scenario, log = load_run(args.bag, args.scenario, force=args.force)
+        bag, scenario, log = load_run(args.bag, args.scenario, force=args.force,
+                                      require_truth=False)
     except BagError as exc:
         raise UserError(str(exc)) from None
     overrides = {k: v for k, v in (("design", args.design),
                                    ("observer_bandwidth", args.observer_bandwidth)) if v}
     observers = make_observers(args.observer, scenario, **overrides)
     n = scenario.axes
-    new, recorded, steps = [], [], 0
+    truth = bool(log.truth)
+    new, recorded, between, steps = [], [], [], 0
     nan3 = ([np.nan] * n,) * 3
     for step, readings in log.measurements(scenario):
-        if step not in log.truth:
+        if truth and step not in log.truth:
             continue
         volts = log.command.get(step - 1, [0.0] * n)
         estimates = [observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
-        position, velocity, effort = (np.array(v[:n]) for v in log.truth[step])
+        if truth:
+            position, velocity, effort = (np.array(v[:n]) for v in log.truth[step])
+        else:      # against the measurements: q and omega's innovations; n has no reference
+            position = np.array([r.angle for r in readings])
+            velocity = np.array([r.speed for r in readings])
+            effort = np.full(n, np.nan)
         rec = np.array(log.estimate.get(step, nan3)).T                     # (joints, 3)
-        truth = np.stack([position, velocity, effort], axis=1)
-        new.append(np.array([[e.angle, e.speed, e.disturbance] for e in estimates]) - truth)
-        recorded.append(rec - truth)
+        reference = np.stack([position, velocity, effort], axis=1)
+        mine = np.array([[e.angle, e.speed, e.disturbance] for e in estimates])
+        new.append(mine - reference)
+        recorded.append(rec - reference)
+        between.append(mine - rec)
         steps += 1
     if not steps:
         raise UserError(f"'{args.bag}' has no step with both measurements and truth")
-    new_e, rec_e = np.array(new), np.array(recorded)                       # (steps, joints, 3)
+    # (steps, joints, 3): against the truth, or without it against the measurements
+    errors = {"new": np.array(new), "recorded": np.array(recorded)}
+    if not truth:
+        errors["new_minus_recorded"] = np.array(between)
     result = {"bag": str(args.bag), "scenario": scenario.name, "steps": steps,
-              "observer": args.observer,
-              "new": _figures(new_e.reshape(-1, 3)), "recorded": _figures(rec_e.reshape(-1, 3)),
-              "axes": {name: {"new": _figures(new_e[:, j]), "recorded": _figures(rec_e[:, j])}
+              "observer": args.observer, "truth": truth,
+              **{key: _figures(e.reshape(-1, 3)) for key, e in errors.items()},
+              "axes": {name: {key: _figures(e[:, j]) for key, e in errors.items()}
                        for j, name in enumerate(scenario.joint_names)}}
-    recorded_figures = metrics(log.log(log.last_truth_step + 1, scenario), scenario)["axes"]
+    recorded_figures = metrics(log.log(log.last_step + 1, scenario), scenario)["axes"]
     result["valve"] = {name: {k: a[k] for k in VALVE_FIGURES}
                        for name, a in recorded_figures.items()}
     print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} "
           f"joint{'s' if n > 1 else ''})")
+    labels = ((f"{args.observer} observer (offline)", "new"), ("recorded estimate", "recorded"))
+    if not truth:
+        print(f"no truth in '{args.bag}' (a real keel's recording): the {args.observer} observer "
+              "and the run's estimate are compared with the measured q and omega (innovations), "
+              "and with each other (n too)")
+        labels = ((f"{args.observer} observer - measured", "new"),
+                  ("recorded estimate - measured", "recorded"),
+                  (f"{args.observer} observer - recorded", "new_minus_recorded"))
     print(f"{'estimate':36s} {'rms q err [mrad]':>17s} {'rms w err [mrad/s]':>19s} "
           f"{'rms n err [kN m]':>17s}")
     for name, figures in result["axes"].items():
-        for label, key in ((f"{args.observer} observer (offline)", "new"),
-                           ("recorded estimate", "recorded")):
+        for label, key in labels:
             r = figures[key]
             print(f"{(name + ': ' + label if n > 1 else label):36s} "
                   f"{1e3 * r['rms_angle_error_rad']:17.4f} "

@@ -2,7 +2,8 @@
 Plot a recorded run.
 
 Tracking error, n against n_hat, chamber pressures and the valve command (for a several-axis run:
-the end point's x, y and eq. 59 error and every axis's n against n_hat).
+the end point's x, y and eq. 59 error and every axis's n against n_hat). A bag without truth (a
+real keel) plots the measured angle and the recorded n_hat alone.
 """
 from __future__ import annotations
 
@@ -34,10 +35,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         bag = require_intact(open_bag(args.bag))
         scenario = scenario_of(bag, args.scenario, force=args.force)
-        log = step_log(bag, scenario)
+        log = step_log(bag, scenario, require_truth=False)
     except BagError as exc:
         raise UserError(str(exc)) from None
-    steps = log.last_truth_step
+    steps = log.last_step
     if scenario.axes > 1:                                 # several joints: the paper's Fig. 4-5
         arm = log.log(steps, scenario)
         run = RunResult(scenario=scenario.name, controller="recorded", observer="recorded",
@@ -53,7 +54,8 @@ def run(args: argparse.Namespace) -> int:
     fig, ax = plt.subplots(4, 1, figsize=(10, 11), sharex=True)
     ax[0].plot(t, 1e3 * (data["angle_ref"] - data["angle"]), lw=1)
     ax[0].set_ylabel("tracking error q_d - q [mrad]")
-    ax[1].plot(t, 1e-3 * data["disturbance_true"], "k", lw=1.2, alpha=0.6, label="true n")
+    if log.truth:
+        ax[1].plot(t, 1e-3 * data["disturbance_true"], "k", lw=1.2, alpha=0.6, label="true n")
     ax[1].plot(t, 1e-3 * data["disturbance_hat"], lw=1, label="n_hat (recorded estimate)")
     ax[1].set_ylabel("n [kN m]")
     ax[1].legend(fontsize=8)
@@ -66,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
     ax[3].set_xlabel("sim time [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
-    fig.suptitle(f"{bag.path.name}: scenario {scenario.name}, {len(t)} steps")
+    fig.suptitle(f"{bag.path.name}: scenario {scenario.name}, {len(t)} steps"
+                 + ("" if log.truth else " (no truth recorded: the measured angle)"))
     fig.tight_layout()
     fig.savefig(args.output, dpi=90)
     plt.close(fig)

@@ -1,0 +1,14 @@
+description: >
+  A recording to identify the keel from (hydro identify): the mismatched keel (bulb +30 %,
+  inertia a further +20 %, three times the friction, with its Stribeck peak) tacking from 30 to
+  -30 deg under NEC, noise on. The controllers know the nominal keel_vo70; the truth is what
+  identification must find without reading it. Record the tack back too (start_deg -30,
+  end_deg 30) to excite the Coulomb level of the other direction.
+params: keel_vo70
+duration: 12.0
+control_period: 0.001
+trajectory: {kind: tack, start_deg: 30, end_deg: -30, start_time: 0.5, move_time: 8.0}
+truth: {payload_factor: 1.3, inertia_factor: 1.2, friction_factor: 3.0, stribeck: true, hydro_damping_factor: 1.0}
+heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}
+impacts: []
+noise: {enabled: true, seed: 1}
