@@ -601,9 +601,12 @@ def parameter_yaml(document: Mapping) -> str:
     """Return a parameter document as the shipped files lay it out: one key per line."""
     import json
 
-    lines = [f"name: {document['name']}", f"description: {json.dumps(document['description'])}",
+    def text(value: str) -> str:
+        return json.dumps(value, ensure_ascii=False)
+
+    lines = [f"name: {document['name']}", f"description: {text(document['description'])}",
              "parameters:"]
     for key, entry in document["parameters"].items():
         lines.append(f"  {key}: {{value: {_yaml_number(entry['value'])}, unit: "
-                     f"{json.dumps(entry['unit'])}, source: {json.dumps(entry['source'])}}}")
+                     f"{text(entry['unit'])}, source: {text(entry['source'])}}}")
     return "\n".join(lines) + "\n"
