@@ -6,6 +6,7 @@ Tolerances stated here: replay timing (median |interval error| < 3 ms, 95th perc
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -99,8 +100,10 @@ def test_recorded_run_has_rosbag2_structure(suite_bag):
         joint = next(s for s in summary.schemas.values() if s.name == "sensor_msgs/msg/JointState")
         assert b"MSG: std_msgs/Header" in joint.data and b"MSG: builtin_interfaces/Time" in joint.data
         records = list(reader.iter_metadata())
-        assert [m.name for m in records] == ["rosbag2"]
-        assert "topics_with_message_count" in yaml.safe_load(records[0].metadata["serialized_metadata"])
+        # rosbag2's record, and ours at the file's start: the scenario and parameter files (issue 21)
+        assert [m.name for m in records] == ["hydro_files", "rosbag2"]
+        assert "topics_with_message_count" in yaml.safe_load(records[1].metadata["serialized_metadata"])
+        assert sorted(records[0].metadata) == ["params", "scenario"]
 
 
 @pytest.mark.dds
@@ -463,6 +466,14 @@ def _writable_copy(src: Path, dst: Path) -> Path:
     return dst
 
 
+def _strip_embedded(info: dict) -> None:
+    """Make a bag's metadata as before bags carried their scenario text (issue 21)."""
+    from hydro_bringup.bag.writer import EMBEDDED_PREFIX
+
+    for key in [k for k in info["custom_data"] if k.startswith(EMBEDDED_PREFIX)]:
+        info["custom_data"].pop(key)
+
+
 def _rewrite_metadata(bag: Path, change) -> None:
     doc = yaml.safe_load((bag / "metadata.yaml").read_text())
     change(doc["rosbag2_bagfile_information"])
@@ -555,6 +566,8 @@ def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(suite_b
     scenario.write_text((SCENARIO_DIR / "impact.yaml").read_text() + "# comments do not count\n")
     bag = _writable_copy(suite_bag, tmp_path / "bag")
     _rewrite_metadata(bag, lambda info: info["custom_data"].update(hydro_scenario=str(scenario)))
+    # a bag recorded before bags carried their scenario (issue 21): no embedded text, the path
+    _rewrite_metadata(bag, _strip_embedded)
     assert hydro("evaluate", str(bag)).returncode == 0
     scenario.write_text(scenario.read_text().replace("params: keel_vo70", "params: bench_rig"))
     png = tmp_path / "x.png"
@@ -615,3 +628,70 @@ def test_replay_waits_for_subscribers_that_already_exist(ros_node, tmp_path):
     finally:
         ros_node.destroy_subscription(sub)
     assert got == [f"hello {i}" for i in range(10)]
+
+
+def _copy_without(src: Path, dst: Path, drop: str) -> Path:
+    """Write `src` again as a bag without the topic `drop` (a real keel's recording: no truth)."""
+    from hydro_bringup.bag.reader import open_bag
+    from hydro_bringup.bag.writer import EMBEDDED_PREFIX, BagWriter
+
+    bag = open_bag(src)
+    custom = {k: v for k, v in bag.custom_data.items() if not k.startswith(EMBEDDED_PREFIX)}
+    writer = BagWriter(dst, custom_data=custom, embedded=bag.embedded)
+    for topic in bag.topics.values():
+        if topic.name != drop:
+            writer.add_topic(dataclasses.replace(topic, message_count=0, definition=None))
+    for m in bag.messages(exclude={drop}):
+        writer.write(m.topic, m.data, m.log_time, m.publish_time, m.sequence)
+    writer.close()
+    return dst
+
+
+@pytest.mark.dds
+def test_a_recorded_bag_carries_its_scenario_and_reads_anywhere(suite_bag, tmp_path):
+    """Issue 21: before, evaluate rebuilt the scenario from the recording machine's path."""
+    from hydro_bringup.bag.reader import open_bag
+    from hydro_plant.scenario import SCENARIO_DIR
+
+    embedded = open_bag(suite_bag).embedded
+    assert embedded["scenario"] == (SCENARIO_DIR / "impact.yaml").read_text()
+    assert embedded["params"].startswith("name: keel_vo70")
+    here = hydro("evaluate", str(suite_bag), "--json", str(tmp_path / "here.json"))
+    assert here.returncode == 0, here.stderr
+    # on another machine: the recorded path names nothing there
+    moved = _writable_copy(suite_bag, tmp_path / "moved")
+    _rewrite_metadata(moved, lambda info: info["custom_data"].update(
+        hydro_scenario="/elsewhere/hydro/impact.yaml"))
+    there = hydro("evaluate", str(moved), "--json", str(tmp_path / "there.json"))
+    assert there.returncode == 0 and "warning" not in there.stderr, there.stderr
+    assert json.loads((tmp_path / "there.json").read_text())["new"] == json.loads(
+        (tmp_path / "here.json").read_text())["new"]
+    # a bare .mcap file of the bag (no metadata.yaml): its own metadata record carries the files
+    bare = tmp_path / "bare.mcap"
+    shutil.copy(next(suite_bag.glob("*.mcap")), bare)
+    assert open_bag(bare).embedded == embedded
+    png = tmp_path / "bare.png"
+    assert hydro("plot", str(bare), "-o", str(png)).returncode == 0 and png.is_file()
+    # identify reads it too, and refuses half a second of impact: too little to identify from
+    short = hydro("identify", str(moved))
+    assert short.returncode == 2 and "nothing identified" in short.stderr, short.stderr
+    assert "Traceback" not in short.stderr and len(short.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.dds
+def test_evaluate_and_plot_a_bag_without_truth(suite_bag, tmp_path):
+    """A real keel has no truth topic: compare with the measurements and the run's estimate."""
+    bag = _copy_without(suite_bag, tmp_path / "keel", "/truth")
+    out = hydro("evaluate", str(bag), "--json", str(tmp_path / "e.json"))
+    assert out.returncode == 0, out.stderr
+    assert f"no truth in '{bag}'" in out.stdout
+    report = json.loads((tmp_path / "e.json").read_text())
+    assert report["truth"] is False and report["steps"] > 400
+    # the same observer offline gives what the run published: nothing between them
+    between = report["new_minus_recorded"]
+    assert between["rms_disturbance_error_Nm"] < 1e-6 and between["rms_angle_error_rad"] < 1e-12
+    # its innovations: within a few encoder noise levels (2e-5 rad) of the measured angle
+    assert 0.0 < report["new"]["rms_angle_error_rad"] < 1e-4
+    png = tmp_path / "keel.png"
+    res = hydro("plot", str(bag), "-o", str(png))
+    assert res.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG", res.stderr

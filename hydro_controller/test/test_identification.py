@@ -24,7 +24,7 @@ TACK_BACK = {"kind": "tack", "start_deg": -30, "end_deg": 30, "start_time": 0.5,
 
 
 def record(scenario, law: str = "nec") -> ident.JointRecording:
-    """Run the closed loop and keep what its sensors gave (angle ... heel), as a recording would."""
+    """Run the closed loop and keep what its sensors gave (angle ... heel), as a bag would."""
     rows = []
 
     def on_step(t, measured, heel, volts):

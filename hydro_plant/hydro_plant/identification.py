@@ -265,12 +265,13 @@ def _excitation_texts(d: _Smoothed, drive: PlantParameters) -> dict[str, str]:
         "stribeck_velocity": "profile of the friction fit over 1e-3 to 0.2 rad/s",
         "viscous_friction": f"speed {w.min():.3f} to {w.max():.3f} rad/s",
         "valve_flow_coefficient": f"rms spool {np.sqrt(np.mean(d.spool ** 2)):.3g}",
-        "effective_bulk_modulus": "rms dp/dt "
-                                  f"{np.sqrt(np.mean(d.dpa ** 2 + d.dpb ** 2) / 2) / 1e5:.3g} bar/s",
+        "effective_bulk_modulus":
+            f"rms dp/dt {np.sqrt(np.mean(d.dpa ** 2 + d.dpb ** 2) / 2) / 1e5:.3g} bar/s",
         "internal_leakage": f"load pressure {(d.pressure_a - d.pressure_b).min() / 1e5:.0f} to "
                             f"{(d.pressure_a - d.pressure_b).max() / 1e5:.0f} bar",
-        "external_leakage": f"chamber pressures {min(d.pressure_a.min(), d.pressure_b.min()) / 1e5:.0f}"
-                            f" to {max(d.pressure_a.max(), d.pressure_b.max()) / 1e5:.0f} bar",
+        "external_leakage":
+            f"chamber pressures {min(d.pressure_a.min(), d.pressure_b.min()) / 1e5:.0f} to "
+            f"{max(d.pressure_a.max(), d.pressure_b.max()) / 1e5:.0f} bar",
     }
 
 
@@ -326,7 +327,8 @@ def _hydraulics_fit(d: _Smoothed, drive: PlantParameters, nominal: dict[str, flo
     return Regression.fit(np.column_stack([cols[k] for k in free]), y, max_lag), free
 
 
-def compliance_terms(drive: PlantParameters, pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def compliance_terms(drive: PlantParameters,
+                     pressure: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     Return (a, b) with 1/beta(p) = a / beta_oil + b [1/Pa] at gauge pressures `pressure`.
 

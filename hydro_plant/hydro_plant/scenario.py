@@ -113,8 +113,8 @@ SEA_WAVES = {"significant_height_m": (float, 0.0, 0.0, 15.0),
              "seed": (int, 1, 0, 2 ** 31 - 1)}
 SEA_ROLL = {"amplitude_deg": (float, 0.0, 0.0, 30.0), "period_s": (float, 6.0, 1.0, 60.0)}
 UNCERTAIN = ("payload_factor", "inertia_factor", "friction_factor")   # what `uncertainty:` ranges
-TOP_LEVEL = {"params", "design_params", "duration", "control_period", "trajectory", "initial_angle_deg", "impacts",
-             "description", "sea", "uncertainty",
+TOP_LEVEL = {"params", "design_params", "duration", "control_period", "trajectory",
+             "initial_angle_deg", "impacts", "description", "sea", "uncertainty",
              *SECTIONS}
 
 

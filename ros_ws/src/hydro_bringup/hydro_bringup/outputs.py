@@ -1,14 +1,13 @@
 """
 Check where a command will write its results before it does any work.
 
-A run of minutes must not end in a traceback because `--json` names a missing directory:
-every command with `--json`, `--out` (a file), `--plot`, `--log`, `--node-logs` or `-o/--output` (a figure)
-calls `check_outputs` first, which refuses in one line (UserError, exit 2) a target whose
-parent directory is missing, that is a directory, that cannot be created or written (no
-permission, /proc, /sys), a figure whose suffix matplotlib cannot write (or has none: it
-would append `.png`), and a `--log` not ending in `.npz` (numpy would append it). Nothing
-is left behind: a probe file is removed again, an existing file is opened for appending
-and closed, unchanged.
+A run of minutes must not end in a traceback because `--json` names a missing directory: every
+command with `--json`, `--out` (a file), `--plot`, `--log`, `--node-logs` or `-o/--output` (a
+figure) calls `check_outputs` first, which refuses in one line (UserError, exit 2) a target whose
+parent directory is missing, that is a directory, that cannot be created or written (no permission,
+/proc, /sys), a figure whose suffix matplotlib cannot write (or has none: it would append `.png`),
+and a `--log` not ending in `.npz` (numpy would append it). Nothing is left behind: a probe file is
+removed again, an existing file is opened for appending and closed, unchanged.
 """
 from __future__ import annotations
 
@@ -18,8 +17,8 @@ from pathlib import Path
 from .errors import UserError
 
 # option -> what it names
-KINDS = {"--json": "file", "--out": "file", "--plot": "figure", "--output": "figure", "--log": "npz",
-         "--node-logs": "directory"}
+KINDS = {"--json": "file", "--out": "file", "--plot": "figure", "--output": "figure",
+         "--log": "npz", "--node-logs": "directory"}
 
 
 def figure_types() -> list[str]:

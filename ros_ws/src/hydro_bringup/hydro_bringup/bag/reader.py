@@ -66,7 +66,7 @@ class Bag:
 
     @property
     def custom_data(self) -> dict:
-        """Return metadata.yaml's custom_data ({} without either)."""
+        """Return the custom data of metadata.yaml ({} without either)."""
         info = (self.metadata or {}).get("rosbag2_bagfile_information") or {}
         return dict(info.get("custom_data") or {})
 

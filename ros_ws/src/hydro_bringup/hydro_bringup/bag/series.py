@@ -239,7 +239,8 @@ def joint_recordings(bag: Bag, joint_names: list[str], atmospheric_pressures: li
                                  *per_joint.items()) if not have]
     if missing:
         raise BagError(f"'{bag.path}' has no {', '.join(missing)} messages: identification needs "
-                       "the measured angle, speed, both pressures, the spool and the valve command")
+                       "the measured angle, speed, both pressures, the spool and the valve "
+                       "command")
     steps = sorted(set(joints) & set(command) & set(per_joint[ri.PRESSURE_A])
                    & set(per_joint[ri.PRESSURE_B]) & set(per_joint[ri.VALVE_FLOW]))
     out = []

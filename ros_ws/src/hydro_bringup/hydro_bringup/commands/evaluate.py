@@ -4,9 +4,10 @@ Try an observer on a recorded run.
 Feed the recorded measurements and valve commands through it offline and compare its estimates with
 the recorded truth (and with the estimate the run's own observer published), so a new design can be
 judged on yesterday's run. A bag without truth (a real keel) compares the observer with the
-measured angle and speed (its innovations) and with the run's own estimate, and says so. Prints RMS errors of q_hat, omega_hat and n_hat, and the recorded
-run's valve figures per joint (saturation fraction, chatter = RMS step-to-step change of the
-command, limit cycle of the tracking error: `hydro_controller.valve_figures`).
+measured angle and speed (its innovations) and with the run's own estimate, and says so. Prints RMS
+errors of q_hat, omega_hat and n_hat, and the recorded run's valve figures per joint (saturation
+fraction, chatter = RMS step-to-step change of the command, limit cycle of the tracking error:
+`hydro_controller.valve_figures`).
 """
 from __future__ import annotations
 

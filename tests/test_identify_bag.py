@@ -1,0 +1,68 @@
+"""
+Issue 21 end to end: record the mismatched keel over DDS, identify it from the bags, design from it.
+
+Two lockstep runs of `identification.yaml` (payload x1.3, inertia x1.2, friction x3, noise on),
+one tack each way, recorded by `hydro launch --record`; `hydro identify` reads their
+measurements only (it never opens `truth`), writes the set, and a scenario with
+`design_params:` that set runs on the same keel.
+"""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from hydro_testing import hydro
+
+BACK = ("trajectory: {kind: tack, start_deg: 30, end_deg: -30",
+        "trajectory: {kind: tack, start_deg: -30, end_deg: 30")
+
+
+@pytest.fixture(scope="module")
+def bags(tmp_path_factory):
+    from hydro_plant.scenario import SCENARIO_DIR
+
+    root = tmp_path_factory.mktemp("identify")
+    text = (SCENARIO_DIR / "identification.yaml").read_text()
+    assert BACK[0] in text
+    (root / "back.yaml").write_text(text.replace(*BACK).replace("seed: 1}", "seed: 2}"))
+    out = []
+    for name, scenario in (("there", "identification"), ("back", str(root / "back.yaml"))):
+        res = hydro("launch", "--scenario", scenario, "--record", str(root / name))
+        assert res.returncode == 0, res.stderr
+        out.append(root / name)
+    return out
+
+
+@pytest.mark.dds
+@pytest.mark.slow
+def test_identified_from_recorded_bags_within_the_issues_margins(bags, tmp_path):
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import parse, resolve
+    from hydro_plant.safe_yaml import load_yaml
+    from hydro_plant.scenario import SCENARIO_DIR
+
+    params, report = tmp_path / "identified.yaml", tmp_path / "identified.json"
+    res = hydro("identify", *map(str, bags), "--out", str(params), "--json", str(report))
+    assert res.returncode == 0, res.stderr
+    assert "95 % CI" in res.stdout and "kN*m" in res.stdout
+    estimates = json.loads(report.read_text())["joints"]["keel_cant"]["estimates"]
+    truth = resolve("identification").truth.drives[0]
+    assert estimates["gravity_moment"]["value"] == pytest.approx(truth.gravity_moment, rel=0.05)
+    assert estimates["inertia"]["value"] == pytest.approx(truth.inertia, rel=0.10)
+    for side in ("positive", "negative"):
+        assert estimates[f"coulomb_friction_{side}"]["excited"]
+        assert estimates[f"coulomb_friction_{side}"]["value"] == pytest.approx(
+            getattr(truth, f"coulomb_friction_{side}"), rel=0.25)
+    # the set loads where --params and design_params: load it, and the designs from it win
+    doc = load_yaml(SCENARIO_DIR / "identification.yaml", "scenario")
+    nominal = resolve("identification")
+    designed = parse({**doc, "design_params": str(params)})
+    rms = {(which, law): run(sc, law, "nec").metrics["rms_error_rad"]
+           for which, sc in (("nominal", nominal), ("identified", designed))
+           for law in ("exact_linearization", "nec")}
+    assert rms["nominal", "exact_linearization"] > 3.0 * rms["identified", "exact_linearization"]
+    assert rms["identified", "nec"] <= rms["nominal", "nec"]
+    # the bilinear model of the identified set: --params takes the file
+    assert hydro("bilinearize", "--params", str(params), "--identification-duration",
+                 "2").returncode == 0
