@@ -158,11 +158,6 @@ class Regression:
                    ssr=float(residual @ residual))
 
 
-def _orifice(dp: np.ndarray, p_laminar: float) -> np.ndarray:
-    """sqrt(|dp|) sign(dp), laminar below p_laminar, as `dynamics.orifice` [sqrt(Pa)]."""
-    return dp / (dp * dp + p_laminar * p_laminar) ** 0.25
-
-
 def land_flows(spool: np.ndarray, pressure_a: np.ndarray, pressure_b: np.ndarray,
                drive: PlantParameters) -> tuple[np.ndarray, np.ndarray]:
     """
@@ -171,12 +166,15 @@ def land_flows(spool: np.ndarray, pressure_a: np.ndarray, pressure_b: np.ndarray
     The four-land underlapped valve of `dynamics.flows` with the drive's underlap, supply and
     tank pressure: Q_A = k_v g_A, Q_B,out = k_v g_B.
     """
+    from .dynamics import constants, orifice
+
+    c = constants(drive)
     s = np.clip(spool, -1.0, 1.0)
-    ul, lam = drive.valve_underlap, drive.valve_laminar_pressure
-    open_pos, open_neg = np.maximum(ul + s, 0.0), np.maximum(ul - s, 0.0)
-    ps, pt = drive.supply_pressure, drive.tank_pressure
-    g_a = open_pos * _orifice(ps - pressure_a, lam) - open_neg * _orifice(pressure_a - pt, lam)
-    g_b = open_pos * _orifice(pressure_b - pt, lam) - open_neg * _orifice(ps - pressure_b, lam)
+    open_pos, open_neg = np.maximum(c.underlap + s, 0.0), np.maximum(c.underlap - s, 0.0)
+    g_a = (open_pos * orifice(c.p_supply - pressure_a, c)
+           - open_neg * orifice(pressure_a - c.p_tank, c))
+    g_b = (open_pos * orifice(pressure_b - c.p_tank, c)
+           - open_neg * orifice(c.p_supply - pressure_b, c))
     return g_a, g_b
 
 
@@ -282,7 +280,7 @@ HYDRAULICS = ("valve_flow_coefficient", "compliance", "internal_leakage", "exter
 
 
 def _mechanics_fit(d: _Smoothed, drive: PlantParameters, nominal: dict[str, float],
-                   fixed: set[str], max_lag: int) -> tuple[Regression, float, list[str], float]:
+                   fixed: set[str], max_lag: int) -> tuple[Regression, list[str], float, float]:
     """Return the regression of the free mechanics parameters at the best Stribeck speed."""
     torque = drive.displacement * (d.pressure_a - d.pressure_b)
     free = [k for k in MECHANICS if k not in fixed]
@@ -302,7 +300,7 @@ def _mechanics_fit(d: _Smoothed, drive: PlantParameters, nominal: dict[str, floa
     n_eff = len(torque) / reg.correlation_samples
     inside = STRIBECK_GRID[n_eff * np.log(np.array(profile) / reg.ssr) < 3.84]
     half = 0.5 * (inside.max() - inside.min()) if inside.size else math.inf
-    return reg, float(ws), free, float(half)
+    return reg, free, float(ws), float(half)
 
 
 def _hydraulics_fit(d: _Smoothed, drive: PlantParameters, nominal: dict[str, float],
@@ -345,8 +343,12 @@ def compliance_terms(drive: PlantParameters,
 def effective_bulk_modulus(drive: PlantParameters, pressure: float,
                            oil_bulk_modulus: float | None = None) -> float:
     """Return the effective bulk modulus [Pa] of `dynamics.bulk_modulus` at gauge `pressure`."""
-    a, b = compliance_terms(drive, pressure)
-    return float(1.0 / (a / (oil_bulk_modulus or drive.oil_bulk_modulus) + b))
+    from dataclasses import replace
+
+    from .dynamics import bulk_modulus, constants
+
+    oil = oil_bulk_modulus or drive.oil_bulk_modulus
+    return float(bulk_modulus(float(pressure), constants(replace(drive, oil_bulk_modulus=oil))))
 
 
 def land_coefficient(drive: PlantParameters) -> float:
@@ -396,6 +398,89 @@ def _prepared(recordings: Sequence[JointRecording], drive: PlantParameters, join
     return _Smoothed(**joined), dt, window
 
 
+def _fit_fixing(fit, essential: Sequence[str] = ()) -> tuple:
+    """
+    Fit, fix at nominal the worst undetermined parameter that is not `essential`, refit.
+
+    `fit(fixed)` returns (Regression, free names, anything else); the last fit is returned.
+    """
+    fixed: set[str] = set()
+    while True:
+        reg, free, *extra = fit(fixed)
+        bad = [k for k in _undetermined(free, reg) if k not in essential]
+        if not bad:
+            return reg, free, *extra
+
+        def spread(k: str) -> float:
+            i = free.index(k)
+            return reg.ci95[i] / max(abs(reg.theta[i]), 1e-30)
+        fixed.add(max(bad, key=spread))
+
+
+def _refuse_unexcited(reg: Regression, free: list[str], essential: Sequence[str],
+                      texts: Mapping[str, str], who: str, what: str) -> None:
+    missing = [k for k in essential if k not in free or k in _undetermined(free, reg)]
+    if missing:
+        named = ", ".join(f"{k} ({texts[k]})" for k in missing)
+        raise ExcitationError(
+            f"{who}: the run does not excite the {what} enough to identify {named}; the "
+            f"regressor's condition number is {reg.condition:.3g}. Record a move that swings "
+            f"the {what} through tens of degrees with acceleration (a tack or a sine), not a hold")
+
+
+KEPT = "not excited by this run: the nominal value is kept"
+
+
+def _estimates(reg: Regression, free: list[str], names: Sequence[str], units: Sequence[str],
+               nominal: Mapping[str, float], texts: Mapping[str, str],
+               prefix: str = "") -> dict[str, Estimate]:
+    """Return an Estimate per name: fitted when free, else the nominal value, not excited."""
+    out = {}
+    for k, unit in zip(names, units):
+        key = prefix + k
+        if key in free:
+            i = free.index(key)
+            out[k] = Estimate(float(reg.theta[i]), float(reg.ci95[i]), unit, texts[k])
+        else:
+            out[k] = Estimate(nominal[k], math.nan, unit, texts[k], excited=False, note=KEPT)
+    return out
+
+
+def _stribeck(ws: float, half: float, static_free: bool, drive: PlantParameters,
+              text: str) -> Estimate:
+    ok = static_free and math.isfinite(half) and half <= NOT_EXCITED * ws
+    return Estimate(ws if ok else drive.stribeck_velocity, half if ok else math.nan, "rad/s",
+                    text, excited=bool(ok), note="" if ok else KEPT)
+
+
+def _chambers(d: _Smoothed, drive: PlantParameters, nominal: Mapping[str, float], max_lag: int,
+              texts: Mapping[str, str]) -> tuple[dict[str, Estimate], dict]:
+    """Return the chambers' estimates (valve, oil, leakages) and the fit's figures."""
+    hreg, hfree = _fit_fixing(lambda fixed: _hydraulics_fit(d, drive, nominal, fixed, max_lag))
+    names = ("valve_flow_coefficient", "compliance", "internal_leakage", "external_leakage")
+    units = ("m^3/(s*sqrt(Pa))", "1/Pa", "m^3/(s*Pa)", "m^3/(s*Pa)")
+    texts = {**texts, "compliance": texts["effective_bulk_modulus"]}
+    est = _estimates(hreg, hfree, names, units, nominal, texts)
+    comp = est.pop("compliance")
+    mean_pressure = float(np.mean(np.concatenate([d.pressure_a, d.pressure_b])))
+    est["oil_bulk_modulus"] = Estimate(
+        1.0 / comp.value, comp.ci95 / comp.value ** 2, "Pa", comp.excitation, comp.excited,
+        comp.note)
+    beta = effective_bulk_modulus(drive, mean_pressure, 1.0 / comp.value)
+    est["effective_bulk_modulus"] = Estimate(
+        beta, beta * comp.ci95 / comp.value, "Pa",
+        f"{comp.excitation}, at the mean {mean_pressure / 1e5:.0f} bar", comp.excited,
+        comp.note)
+    return est, {"hydraulics_residual_rms_m3_s": hreg.residual_rms,
+                 "hydraulics_condition_number": hreg.condition,
+                 "mean_chamber_pressure_Pa": mean_pressure}
+
+
+def _not_excited_warnings(who: str, estimates: Mapping[str, Estimate]) -> list[str]:
+    return [f"{who}: {k} not excited by this run ({e.excitation}): the nominal value is kept"
+            for k, e in estimates.items() if not e.excited]
+
+
 def identify_joint(recordings: JointRecording | Sequence[JointRecording], drive: PlantParameters,
                    joint: str = "keel_cant", smoothing_window: float = 0.101,
                    decimate: int = 5) -> JointIdentification:
@@ -411,86 +496,20 @@ def identify_joint(recordings: JointRecording | Sequence[JointRecording], drive:
     texts = _excitation_texts(d, drive)
     nominal = _nominal_values(drive)
     max_lag = max(4, 4 * window // decimate)
-    warnings: list[str] = []
 
     # the rigid body: fix what the run leaves undetermined, refit; refuse without J and m g l
-    fixed: set[str] = set()
-    for _ in range(len(MECHANICS)):
-        reg, ws, free, ws_half = _mechanics_fit(d, drive, nominal, fixed, max_lag)
-        bad = [k for k in _undetermined(free, reg) if k not in ESSENTIAL]
-        if not bad:
-            break
-        worst = max(bad, key=lambda k: reg.ci95[free.index(k)] / max(abs(reg.theta[
-            free.index(k)]), 1e-30))
-        fixed.add(worst)
-    missing = [k for k in ESSENTIAL
-               if k not in free or k in _undetermined(free, reg)]
-    if missing:
-        what = ", ".join(f"{k} ({texts[k]})" for k in missing)
-        raise ExcitationError(
-            f"{joint}: the run does not excite the keel enough to identify {what}; the "
-            f"regressor's condition number is {reg.condition:.3g}. Record a move that swings "
-            "the keel through tens of degrees with acceleration (a tack or a sine), not a hold")
-    estimates: dict[str, Estimate] = {}
-    for k, unit in zip(MECHANICS, MECHANICS_UNITS):
-        if k in free:
-            i = free.index(k)
-            estimates[k] = Estimate(float(reg.theta[i]), float(reg.ci95[i]), unit, texts[k])
-        else:
-            estimates[k] = Estimate(nominal[k], math.nan, unit, texts[k], excited=False,
-                                    note="not excited by this run: the nominal value is kept")
-    stribeck_excited = (free and "static_friction" in free and math.isfinite(ws_half)
-                        and ws_half <= NOT_EXCITED * ws)
-    estimates["stribeck_velocity"] = Estimate(
-        ws if stribeck_excited else drive.stribeck_velocity,
-        ws_half if stribeck_excited else math.nan, "rad/s", texts["stribeck_velocity"],
-        excited=bool(stribeck_excited),
-        note="" if stribeck_excited else "not excited by this run: the nominal value is kept")
-    mech_fit = {"mechanics_residual_rms_Nm": reg.residual_rms,
-                "mechanics_condition_number": reg.condition}
-
-    # the chambers: valve land coefficient, compliance 1/beta, leakages
-    hfixed: set[str] = set()
-    for _ in range(len(HYDRAULICS)):
-        hreg, hfree = _hydraulics_fit(d, drive, nominal, hfixed, max_lag)
-        bad = _undetermined(hfree, hreg)
-        if not bad:
-            break
-        worst = max(bad, key=lambda k: hreg.ci95[hfree.index(k)] / max(abs(hreg.theta[
-            hfree.index(k)]), 1e-30))
-        hfixed.add(worst)
-    hyd: dict[str, tuple[float, float, bool]] = {}
-    for k in HYDRAULICS:
-        if k in hfree:
-            i = hfree.index(k)
-            hyd[k] = (float(hreg.theta[i]), float(hreg.ci95[i]), True)
-        else:
-            hyd[k] = (nominal[k], math.nan, False)
-    kept = "not excited by this run: the nominal value is kept"
-    kv, kv_ci, kv_ok = hyd["valve_flow_coefficient"]
-    estimates["valve_flow_coefficient"] = Estimate(kv, kv_ci, "m^3/(s*sqrt(Pa))",
-                                                   texts["valve_flow_coefficient"], kv_ok,
-                                                   "" if kv_ok else kept)
-    comp, comp_ci, comp_ok = hyd["compliance"]
-    mean_pressure = float(np.mean(np.concatenate([d.pressure_a, d.pressure_b])))
-    estimates["oil_bulk_modulus"] = Estimate(
-        1.0 / comp, comp_ci / comp ** 2 if comp_ok else math.nan, "Pa",
-        texts["effective_bulk_modulus"], comp_ok, "" if comp_ok else kept)
-    beta = effective_bulk_modulus(drive, mean_pressure, 1.0 / comp)
-    estimates["effective_bulk_modulus"] = Estimate(
-        beta, beta * comp_ci / comp if comp_ok else math.nan, "Pa",
-        texts["effective_bulk_modulus"] + f", at the mean {mean_pressure / 1e5:.0f} bar",
-        comp_ok, "" if comp_ok else kept)
-    for k in ("internal_leakage", "external_leakage"):
-        v, c, ok = hyd[k]
-        estimates[k] = Estimate(v, c, "m^3/(s*Pa)", texts[k], ok, "" if ok else kept)
-    fit = {**mech_fit, "hydraulics_residual_rms_m3_s": hreg.residual_rms,
-           "hydraulics_condition_number": hreg.condition, "mean_chamber_pressure_Pa":
-           mean_pressure, "derivative_window_s": window * dt}
-    for k, e in estimates.items():
-        if not e.excited:
-            warnings.append(f"{joint}: {k} not excited by this run ({e.excitation}): the nominal "
-                            "value is kept")
+    reg, free, ws, ws_half = _fit_fixing(
+        lambda fixed: _mechanics_fit(d, drive, nominal, fixed, max_lag), ESSENTIAL)
+    _refuse_unexcited(reg, free, ESSENTIAL, texts, joint, "keel")
+    estimates = _estimates(reg, free, MECHANICS, MECHANICS_UNITS, nominal, texts)
+    estimates["stribeck_velocity"] = _stribeck(ws, ws_half, "static_friction" in free, drive,
+                                               texts["stribeck_velocity"])
+    chambers, hyd_fit = _chambers(d, drive, nominal, max_lag, texts)
+    estimates.update(chambers)
+    fit = {"mechanics_residual_rms_Nm": reg.residual_rms,
+           "mechanics_condition_number": reg.condition, **hyd_fit,
+           "derivative_window_s": window * dt}
+    warnings = _not_excited_warnings(joint, estimates)
     values = _schema_values(estimates, drive, warnings, joint)
     return JointIdentification(joint=joint, estimates=estimates, values=values,
                                warnings=warnings, samples=len(d.angle), fit=fit)
@@ -499,12 +518,14 @@ def identify_joint(recordings: JointRecording | Sequence[JointRecording], drive:
 def _schema_values(est: Mapping[str, Estimate], drive: PlantParameters, warnings: list[str],
                    joint: str) -> dict[str, float]:
     """Return the identified estimates as parameter-set keys, clipped into the schema's ranges."""
-    out = {k: est[k].value for k in ("inertia", "coulomb_friction_positive",
+    out = {k: est[k].value for k in ("coulomb_friction_positive",
                                      "coulomb_friction_negative", "static_friction",
                                      "viscous_friction", "stribeck_velocity",
                                      "internal_leakage", "external_leakage",
                                      "oil_bulk_modulus")}
-    out["keel_mass"] = est["gravity_moment"].value / (drive.gravity * drive.cg_distance)
+    if "inertia" in est:                       # the keel; a crane joint's are its arm's masses
+        out["inertia"] = est["inertia"].value
+        out["keel_mass"] = est["gravity_moment"].value / (drive.gravity * drive.cg_distance)
     out["valve_rated_flow"] = (est["valve_flow_coefficient"].value
                                * math.sqrt(0.5 * drive.valve_rated_pressure_drop))
     peak = max(out["coulomb_friction_positive"], out["coulomb_friction_negative"])
