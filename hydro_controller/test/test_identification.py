@@ -137,3 +137,20 @@ def test_designs_from_the_identified_set_beat_designs_from_the_nominal_on_that_k
            for law in ("exact_linearization", "nec")}
     assert rms["nominal", "exact_linearization"] > 3.0 * rms["identified", "exact_linearization"]
     assert rms["identified", "nec"] <= rms["nominal", "nec"]
+
+
+def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, both_ways):
+    """A recorder under load loses steps (0.6 % in a bag of the suite): the fit takes the rest."""
+    rng = np.random.default_rng(3)
+    runs = [record(keel), record(back(keel))]
+    fields = ("time", "angle", "speed", "pressure_a", "pressure_b", "spool", "valve_volts", "heel")
+    holed = []
+    for rec in runs:
+        keep = np.ones(len(rec.time), dtype=bool)
+        for start in rng.integers(0, len(rec.time) - 50, 2):      # 2 bursts of 40 steps lost
+            keep[start:start + 40] = False
+        holed.append(ident.JointRecording(*(getattr(rec, f)[keep] for f in fields)))
+    again = ident.identify_joint(holed, keel.nominal.drives[0])
+    for name in ("gravity_moment", "inertia", "coulomb_friction_negative"):
+        assert again.estimates[name].value == pytest.approx(both_ways.estimates[name].value,
+                                                            rel=0.03), name

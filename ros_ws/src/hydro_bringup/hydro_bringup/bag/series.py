@@ -207,8 +207,8 @@ def joint_recordings(bag: Bag, joint_names: list[str], atmospheric_pressures: li
 
     The measured angle, speed (joint_states), chamber pressures (absolute, made gauge with each
     joint's `atmospheric_pressures`), spool (valve_flow z), valve command and the IMU's heel, at
-    every step that has them all (the heel 0 where none was recorded). BagError when a topic is
-    missing.
+    every step that has them all (the heel 0 in a bag without a heel topic); a step a topic
+    lost is left out (identification cuts the series there). BagError when a topic is missing.
     """
     from hydro_plant import ros_interface as ri
     from hydro_plant.identification import JointRecording
@@ -241,8 +241,9 @@ def joint_recordings(bag: Bag, joint_names: list[str], atmospheric_pressures: li
         raise BagError(f"'{bag.path}' has no {', '.join(missing)} messages: identification needs "
                        "the measured angle, speed, both pressures, the spool and the valve "
                        "command")
-    steps = sorted(set(joints) & set(command) & set(per_joint[ri.PRESSURE_A])
-                   & set(per_joint[ri.PRESSURE_B]) & set(per_joint[ri.VALVE_FLOW]))
+    steps = set(joints) & set(command) & set(per_joint[ri.PRESSURE_A]) & set(
+        per_joint[ri.PRESSURE_B]) & set(per_joint[ri.VALVE_FLOW])
+    steps = sorted(steps & set(heel) if heel else steps)      # the heel where it was recorded
     out = []
     for j in range(n):
         rows = [(k * period, joints[k][0][j], joints[k][1][j], per_joint[ri.PRESSURE_A][k][j],

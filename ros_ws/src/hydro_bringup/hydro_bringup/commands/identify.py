@@ -73,21 +73,30 @@ def _nominal_values(drive, ident) -> dict:
                 drive, ident.fit["mean_chamber_pressure_Pa"])}
 
 
-def run(args: argparse.Namespace) -> int:
+def _print_joint(ident, drive, rows) -> None:
+    """Print one joint's estimates: value, interval, unit, nominal value, excitation."""
+    nominal_values = {**_valve_figures(ident, drive), **_nominal_values(drive, ident)}
+    print(f"  {'quantity':28s} {'value':>12s} {'95 % CI':>10s}  {'unit':22s} {'nominal':>12s}  "
+          "excitation")
+    for key, scale, unit in rows:
+        e = ident.estimates[key]
+        nom = float(nominal_values.get(key, getattr(drive, key, math.nan)))
+        ci = "nominal" if not e.excited else f"{scale * e.ci95:10.4g}"
+        print(f"  {key:28s} {scale * e.value:12.5g} {ci:>10s}  {unit:22s} {scale * nom:12.5g}  "
+              f"{e.excitation}")
+
+
+def _read_bags(args: argparse.Namespace) -> tuple[list, object, str | None]:
+    """Return (recordings per bag, the nominal system, its file's text) of the bags."""
     from hydro_plant import system
-    from hydro_plant.identification import (ExcitationError, check_document, identify_joint,
-                                            parameter_document, parameter_yaml)
-    from hydro_plant.safe_yaml import loads
 
     from ..bag.reader import open_bag, require_intact
     from ..bag.series import joint_recordings, scenario_of
     from ..bag.writer import BagError
     from ..errors import UserError
-    from ..outputs import check_outputs
 
-    check_outputs({"--out": args.out, "--json": args.json})
-    per_joint: list[list] = []
-    nominal, nominal_text, names = None, None, None
+    runs: list[list] = []
+    nominal, nominal_text = None, None
     for path in args.bags:
         try:
             bag = require_intact(open_bag(path))
@@ -102,54 +111,85 @@ def run(args: argparse.Namespace) -> int:
                     "design_params", bag.embedded.get("params"))
             else:
                 raise UserError(f"'{path}' carries no scenario: give --nominal (the set whose "
-                                "geometry the keel has)")
-            if design.axes > 1:
-                raise UserError(f"'{path}' is a run of {design.axes} joints ({design.name}): "
-                                "identification is the keel's (one joint) for now; the crane's "
-                                "coupled mechanics are not identified yet")
-            names = names or design.joint_names
+                                "geometry the machine has)")
+            if nominal is not None and design.joint_names != nominal.joint_names:
+                raise UserError(f"'{path}' is a run of {', '.join(design.joint_names)}; "
+                                f"'{args.bags[0]}' of {', '.join(nominal.joint_names)}")
             nominal = nominal or design
-            recordings = joint_recordings(bag, design.joint_names,
-                                          [d.atmospheric_pressure for d in design.drives],
-                                          scenario.control_period if scenario else None)
+            runs.append(joint_recordings(bag, design.joint_names,
+                                         [d.atmospheric_pressure for d in design.drives],
+                                         scenario.control_period if scenario else None))
         except BagError as exc:
             raise UserError(str(exc)) from None
-        per_joint.append(recordings)
     if args.nominal:
         from pathlib import Path
 
         from hydro_plant.scenario_files import system_file
 
         nominal_text = system_file(args.nominal, Path.cwd()).read_text()
+    return runs, nominal, nominal_text
+
+
+def run(args: argparse.Namespace) -> int:
+    import yaml
+
+    from hydro_plant.identification import (ExcitationError, arm_document, check_arm_document,
+                                            check_document, identify_arm, identify_joint,
+                                            parameter_document, parameter_yaml)
+    from hydro_plant.safe_yaml import loads
+
+    from ..errors import UserError
+    from ..outputs import check_outputs
+
+    check_outputs({"--out": args.out, "--json": args.json})
+    runs, nominal, nominal_text = _read_bags(args)
     origin = ", ".join(args.bags)
-    drive = nominal.drives[0]
+    nominal_doc = loads(nominal_text, "the nominal set") if nominal_text else None
     try:
-        ident = identify_joint([runs[0] for runs in per_joint], drive, names[0])
+        if nominal.axes == 1:
+            ident = identify_joint([r[0] for r in runs], nominal.drives[0],
+                                   nominal.joint_names[0])
+        else:
+            ident = identify_arm(runs, nominal)
     except ExcitationError as exc:
         raise UserError(f"nothing identified: {exc}") from None
-    nominal_values = {**_valve_figures(ident, drive), **_nominal_values(drive, ident)}
-    print(f"identified {names[0]} from {origin} ({ident.samples} samples used; nominal "
-          f"{drive.name}):")
-    print(f"  {'quantity':28s} {'value':>12s} {'95 % CI':>10s}  {'unit':22s} {'nominal':>12s}  "
-          "excitation")
-    for key, scale, unit in ROWS:
-        e = ident.estimates[key]
-        nom = float(nominal_values.get(key, getattr(drive, key, math.nan)))
-        ci = "nominal" if not e.excited else f"{scale * e.ci95:10.4g}"
-        print(f"  {key:28s} {scale * e.value:12.5g} {ci:>10s}  {unit:22s} {scale * nom:12.5g}  "
-              f"{e.excitation}")
+    if nominal.axes == 1:
+        drive = nominal.drives[0]
+        print(f"identified {ident.joint} from {origin} ({ident.samples} samples used; nominal "
+              f"{drive.name}):")
+        _print_joint(ident, drive, ROWS)
+        document = parameter_document(drive, ident, origin, nominal_doc,
+                                      name=f"identified_{drive.name}")
+        check_document(document)
+        text = parameter_yaml(document)
+        report = {"joints": {ident.joint: ident.as_dict()}}
+    else:
+        print(f"identified {nominal.name} from {origin} ({ident.joints[0].samples} samples used; "
+              f"the arm's lengths and each drive's geometry nominal):")
+        print(f"  {'mass':28s} {'value':>12s} {'95 % CI':>10s}  {'unit':22s} {'nominal':>12s}  "
+              "excitation")
+        for key, e in ident.geometry.items():
+            ci = "nominal" if not e.excited else f"{e.ci95:10.4g}"
+            print(f"  {key:28s} {e.value:12.5g} {ci:>10s}  {e.unit:22s} "
+                  f"{getattr(nominal.mechanics.geometry, key):12.5g}  {e.excitation}")
+        for jident, joint in zip(ident.joints, nominal.joints):
+            print(f"{joint.name}:")
+            _print_joint(jident, joint.drive, ROWS[2:])
+        if nominal_doc is None or "joints" not in nominal_doc:
+            raise UserError("the arm's own file is needed to write the identified arm: give "
+                            "--nominal ARM.yaml")
+        document = arm_document(nominal, ident, origin, nominal_doc,
+                                name=f"identified_{nominal.name}")
+        check_arm_document(document)
+        text = yaml.safe_dump(document, sort_keys=False, allow_unicode=True, width=1000)
+        report = ident.as_dict()
     for w in ident.warnings:
         print(f"warning: {w}")
-    document = parameter_document(drive, ident, origin,
-                                  loads(nominal_text, "the nominal set") if nominal_text else None,
-                                  name=f"identified_{drive.name}")
-    check_document(document)
     if args.out:
         with open(args.out, "w") as fh:
-            fh.write(parameter_yaml(document))
+            fh.write(text)
         print(f"wrote {args.out} (load it with --params or a scenario's design_params:)")
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"bags": list(args.bags), "nominal": drive.name,
-                       "joints": {names[0]: ident.as_dict()}}, fh, indent=2)
+            json.dump({"bags": list(args.bags), "nominal": nominal.name, **report}, fh, indent=2)
     return 0
