@@ -13,12 +13,14 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from hydro_controller.closed_loop import run
 from hydro_plant import identification as ident
 from hydro_plant.parameters import PARAMS_DIR, parse as parse_params
 from hydro_plant.safe_yaml import load_yaml
 from hydro_plant.scenario import SCENARIO_DIR, parse, resolve
+from hydro_plant.system import ARMS_DIR
 
 TACK_BACK = {"kind": "tack", "start_deg": -30, "end_deg": 30, "start_time": 0.5, "move_time": 8.0}
 
@@ -154,3 +156,51 @@ def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, both
     for name in ("gravity_moment", "inertia", "coulomb_friction_negative"):
         assert again.estimates[name].value == pytest.approx(both_ways.estimates[name].value,
                                                             rel=0.03), name
+
+
+@pytest.fixture(scope="module")
+def crane():
+    """The crane of `multi_axis` (payload x1.5, friction x3) under NEC, its sensors recorded."""
+    scenario = resolve("multi_axis")
+    rows = []
+
+    def on_step(t, measured, heel, volts):
+        rows.append([(t, m.angle, m.speed, m.pressure_a, m.pressure_b, m.spool, v, heel)
+                     for m, v in zip(measured, volts)])
+    run(scenario, "nec", "nec", on_step=on_step)
+    samples = np.array(rows)                                   # (steps, joints, 8)
+    recordings = [ident.JointRecording(*samples[:, j, :].T) for j in range(scenario.axes)]
+    return scenario, ident.identify_arm([recordings], scenario.nominal)
+
+
+@pytest.mark.slow
+def test_the_crane_per_joint_its_masses_and_each_drive(crane, tmp_path):
+    scenario, arm = crane
+    truth = scenario.truth.mechanics.geometry
+    assert arm.geometry["payload_mass"].value == pytest.approx(truth.payload_mass, rel=0.05)
+    assert arm.geometry["boom_mass"].value == pytest.approx(truth.boom_mass, rel=0.05)
+    # the slew column (2 t*m^2 against ~90 t*m^2 of booms) is not informed: kept, warned
+    assert not arm.geometry["slew_inertia"].excited
+    assert any("slew_inertia not excited" in w for w in arm.warnings)
+    for joint, drive in zip(arm.joints, scenario.truth.drives):
+        # every joint moves one way only: that way's Coulomb level, within the issue's 25 %
+        level = joint.estimates["coulomb_friction_positive"]
+        assert level.excited and level.value == pytest.approx(drive.coulomb_friction_positive,
+                                                              rel=0.25), joint.joint
+        assert not joint.estimates["coulomb_friction_negative"].excited
+        assert joint.estimates["valve_flow_coefficient"].value == pytest.approx(
+            ident.land_coefficient(drive), rel=0.01)
+    # written as an arm file; designs from it on that crane
+    doc = ident.arm_document(scenario.nominal, arm, "crane run",
+                             load_yaml(ARMS_DIR / "crane_knuckle_boom.yaml", "arm"))
+    ident.check_arm_document(doc)
+    (tmp_path / "arm.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    designed = parse({**load_yaml(SCENARIO_DIR / "multi_axis.yaml", "scenario"),
+                      "design_params": "arm.yaml"}, base_dir=tmp_path)
+    assert designed.nominal.mechanics.geometry.payload_mass == pytest.approx(
+        truth.payload_mass, rel=0.05)
+    rms = {(which, law): run(sc, law, "nec").metrics["rms_position_error_m"]
+           for which, sc in (("nominal", scenario), ("identified", designed))
+           for law in ("exact_linearization", "nec")}
+    assert rms["nominal", "exact_linearization"] > 3.0 * rms["identified", "exact_linearization"]
+    assert rms["identified", "nec"] <= rms["nominal", "nec"]
