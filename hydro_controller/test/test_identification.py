@@ -142,15 +142,19 @@ def test_designs_from_the_identified_set_beat_designs_from_the_nominal_on_that_k
 
 
 def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, both_ways):
-    """A recorder under load loses steps (0.6 % in a bag of the suite): the fit takes the rest."""
+    """
+    A recorder under load loses steps (2.3 % of the commands in a bag of the suite).
+
+    Single steps are filled in, a long gap cuts the series: across it the derivatives would be
+    wrong.
+    """
     rng = np.random.default_rng(3)
     runs = [record(keel), record(back(keel))]
     fields = ("time", "angle", "speed", "pressure_a", "pressure_b", "spool", "valve_volts", "heel")
     holed = []
     for rec in runs:
-        keep = np.ones(len(rec.time), dtype=bool)
-        for start in rng.integers(0, len(rec.time) - 50, 2):      # 2 bursts of 40 steps lost
-            keep[start:start + 40] = False
+        keep = rng.random(len(rec.time)) > 0.025                  # 2.5 % of the steps lost
+        keep[800:1100] = False              # and 0.3 s at once, while the keel accelerates
         holed.append(ident.JointRecording(*(getattr(rec, f)[keep] for f in fields)))
     again = ident.identify_joint(holed, keel.nominal.drives[0])
     for name in ("gravity_moment", "inertia", "coulomb_friction_negative"):
@@ -160,7 +164,7 @@ def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, both
 
 @pytest.fixture(scope="module")
 def crane():
-    """The crane of `multi_axis` (payload x1.5, friction x3) under NEC, its sensors recorded."""
+    """Identify the crane of `multi_axis` (payload x1.5, friction x3) from a run under NEC."""
     scenario = resolve("multi_axis")
     rows = []
 

@@ -231,7 +231,8 @@ def _smooth(rec: JointRecording, drive: PlantParameters, dt: float, window: int,
                      accel=sg(rec.speed, 1)[cut], pressure_a=sg(rec.pressure_a)[cut],
                      pressure_b=sg(rec.pressure_b)[cut], dpa=sg(rec.pressure_a, 1)[cut],
                      dpb=sg(rec.pressure_b, 1)[cut], spool=sg(rec.spool)[cut],
-                     heel=sg(rec.heel)[cut], gravity=sg(np.sin(rec.angle - rec.heel))[cut], flow_a=sg(g_a)[cut],
+                     heel=sg(rec.heel)[cut], gravity=sg(np.sin(rec.angle - rec.heel))[cut],
+                     flow_a=sg(g_a)[cut],
                      flow_b=sg(g_b)[cut],
                      friction=np.transpose(sg(friction)[:, :, cut], (0, 2, 1)))
 
@@ -296,11 +297,25 @@ def _mechanics_fit(d: _Smoothed, drive: PlantParameters, nominal: dict[str, floa
         if best is None or reg.ssr < best[0].ssr:
             best = (reg, ws)
     reg, ws = best
-    # the Stribeck speed's interval: where the profile's log-likelihood is within 1.92 of its best
-    n_eff = len(torque) / reg.correlation_samples
-    inside = STRIBECK_GRID[n_eff * np.log(np.array(profile) / reg.ssr) < 3.84]
-    half = 0.5 * (inside.max() - inside.min()) if inside.size else math.inf
-    return reg, free, float(ws), float(half)
+    return reg, free, float(ws), _profile_half(profile, reg, len(torque))
+
+
+def _kept(d: _Smoothed, keep: np.ndarray) -> dict[str, np.ndarray]:
+    """Return the fields of `d` at the samples `keep` selects (friction: along its samples)."""
+    return {k: (getattr(d, k)[:, keep] if k == "friction" else getattr(d, k)[keep])
+            for k in d.__dataclass_fields__}
+
+
+def _profile_half(ssr: Sequence[float], best: Regression, rows: int) -> float:
+    """
+    Return the half-width of the Stribeck speed's interval from the profile over STRIBECK_GRID.
+
+    Where the profile's log-likelihood is within 1.92 of its best (rows over the residuals'
+    correlation time are the independent samples).
+    """
+    n_eff = rows / best.correlation_samples
+    inside = STRIBECK_GRID[n_eff * np.log(np.array(ssr) / best.ssr) < 3.84]
+    return float(0.5 * (inside.max() - inside.min())) if inside.size else math.inf
 
 
 def _hydraulics_fit(d: _Smoothed, drive: PlantParameters, nominal: dict[str, float],
@@ -372,20 +387,29 @@ def _undetermined(names: list[str], reg: Regression) -> list[str]:
             if not math.isfinite(c) or c > NOT_EXCITED * abs(v) or (v < 0.0)]
 
 
+MAX_FILLED_GAP = 5      # control periods: a gap up to this long is interpolated, a longer one cut
+
+
 def segments(recordings: Sequence[JointRecording]) -> list[JointRecording]:
     """
-    Return the recordings cut where samples are missing (a gap over 1.5 control periods).
+    Return the recordings on an even time grid: short gaps filled, cut at long ones.
 
-    Filtered differentiation needs evenly spaced samples; a recorder that lost some leaves gaps.
+    Filtered differentiation needs evenly spaced samples, and a recorder under load loses some:
+    a gap of up to `MAX_FILLED_GAP` periods is filled by linear interpolation, a longer one cuts
+    the series (across it a derivative would be wrong).
     """
     out = []
     for rec in recordings:
         if len(rec.time) < 2:
             continue
         steps = np.diff(rec.time)
-        cuts = np.flatnonzero(steps > 1.5 * np.median(steps)) + 1
+        dt = float(np.median(steps))
+        cuts = np.flatnonzero(steps > (MAX_FILLED_GAP + 0.5) * dt) + 1
         for idx in np.split(np.arange(len(rec.time)), cuts):
-            out.append(JointRecording(*(getattr(rec, f)[idx] for f in RECORDED)))
+            t = rec.time[idx]
+            grid = t[0] + dt * np.arange(int(round((t[-1] - t[0]) / dt)) + 1)
+            out.append(JointRecording(grid, *(np.interp(grid, t, getattr(rec, f)[idx])
+                                              for f in RECORDED[1:])))
     return out
 
 
@@ -405,9 +429,7 @@ def _prepared(recordings: Sequence[JointRecording], drive: PlantParameters, join
         if len(rec.time) <= 2 * window:
             continue
         d = _smooth(rec, drive, dt, window, decimate)
-        keep = _usable(d, drive)
-        parts.append({k: (getattr(d, k)[:, keep] if k == "friction" else getattr(d, k)[keep])
-                      for k in d.__dataclass_fields__})
+        parts.append(_kept(d, _usable(d, drive)))
     used = sum(len(p["angle"]) for p in parts) * (dt or 0.0) * decimate
     if dt is None or used < MIN_DURATION:
         raise ExcitationError(f"{joint}: {used:.2f} s of the {total:.2f} s recorded are usable "
@@ -762,11 +784,10 @@ def identify_arm(runs: Sequence[Sequence[JointRecording]], system,
             smoothed.append(_smooth(drive_rec, joint.drive, dt, window, decimate))
         if len(smoothed) != len(system.joints) or len({len(s.angle) for s in smoothed}) != 1:
             continue
-        keep = np.logical_and.reduce([_usable(s, j.drive) for s, j in zip(smoothed,
-                                                                            system.joints)])
+        keep = np.logical_and.reduce([_usable(s, j.drive)
+                                      for s, j in zip(smoothed, system.joints)])
         for j, s in enumerate(smoothed):
-            parts[j].append({k: (getattr(s, k)[:, keep] if k == "friction" else getattr(s, k)[keep])
-                             for k in s.__dataclass_fields__})
+            parts[j].append(_kept(s, keep))
     used = sum(len(p["angle"]) for p in parts[0]) * (dt or 0.0) * decimate
     if dt is None or used < MIN_DURATION:
         raise ExcitationError(f"{system.name}: {used:.2f} s of the runs are usable (every joint "
@@ -782,13 +803,15 @@ def identify_arm(runs: Sequence[Sequence[JointRecording]], system,
     accels = np.column_stack([dj.accel for dj in d])
     columns = _arm_columns(angles, speeds, accels, d[0].heel, geometry)
     nominal = {k: getattr(geometry, k) for k in ARM_MASSES}
+    tip_height = (geometry.boom_length * np.sin(angles[:, 1])
+                  + geometry.jib_length * np.sin(angles[:, 1] + angles[:, 2]))
     texts = {"slew_inertia": f"rms slew acceleration {np.sqrt(np.mean(accels[:, 0] ** 2)):.3g} "
                              "rad/s^2",
              "boom_mass": f"boom {np.degrees(angles[:, 1].min()):.0f} to "
                           f"{np.degrees(angles[:, 1].max()):.0f} deg",
              "jib_mass": f"jib {np.degrees(angles[:, 2].min()):.0f} to "
                          f"{np.degrees(angles[:, 2].max()):.0f} deg",
-             "payload_mass": f"tip height over {np.ptp(geometry.boom_length * np.sin(angles[:, 1]) + geometry.jib_length * np.sin(angles[:, 1] + angles[:, 2])):.2f} m"}
+             "payload_mass": f"tip height over {np.ptp(tip_height):.2f} m"}
     joint_texts = [_excitation_texts(dj, j.drive) for dj, j in zip(d, system.joints)]
     for jt, joint in zip(joint_texts, system.joints):
         for k in FRICTION:
@@ -805,11 +828,8 @@ def identify_arm(runs: Sequence[Sequence[JointRecording]], system,
             profile.append(_arm_fit(d, system, columns, trial, nominal, set(), max_lag)[0])
         best = int(np.argmin([r.ssr for r in profile]))
         stribeck[j] = best
-        n_eff = len(profile[best].theta) and (3 * len(d[0].angle)
-                                               / profile[best].correlation_samples)
-        inside = STRIBECK_GRID[n_eff * np.log(np.array([r.ssr for r in profile])
-                                              / profile[best].ssr) < 3.84]
-        halves[j] = 0.5 * (inside.max() - inside.min()) if inside.size else math.inf
+        halves[j] = _profile_half([r.ssr for r in profile], profile[best],
+                                  len(system.joints) * len(d[0].angle))
     reg, free = _fit_fixing(lambda fixed: _arm_fit(d, system, columns, stribeck, nominal, fixed,
                                                    max_lag), ARM_ESSENTIAL)
     _refuse_unexcited(reg, free, ARM_ESSENTIAL, texts, system.name, "crane")
