@@ -66,3 +66,28 @@ def test_identified_from_recorded_bags_within_the_issues_margins(bags, tmp_path)
     # the bilinear model of the identified set: --params takes the file
     assert hydro("bilinearize", "--params", str(params), "--identification-duration",
                  "2").returncode == 0
+
+
+@pytest.mark.dds
+@pytest.mark.slow
+def test_the_crane_identified_per_joint_from_its_bag(tmp_path):
+    """`multi_axis` recorded over DDS: its masses and each joint's drive, read from the bag."""
+    from hydro_plant.scenario import resolve
+    from hydro_plant.system import load
+
+    bag, params, report = tmp_path / "crane", tmp_path / "arm.yaml", tmp_path / "arm.json"
+    res = hydro("launch", "--scenario", "multi_axis", "--record", str(bag))
+    assert res.returncode == 0, res.stderr
+    res = hydro("identify", str(bag), "--out", str(params), "--json", str(report))
+    assert res.returncode == 0, res.stderr
+    found = json.loads(report.read_text())
+    truth = resolve("multi_axis").truth
+    assert found["geometry"]["payload_mass"]["value"] == pytest.approx(
+        truth.mechanics.geometry.payload_mass, rel=0.05)
+    assert sorted(found["joints"]) == ["boom", "jib", "slew"]
+    for joint in truth.joints:
+        level = found["joints"][joint.name]["estimates"]["coulomb_friction_positive"]
+        assert level["value"] == pytest.approx(joint.drive.coulomb_friction_positive, rel=0.25)
+    arm = load(params)                                      # an arm file --params loads
+    assert arm.mechanics.geometry.payload_mass == pytest.approx(
+        found["geometry"]["payload_mass"]["value"], rel=1e-9)
