@@ -49,9 +49,15 @@ def keel():
 
 
 @pytest.fixture(scope="module")
-def both_ways(keel):
-    """One tack each way under NEC: every friction level excited."""
-    return ident.identify_joint([record(keel), record(back(keel))], keel.nominal.drives[0])
+def tacks(keel):
+    """Record one tack each way under NEC."""
+    return [record(keel), record(back(keel))]
+
+
+@pytest.fixture(scope="module")
+def both_ways(keel, tacks):
+    """Identify from one tack each way: every friction level excited."""
+    return ident.identify_joint(tacks, keel.nominal.drives[0])
 
 
 def test_the_identified_keel_is_the_truth_within_the_issues_margins(keel, both_ways):
@@ -79,9 +85,9 @@ def test_the_identified_keel_is_the_truth_within_the_issues_margins(keel, both_w
             assert 0.0 < est.ci95 < abs(est.value), name
 
 
-def test_a_parameter_the_run_did_not_excite_keeps_the_nominal_value_with_a_warning(keel):
+def test_a_parameter_the_run_did_not_excite_keeps_the_nominal_value_with_a_warning(keel, tacks):
     """A tack one way never moves the other way: its Coulomb level is not identified."""
-    one_way = ident.identify_joint(record(keel), keel.nominal.drives[0])
+    one_way = ident.identify_joint(tacks[0], keel.nominal.drives[0])
     positive = one_way.estimates["coulomb_friction_positive"]
     assert not positive.excited and math.isnan(positive.ci95)
     assert positive.value == keel.nominal.drives[0].coulomb_friction_positive
@@ -91,7 +97,7 @@ def test_a_parameter_the_run_did_not_excite_keeps_the_nominal_value_with_a_warni
         keel.truth.drives[0].coulomb_friction_negative, rel=0.25)
 
 
-def test_a_hold_is_refused_with_a_clear_message_not_numbers(keel):
+def test_a_hold_is_refused_with_a_clear_message_not_numbers(keel, tacks):
     hold = keel.with_truth()
     hold.trajectory = {"keel_cant": {"kind": "step", "start_deg": 10.0, "end_deg": 10.0}}
     with pytest.raises(ident.ExcitationError) as refused:
@@ -100,7 +106,7 @@ def test_a_hold_is_refused_with_a_clear_message_not_numbers(keel):
     assert "does not excite the keel" in message and "inertia" in message
     assert "not a hold" in message and "rad/s^2" in message
     with pytest.raises(ident.ExcitationError, match="needs at least 2 s"):
-        short = record(keel.with_truth())
+        short = tacks[0]
         cut = slice(0, 500)
         ident.identify_joint(ident.JointRecording(*(getattr(short, f)[cut] for f in (
             "time", "angle", "speed", "pressure_a", "pressure_b", "spool", "valve_volts",
@@ -141,7 +147,7 @@ def test_designs_from_the_identified_set_beat_designs_from_the_nominal_on_that_k
     assert rms["identified", "nec"] <= rms["nominal", "nec"]
 
 
-def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, both_ways):
+def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, tacks, both_ways):
     """
     A recorder under load loses steps (2.3 % of the commands in a bag of the suite).
 
@@ -149,7 +155,7 @@ def test_samples_a_recorder_lost_cut_the_series_instead_of_bending_it(keel, both
     wrong.
     """
     rng = np.random.default_rng(3)
-    runs = [record(keel), record(back(keel))]
+    runs = tacks
     fields = ("time", "angle", "speed", "pressure_a", "pressure_b", "spool", "valve_volts", "heel")
     holed = []
     for rec in runs:
