@@ -511,6 +511,10 @@ def test_a_second_recover_keeps_the_first_backup(suite_bag, tmp_path):
     assert (bag / "bag_0.mcap.damaged").read_bytes() == first
     assert (bag / "bag_0.mcap.2.damaged").read_bytes() == second
     assert "Damaged" not in hydro("bag", "info", str(bag)).stdout
+    # the rewritten file still carries the run's scenario and parameter files (issue 21)
+    from hydro_bringup.bag.reader import open_bag
+
+    assert open_bag(mcap).embedded == open_bag(suite_bag).embedded != {}
 
 
 @pytest.mark.dds
