@@ -1,5 +1,5 @@
 """
-Identify the nominal model of one hydrostatic joint from a recorded run (no truth needed).
+Identify the nominal model of a hydrostatic drive from recorded runs (no truth needed).
 
 From the measured angle q, speed omega, both chamber pressures p_A, p_B, the spool s and the
 measured heel phi (what a real keel's sensors give), two least-squares problems:
@@ -20,7 +20,13 @@ differentiation, every regressor through the same filter. Confidence intervals (
 of the regression covariance with the residuals' correlation time counted (filtered residuals
 are not independent sample to sample). A parameter the run did not excite (its interval wider
 than half its value) keeps the nominal value with a warning; a run that leaves the gravity moment
-or the inertia undetermined (a hold) is refused (`ExcitationError`).
+or the inertia undetermined (a hold) is refused (`ExcitationError`). Short gaps where a recorder
+lost samples are filled, long ones cut the series (`segments`).
+
+The crane (`identify_arm`): eq. 3 is linear in the arm's masses for its fixed lengths, so the
+three joints' torque balances, stacked, give the slew column's inertia and the boom, jib and
+payload masses, with each joint's friction; the chambers per joint as the keel's. Written as an
+arm file (`arm_document`), the keel as a parameter file (`parameter_document`).
 """
 from __future__ import annotations
 
@@ -31,7 +37,9 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.signal import savgol_filter
 
+from .crane import CraneGeometry
 from .parameters import SCHEMA, ParameterError, PlantParameters
+from .system import DriveSystem
 
 Z95 = 1.959964                       # two-sided 95 % normal quantile
 NOT_EXCITED = 0.5                    # a 95 % half-width above this share of |value|: not excited
@@ -703,7 +711,7 @@ class ArmIdentification:
 
 
 def _arm_columns(angles: np.ndarray, speeds: np.ndarray, accels: np.ndarray, roll: np.ndarray,
-                 geometry) -> np.ndarray:
+                 geometry: CraneGeometry) -> np.ndarray:
     """
     Return M(q) q_ddot + h(q, q_dot) per unit of each of `ARM_MASSES` (samples, joints, masses).
 
@@ -724,7 +732,7 @@ def _arm_columns(angles: np.ndarray, speeds: np.ndarray, accels: np.ndarray, rol
     return out
 
 
-def _arm_fit(d: list[_Smoothed], system, columns: np.ndarray, stribeck: list[int],
+def _arm_fit(d: list[_Smoothed], system: DriveSystem, columns: np.ndarray, stribeck: list[int],
              nominal: dict[str, float], fixed: set[str], max_lag: int) -> tuple:
     """
     Return the regression of the crane's free masses and friction levels, joints stacked.
@@ -758,7 +766,7 @@ def _joint_segments(runs: Sequence[Sequence[JointRecording]]) -> list[list[Joint
     return out
 
 
-def identify_arm(runs: Sequence[Sequence[JointRecording]], system,
+def identify_arm(runs: Sequence[Sequence[JointRecording]], system: DriveSystem,
                  smoothing_window: float = 0.101, decimate: int = 5) -> ArmIdentification:
     """
     Identify a crane (`system`, a DriveSystem of several joints) from recorded runs.
@@ -857,8 +865,8 @@ def identify_arm(runs: Sequence[Sequence[JointRecording]], system,
                                   "mechanics_condition_number": reg.condition})
 
 
-def arm_document(system, ident: ArmIdentification, origin: str, nominal_document: Mapping,
-                 name: str = "identified") -> dict:
+def arm_document(system: DriveSystem, ident: ArmIdentification, origin: str,
+                 nominal_document: Mapping, name: str = "identified") -> dict:
     """
     Return the identified crane as an arm file document (`system.parse_arm`).
 
@@ -894,7 +902,7 @@ def arm_document(system, ident: ArmIdentification, origin: str, nominal_document
     return doc
 
 
-def check_arm_document(document: dict):
+def check_arm_document(document: dict) -> DriveSystem:
     """Validate an identified arm document as `--params` loads it (ParameterError otherwise)."""
     from .system import parse_arm
 
