@@ -634,14 +634,19 @@ def test_replay_waits_for_subscribers_that_already_exist(ros_node, tmp_path):
     assert got == [f"hello {i}" for i in range(10)]
 
 
-def _copy_without(src: Path, dst: Path, drop: str) -> Path:
-    """Write `src` again as a bag without the topic `drop` (a real keel's recording: no truth)."""
+def _copy_without(src: Path, dst: Path, drop: str, scenario: bool = True) -> Path:
+    """
+    Write `src` again as a bag without the topic `drop` (a real keel's recording: no truth).
+
+    Without `scenario`, as `hydro record` would have written it: no scenario, no custom data.
+    """
     from hydro_bringup.bag.reader import open_bag
     from hydro_bringup.bag.writer import EMBEDDED_PREFIX, BagWriter
 
     bag = open_bag(src)
     custom = {k: v for k, v in bag.custom_data.items() if not k.startswith(EMBEDDED_PREFIX)}
-    writer = BagWriter(dst, custom_data=custom, embedded=bag.embedded)
+    writer = (BagWriter(dst, custom_data=custom, embedded=bag.embedded) if scenario
+              else BagWriter(dst))
     for topic in bag.topics.values():
         if topic.name != drop:
             writer.add_topic(dataclasses.replace(topic, message_count=0, definition=None))
@@ -699,3 +704,10 @@ def test_evaluate_and_plot_a_bag_without_truth(suite_bag, tmp_path):
     png = tmp_path / "keel.png"
     res = hydro("plot", str(bag), "-o", str(png))
     assert res.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG", res.stderr
+    # recorded by `hydro record` on a real keel: no scenario; identify needs the nominal geometry
+    plain = _copy_without(suite_bag, tmp_path / "plain", "/truth", scenario=False)
+    res = hydro("identify", str(plain))
+    assert res.returncode == 2 and "carries no scenario: give --nominal" in res.stderr, res.stderr
+    res = hydro("identify", str(plain), "--nominal", "keel_vo70")
+    # the control period from the stamps, the measurements read: half a second is too little
+    assert res.returncode == 2 and "needs at least 2 s of motion" in res.stderr, res.stderr
