@@ -14,20 +14,11 @@ import pytest
 
 from hydro_testing import hydro
 
-BACK = ("trajectory: {kind: tack, start_deg: 30, end_deg: -30",
-        "trajectory: {kind: tack, start_deg: -30, end_deg: 30")
-
-
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
-    from hydro_plant.scenario import SCENARIO_DIR
-
     root = tmp_path_factory.mktemp("identify")
-    text = (SCENARIO_DIR / "identification.yaml").read_text()
-    assert BACK[0] in text
-    (root / "back.yaml").write_text(text.replace(*BACK).replace("seed: 1}", "seed: 2}"))
     out = []
-    for name, scenario in (("there", "identification"), ("back", str(root / "back.yaml"))):
+    for name, scenario in (("there", "identification"), ("back", "identification_back")):
         res = hydro("launch", "--scenario", scenario, "--record", str(root / name))
         assert res.returncode == 0, res.stderr
         out.append(root / name)

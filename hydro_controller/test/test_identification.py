@@ -22,8 +22,6 @@ from hydro_plant.safe_yaml import load_yaml
 from hydro_plant.scenario import SCENARIO_DIR, parse, resolve
 from hydro_plant.system import ARMS_DIR
 
-TACK_BACK = {"kind": "tack", "start_deg": -30, "end_deg": 30, "start_time": 0.5, "move_time": 8.0}
-
 
 def record(scenario, law: str = "nec") -> ident.JointRecording:
     """Run the closed loop and keep what its sensors gave (angle ... heel), as a bag would."""
@@ -36,13 +34,6 @@ def record(scenario, law: str = "nec") -> ident.JointRecording:
     return ident.JointRecording(*np.array(rows).T)
 
 
-def back(scenario):
-    """Return the same keel tacking the other way, another noise seed."""
-    doc = load_yaml(SCENARIO_DIR / "identification.yaml", "scenario")
-    doc.update(trajectory=TACK_BACK, noise={"enabled": True, "seed": 2})
-    return parse(doc, name="identification_back")
-
-
 @pytest.fixture(scope="module")
 def keel():
     return resolve("identification")
@@ -51,7 +42,9 @@ def keel():
 @pytest.fixture(scope="module")
 def tacks(keel):
     """Record one tack each way under NEC."""
-    return [record(keel), record(back(keel))]
+    back = resolve("identification_back")               # the same keel tacking the other way
+    assert back.truth == keel.truth and back.trajectory != keel.trajectory
+    return [record(keel), record(back)]
 
 
 @pytest.fixture(scope="module")

@@ -2,8 +2,8 @@ description: >
   A recording to identify the keel from (hydro identify): the mismatched keel (bulb +30 %,
   inertia a further +20 %, three times the friction, with its Stribeck peak) tacking from 30 to
   -30 deg under NEC, noise on. The controllers know the nominal keel_vo70; the truth is what
-  identification must find without reading it. Record the tack back too (start_deg -30,
-  end_deg 30) to excite the Coulomb level of the other direction.
+  identification must find without reading it. Record the tack back too
+  (identification_back.yaml) to excite the Coulomb level of the other direction.
 params: keel_vo70
 duration: 12.0
 control_period: 0.001

@@ -72,7 +72,8 @@ def test_sim_refuses_a_bad_scenario_in_one_line(tmp_path):
             and "Traceback" not in out.stderr)
     out = hydro("sim", "--scenario", "no_such")
     assert out.returncode == 2 and ("no scenario named 'no_such'; shipped: demo, "
-                                    "identification, impact, mismatch, multi_axis, "
+                                    "identification, identification_back, impact, mismatch, "
+                                    "multi_axis, "
                                     "multi_axis_nominal, multi_axis_robust, nominal, offshore, "
                                     "robust, soak" in out.stderr)
 
