@@ -48,8 +48,10 @@ REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 
-# Reliable, deep queues: lockstep never drops a step (and a recorder can fall behind a little).
-LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+# Reliable, deep queues: lockstep never drops a step, and a recorder may fall 10 s behind at
+# 1 kHz before a publisher overwrites what it has not taken yet (with 1000 the 1 kHz soak's
+# bag lost 1.7 % of every topic at load 2-4; the queue costs memory only while it is used).
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 # Realtime subscriptions keep only the newest sample: a node that fell behind acts on the
