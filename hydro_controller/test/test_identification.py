@@ -17,6 +17,8 @@ import yaml
 
 from hydro_controller.closed_loop import run
 from hydro_plant import identification as ident
+from hydro_plant.arm_identification import arm_document, check_arm_document, identify_arm
+from hydro_plant.identified_params import parameter_document, parameter_yaml
 from hydro_plant.parameters import PARAMS_DIR, parse as parse_params
 from hydro_plant.safe_yaml import load_yaml
 from hydro_plant.scenario import SCENARIO_DIR, parse, resolve
@@ -108,10 +110,10 @@ def test_a_hold_is_refused_with_a_clear_message_not_numbers(keel, tacks):
 
 def test_the_identified_set_is_a_parameter_file_of_the_schema(keel, both_ways, tmp_path):
     nominal = keel.nominal.drives[0]
-    doc = ident.parameter_document(nominal, both_ways, "run.bag",
-                                   load_yaml(PARAMS_DIR / "keel_vo70.yaml", "params"))
+    doc = parameter_document(nominal, both_ways, "run.bag",
+                             load_yaml(PARAMS_DIR / "keel_vo70.yaml", "params"))
     path = tmp_path / "identified.yaml"
-    path.write_text(ident.parameter_yaml(doc))
+    path.write_text(parameter_yaml(doc))
     loaded = parse_params(load_yaml(path, "params"), name="identified")
     assert loaded.gravity_moment == pytest.approx(both_ways.estimates["gravity_moment"].value,
                                                   rel=1e-9)
@@ -128,8 +130,8 @@ def test_the_identified_set_is_a_parameter_file_of_the_schema(keel, both_ways, t
 def test_designs_from_the_identified_set_beat_designs_from_the_nominal_on_that_keel(
         keel, both_ways, tmp_path):
     """Exact linearisation at least 3x better, NEC at least as good (the issue's claim)."""
-    doc = ident.parameter_document(keel.nominal.drives[0], both_ways, "two tacks")
-    (tmp_path / "identified.yaml").write_text(ident.parameter_yaml(doc))
+    doc = parameter_document(keel.nominal.drives[0], both_ways, "two tacks")
+    (tmp_path / "identified.yaml").write_text(parameter_yaml(doc))
     scenario = load_yaml(SCENARIO_DIR / "identification.yaml", "scenario")
     designed = parse({**scenario, "design_params": "identified.yaml"}, base_dir=tmp_path)
     assert designed.truth.drives[0] == keel.truth.drives[0]        # the same keel
@@ -173,7 +175,7 @@ def crane():
     run(scenario, "nec", "nec", on_step=on_step)
     samples = np.array(rows)                                   # (steps, joints, 8)
     recordings = [ident.JointRecording(*samples[:, j, :].T) for j in range(scenario.axes)]
-    return scenario, ident.identify_arm([recordings], scenario.nominal)
+    return scenario, identify_arm([recordings], scenario.nominal)
 
 
 @pytest.mark.slow
@@ -194,9 +196,9 @@ def test_the_crane_per_joint_its_masses_and_each_drive(crane, tmp_path):
         assert joint.estimates["valve_flow_coefficient"].value == pytest.approx(
             ident.land_coefficient(drive), rel=0.01)
     # written as an arm file; designs from it on that crane
-    doc = ident.arm_document(scenario.nominal, arm, "crane run",
-                             load_yaml(ARMS_DIR / "crane_knuckle_boom.yaml", "arm"))
-    ident.check_arm_document(doc)
+    doc = arm_document(scenario.nominal, arm, "crane run",
+                       load_yaml(ARMS_DIR / "crane_knuckle_boom.yaml", "arm"))
+    check_arm_document(doc)
     (tmp_path / "arm.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
     designed = parse({**load_yaml(SCENARIO_DIR / "multi_axis.yaml", "scenario"),
                       "design_params": "arm.yaml"}, base_dir=tmp_path)

@@ -5,10 +5,11 @@ From each bag's measured angle, speed, both chamber pressures, spool, valve comm
 (never its `truth`): the gravity moment m g l, the inertia, the Coulomb (per direction), Stribeck
 and viscous friction, the valve's land coefficient (its flow gain k_q and pressure coefficient
 k_qp follow at the working load pressure), both leakages and the bulk modulus, each with a 95 %
-confidence interval and the excitation that informed it (`hydro_plant.identification`). A
-parameter a run did not excite keeps the nominal value, with a warning; runs that excite too
-little (a hold) are refused. `--out` writes the identified set in the parameter-file schema
-(value, unit, source "identified from BAG, +/-CI"), for `--params` or a scenario's
+confidence interval and the excitation that informed it (`hydro_plant.identification`; the
+crane's masses per joint, `hydro_plant.arm_identification`). A parameter a run did not excite
+keeps the nominal value, with a warning; runs that excite too little (a hold) are refused.
+`--out` writes the identified set in the parameter-file schema (value, unit, source "identified
+from BAG, +/-CI"; `hydro_plant.identified_params`), for `--params` or a scenario's
 `design_params:`. Geometry (displacement, volumes, supply pressure, underlap, the distance of the
 centre of gravity) is the nominal set's: the one the bag was designed from, or `--nominal`.
 """
@@ -133,9 +134,9 @@ def _read_bags(args: argparse.Namespace) -> tuple[list, object, str | None]:
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from hydro_plant.identification import (ExcitationError, arm_document, check_arm_document,
-                                            check_document, identify_arm, identify_joint,
-                                            parameter_document, parameter_yaml)
+    from hydro_plant.arm_identification import arm_document, check_arm_document, identify_arm
+    from hydro_plant.identification import ExcitationError, identify_joint
+    from hydro_plant.identified_params import check_document, parameter_document, parameter_yaml
     from hydro_plant.safe_yaml import loads
 
     from ..errors import UserError
