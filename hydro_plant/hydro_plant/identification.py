@@ -23,9 +23,9 @@ than half its value) keeps the nominal value with a warning; a run that leaves t
 or the inertia undetermined (a hold) is refused (`ExcitationError`). Short gaps where a recorder
 lost samples are filled, long ones cut the series (`segments`).
 
-This module is the shared regression machinery and the single joint (the keel,
-`identify_joint`); the crane is `arm_identification`, the identified set written in the
-parameter-file schema `identified_params`.
+This module: the recordings, their filtering, the regressions and estimates, and the single
+joint (the keel, `identify_joint`). The crane is `arm_identification` (it reuses the joint-level
+helpers here, underscores and all), the keel's parameter file `identified_params`.
 """
 from __future__ import annotations
 
