@@ -349,12 +349,12 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     obs_b = np.array([o.B[:, 0] for o in observers])
     measure_speed = bool(observers[0].config.measure_speed)
     if controller == "adrc":
-        cores, obs_b, measure_speed = [e.core for e in law.esos], np.array(
-            [e.B for e in law.esos]), False
+        cores, obs_b, measure_speed = [e.core for e in law.strategy.esos], np.array(
+            [e.B for e in law.strategy.esos]), False
     if controller in ("nec", "adrc"):
-        k_x = np.array([g.K_x[0] for g in law.gains])
-        k_w1 = np.array([float(g.K_w1[0, 0]) for g in law.gains])
-        k_w2 = np.array([g.K_w2[0] for g in law.gains])
+        k_x = np.array([g.K_x[0] for g in law.strategy.gains])
+        k_w1 = np.array([float(g.K_w1[0, 0]) for g in law.strategy.gains])
+        k_w2 = np.array([g.K_w2[0] for g in law.strategy.gains])
     else:
         k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
     tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
@@ -363,8 +363,9 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                     t.leak_flow, t.pressure_integral_bandwidth] for t in law.torque_loops])
     nominal = scenario.nominal
     w = law.omega_c
-    k_p, k_v, k_i = (law.k_p, law.k_v, law.k_i) if controller == "exact_linearization_integral" \
-        else (w * w, 2 * w, 0.0)
+    k_p, k_v, k_i = (w * w, 2 * w, 0.0)
+    if controller == "exact_linearization_integral":
+        k_p, k_v, k_i = law.strategy.k_p, law.strategy.k_v, law.strategy.k_i
     bulb_arm = scenario.truth.drives[0].bulb_arm
     return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros,
                           plant.heel, plant.impacts, plant.sea,
@@ -390,7 +391,7 @@ def _arc_columns(law: ControlLaw, joints: int) -> np.ndarray:
     """Return the ARC design as the kernel's (joints, 14) columns; zeros for another law."""
     if law.name != "arc":
         return np.zeros((joints, 14))
-    d = law.arc.design
+    d = law.strategy.arc.design
     return np.column_stack([d.m0, d.k_s1, d.robust_level, d.robust_width, d.gamma[:, 0],
                             d.gamma[:, 1], d.lower[:, 0], d.upper[:, 0], d.lower[:, 1],
                             d.upper[:, 1], d.theta0[:, 0], d.theta0[:, 1], d.smoothing_speed,

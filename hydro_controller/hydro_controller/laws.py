@@ -80,7 +80,8 @@ class ControlLaw:
     """
     One of `CONTROLLERS` from the nominal system.
 
-    `commands(readings, estimates, references, heel)`.
+    `commands(readings, estimates, references, heel)`. What differs from law to law (its
+    torque demands and the state it keeps) is in `strategy`, one class per law below.
     """
 
     def __init__(self, name: str, scenario: Scenario, **overrides) -> None:
@@ -104,29 +105,14 @@ class ControlLaw:
                                         demand_filter_bandwidth=c["torque_filter_bandwidth"],
                                         control_period=scenario.control_period)
                              for d in self.drives]
-        self.needs_observer = name == "nec"
-        # the estimates a law makes itself (ADRC's LESO), for the log; None for the others
-        self.internal_estimates: list | None = None
         self.control_period = scenario.control_period
-        n = scenario.axes
-        if name in ("nec", "adrc"):
-            self.gains = [NECGains(NECDesign(nominal_inertia=float(m),
-                                             controller_bandwidth=self.omega_c))
-                          for m in self.m0]
-        if name == "exact_linearization_integral":
-            self.k_p, self.k_v, self.k_i = integral_gains(self.omega_c)
-            self.integral = IntegralAction(self.control_period, n)
-        if name == "adrc":
-            self.observer_bandwidth = float(c["adrc_observer_bandwidth"])
-            self.esos = [LinearESO(float(m), self.observer_bandwidth, self.control_period)
-                         for m in self.m0]
-            self.applied = np.zeros(n)        # last step's torque demand after the limit [N*m]
-        if name == "arc":
-            self.arc = AdaptiveRobust(
-                ARCDesign.for_scenario(scenario, self.omega_c, max_gravity_torques(
-                    self.mechanics, self.system.joints, scenario.heel[0])), self.control_period)
-        if name == "bls_quadratic":
-            self.bls = BLSQuadraticFeedback(bilinear.analytic(self.drives[0]), self.drives[0])
+        self.strategy = _STRATEGIES[name](self, c, scenario)
+        self.needs_observer = self.strategy.needs_observer
+
+    @property
+    def internal_estimates(self) -> list | None:
+        """Return the estimates a law makes itself (ADRC's LESO), for the log; else None."""
+        return self.strategy.internal_estimates
 
     def gravity(self, angles: np.ndarray, heel: float) -> np.ndarray:
         """Return the nominal model's gravity torque g(q, phi) per joint [N*m]."""
@@ -140,83 +126,206 @@ class ControlLaw:
         A law with a state of its own (the integrator, the LESO, theta_hat) advances it by one
         control period here.
         """
-        w = self.omega_c
-        if self.name in ("nec", "adrc"):
-            if self.name == "adrc":
-                estimates = self.internal_estimates = [
-                    eso.update(q, u) for eso, q, u in zip(self.esos, angles, self.applied)]
-            return np.array([gains.torque(est.angle, est.speed, est.disturbance, tuple(ref))
-                             for gains, est, ref in zip(self.gains, estimates, references)])
-        e, e_dot = references[:, 0] - angles, references[:, 1] - speeds
-        if self.name == "arc":
-            gravity = self.gravity(references[:, 0], heel)
-            known = self.mechanics.bias_torques(references[:, 0], references[:, 1],
-                                                heel) - gravity
-            return self.arc.torques(angles, speeds, references, gravity, known)
-        if self.name.startswith("exact_linearization"):
-            if self.name == "exact_linearization":
-                accel = references[:, 2] + 2.0 * w * e_dot + w * w * e
-            else:
-                accel = (references[:, 2] + self.k_v * e_dot + self.k_p * e
-                         + self.k_i * self.integral.update(e))
-            friction = np.array([nominal_friction(d, s) for d, s in zip(self.drives, speeds)])
-            return (self.mechanics.mass_matrix(angles) @ accel
-                    + self.mechanics.bias_torques(angles, speeds, heel)
-                    + friction)
-        return np.array([pd_torque(m * w * w, 2.0 * m * w, q, s, tuple(r))
-                         for m, q, s, r in zip(self.m0, angles, speeds, references)]) + \
-            self.gravity(angles, heel)
+        return self.strategy.torques(angles, speeds, estimates, references, heel)
 
     def commands(self, readings, estimates, references: np.ndarray,
                  heel: float = 0.0) -> list[TorqueCommand]:
         """One step of the law: a `TorqueCommand` (valve volts, torque demand) per joint."""
-        if self.name == "bls_quadratic":
-            m, limit = readings[0], self.drives[0].input_voltage_limit
-            volts = self.bls.volts(m.angle, m.speed, m.load_pressure, float(references[0, 0]))
-            return [TorqueCommand(volts=volts, torque_demand=float("nan"),
-                                  saturated=abs(volts) >= limit)]
-        angles = np.array([m.angle for m in readings])
-        speeds = np.array([m.speed for m in readings])
-        tau = self.torques(angles, speeds, estimates, np.asarray(references, dtype=float), heel)
-        commands = [loop.command(t, m.speed, m.load_pressure) for loop, t,
-                    m in zip(self.torque_loops, tau, readings)]
-        if self.name == "adrc":
-            self.applied = np.array([c.torque_demand for c in commands])
-        elif self.name in ("exact_linearization_integral", "arc"):
-            cut = np.array([saturation_direction(t, c, loop.volt_limit) for t, c,
-                            loop in zip(tau, commands, self.torque_loops)])
-            (self.arc if self.name == "arc" else self.integral).saturated(cut)
-        return commands
+        return self.strategy.commands(readings, estimates, np.asarray(references, dtype=float),
+                                      heel)
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Return the law's state and its torque loops', to hand over on a redesign."""
-        loops = {"torque_loops": np.array([t.get_state() for t in self.torque_loops])}
-        if self.name == "exact_linearization_integral":
-            return {**loops, "integral": self.integral.integral.copy(),
-                    "blocked": self.integral.blocked.copy()}
-        if self.name == "adrc":
-            return {**loops, "eso": np.array([e.core.get_state() for e in self.esos]),
-                    "initialised": np.array([e.initialised for e in self.esos], dtype=float),
-                    "applied": self.applied.copy()}
-        if self.name == "arc":
-            return {**loops, "theta": self.arc.theta.copy(), "blocked": self.arc.blocked.copy()}
-        return loops
+        return {"torque_loops": np.array([t.get_state() for t in self.torque_loops]),
+                **self.strategy.get_state()}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `get_state()` of the same law (a redesign keeps what was learnt)."""
         for loop, loop_state in zip(self.torque_loops, state["torque_loops"]):
             loop.set_state(tuple(loop_state))
-        if self.name == "exact_linearization_integral":
-            self.integral.integral = np.array(state["integral"], dtype=float)
-            self.integral.blocked = np.array(state["blocked"], dtype=float)
-        elif self.name == "adrc":
-            for eso, x, started in zip(self.esos, state["eso"], state["initialised"]):
-                eso.core.set_state(x)
-                eso.initialised = bool(started)
-            self.applied = np.array(state["applied"], dtype=float)
-        elif self.name == "arc":
-            self.arc.theta = np.array(state["theta"], dtype=float)
-            self.arc.blocked = np.array(state["blocked"], dtype=float)
+        self.strategy.set_state(state)
+
+
+class _TorqueLaw:
+    """A law's torque demands, made valve commands by each joint's inner torque loop."""
+
+    needs_observer = False
+    internal_estimates: list | None = None
+
+    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
+        self.law = law
+
+    def torques(self, angles: np.ndarray, speeds: np.ndarray, estimates, references: np.ndarray,
+                heel: float) -> np.ndarray:
+        raise NotImplementedError
+
+    def commands(self, readings, estimates, references: np.ndarray,
+                 heel: float) -> list[TorqueCommand]:
+        angles = np.array([m.angle for m in readings])
+        speeds = np.array([m.speed for m in readings])
+        tau = self.torques(angles, speeds, estimates, references, heel)
+        commands = [loop.command(t, m.speed, m.load_pressure) for loop, t,
+                    m in zip(self.law.torque_loops, tau, readings)]
+        self.commanded(tau, commands)
+        return commands
+
+    def commanded(self, tau: np.ndarray, commands: list[TorqueCommand]) -> None:
+        """See what the torque loops made of the demand `tau` (a cut, the applied torque)."""
+
+    def cut(self, tau: np.ndarray, commands: list[TorqueCommand]) -> np.ndarray:
+        """Return per joint the direction a saturated command cut the demand (0: none)."""
+        return np.array([saturation_direction(t, c, loop.volt_limit) for t, c,
+                         loop in zip(tau, commands, self.law.torque_loops)])
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        pass
+
+
+class _NEC(_TorqueLaw):
+    """Eq. 44-51 per joint on the observer's estimates."""
+
+    needs_observer = True
+
+    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
+        super().__init__(law, c, scenario)
+        self.gains = [NECGains(NECDesign(nominal_inertia=float(m),
+                                         controller_bandwidth=law.omega_c))
+                      for m in law.m0]
+
+    def torques(self, angles, speeds, estimates, references, heel):
+        return np.array([gains.torque(est.angle, est.speed, est.disturbance, tuple(ref))
+                         for gains, est, ref in zip(self.gains, estimates, references)])
+
+
+class _ADRC(_NEC):
+    """NEC's law on the estimates of its own LESO, fed the torque demand it applied."""
+
+    needs_observer = False
+
+    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
+        super().__init__(law, c, scenario)
+        self.observer_bandwidth = float(c["adrc_observer_bandwidth"])
+        self.esos = [LinearESO(float(m), self.observer_bandwidth, law.control_period)
+                     for m in law.m0]
+        self.applied = np.zeros(scenario.axes)  # last step's torque demand after the limit [N*m]
+
+    def torques(self, angles, speeds, estimates, references, heel):
+        self.internal_estimates = [eso.update(q, u)
+                                   for eso, q, u in zip(self.esos, angles, self.applied)]
+        return super().torques(angles, speeds, self.internal_estimates, references, heel)
+
+    def commanded(self, tau, commands):
+        self.applied = np.array([c.torque_demand for c in commands])
+
+    def get_state(self):
+        return {"eso": np.array([e.core.get_state() for e in self.esos]),
+                "initialised": np.array([e.initialised for e in self.esos], dtype=float),
+                "applied": self.applied.copy()}
+
+    def set_state(self, state):
+        for eso, x, started in zip(self.esos, state["eso"], state["initialised"]):
+            eso.core.set_state(x)
+            eso.initialised = bool(started)
+        self.applied = np.array(state["applied"], dtype=float)
+
+
+class _ExactLinearization(_TorqueLaw):
+    """Computed torque (eq. 6-9) with the full nominal model, poles (s + w_c)^2."""
+
+    def acceleration(self, e: np.ndarray, e_dot: np.ndarray, references: np.ndarray) -> np.ndarray:
+        w = self.law.omega_c
+        return references[:, 2] + 2.0 * w * e_dot + w * w * e
+
+    def torques(self, angles, speeds, estimates, references, heel):
+        law = self.law
+        accel = self.acceleration(references[:, 0] - angles, references[:, 1] - speeds,
+                                  references)
+        friction = np.array([nominal_friction(d, s) for d, s in zip(law.drives, speeds)])
+        return (law.mechanics.mass_matrix(angles) @ accel
+                + law.mechanics.bias_torques(angles, speeds, heel) + friction)
+
+
+class _ExactLinearizationIntegral(_ExactLinearization):
+    """The same with integral action and clamping anti-windup, poles (s + w_c)^3."""
+
+    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
+        super().__init__(law, c, scenario)
+        self.k_p, self.k_v, self.k_i = integral_gains(law.omega_c)
+        self.integral = IntegralAction(law.control_period, scenario.axes)
+
+    def acceleration(self, e, e_dot, references):
+        return (references[:, 2] + self.k_v * e_dot + self.k_p * e
+                + self.k_i * self.integral.update(e))
+
+    def commanded(self, tau, commands):
+        self.integral.saturated(self.cut(tau, commands))
+
+    def get_state(self):
+        return {"integral": self.integral.integral.copy(),
+                "blocked": self.integral.blocked.copy()}
+
+    def set_state(self, state):
+        self.integral.integral = np.array(state["integral"], dtype=float)
+        self.integral.blocked = np.array(state["blocked"], dtype=float)
+
+
+class _ARC(_TorqueLaw):
+    """Yao's adaptive robust control: gravity scale and Coulomb level adapted."""
+
+    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
+        super().__init__(law, c, scenario)
+        self.arc = AdaptiveRobust(
+            ARCDesign.for_scenario(scenario, law.omega_c, max_gravity_torques(
+                law.mechanics, law.system.joints, scenario.heel[0])), law.control_period)
+
+    def torques(self, angles, speeds, estimates, references, heel):
+        law = self.law
+        gravity = law.gravity(references[:, 0], heel)
+        known = law.mechanics.bias_torques(references[:, 0], references[:, 1], heel) - gravity
+        return self.arc.torques(angles, speeds, references, gravity, known)
+
+    def commanded(self, tau, commands):
+        self.arc.saturated(self.cut(tau, commands))
+
+    def get_state(self):
+        return {"theta": self.arc.theta.copy(), "blocked": self.arc.blocked.copy()}
+
+    def set_state(self, state):
+        self.arc.theta = np.array(state["theta"], dtype=float)
+        self.arc.blocked = np.array(state["blocked"], dtype=float)
+
+
+class _PD(_TorqueLaw):
+    """Independent-joint PD with the nominal gravity fed forward."""
+
+    def torques(self, angles, speeds, estimates, references, heel):
+        law, w = self.law, self.law.omega_c
+        return np.array([pd_torque(m * w * w, 2.0 * m * w, q, s, tuple(r))
+                         for m, q, s, r in zip(law.m0, angles, speeds, references)]) + \
+            law.gravity(angles, heel)
+
+
+class _BLSQuadratic(_TorqueLaw):
+    """Eq. 19: valve volts from the bilinear model directly, no torque loop (one joint)."""
+
+    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
+        super().__init__(law, c, scenario)
+        self.bls = BLSQuadraticFeedback(bilinear.analytic(law.drives[0]), law.drives[0])
+
+    def commands(self, readings, estimates, references, heel):
+        m, limit = readings[0], self.law.drives[0].input_voltage_limit
+        volts = self.bls.volts(m.angle, m.speed, m.load_pressure, float(references[0, 0]))
+        return [TorqueCommand(volts=volts, torque_demand=float("nan"),
+                              saturated=abs(volts) >= limit)]
+
+
+_STRATEGIES = {"nec": _NEC, "exact_linearization": _ExactLinearization,
+               "exact_linearization_integral": _ExactLinearizationIntegral, "adrc": _ADRC,
+               "arc": _ARC, "pd": _PD, "bls_quadratic": _BLSQuadratic}
+assert set(_STRATEGIES) == set(CONTROLLERS)
 
 
 def decentralisation_margin(scenario: Scenario, samples: int = 101) -> float:
