@@ -75,3 +75,51 @@ def finite(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
     return value
+
+
+FOXGLOVE_PORT = 8765          # the Foxglove app's default for a WebSocket connection
+
+
+def port(text: str) -> int:
+    """Return a TCP port, 1 to 65535 (0: any free one)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be a TCP port 0..65535, got {text!r}")
+    return value
+
+
+def add_foxglove_arguments(p: argparse.ArgumentParser, what: str) -> None:
+    """Add --foxglove [PORT] and --foxglove-host HOST (the live view's server)."""
+    p.add_argument("--foxglove", nargs="?", const=FOXGLOVE_PORT, type=port, metavar="PORT",
+                   help=f"serve {what} to the Foxglove app on ws://HOST:PORT (the live view, "
+                        f"hydro_bringup live_view; default port {FOXGLOVE_PORT}, 0: any free one)")
+    p.add_argument("--foxglove-host", metavar="HOST",
+                   help="with --foxglove: the address to bind to (default 127.0.0.1, this host "
+                        "only; 0.0.0.0: every interface)")
+
+
+def foxglove_endpoint(args: argparse.Namespace) -> tuple[str, int] | None:
+    """
+    Return (host, port) of --foxglove, None without it; check the address can be bound now.
+
+    Raises ValueError in one line: --foxglove-host without --foxglove, a port in use, an address
+    not of this host.
+    """
+    import socket
+
+    if args.foxglove is None:
+        if args.foxglove_host is not None:
+            raise ValueError("--foxglove-host needs --foxglove [PORT]")
+        return None
+    host = args.foxglove_host or "127.0.0.1"
+    with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as probe:
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            probe.bind((host, args.foxglove))
+        except OSError as exc:
+            raise ValueError(f"--foxglove {args.foxglove} --foxglove-host {host}: cannot serve "
+                             f"there: {exc.strerror or exc}") from None
+    return host, args.foxglove

@@ -77,17 +77,32 @@ def _await_discovery(node, publishers: dict, limit: float, spin) -> None:
         spin(0.02) if spin else time.sleep(0.02)
 
 
+def _await_foxglove(server, limit: float) -> None:
+    """Wait up to `limit` s for a Foxglove client to subscribe, then DISCOVERY_QUIET s more."""
+    deadline = time.monotonic() + limit
+    last, changed = 0, time.monotonic()
+    while time.monotonic() < deadline:
+        count, now = server.subscribed(), time.monotonic()
+        if count != last:
+            last, changed = count, now
+        if count and now - changed >= DISCOVERY_QUIET:
+            return
+        time.sleep(0.02)
+
+
 def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | None = None,
          exclude: list[str] | None = None, start_offset: float = 0.0,
          clock_hz: float | None = None,
          remap: dict[str, str] | None = None, wait_for_subscribers: float | None = None, spin=None,
-         should_stop=lambda: False, log=print) -> PlayReport:
+         should_stop=lambda: False, log=print, foxglove=None) -> PlayReport:
     """
     Publish the bag's messages on `node`; returns what was published and skipped.
 
     `wait_for_subscribers` None: wait up to DISCOVERY_WAIT for the subscribers that already
     exist (`_await_discovery`); S > 0: up to S s for every topic to have a subscriber; 0: not
-    at all.
+    at all. `foxglove` (a live_view.BagServer): each message goes to its Foxglove clients too,
+    and `wait_for_subscribers` S > 0 waits up to S s for a Foxglove client's subscriptions
+    instead (then 0.25 s without a new one).
     """
     from builtin_interfaces.msg import Time
     from rclpy.duration import Duration
@@ -115,7 +130,9 @@ def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | N
                                                    qos_from_yaml(t.offered_qos_profiles))
         report.published[t.name] = 0
     clock_pub = node.create_publisher(Clock, "/clock", 10) if clock_hz else None
-    if wait_for_subscribers is None and publishers:
+    if foxglove is not None and wait_for_subscribers:
+        _await_foxglove(foxglove, wait_for_subscribers)
+    elif wait_for_subscribers is None and publishers:
         _await_discovery(node, publishers, DISCOVERY_WAIT, spin)
     elif wait_for_subscribers and publishers:
         deadline = time.monotonic() + wait_for_subscribers
@@ -153,6 +170,8 @@ def play(node, bag, rate: float = 1.0, loop: bool = False, topics: list[str] | N
                 time.sleep(min(due - now,
                                0.002 if clock_pub is None else min(0.002, 1.0 / clock_hz)))
             publishers[m.topic].publish(m.data)
+            if foxglove is not None:
+                foxglove.log(m.topic, m.data)
             report.published[m.topic] += 1
         report.loops += 1
         if not loop or should_stop():

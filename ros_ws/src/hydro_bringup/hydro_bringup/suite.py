@@ -90,6 +90,9 @@ class SuiteConfig:
     compose: list | None = None
     # run the suite's skeleton instead (hydro_bringup.skeleton: same topics, no work)
     skeleton: bool = False
+    # (host, port): serve the run to Foxglove (the live view, alone in its process like the
+    # recorder); None: no live view
+    foxglove: tuple | None = None
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
@@ -235,6 +238,9 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
             f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}",
             f"hydro_controller={cfg.controller}",
             *cfg.record_args]))
+    if cfg.foxglove:
+        nodes.append(NodeProcess("live_view", "hydro_bringup", "live_view", {
+            "address": cfg.foxglove[0], "port": int(cfg.foxglove[1])}, log_dir))
     nodes += [NodeProcess("plant", "hydro_plant", "plant_node", plant, log_dir,
                           extra_args=plant_args),
               NodeProcess("trajectory_node", "hydro_controller", "trajectory_node",

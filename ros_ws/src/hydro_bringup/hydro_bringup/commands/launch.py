@@ -71,6 +71,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "controller, nec, bilinear, observers, faults; 'none': every node its own "
                         "process, 'all': one process; nodes in no group run alone (default all: "
                         "the best measured, docs/nodes.md)")
+    arguments.add_foxglove_arguments(p, "the running suite (every topic and every node's "
+                                     "parameters)")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
@@ -164,6 +166,10 @@ def run(args: argparse.Namespace) -> int:
             Path(args.record).rmdir()
         except BagError as exc:
             raise UserError(str(exc)) from None
+    try:
+        args.foxglove_endpoint = arguments.foxglove_endpoint(args)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
     launch = _launcher(scenario, args)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     outcomes = []
@@ -227,7 +233,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
                       record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size
-                      else [])
+                      else [], foxglove=args.foxglove_endpoint)
     last_print = [0.0]
 
     def progress(step: int, final: int) -> None:
@@ -238,6 +244,10 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
                   f"{final * scenario.control_period:g} s",
                   end="", file=sys.stderr, flush=True)
 
+    if cfg.foxglove:
+        print(f"live view: ws://{cfg.foxglove[0]}:{cfg.foxglove[1]} (Foxglove: open connection, "
+              "Foxglove WebSocket; the layout: hydro_bringup/config/foxglove_layout.json)",
+              flush=True)
     try:
         result = run_suite(cfg, progress)
     except LaunchError as exc:
@@ -307,6 +317,8 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
               "active_observer_at_end": ctl.get("active_observer"),
               "steps_without_estimate": len(uncovered),
+              "foxglove": (f"ws://{cfg.foxglove[0]}:{cfg.foxglove[1]}" if cfg.foxglove
+                           else None),
               "controllers": {run.controller: run.metrics}}
     error = f"node(s) did not exit cleanly: {bad} (logs in {result.log_dir})" if bad else None
     return Outcome(run, report, error)

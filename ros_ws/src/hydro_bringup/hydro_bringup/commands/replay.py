@@ -9,8 +9,11 @@ from __future__ import annotations
 
 import argparse
 import signal
+import time
 
 from .. import arguments
+
+FOXGLOVE_LINGER = 1.0     # s the Foxglove server stays up after the last message
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -27,7 +30,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wait-for-subscribers", type=arguments.finite, default=None, metavar="S",
                    help="before playing, wait up to S seconds for every topic to have a "
                         "subscriber (default: up to 3 s for the subscribers that already exist "
-                        "to be matched; 0: do not wait)")
+                        "to be matched; 0: do not wait; with --foxglove: up to S s for a Foxglove "
+                        "client to subscribe)")
+    arguments.add_foxglove_arguments(p, "the bag's topics, as they are replayed,")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,8 +49,22 @@ def run(args: argparse.Namespace) -> int:
         bag = require_intact(open_bag(args.bag))
         remap = parse_remaps(args.remap)
         check_selection(bag, args.topics, args.exclude, args.start_offset)
+        endpoint = arguments.foxglove_endpoint(args)
     except (BagError, ValueError) as exc:
         raise UserError(str(exc)) from None
+    server = None
+    if endpoint is not None:
+        from ..live_view import BagServer
+
+        names = {t.name for t in bag.topics.values()
+                 if (not args.topics or t.name in args.topics) and t.name not in args.exclude}
+        try:
+            server = BagServer(bag, *endpoint, names)
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+        print(f"serving {len(server.channels)} topics to Foxglove on {server.url}", flush=True)
+        for topic, reason in server.skipped.items():
+            print(f"  not served to Foxglove: {topic}: {reason}")
     stop = {"requested": False}
     signal.signal(signal.SIGINT, lambda *a: stop.__setitem__("requested", True))
     signal.signal(signal.SIGTERM, lambda *a: stop.__setitem__("requested", True))
@@ -57,10 +76,15 @@ def run(args: argparse.Namespace) -> int:
                       start_offset=args.start_offset, clock_hz=args.clock, remap=remap,
                       wait_for_subscribers=args.wait_for_subscribers,
                       spin=lambda t: rclpy.spin_once(node, timeout_sec=t),
-                      should_stop=lambda: stop["requested"])
+                      should_stop=lambda: stop["requested"], foxglove=server)
     except ValueError as exc:
         raise UserError(str(exc)) from None
     finally:
+        if server is not None:
+            # the SDK sends from its own queues and says nothing of when they are empty: give
+            # the clients a moment to take the last messages before the server closes
+            time.sleep(FOXGLOVE_LINGER)
+            server.stop()
         node.destroy_node()
         rclpy.try_shutdown()
     total = sum(report.published.values())
