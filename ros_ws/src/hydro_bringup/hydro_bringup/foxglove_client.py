@@ -143,7 +143,7 @@ class FoxgloveClient:
 
     def set_parameters(self, values: dict[str, object], timeout: float = 10.0,
                        types: dict[str, str] | None = None) -> dict[str, object]:
-        """Set {name: value} (types: {name: "float64"...}); return the values the server sent back."""
+        """Set {name: value} (types: {name: "float64"}); return the values the server sent back."""
         rid = f"r{next(self._ids)}"
         params = [{"name": n, "value": v, **({"type": types[n]} if types and n in types else {})}
                   for n, v in values.items()]

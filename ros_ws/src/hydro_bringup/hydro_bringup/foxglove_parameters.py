@@ -128,7 +128,9 @@ class ParameterBridge:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 
-        self.node = rclpy.create_node(name, context=context, start_parameter_services=False)
+        # its own name whatever the process's remappings (-r __node:= names the live view)
+        self.node = rclpy.create_node(name, context=context, start_parameter_services=False,
+                                      use_global_arguments=False)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.exclude = set(exclude) | {self.node.get_fully_qualified_name()}

@@ -39,6 +39,24 @@ SLOW_CLIENT_LOGGER = "foxglove.websocket.connected_client.send_lossy"
 SLOW_CLIENT_WINDOW = 35.0       # s: a client reported slow this recently makes /diagnostics WARN
 
 
+# messages queued per client by `hydro replay --foxglove`: a replay is not the loop, so a client
+# that keeps up on average gets every message (about 20 MB at most for the suite's messages)
+REPLAY_BACKLOG = 100_000
+STOP_TIMEOUT = 2.0             # s: the most the server's stop may take
+
+
+def stop_server(server, timeout: float = STOP_TIMEOUT) -> None:
+    """
+    Stop a Foxglove server, waiting at most `timeout` s.
+
+    foxglove-sdk 0.30.3's stop waits for every client to take its close, which a client that
+    stopped reading never does; the process then ends without waiting for it.
+    """
+    worker = threading.Thread(target=server.stop, daemon=True)
+    worker.start()
+    worker.join(timeout)
+
+
 class SlowClients(logging.Handler):
     """Count the SDK's reports of a client whose outbox is full ("outbox for client A full")."""
 
@@ -46,19 +64,20 @@ class SlowClients(logging.Handler):
         super().__init__(level=logging.INFO)
         self.reports: dict[str, int] = {}
         self.last_report = float("-inf")
-        self.lock = threading.Lock()
+        # not `lock`: logging.Handler holds its own there, taken around emit()
+        self.counts_lock = threading.Lock()
 
     def emit(self, record: logging.LogRecord) -> None:
         text = record.getMessage()
         if "outbox for client" not in text:
             return
         address = text.split("outbox for client", 1)[1].replace("full", "").strip()
-        with self.lock:
+        with self.counts_lock:
             self.reports[address] = self.reports.get(address, 0) + 1
             self.last_report = time.monotonic()
 
     def total(self) -> int:
-        with self.lock:
+        with self.counts_lock:
             return sum(self.reports.values())
 
 
@@ -280,7 +299,7 @@ class LiveViewNode(Node):
                                              message, values))
 
     def destroy_node(self) -> None:
-        self.server.stop()
+        stop_server(self.server)
         self.parameters.close()
         logging.getLogger(SLOW_CLIENT_LOGGER).removeHandler(self.slow)
         super().destroy_node()
@@ -314,7 +333,8 @@ class BagServer:
         try:
             self.server = foxglove.start_server(name="hydro replay", host=host, port=port,
                                                 supported_encodings=["cdr"],
-                                                context=self.context)
+                                                context=self.context,
+                                                message_backlog_size=REPLAY_BACKLOG)
         except Exception as exc:
             raise ValueError(f"cannot serve on {host}:{port}: {exc}") from None
         self.url = f"ws://{host}:{self.server.port}"
@@ -329,7 +349,7 @@ class BagServer:
             channel.log(data, log_time=time.time_ns())
 
     def stop(self) -> None:
-        self.server.stop()
+        stop_server(self.server)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,237 @@
+"""
+The live view in Foxglove, through a real client of the Foxglove WebSocket protocol.
+
+One lockstep run of the keel (`hydro launch --foxglove --record`) with four clients: one that
+watches `joint_states`, `estimate` and `/diagnostics` and tunes the controller through
+Foxglove's parameter capability; one that subscribes to every channel and never reads (a slow
+client); one that subscribes and vanishes without a word. Then:
+(1) every message the client got, decoded with the schema the server advertised (rosbags),
+    equals the message of the same step in the bag of the run (decoded by rclpy), and the
+    schema is the bag's;
+(2) every node's parameters read through Foxglove; a good value is taken, a bad one refused
+    with the node's reason, a swap of the observer through `active_observer` takes effect;
+(3) the slow and the vanished client never block the loop: every step is in the bag, and the
+    live view says on /diagnostics that it drops for the slow client;
+(4) `hydro replay BAG --foxglove` serves the same bag, every message byte for byte.
+"""
+from __future__ import annotations
+
+import base64
+import json
+import os
+import socket
+import struct
+import time
+from types import SimpleNamespace
+
+import pytest
+
+from hydro_testing import start_hydro
+
+pytestmark = pytest.mark.dds      # starts the node suite
+
+DURATION = 6.0          # s simulated, 1 ms steps
+STEPS = int(DURATION * 1000) + 1
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _raw_client(port: int, channel_ids: list[int], receive_buffer: int = 4096) -> socket.socket:
+    """Open a protocol connection by hand, subscribe to `channel_ids` and return the socket."""
+    s = socket.socket()
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer)
+    s.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall(("GET / HTTP/1.1\r\nHost: localhost\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+               f"Sec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+               "Sec-WebSocket-Protocol: foxglove.sdk.v1\r\n\r\n").encode())
+    reply = b""
+    while b"\r\n\r\n" not in reply:
+        reply += s.recv(1)
+    assert b" 101 " in reply and b"foxglove.sdk.v1" in reply, reply
+    payload = json.dumps({"op": "subscribe", "subscriptions": [
+        {"id": i + 1, "channelId": cid} for i, cid in enumerate(channel_ids)]}).encode()
+    mask = os.urandom(4)
+    header = bytes([0x81, 0x80 | 126]) + struct.pack(">H", len(payload)) + mask
+    s.sendall(header + bytes(b ^ mask[i % 4] for i, b in enumerate(payload)))
+    return s
+
+
+@pytest.fixture(scope="module")
+def live_run(tmp_path_factory):
+    from hydro_bringup.foxglove_client import FoxgloveClient
+
+    tmp = tmp_path_factory.mktemp("live")
+    port = _free_port()
+    bag, report = tmp / "bag", tmp / "run.json"
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", str(DURATION),
+                       "--record", str(bag), "--json", str(report), "--foxglove", str(port),
+                       "--node-logs", str(tmp / "logs"))
+    run = SimpleNamespace(bag=bag, port=port)
+    client = None
+    try:
+        client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout=120)
+        client.subscribe(["/joint_states", "/estimate", "/diagnostics"], timeout=120)
+        client.channel("/pressure_a", timeout=60)
+        slow = _raw_client(port, sorted(client.channels))
+        vanished = _raw_client(port, sorted(client.channels))
+        vanished.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+        vanished.close()                         # a reset, no close frame
+        client.wait(lambda: len(client.received("/joint_states")) >= 200, 120,
+                    "200 joint_states (the loop running)")
+        run.slow_address = "127.0.0.1:%d" % slow.getsockname()[1]
+        run.before = client.get_parameters([])
+        run.good = client.set_parameters({"/nec_controller.controller_bandwidth": 8})
+        run.bad = client.set_parameters({"/nec_controller.controller_bandwidth": 1000.0})
+        run.bad_observer = client.set_parameters(
+            {"/nec_controller.active_observer": "no_such_observer"})
+        run.after = client.get_parameters(["/nec_controller.controller_bandwidth"])
+        run.swap = client.set_parameters({"/nec_controller.active_observer": "bilinear_observer"})
+        run.out, run.err = proc.communicate(timeout=300)
+        slow.close()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        if client is not None:
+            client.close()
+    run.returncode = proc.returncode
+    run.report = json.loads(report.read_text()) if report.exists() else {}
+    run.client = client
+    return run
+
+
+def _bag_messages(bag_dir, topic: str) -> list:
+    from hydro_bringup.bag.reader import open_bag
+
+    return [m for m in open_bag(bag_dir).messages({topic})]
+
+
+def _stamp(msg) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+
+
+@pytest.mark.parametrize("topic", ["/joint_states", "/estimate"])
+def test_the_live_client_decodes_what_the_bag_of_the_run_holds(live_run, topic):
+    from rclpy.serialization import deserialize_message
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from sensor_msgs.msg import JointState
+
+    from hydro_bringup.bag.reader import open_bag
+
+    assert live_run.returncode == 0, live_run.err
+    channel = live_run.client.channel(topic)
+    assert (channel["encoding"], channel["schemaEncoding"], channel["schemaName"]) == (
+        "cdr", "ros2msg", "sensor_msgs/msg/JointState")
+    # the schema a bag carries for the type, as rosbag2 writes it
+    assert channel["schema"] == open_bag(live_run.bag).schemas["sensor_msgs/msg/JointState"][1]
+    store = get_typestore(Stores.EMPTY)
+    store.register(get_types_from_msg(channel["schema"], channel["schemaName"]))
+    recorded = {}
+    for m in _bag_messages(live_run.bag, topic):
+        msg = deserialize_message(m.data, JointState)
+        recorded[(_stamp(msg), msg.header.frame_id)] = msg
+    live = live_run.client.received(topic)
+    seen = set()
+    for m in live:
+        msg = store.deserialize_cdr(m.payload, channel["schemaName"])
+        key = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
+               msg.header.frame_id)
+        assert key in recorded, f"{topic} of {key} is not in the bag"
+        want = recorded[key]
+        assert list(msg.name) == list(want.name)
+        for field in ("position", "velocity", "effort"):
+            assert list(getattr(msg, field)) == list(getattr(want, field)), (key, field)
+        seen.add(key[0])
+    # best effort: the live view may lose messages, never alter one; here it lost few
+    assert len(seen) >= 0.5 * STEPS, f"{len(seen)} of {STEPS} steps of {topic} reached the client"
+
+
+def test_parameters_are_read_set_and_refused_through_foxglove(live_run):
+    from sensor_msgs.msg import JointState
+    from rclpy.serialization import deserialize_message
+
+    assert live_run.returncode == 0, live_run.err
+    before = live_run.before
+    # every node's parameters, named /node.parameter
+    assert before["/nec_controller.controller_bandwidth"] == 6.0
+    assert before["/nec_observer.observer_bandwidth"] == 25.0
+    assert before["/bilinear_observer.design"] == "lqe"
+    assert before["/plant.command_timeout"] == 0.05
+    assert before["/nec_controller.active_observer"] == "nec_observer"
+    assert not any(name.startswith(("/live_view.", "/live_view_parameters."))
+                   for name in before)
+    # a whole number for a double parameter is taken as the double
+    assert live_run.good == {"/nec_controller.controller_bandwidth": 8.0}
+    assert live_run.after == {"/nec_controller.controller_bandwidth": 8.0}
+    # refused with the node's own reason, the value unchanged
+    assert live_run.bad == {"/nec_controller.controller_bandwidth": 8.0}
+    assert live_run.bad_observer == {"/nec_controller.active_observer": "nec_observer"}
+    errors = [s["message"] for s in live_run.client.statuses if s["level"] == 2]
+    assert any("/nec_controller.controller_bandwidth: refused" in e and "out of range" in e
+               and "200" in e for e in errors), errors
+    assert any("no_such_observer" in e and "estimate" in e for e in errors), errors
+    # the swap takes effect: the estimates come from the bilinear observer from then on
+    assert live_run.swap == {"/nec_controller.active_observer": "bilinear_observer"}
+    assert live_run.report["observer_swaps"] == 1
+    assert live_run.report["active_observer_at_end"] == "bilinear_observer"
+    live = [deserialize_message(m.payload, JointState).header.frame_id
+            for m in live_run.client.received("/estimate")]
+    assert live[0] == "nec_observer" and live[-1] == "bilinear_observer"
+    switch = live.index("bilinear_observer")
+    assert set(live[switch:]) == {"bilinear_observer"}
+
+
+def test_slow_and_vanished_clients_never_block_the_loop(live_run):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+
+    assert live_run.returncode == 0, live_run.err
+    # the loop ran to its end: every step is in the bag (recorded reliably, apart from the view)
+    steps = {_stamp(deserialize_message(m.data, JointState))
+             for m in _bag_messages(live_run.bag, "/joint_states")}
+    assert len(steps) == STEPS
+    statuses = [s for m in live_run.client.received("/diagnostics")
+                for s in deserialize_message(m.payload, DiagnosticArray).status
+                if s.name == "hydro_bringup: live_view"]
+    assert statuses, "the live view never reported on /diagnostics"
+    warned = [s for s in statuses if s.level == DiagnosticStatus.WARN]
+    assert warned, [s.message for s in statuses]
+    values = {kv.key: kv.value for kv in warned[-1].values}
+    assert int(values["slow_client_reports"]) >= 1
+    assert live_run.slow_address in values["slow_clients"]
+    assert "drops" in warned[-1].message and live_run.slow_address in warned[-1].message
+    assert int(values["forwarded"]) > STEPS
+
+
+def test_replay_serves_the_bag_to_foxglove_byte_for_byte(live_run):
+    from hydro_bringup.foxglove_client import FoxgloveClient
+
+    port = _free_port()
+    topics = ["/joint_states", "/estimate"]
+    proc = start_hydro("replay", str(live_run.bag), "--rate", "2", "--topics", *topics,
+                       "--foxglove", str(port), "--wait-for-subscribers", "60")
+    client = None
+    try:
+        client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout=60)
+        client.subscribe(topics, timeout=60)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert f"serving 2 topics to Foxglove on ws://127.0.0.1:{port}" in out
+    client.wait(lambda: client.closed, 30, "the server to close")
+    for topic in topics:
+        want = [m.data for m in _bag_messages(live_run.bag, topic)]
+        got = [m.payload for m in client.received(topic)]
+        assert len(want) >= STEPS
+        assert got == want, f"{topic}: {len(got)} of {len(want)} messages, or not as recorded"
+    stamps = [m.timestamp_ns for m in client.received("/joint_states")]
+    assert stamps == sorted(stamps) and abs(stamps[0] - time.time_ns()) < 600e9
