@@ -294,6 +294,101 @@ def executors(duration: float = 3.0) -> dict:
             "note": f"load {loads['events']:.2f} / {loads['single']:.2f}"}
 
 
+WATCHER = """
+import os, sys, time
+from hydro_bringup.foxglove_client import FoxgloveClient
+os.nice(int(sys.argv[2]))
+client = FoxgloveClient(sys.argv[1], timeout=120)
+subscribed = set()
+while not client.closed:
+    with client.condition:
+        new = sorted({c["topic"] for c in client.channels.values()} - subscribed)
+        client.messages.clear()
+    if new:
+        client.subscribe(new)
+        subscribed.update(new)
+    time.sleep(0.1)
+"""
+
+
+# the benchmark's client runs below the loop's priority, as the live view does (its default
+# `nice`); the Foxglove app of a user runs on the user's machine, not on the loop's cores
+CLIENT_NICE = 10
+
+
+def _watch_every_topic(url: str, niceness: int):
+    """
+    Start a Foxglove-protocol client process that subscribes to every channel of `url`.
+
+    Its own process, as the Foxglove app is (on the same cores here); it ends when the server
+    closes.
+    """
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-c", WATCHER, url, str(niceness)],
+                            stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def foxglove_live(duration: float = 3.0, rounds: int = 2) -> list[dict]:
+    """
+    Lockstep steps per second of the suite with the live view: a client connected or not.
+
+    The default arrangement on `nominal`, no recorder; in each round, alternated: the live view
+    with a Foxglove-protocol client (hydro_bringup.foxglove_client, in this process, on the
+    same cores) subscribed to every topic from before the loop starts, the live view with no
+    client, and no live view at all. Rates are the rounds' means.
+    """
+    import socket
+    import subprocess
+
+    from hydro_plant.scenario import resolve
+
+    from .suite import SuiteConfig, run_suite
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    steps = int(round(duration / 1e-3))
+    rates: dict[str, list[float]] = {"client": [], "no client": [], "no live view": []}
+    loads: dict[str, list[float]] = {k: [] for k in rates}
+    for _ in range(rounds):
+        for kind in rates:
+            with socket.socket() as probe:
+                probe.bind(("127.0.0.1", 0))
+                port = probe.getsockname()[1]
+            watcher = (_watch_every_topic(f"ws://127.0.0.1:{port}", CLIENT_NICE)
+                       if kind == "client" else None)
+            loads[kind].append(os.getloadavg()[0])
+            try:
+                result = run_suite(SuiteConfig(
+                    scenario=resolve("nominal"), duration=duration,
+                    foxglove=None if kind == "no live view" else ("127.0.0.1", port)))
+            finally:
+                if watcher is not None:
+                    try:
+                        watcher.wait(timeout=30)
+                    except subprocess.TimeoutExpired:
+                        watcher.kill()
+                        watcher.wait()
+            rates[kind].append(steps / result.loop_time_s)
+    mean = {k: float(np.mean(v)) for k, v in rates.items()}
+    load = {k: f"{np.mean(v):.2f}" for k, v in loads.items()}
+    each = "; ".join(f"{k}: " + ", ".join(f"{r:.0f}" for r in v) for k, v in rates.items())
+    return [{"figure": "live view (hydro launch --foxglove): lockstep steps per second with a "
+                       "Foxglove client subscribed to every topic, nominal, default arrangement",
+             "value": mean["client"], "unit": "steps/s", "reference": mean["no client"],
+             "reference_name": "the same with the live view and no client, in the same run",
+             "ratio": mean["client"] / mean["no client"],
+             "note": f"{rounds} rounds of {duration:g} s simulated, alternated, steps/s {each}; "
+                     f"load {load['client']} / {load['no client']}"},
+            {"figure": "live view: lockstep steps per second with the live view and no client",
+             "value": mean["no client"], "unit": "steps/s", "reference": mean["no live view"],
+             "reference_name": "the suite without the live view, in the same run",
+             "ratio": mean["no client"] / mean["no live view"],
+             "note": f"{rounds} rounds, alternated; load {load['no client']} / "
+                     f"{load['no live view']}"}]
+
+
 def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
     """
     Measure the control steps per wall second of closed_loop.run's loop under solve_ivp.
@@ -505,7 +600,8 @@ def realtime(duration: float = 60.0, others: float = 20.0) -> list[dict]:
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
     "dds_loop": dds_loop, "executors": executors, "ring": ring_loop,
     "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
-    "realtime": realtime, "plant": plant_speed, "dask_sweep": dask_sweep}
+    "realtime": realtime, "plant": plant_speed, "dask_sweep": dask_sweep,
+    "foxglove": foxglove_live}
 
 
 def machine() -> str:

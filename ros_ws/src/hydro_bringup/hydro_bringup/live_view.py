@@ -27,6 +27,7 @@ a port in use ends it with one line and exit 2.
 from __future__ import annotations
 
 import logging
+import os
 import sys
 import threading
 import time
@@ -157,6 +158,12 @@ class LiveViewNode(Node):
                              "the oldest is dropped", 16, 1_000_000, read_only=True)
         timeout = ri.declare(self, "parameter_timeout", 2.0, "s a parameter request waits for "
                              "the nodes", 0.1, 60.0, read_only=True)
+        niceness = ri.declare(self, "nice", 10, "CPU priority below the loop's (os.nice "
+                              "increment; 0: the same)", 0, 19, read_only=True)
+        # the loop first: on a busy machine the live view gets the CPU the loop leaves, and what
+        # it cannot take in time is lost for it (best effort), never waited for
+        if niceness:
+            os.nice(niceness)
         self.slow = SlowClients()
         sdk_log = logging.getLogger(SLOW_CLIENT_LOGGER)
         sdk_log.setLevel(logging.INFO)

@@ -23,8 +23,8 @@ SHARED = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents[5]
 @pytest.mark.parametrize("name, split", [
     ("/nec_controller.controller_bandwidth", ("/nec_controller", "controller_bandwidth")),
     ("/boat1/plant.command_timeout", ("/boat1/plant", "command_timeout")),
-    ("/plant.qos_overrides./clock.publisher.depth", ("/plant", "qos_overrides./clock.publisher."
-                                                                "depth")),
+    ("/plant.qos_overrides./clock.publisher.depth",
+     ("/plant", "qos_overrides./clock.publisher.depth")),
 ])
 def test_a_foxglove_parameter_name_is_the_node_then_the_parameter(name, split):
     from hydro_bringup.foxglove_parameters import split_name
