@@ -40,8 +40,9 @@ class FoxgloveClient:
         deadline = time.monotonic() + timeout
         while True:
             try:
+                # entered as its context manager (websockets >= 17.1 wants it), left in close()
                 self.ws = connect(url, subprotocols=[SUBPROTOCOL], max_size=None, max_queue=None,
-                                  open_timeout=timeout)
+                                  open_timeout=timeout).__enter__()
                 break
             except OSError:
                 if time.monotonic() > deadline:
