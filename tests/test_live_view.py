@@ -12,7 +12,8 @@ client); one that subscribes and vanishes without a word. Then:
     with the node's reason, a swap of the observer through `active_observer` takes effect;
 (3) the slow and the vanished client never block the loop: every step is in the bag, and the
     live view says on /diagnostics that it drops for the slow client;
-(4) `hydro replay BAG --foxglove` serves the same bag, every message byte for byte.
+(4) `hydro replay BAG --foxglove` serves the same bag, every message byte for byte;
+(5) the crane (three joints) is served the same way, its parameters too.
 """
 from __future__ import annotations
 
@@ -243,3 +244,37 @@ def test_replay_serves_the_bag_to_foxglove_byte_for_byte(live_run):
         assert got == want, f"{topic}: {len(got)} of {len(want)} messages, or not as recorded"
     stamps = [m.timestamp_ns for m in client.received("/joint_states")]
     assert stamps == sorted(stamps) and abs(stamps[0] - time.time_ns()) < 600e9
+
+
+def test_the_crane_is_served_the_same_way(tmp_path):
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import FluidPressure, JointState
+
+    from hydro_bringup.foxglove_client import FoxgloveClient
+
+    port = _free_port()
+    proc = start_hydro("launch", "--scenario", "multi_axis", "--duration", "2", "--foxglove",
+                       str(port), "--node-logs", str(tmp_path / "logs"))
+    client = None
+    try:
+        client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout=120)
+        client.subscribe(["/joint_states", "/pressure_a"], timeout=120)
+        client.wait(lambda: len(client.received("/joint_states")) >= 100, 120, "crane steps")
+        gains = client.get_parameters(["/nec_controller.controller_bandwidth",
+                                       "/plant.scenario"])
+        out, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+        if client is not None:
+            client.close()
+    assert proc.returncode == 0, err
+    names = {tuple(deserialize_message(m.payload, JointState).name)
+             for m in client.received("/joint_states")}
+    assert names == {("slew", "boom", "jib")}
+    joints = {deserialize_message(m.payload, FluidPressure).header.frame_id
+              for m in client.received("/pressure_a")}
+    assert joints == {"slew", "boom", "jib"}
+    assert gains["/nec_controller.controller_bandwidth"] > 0
+    assert gains["/plant.scenario"].endswith("multi_axis.yaml")
