@@ -298,11 +298,13 @@ WATCHER = """
 import os, sys, time
 from hydro_bringup.foxglove_client import FoxgloveClient
 os.nice(int(sys.argv[2]))
+wanted = set(sys.argv[3:])
 client = FoxgloveClient(sys.argv[1], timeout=120)
 subscribed = set()
 while not client.closed:
     with client.condition:
-        new = sorted({c["topic"] for c in client.channels.values()} - subscribed)
+        new = sorted({c["topic"] for c in client.channels.values()
+                      if not wanted or c["topic"] in wanted} - subscribed)
         client.messages.clear()
     if new:
         client.subscribe(new)
@@ -316,9 +318,9 @@ while not client.closed:
 CLIENT_NICE = 10
 
 
-def _watch_every_topic(url: str, niceness: int):
+def _watch_every_topic(url: str, niceness: int, topics: list[str]):
     """
-    Start a Foxglove-protocol client process that subscribes to every channel of `url`.
+    Start a Foxglove-protocol client process that subscribes to `topics` of `url` (all: []).
 
     Its own process, as the Foxglove app is (on the same cores here); it ends when the server
     closes.
@@ -326,9 +328,24 @@ def _watch_every_topic(url: str, niceness: int):
     import subprocess
     import sys
 
-    return subprocess.Popen([sys.executable, "-c", WATCHER, url, str(niceness)],
+    return subprocess.Popen([sys.executable, "-c", WATCHER, url, str(niceness), *topics],
                             stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
+
+
+def _layout_topics() -> list[str]:
+    """Return the topics the shipped Foxglove layout watches (its plots, script, diagnostics)."""
+    import re
+
+    layout = json.loads((Path(__file__).parent / "config" / "foxglove_layout.json").read_text())
+    scripts = [s["sourceCode"] for s in layout["userNodes"].values()]
+    outputs = {re.search(r'output = "([^"]+)"', code).group(1) for code in scripts}
+    topics = {re.match(r"/[a-z_/]+", path["value"]).group(0).rstrip("/")
+              for panel in layout["configById"].values() for path in panel.get("paths", [])}
+    for code in scripts:
+        inputs = re.search(r"inputs = \[([^\]]*)\]", code).group(1)
+        topics |= set(re.findall(r'"(/[a-z_/]+)"', inputs))
+    return sorted((topics - outputs) | {"/diagnostics"})
 
 
 def foxglove_live(duration: float = 3.0, rounds: int = 2) -> list[dict]:
@@ -349,15 +366,18 @@ def foxglove_live(duration: float = 3.0, rounds: int = 2) -> list[dict]:
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     steps = int(round(duration / 1e-3))
-    rates: dict[str, list[float]] = {"client": [], "no client": [], "no live view": []}
+    layout = _layout_topics()
+    rates: dict[str, list[float]] = {"client": [], "layout client": [], "no client": [],
+                                     "no live view": []}
     loads: dict[str, list[float]] = {k: [] for k in rates}
     for _ in range(rounds):
         for kind in rates:
             with socket.socket() as probe:
                 probe.bind(("127.0.0.1", 0))
                 port = probe.getsockname()[1]
-            watcher = (_watch_every_topic(f"ws://127.0.0.1:{port}", CLIENT_NICE)
-                       if kind == "client" else None)
+            watcher = (_watch_every_topic(f"ws://127.0.0.1:{port}", CLIENT_NICE,
+                                          layout if kind == "layout client" else [])
+                       if kind.endswith("client") and kind != "no client" else None)
             loads[kind].append(os.getloadavg()[0])
             try:
                 result = run_suite(SuiteConfig(
@@ -381,6 +401,13 @@ def foxglove_live(duration: float = 3.0, rounds: int = 2) -> list[dict]:
              "ratio": mean["client"] / mean["no client"],
              "note": f"{rounds} rounds of {duration:g} s simulated, alternated, steps/s {each}; "
                      f"load {load['client']} / {load['no client']}"},
+            {"figure": "live view: lockstep steps per second with a Foxglove client subscribed to "
+                       f"the shipped layout's {len(layout)} topics",
+             "value": mean["layout client"], "unit": "steps/s", "reference": mean["no client"],
+             "reference_name": "the same with the live view and no client, in the same run",
+             "ratio": mean["layout client"] / mean["no client"],
+             "note": f"{', '.join(layout)}; load {load['layout client']} / "
+                     f"{load['no client']}"},
             {"figure": "live view: lockstep steps per second with the live view and no client",
              "value": mean["no client"], "unit": "steps/s", "reference": mean["no live view"],
              "reference_name": "the suite without the live view, in the same run",
