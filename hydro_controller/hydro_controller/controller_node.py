@@ -139,7 +139,7 @@ class ControllerNode(Node):
         qos = ri.subscription_qos(self.mode)
         for topic, kind in inputs:
             ri.subscribe(self, kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
-        self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
+        self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_PUBLISHER_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.lifecycle_clients: dict[str, object] = {}
         self.commands = self.saturated = self.missing = self.safe_commands = 0

@@ -60,7 +60,7 @@ class TrajectoryNode(Node):
         for item in shortfalls(dataclasses.replace(self.scenario, trajectory=specs)):
             self.get_logger().warning(f"capacity: {item.message()}")
         self.period = self.scenario.control_period
-        self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
+        self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_PUBLISHER_QOS)
         self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
                                        [(0.0, 0.0, 0.0)] * len(self.names))
         ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)

@@ -140,7 +140,8 @@ class ObserverNode(LifecycleNode):
 
     # --- lifecycle
     def on_configure(self, state: State) -> TransitionCallbackReturn:
-        self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
+        self.pub = self.create_lifecycle_publisher(JointState, ri.ESTIMATE,
+                                                   ri.LOOP_PUBLISHER_QOS)
         # lockstep waits for the heel of t_k too; realtime takes the newest
         synced = [ri.JOINT_STATES] + ([ri.HEEL] if self.known_bias and self.mode == "lockstep"
                                       else [])

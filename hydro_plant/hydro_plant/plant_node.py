@@ -100,7 +100,7 @@ class PlantNode(Node):
         # velocity, effort of the chambers and the heel
         self.no_chamber_values = [float("nan")] * (len(self.chamber_names) + 1)
 
-        qos = ri.LOOP_QOS
+        qos = ri.LOOP_PUBLISHER_QOS
         self.pubs = {topic: self.create_publisher(kind, topic, qos) for topic, kind in (
             (ri.JOINT_STATES, JointState), (ri.TRUTH, JointState), (ri.PRESSURE_A, FluidPressure),
             (ri.PRESSURE_B, FluidPressure), (ri.VALVE_FLOW, Vector3Stamped), (ri.HEEL, Imu))}

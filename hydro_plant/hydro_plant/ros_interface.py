@@ -48,12 +48,18 @@ REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
 
-# Reliable, deep queues: lockstep never drops a step, and a recorder may fall 10 s behind at
-# 1 kHz before a publisher overwrites what it has not taken yet (with 1000 the 1 kHz soak's
-# bag lost 1.7 % of every topic at load 2-4; the queue costs memory only while it is used).
-LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+# Reliable, deep queues: lockstep never drops a step (a subscriber keeps 1 s at 1 kHz).
+LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
+# The loop's publishers keep 10 s at 1 kHz: a reliable KEEP_LAST writer overwrites what a
+# lagging subscriber has not taken, and with 1000 the 1 kHz soak's bag lost 1.7 % of every
+# topic at load 2-4 (the recorder's KEEP_ALL subscription fell more than 1 s behind). Only
+# the writers: a 10 s queue in a subscription (an inactive observer's) is a 10 s backlog to
+# work through when it is swapped in. It costs no memory until used.
+LOOP_PUBLISHER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
+                                reliability=ReliabilityPolicy.RELIABLE,
+                                durability=DurabilityPolicy.VOLATILE)
 # Realtime subscriptions keep only the newest sample: a node that fell behind acts on the
 # present, not on a backlog (which would only grow the loop latency).
 REALTIME_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -83,7 +89,7 @@ def subscribe(node, kind, topic: str, callback, qos):
 
 
 def subscription_qos(mode: str) -> QoSProfile:
-    """Return the QoS of the loop's subscriptions in a mode (publishers always use LOOP_QOS)."""
+    """Return the QoS of the loop's subscriptions in a mode (publishers: LOOP_PUBLISHER_QOS)."""
     return REALTIME_QOS if mode == "realtime" else LOOP_QOS
 
 

@@ -113,7 +113,7 @@ def recorder_rate(messages: int = 4000,
     best, results = 0.0, []
     try:
         for rate, topic in zip(rates, topics):
-            pub = node.create_publisher(type(msg), topic, ri.LOOP_QOS)
+            pub = node.create_publisher(type(msg), topic, ri.LOOP_PUBLISHER_QOS)
             deadline = time.monotonic() + 30
             while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
                 rclpy.spin_once(node, timeout_sec=0.05)

@@ -36,7 +36,7 @@ class FaultInjector(Node):
                           read_only=True)
         self.faults = [f for f in parse_schedule(text) if f.kind in COMMAND_FAULTS]
         self.period = resolve(scenario_ref).control_period
-        self.pub = self.create_publisher(JointState, INJECTED, ri.LOOP_QOS)
+        self.pub = self.create_publisher(JointState, INJECTED, ri.LOOP_PUBLISHER_QOS)
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.forwarded = self.corrupted = self.dropped = 0

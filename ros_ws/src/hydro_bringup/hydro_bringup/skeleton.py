@@ -85,7 +85,7 @@ class SkeletonPlant(_Skeleton):
         for msg in (self.msg_joints, self.msg_truth, self.msg_heel,
                     *(m for msgs in self.per_joint for m in msgs)):
             msg.header.stamp = self.stamp
-        q = ri.LOOP_QOS
+        q = ri.LOOP_PUBLISHER_QOS
         self.pub_clock = self.create_publisher(Clock, ri.CLOCK, q)
         self.pub_joints = self.create_publisher(JointState, ri.JOINT_STATES, q)
         self.pub_a = self.create_publisher(FluidPressure, ri.PRESSURE_A, q)
@@ -141,7 +141,7 @@ class SkeletonTrajectory(_Skeleton):
         super().__init__("trajectory_node", **node_options)
         self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
                                        [(0.0, 0.0, 0.0)] * len(self.names))
-        self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_QOS)
+        self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_PUBLISHER_QOS)
         ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
 
     def _on_clock(self, msg: Clock) -> None:
@@ -164,7 +164,7 @@ class SkeletonObserver(_Skeleton):
         super().__init__(f"skeleton_{self.kind}_observer", **node_options)
         self.active = (self.get_parameter_or("autostart").value or "active") == "active"
         self.msg = self.joints(self.names, source=self.get_name())
-        self.pub = self.create_publisher(JointState, ri.ESTIMATE, ri.LOOP_QOS)
+        self.pub = self.create_publisher(JointState, ri.ESTIMATE, ri.LOOP_PUBLISHER_QOS)
         topics = [ri.JOINT_STATES]
         ri.subscribe(self, JointState, ri.JOINT_STATES,
                      lambda m: self.sync.add(ri.JOINT_STATES, self.step_of(m), m), ri.LOOP_QOS)
@@ -220,7 +220,7 @@ class SkeletonController(_Skeleton):
         self.diagnostics_name = "hydro_controller: nec_controller"
         self.msg = self.joints([f"{n}_valve" for n in self.names],
                                source=self.get_parameter_or("active_observer").value or "")
-        self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
+        self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_PUBLISHER_QOS)
         topics = [(ri.JOINT_STATES, JointState), (ri.REFERENCE, JointTrajectory),
                   (ri.ESTIMATE, JointState)]
         if (self.get_parameter_or("law").value or "nec") in HEEL_LAWS:
