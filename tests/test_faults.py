@@ -20,6 +20,9 @@ from hydro_testing import spin_until
 
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
+# the probe (conftest's ros_node) plays the plant and the trajectory node for a node under test
+TRUSTED = "trusted_publishers:=/hydro_test_probe"
+
 
 def start_node(module: str, ns: str, *params: str) -> subprocess.Popen:
     args = [sys.executable, "-m", module, "--ros-args", "-r", f"__ns:={ns}"]
@@ -159,7 +162,7 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
 
     sc = resolve("nominal")
     ns = "/fault_ctl"
-    proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd")
+    proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd", TRUSTED)
     probe = Probe(ros_node, ns)
     try:
         probe.wait_matched([ri.JOINT_STATES, ri.REFERENCE, ri.HEEL])
@@ -196,7 +199,7 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
 
     sc = resolve("nominal")
     ns = "/fault_stale"
-    proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd", "mode:=realtime",
+    proc = start_node("hydro_controller.controller_node", ns, "scenario:=nominal", "law:=pd", "mode:=realtime", TRUSTED,
                       "measurement_timeout:=0.05")
     probe = Probe(ros_node, ns)
     try:

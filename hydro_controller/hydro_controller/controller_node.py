@@ -34,6 +34,11 @@ goes to null (hold) and /diagnostics says so until an observer is available agai
 Bad input: a step whose measurement, reference or estimate holds NaN or inf (or a
 missing field) is rejected (counted, logged once per burst) and answered with the valve
 at null, so the lockstep loop goes on and nothing unfinite reaches the valve.
+Stray publishers: while a publisher other than the suite's (the plant on joint_states and
+heel, trajectory_node on reference, any observer once by name on estimate; a second node
+of the same name is foreign too) is on an input topic, every step is answered with the
+valve at null (safe state, /diagnostics ERROR naming it: node, namespace, endpoint GID),
+until it is gone (ros_interface.GraphGuard, 0.1 s).
 Stale measurements (realtime): when no measurement has arrived for
 `measurement_timeout` s of wall time, the controller enters a safe state, commands the
 valve to null every 10 ms and says so on /diagnostics, until measurements return. (In
@@ -139,6 +144,9 @@ class ControllerNode(Node):
         qos = ri.subscription_qos(self.mode)
         for topic, kind in inputs:
             ri.subscribe(self, kind, topic, lambda m, t=topic: self._on_message(t, m), qos)
+        # the stray-publisher guard: a foreign publisher on an input -> safe state, valve at null
+        self.input_guard = ri.GraphGuard.of_suite(self, [t for t, _ in inputs])
+        self.guarded_commands = 0
         self.pub = self.create_publisher(JointState, ri.VALVE_COMMAND, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.lifecycle_clients: dict[str, object] = {}
@@ -307,6 +315,10 @@ class ControllerNode(Node):
         if self.law.needs_observer and self.supervisor.safe_state:
             self._publish_command(step, self.null_command, safe=True)
             return
+        if not self.input_guard.clear:                   # whose inputs are these? hold
+            self.guarded_commands += 1
+            self._publish_command(step, self.null_command, safe=True)
+            return
         if ref_msg is None or (self.law.needs_observer and est_msg is None):
             self.missing += 1
             return
@@ -377,15 +389,19 @@ class ControllerNode(Node):
         self._diag_commands, self._diag_wall = self.commands, now
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
         sv = self.supervisor
-        level = ri.ERROR if sv.safe_state or self.stale else (
+        guard = self.input_guard
+        level = ri.ERROR if sv.safe_state or self.stale or not guard.clear else (
             ri.WARN if stale or sv.failovers or self.rejections.in_burst else ri.OK)
-        message = ("SAFE STATE: no observer, valve at null" if sv.safe_state else
+        message = (f"SAFE STATE: valve at null; {guard.message()}" if not guard.clear else
+                   "SAFE STATE: no observer, valve at null" if sv.safe_state else
                    "SAFE STATE: measurements stale, valve at null" if self.stale else
                    f"{self.law_name}, observer {sv.active}" + (", inputs stale" if stale else ""))
         self.pub_diag.publish(ri.diagnostics(
             self, "hydro_controller: nec_controller", level, message, {
                 "law": self.law_name, "active_observer": sv.active,
-                "safe_state": sv.safe_state or self.stale, "measurements_stale": self.stale,
+                "safe_state": sv.safe_state or self.stale or not guard.clear,
+                "measurements_stale": self.stale, "guarded_commands": self.guarded_commands,
+                **guard.diagnostic_values(),
                 "rejected_inputs": self.rejections.total,
                 "failovers": len(sv.failovers),
                 "last_failover": sv.failovers[-1] if sv.failovers else "",

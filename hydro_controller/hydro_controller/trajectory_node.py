@@ -68,6 +68,8 @@ class TrajectoryNode(Node):
         self.last_step = -1
         self.published = 0
         self.last_wall: float | None = None
+        # the stray-publisher guard on /clock: reported (the controller and plant act on theirs)
+        self.input_guard = ri.GraphGuard.of_suite(self, [ri.CLOCK])
         self.create_timer(1.0, self._publish_diagnostics)
 
     def _on_clock(self, msg: Clock) -> None:
@@ -85,9 +87,13 @@ class TrajectoryNode(Node):
 
     def _publish_diagnostics(self) -> None:
         stale = self.last_wall is None or time.monotonic() - self.last_wall > 1.0
+        guard = self.input_guard
+        level, message = ri.WARN if stale else ri.OK, self.kind + (", no /clock" if stale else "")
+        if not guard.clear:
+            level, message = ri.ERROR, f"{message}; {guard.message()}"
         self.pub_diag.publish(ri.diagnostics(
-            self, "hydro_controller: trajectory_node", ri.WARN if stale else ri.OK,
-            self.kind + (", no /clock" if stale else ""), {
+            self, "hydro_controller: trajectory_node", level, message, {
+                **guard.diagnostic_values(),
                 "kind": self.kind, "joints": ",".join(self.names), "published": self.published,
                 "last_step": self.last_step, "clock_stale": stale,
                 "adjusted": "; ".join(a for r in self.references for a in r.adjusted) or "no"}))

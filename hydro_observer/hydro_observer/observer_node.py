@@ -103,6 +103,9 @@ class ObserverNode(LifecycleNode):
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
+        # the stray-publisher guard on the inputs: reported (the controller and plant act on it)
+        self.input_guard = ri.GraphGuard.of_suite(
+            self, [ri.JOINT_STATES, ri.VALVE_COMMAND] + ([ri.HEEL] if self.known_bias else []))
         self.create_timer(1.0, self._publish_diagnostics)
         if self.autostart != "unconfigured":
             self.trigger_configure()
@@ -307,10 +310,14 @@ class ObserverNode(LifecycleNode):
         stale = self.last_input_wall is None or now - self.last_input_wall > 1.0
         state = ("active" if self.active
                  else ("inactive" if self.sync is not None else "unconfigured"))
+        guard = self.input_guard
+        level = ri.WARN if (stale and self.sync) or self.rejections.in_burst else ri.OK
+        message = f"{state}{', inputs stale' if stale and self.sync else ''}"
+        if not guard.clear:
+            level, message = ri.ERROR, f"{message}; {guard.message()}"
         self.pub_diag.publish(ri.diagnostics(
-            self, f"hydro_observer: {self.get_name()}",
-            ri.WARN if (stale and self.sync) or self.rejections.in_burst else ri.OK,
-            f"{state}{', inputs stale' if stale and self.sync else ''}", {
+            self, f"hydro_observer: {self.get_name()}", level, message, {
+                **guard.diagnostic_values(),
                 "kind": self.kind, "state": state, "active": self.active, "updates": self.updates,
                 "update_rate_hz": f"{rate:.1f}", "last_step": self.last_step,
                 "rejected_measurements": self.rejections.total,

@@ -168,6 +168,9 @@ class LockstepStepping(Generic[Command]):
         self.command_wall: float | None = None   # wall time it arrived
         self.published_wall = clock()            # when the current step's measurement went out
         self.missing = self.timeouts = self.late = 0
+        # foreign publisher(s) on the command topic: every step with the valve at null
+        self.guarded = False
+        self.guarded_steps = 0
         # command timeouts after the start-up second (sim time): what a run must not have
         self.timeouts_after_startup = 0
         self.startup_steps = int(round(STARTUP_S / period))
@@ -207,6 +210,27 @@ class LockstepStepping(Generic[Command]):
         if self.mode == "lockstep" and step == self.plant.steps and self.may_step():
             self.step_without_command()
 
+    def guard(self, engaged: bool) -> None:
+        """
+        Engage (a foreign publisher on the command topic) or release the command guard.
+
+        While engaged, every step runs with `null_command`; on engaging, the newest command is
+        forgotten (it may be the foreign publisher's), so after the release only a command
+        that came since counts.
+        """
+        if engaged and not self.guarded:
+            self.command = self.null_command
+        self.guarded = engaged
+
+    def refuse(self, step: int) -> None:
+        """A command that came while guarded: lockstep steps on it, with the valve at null."""
+        if self.mode == "lockstep" and step == self.plant.steps and self.may_step():
+            self._advance_guarded()
+
+    def _advance_guarded(self) -> None:
+        self.guarded_steps += 1
+        self._advance(self.null_command)
+
     def watch(self) -> None:
         """
         Lockstep timer.
@@ -243,6 +267,9 @@ class LockstepStepping(Generic[Command]):
         it is older than `command_timeout` s.
         """
         if self.finished or self.command_wall is None or self.holding:
+            return
+        if self.guarded:
+            self._advance_guarded()
             return
         command, age = self.command, self.clock() - self.command_wall
         if age > self.command_timeout:

@@ -35,7 +35,13 @@ integrated. A step without a valid command of its own (lockstep: none arrived wi
 `command_wait` s of wall time, armed from the first valid command on, or the one that
 arrived was rejected) runs on the newest valid command while that is younger than
 `command_timeout` (lockstep: sim time; realtime: wall time), else with every valve at
-null; each such null step is a command timeout, reported on /diagnostics. Relief valves
+null; each such null step is a command timeout, reported on /diagnostics. Stray publishers: commands are accepted only while the node
+`command_source` (default nec_controller) is the only publisher on the command topic
+(hydro_plant.publisher_guard; checked on the graph every 0.1 s and on every command whose
+topic's publisher count changed); while any other publisher is there (another node, a
+second nec_controller, a node not yet known by name) every step runs with the valves at
+null, /diagnostics says ERROR naming its node, namespace and endpoint GID, and the plant
+resumes with the next command after it is gone. Relief valves
 and end stops are physics of the plant and always act. The plant also measures its loop
 latency: the wall time from a step's measurement going out to that step's command coming
 in (p50/p99 over the last 20000 commands, on /diagnostics).
@@ -82,8 +88,13 @@ class PlantNode(Node):
         holding = ri.declare(self, "hold", False,
                              "do not step until ~/start is called (e.g. by a recorder)",
                              read_only=True)
+        command_source = ri.declare(self, "command_source", ri.PUBLISHER_OF[ri.VALVE_COMMAND],
+                                    "the node whose valve commands are accepted, while it is "
+                                    "the only publisher on the command topic", read_only=True)
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
+        if not command_source:
+            raise ValueError("parameter 'command_source' must name a node, got ''")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.scenario = resolve(scenario_ref)
@@ -118,6 +129,11 @@ class PlantNode(Node):
             command_wait=command_wait, command_timeout=command_timeout, holding=holding,
             mode=self.mode,
             timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valves at null)"))
+        # the stray-publisher guard: commands only while command_source is the only publisher
+        self.command_topic = self.resolve_topic_name(ri.VALVE_COMMAND)
+        self.command_guard = ri.GraphGuard(
+            self, {ri.VALVE_COMMAND: command_source},
+            on_change=lambda clear: self.stepping.guard(not clear))
         # loop latency: wall time from a step's measurement going out to its command coming in
         self.step_walls: dict[int, float] = {}
         self.latencies: collections.deque = collections.deque(maxlen=20000)
@@ -151,8 +167,11 @@ class PlantNode(Node):
 
     # --- input
     def _on_command(self, msg: JointState) -> None:
-        _, _, volts = ri.joints_values(msg, len(self.names))
         step = ri.step_of_stamp(msg.header.stamp, self.period)
+        if not self.command_guard.topic_clear(self.command_topic):
+            self.stepping.refuse(step)            # whose message is this? valve at null
+            return
+        _, _, volts = ri.joints_values(msg, len(self.names))
         if not is_finite_command(volts, self.volt_limits):
             self.rejections.reject(f"{volts!r} V at step {step} (each must be finite and within "
                                    f"its valve's limit, +/-{self.volt_limits[0]:g} V)")
@@ -234,6 +253,11 @@ class PlantNode(Node):
         if st.timeout_log.in_burst and not st.finished:
             level = ri.ERROR
             message = f"COMMAND TIMEOUT: valve at null for {st.timeout_log.in_burst} steps"
+        guard = self.command_guard.guard
+        if not guard.clear:
+            level = ri.ERROR
+            message = (f"FOREIGN PUBLISHER on {self.command_topic}: valve at null while "
+                       f"{guard.summary(guard.now_foreign())} is there")
         lat = sorted(self.latencies)
         p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
         p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
@@ -246,6 +270,10 @@ class PlantNode(Node):
             "command_timeouts_after_startup": st.timeouts_after_startup,
             "rejected_commands": self.rejections.total,
             "steps_without_command": st.missing,
+            "command_source": next(iter(guard.rules[self.command_topic])),
+            "foreign_command_publishers": guard.summary(guard.now_foreign()) or "none",
+            "foreign_command_publishers_seen": guard.seen_json(),
+            "guarded_steps": st.guarded_steps,
             "command_stale": stale, "substeps": self.plant.substeps, "mode": self.mode,
             "joints": ",".join(self.names)}))
 

@@ -22,6 +22,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 # the nodes' lockstep bookkeeping, ROS-free (hydro_plant.lockstep), here for the nodes' use
 from . import raw_messages
 from .lockstep import BurstLog, StampSync  # noqa: F401
+from .publisher_guard import Publisher, PublisherGuard, qualified
 from .sensors import heel_of_orientation, heel_orientation
 
 _RAW_DECODERS = {JointState: raw_messages.joint_state, Imu: raw_messages.imu,
@@ -47,6 +48,14 @@ ESTIMATE = "estimate"
 REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q_ddot_d
 CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
+
+# who publishes each loop topic in the suite (node names, resolved in the consumer's
+# namespace); None: any node, each name once (the estimate: any observer may be swapped in).
+# The stray-publisher guard (GraphGuard) takes every other publisher as foreign.
+PUBLISHER_OF = {JOINT_STATES: "plant", HEEL: "plant", TRUTH: "plant", PRESSURE_A: "plant",
+                PRESSURE_B: "plant", VALVE_FLOW: "plant", CLOCK: "plant",
+                REFERENCE: "trajectory_node", VALVE_COMMAND: "nec_controller", ESTIMATE: None}
+GUARD_PERIOD = 0.1                 # s of wall time between two looks at the graph
 
 # Reliable, deep queues: lockstep never drops a step (and a recorder can fall behind a little).
 LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -259,6 +268,96 @@ def declare(node, name: str, default, description: str, low: float | None = None
     elif low is not None and isinstance(default, int) and not isinstance(default, bool):
         desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
     return node.declare_parameter(name, default, desc).value
+
+
+class GraphGuard:
+    """
+    A node's stray-publisher guard on the ROS graph (hydro_plant.publisher_guard).
+
+    `inputs`: topic as the node names it (expanded and remapped here) -> the node names
+    allowed to publish on it (relative names resolve in the node's namespace), None for any
+    node (each name once); default: the suite's publisher (PUBLISHER_OF). A timer looks at
+    every input's publishers every `period` s (`get_publishers_info_by_topic`, ~25 us);
+    `topic_clear(topic)` is the cheap per-message check: it looks again at once when the
+    topic's publisher count changed since the last look (`count_publishers`, ~4 us).
+    Appearing and leaving foreign publishers are logged (error, warning), and
+    `on_change(clear)` is called (clear: no input has a foreign publisher now).
+    """
+
+    def __init__(self, node, inputs, period: float = GUARD_PERIOD, on_change=None) -> None:
+        self.node, self.on_change = node, on_change
+        namespace = node.get_namespace()
+        self.resolved = {topic: node.resolve_topic_name(topic) for topic in inputs}
+        rules = {}
+        for topic, allowed in inputs.items():
+            if isinstance(allowed, str):
+                allowed = [allowed]
+            rules[self.resolved[topic]] = (None if allowed is None
+                                           else {qualified(n, namespace) for n in allowed})
+        self.guard = PublisherGuard(rules, self._log)
+        self.counts = {t: -1 for t in rules}
+        self.poll()
+        node.create_timer(period, self.poll)
+
+    @classmethod
+    def of_suite(cls, node, topics, on_change=None) -> "GraphGuard":
+        """
+        Return the guard of `topics` with the suite's publishers (PUBLISHER_OF).
+
+        Declares the node's parameter `trusted_publishers`: node names (comma-separated)
+        allowed on every one of the topics in place of the suite's (e.g. a test's probe
+        playing the plant); empty, the default: the suite's.
+        """
+        trusted = declare(node, "trusted_publishers", "",
+                          "node names (comma-separated) allowed to publish on every input in "
+                          "place of the suite's; empty: the suite's", read_only=True)
+        names = [n.strip() for n in trusted.split(",") if n.strip()]
+        return cls(node, {t: names or PUBLISHER_OF[t] for t in topics}, on_change=on_change)
+
+    def publishers(self, resolved: str) -> list[Publisher]:
+        """Return the graph's publishers on a resolved topic."""
+        return [Publisher(resolved, qualified(i.node_name, i.node_namespace),
+                          bytes(i.endpoint_gid).hex())
+                for i in self.node.get_publishers_info_by_topic(resolved)]
+
+    def refresh(self, resolved: str) -> bool:
+        """Look at one topic's publishers now; return whether it has a foreign one."""
+        self.counts[resolved] = self.node.count_publishers(resolved)
+        return self.guard.check(resolved, self.publishers(resolved))
+
+    def poll(self) -> None:
+        """Look at every input's publishers (the timer's callback)."""
+        for resolved in self.counts:
+            self.refresh(resolved)
+
+    def topic_clear(self, resolved: str) -> bool:
+        """Return whether a topic has no foreign publisher, looking again if its count changed."""
+        if self.node.count_publishers(resolved) != self.counts[resolved]:
+            self.refresh(resolved)
+        return not self.guard.foreign[resolved]
+
+    @property
+    def clear(self) -> bool:
+        return self.guard.clear
+
+    def message(self) -> str:
+        """Return the /diagnostics message while a foreign publisher is there."""
+        return "FOREIGN PUBLISHER: " + self.guard.summary(self.guard.now_foreign())
+
+    def diagnostic_values(self) -> dict[str, str]:
+        """Return the /diagnostics values: the foreign publishers now and all those met."""
+        return {"foreign_publishers": self.guard.summary(self.guard.now_foreign()) or "none",
+                "foreign_publishers_seen": self.guard.seen_json()}
+
+    def _log(self, appeared: list[Publisher], gone: list[Publisher]) -> None:
+        logger = self.node.get_logger()
+        if appeared:
+            logger.error(f"foreign publisher(s) on my inputs: {self.guard.summary(appeared)}")
+        if gone:
+            logger.warning(f"foreign publisher(s) gone: {self.guard.summary(gone)}"
+                           + ("" if not self.guard.clear else "; inputs clear again"))
+        if self.on_change is not None:
+            self.on_change(self.guard.clear)
 
 
 def diagnostics(node, name: str, level: int, message: str, values: dict) -> DiagnosticArray:

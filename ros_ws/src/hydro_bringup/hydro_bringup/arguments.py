@@ -75,3 +75,14 @@ def finite(text: str) -> float:
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
     return value
+
+
+def domain_id(text: str) -> int:
+    """Return a ROS domain id, a whole number 0 ... 232 (what Fast DDS's UDP ports allow)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= 232:
+        raise argparse.ArgumentTypeError(f"must be a ROS domain id, 0 ... 232, got {text!r}")
+    return value

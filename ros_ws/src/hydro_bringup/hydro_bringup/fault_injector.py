@@ -39,7 +39,9 @@ class FaultInjector(Node):
         self.pub = self.create_publisher(JointState, INJECTED, ri.LOOP_QOS)
         self.create_subscription(JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
-        self.forwarded = self.corrupted = self.dropped = 0
+        self.forwarded = self.corrupted = self.dropped = self.guarded = 0
+        # the stray-publisher guard: a foreign publisher on valve_command -> forward the null
+        self.input_guard = ri.GraphGuard.of_suite(self, [ri.VALVE_COMMAND])
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"injecting {', '.join(map(str, self.faults)) or 'nothing'}")
 
@@ -52,12 +54,20 @@ class FaultInjector(Node):
         if fault is not None:
             msg.effort = [COMMAND_FAULTS[fault.kind]] * max(len(msg.effort), 1)     # every joint
             self.corrupted += 1
+        elif not self.input_guard.clear:                 # whose command is this? the null
+            msg.effort = [0.0] * max(len(msg.effort), 1)
+            self.guarded += 1
         self.forwarded += 1
         self.pub.publish(msg)
 
     def _publish_diagnostics(self) -> None:
+        guard = self.input_guard
+        level, message = ri.WARN, "injecting faults"
+        if not guard.clear:
+            level, message = ri.ERROR, f"{message}; null forwarded: {guard.message()}"
         self.pub_diag.publish(ri.diagnostics(
-            self, "hydro_bringup: fault_injector", ri.WARN, "injecting faults", {
+            self, "hydro_bringup: fault_injector", level, message, {
+                **guard.diagnostic_values(), "guarded": self.guarded,
                 "faults": ";".join(map(str, self.faults)), "forwarded": self.forwarded,
                 "corrupted": self.corrupted, "dropped": self.dropped}))
 

@@ -67,6 +67,8 @@ class NodeProcess:
     extra_args: list[str] = field(default_factory=list)
     # before --ros-args (e.g. the recorder's)
     cli_args: list[str] = field(default_factory=list)
+    # network namespace (ip netns) to run in; None: the launcher's
+    netns: str | None = None
 
     def ros_args(self) -> list[str]:
         """Return the node's ROS arguments: its name, parameters and remappings."""
@@ -90,7 +92,10 @@ class NodeProcess:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.log_path = self.log_dir / f"{self.name}.log"
         log = open(self.log_path, "w")
-        self.popen = subprocess.Popen(self.argv(), stdout=log, stderr=subprocess.STDOUT,
+        argv = self.argv()
+        if self.netns:                   # ip execs the node in place: the pid stays the node's
+            argv = ["ip", "netns", "exec", self.netns, *argv]
+        self.popen = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL,
                                       start_new_session=True, preexec_fn=_die_with_parent, env=env)
         log.close()

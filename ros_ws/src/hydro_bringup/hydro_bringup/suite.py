@@ -7,6 +7,7 @@ log as the offline `hydro sim`, so `hydro launch` prints the same figures.
 from __future__ import annotations
 
 import struct
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -17,12 +18,15 @@ import numpy as np
 from hydro_controller.closed_loop import RunResult, metrics
 from hydro_plant.scenario import Scenario
 
+from hydro_plant.publisher_guard import qualified
+
 from .bag.series import DIGEST_KEY, scenario_digest
 from .bag.writer import recorded_counts
 from .launcher import ContainerProcess, LaunchError, NodeProcess, compose, stop_all
 from .steplog import StepLog
 
 OBSERVER_NODES = {"nec": "nec_observer", "bilinear": "bilinear_observer"}
+MONITOR = "hydro_launch_monitor"          # the launcher's own node
 
 # --compose: names for nodes of the suite (besides the node names themselves)
 COMPOSE_ALIASES = {"plant": ["plant"], "trajectory": ["trajectory_node"],
@@ -90,6 +94,10 @@ class SuiteConfig:
     compose: list | None = None
     # run the suite's skeleton instead (hydro_bringup.skeleton: same topics, no work)
     skeleton: bool = False
+    # s to wait for suite nodes already on the domain to leave before refusing to start
+    busy_wait: float = 25.0
+    # node name -> network namespace (ip netns) its process runs in (a container: its first node)
+    netns: dict = field(default_factory=dict)
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
@@ -228,6 +236,7 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         nodes.append(NodeProcess("fault_injector", "hydro_bringup", "fault_injector", {
             "scenario": scenario_path, "faults": ";".join(map(str, faults))}, log_dir))
         plant_args = ["-r", f"valve_command:={INJECTED}"]
+        plant["command_source"] = "fault_injector"
     if cfg.record:
         nodes.append(NodeProcess("recorder", "hydro_bringup", "recorder", {}, log_dir, cli_args=[
             "-a", "-o", str(cfg.record), "--custom", f"hydro_scenario={scenario_path}",
@@ -254,7 +263,18 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
     groups = parse_compose(DEFAULT_COMPOSE) if cfg.compose is None else cfg.compose
     if cfg.skeleton:
         return _skeleton_processes(nodes, groups)
-    return compose(nodes, groups) + list(cfg.extra_nodes)
+    processes = compose(nodes, groups) + list(cfg.extra_nodes)
+    unknown = sorted(set(cfg.netns) - {n for p in processes for n in p.node_names})
+    if unknown:
+        raise LaunchError(f"--netns names {', '.join(unknown)}: not a node of this run "
+                          f"({', '.join(node_names(processes))})")
+    for p in processes:
+        spaces = {cfg.netns[n] for n in p.node_names if n in cfg.netns}
+        if len(spaces) > 1:
+            raise LaunchError(f"--netns puts the nodes of one process ({'+'.join(p.node_names)}) "
+                              f"in {len(spaces)} namespaces; --compose them apart")
+        p.netns = spaces.pop() if spaces else None
+    return processes
 
 
 def _skeleton_processes(nodes: list[NodeProcess], groups: list) -> list[NodeProcess]:
@@ -293,14 +313,20 @@ class SuiteResult:
     # CPU time [s] per step of each process ('+'-joined node names) over the loop (and its
     # 1.5 s settle), from /proc
     cpu_per_step_s: dict = field(default_factory=dict)
+    # foreign nodes and publishers the launcher met on the domain during the run
+    foreign: list = field(default_factory=list)
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     """
     Start the suite, run it to the end of the scenario, stop it.
 
-    Raises LaunchError naming a failed node.
+    Raises LaunchError naming a failed node, DomainBusy (nothing started) when suite nodes
+    already run on the domain.
     """
+    from .domain import DomainBusy, ForeignWatch, loop_rules, refuse_if_busy
+    from .fault_injector import INJECTED
+
     scenario = cfg.scenario
     if not scenario.source:
         raise LaunchError("the scenario must come from a file (its path is passed to every node)")
@@ -313,11 +339,19 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     if unknown:
         raise LaunchError(f"cannot kill {', '.join(unknown)}: not a node of this run "
                           f"({', '.join(node_names(processes))})")
-    context, node, executor = open_monitor_node("hydro_launch_monitor")
+    context, node, executor = open_monitor_node(MONITOR)
     monitor = Monitor(node, scenario.control_period, scenario.axes)
     observer_exits: dict[str, int] = {}
     started = time.monotonic()
+    own = [qualified(n) for p in processes for n in p.node_names] + [qualified(MONITOR)]
+    watch = ForeignWatch(node, own, loop_rules(INJECTED if command_faults(cfg) else None))
     try:
+        try:
+            refuse_if_busy(node, executor, qualified(MONITOR), busy_wait=cfg.busy_wait,
+                           say=lambda line: print(f"hydro launch: {line}", file=sys.stderr))
+        except DomainBusy:
+            stop_suite([], context, node, executor)
+            raise
         for p in processes:
             p.start()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
@@ -326,6 +360,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                           cfg.startup_timeout, recorded_topics(cfg))
 
         def each_spin() -> None:
+            watch.poll()
             while kills and monitor.last_step >= kills[0][0]:
                 _kill(node, processes, kills.pop(0)[1])
             _check_alive(processes, observer_exits)
@@ -356,7 +391,7 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                        observer_exits=observer_exits,
                        command_sources=monitor.steps.command_sources,
                        processes=[node_names([p]) for p in processes],
-                       cpu_per_step_s=cpu)
+                       cpu_per_step_s=cpu, foreign=watch.report())
 
 
 def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,

@@ -71,9 +71,48 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "controller, nec, bilinear, observers, faults; 'none': every node its own "
                         "process, 'all': one process; nodes in no group run alone (default all: "
                         "the best measured, docs/nodes.md)")
+    p.add_argument("--domain-id", type=arguments.domain_id, metavar="N",
+                   help="the ROS domain to run on (default ROS_DOMAIN_ID, else 0); the launch "
+                        "refuses to start when suite nodes already run there")
+    p.add_argument("--busy-wait", type=float, default=25.0, metavar="S",
+                   help="when suite nodes are on the domain at start, wait this long [s] for them "
+                        "to leave before refusing (default 25: a process killed a moment ago "
+                        "stays on the graph until its 20 s DDS lease ends)")
+    p.add_argument("--discovery", choices=DISCOVERY_RANGES, metavar="RANGE",
+                   help="how far DDS discovery reaches: LOCALHOST (this host only), SUBNET, OFF "
+                        "or SYSTEM_DEFAULT (default ROS_AUTOMATIC_DISCOVERY_RANGE if set, else "
+                        "LOCALHOST: any process on the domain can command the valve, so the "
+                        "graph stays on this host unless told otherwise)")
+    p.add_argument("--netns", nargs="*", default=[], metavar="NODE=NETNS",
+                   help="run NODE's process in the network namespace NETNS (ip netns exec; "
+                        "root), e.g. plant=keel to put the valve driver on another 'host'; "
+                        "a composed NODE takes its whole container; give --discovery SUBNET and "
+                        "ROS_STATIC_PEERS so the namespaces find each other")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
+
+
+DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
+
+
+def set_domain(args: argparse.Namespace) -> None:
+    """
+    Set this process's (and so every node's) ROS domain and discovery range from the options.
+
+    Says on stderr how far discovery reaches and how to open it.
+    """
+    import os
+
+    if args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    reach = args.discovery or os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "LOCALHOST"
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = reach
+    hint = ("this host only; --discovery SUBNET (or ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET) opens "
+            "it to the network" if reach == "LOCALHOST" else "open beyond this host: any "
+            "process on the domain there sees the loop")
+    print(f"hydro launch: ROS domain {os.environ.get('ROS_DOMAIN_ID', '0')}, DDS discovery "
+          f"{reach} ({hint})", file=sys.stderr)
 
 
 def _number(text) -> float | None:
@@ -149,6 +188,16 @@ def run(args: argparse.Namespace) -> int:
 
     check_outputs({"--json": args.json, "--plot": args.plot, "--log": args.log,
                    "--node-logs": args.node_logs})
+    netns = {}
+    for item in args.netns:
+        node, sep, space = item.partition("=")
+        if not sep or not node or not space:
+            raise UserError(f"--netns takes NODE=NETNS (e.g. plant=keel), got {item!r}")
+        netns[node] = space
+    args.netns_of = netns
+    if not 0.0 <= args.busy_wait <= 600.0:
+        raise UserError(f"--busy-wait must be in [0, 600] s, got {args.busy_wait:g}")
+    set_domain(args)
     scenario = resolve(args.scenario)
     if args.duration is not None:
         check_duration("--duration", args.duration, scenario.control_period)
@@ -218,11 +267,16 @@ def _launcher(scenario, args: argparse.Namespace):
 def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
             faults: list, command_wait: float | None, groups: list | None) -> Outcome | None:
     """Return the suite for law `law`; None if it failed (said on stderr)."""
+    from hydro_plant.publisher_guard import parse_seen
+
+    from ..domain import DomainBusy, domain_id
+    from ..errors import UserError
     from ..launcher import LaunchError
     from ..plots import format_table
     from ..suite import SuiteConfig, run_suite
 
     cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
+                      netns=args.netns_of, busy_wait=args.busy_wait,
                       observer=args.observer, controller=law, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
@@ -240,6 +294,8 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
 
     try:
         result = run_suite(cfg, progress)
+    except DomainBusy as exc:
+        raise UserError(str(exc)) from None
     except LaunchError as exc:
         print(f"hydro launch: error: {exc}", file=sys.stderr)
         return None
@@ -307,6 +363,20 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
               "active_observer_at_end": ctl.get("active_observer"),
               "steps_without_estimate": len(uncovered),
+              # every publisher the plant met on its command topic besides command_source
+              "foreign_command_publishers": parse_seen(
+                  diag.get("foreign_command_publishers_seen", "")),
+              "guarded_steps": count("guarded_steps"),
               "controllers": {run.controller: run.metrics}}
-    error = f"node(s) did not exit cleanly: {bad} (logs in {result.log_dir})" if bad else None
-    return Outcome(run, report, error)
+    report["foreign_publishers"] = result.foreign
+    errors = []
+    if bad:
+        errors.append(f"node(s) did not exit cleanly: {bad} (logs in {result.log_dir})")
+    met = "; ".join(result.foreign or [
+        f"{p.get('namespace', '/').rstrip('/')}/{p.get('node')} on {p.get('topic')} (endpoint gid "
+        f"{p.get('gid')})" for p in report["foreign_command_publishers"]])
+    if met:
+        errors.append(f"the run met foreign node(s) on ROS domain {domain_id()}: {met}; the "
+                      "nodes held the valve at null while they were there, so the figures are "
+                      "not the scenario's")
+    return Outcome(run, report, "; ".join(errors) or None)

@@ -4,11 +4,14 @@
   ros__parameters:
     scenario: nominal          # shipped scenario name or path
     mode: lockstep             # lockstep | realtime
+    # every node but the plant also takes trusted_publishers: "" (node names allowed on
+    # every input in place of the suite's; "": the suite's)
 plant:
   ros__parameters:
     duration: 0.0              # s; 0: the scenario's
     command_timeout: 0.05      # s (realtime): valve to null when the newest command is older
     resend_period: 0.5         # s (lockstep): republish the waiting measurement
+    command_source: nec_controller   # commands only while this node is the only publisher
 nec_observer:
   ros__parameters:
     autostart: active          # active | inactive | unconfigured
