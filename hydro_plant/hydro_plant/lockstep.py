@@ -223,7 +223,7 @@ class LockstepStepping(Generic[Command]):
         self.guarded = engaged
 
     def refuse(self, step: int) -> None:
-        """A command that came while guarded: lockstep steps on it, with the valve at null."""
+        """Take a command that came while guarded: lockstep steps on it, with the valve at null."""
         if self.mode == "lockstep" and step == self.plant.steps and self.may_step():
             self._advance_guarded()
 

@@ -35,8 +35,10 @@ integrated. A step without a valid command of its own (lockstep: none arrived wi
 `command_wait` s of wall time, armed from the first valid command on, or the one that
 arrived was rejected) runs on the newest valid command while that is younger than
 `command_timeout` (lockstep: sim time; realtime: wall time), else with every valve at
-null; each such null step is a command timeout, reported on /diagnostics. Stray publishers: commands are accepted only while the node
-`command_source` (default nec_controller) is the only publisher on the command topic
+null; each such null step is a command timeout, reported on /diagnostics.
+
+Stray publishers: commands are accepted only while the node `command_source` (default
+nec_controller) is the only publisher on the command topic
 (hydro_plant.publisher_guard; checked on the graph every 0.1 s and on every command whose
 topic's publisher count changed); while any other publisher is there (another node, a
 second nec_controller, a node not yet known by name) every step runs with the valves at

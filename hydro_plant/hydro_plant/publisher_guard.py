@@ -9,14 +9,17 @@ the graph shows on its inputs. A topic's rule is the set of node names (fully qu
 allowed name may publish at most once: a second publisher under the same name (a second
 suite on the domain) makes every publisher of that name foreign, since a message does not
 say which of them sent it. A publisher whose node the graph does not know yet (Fast DDS
-announces a node's name a moment after its endpoints) is foreign too: the valve stays at
-null until it is known.
+announces a node's name a moment after its endpoints) is foreign too, at once where
+`unknown_grace` is 0 (the plant's command topic: the valve stays at null until it is
+known), else once it has stayed unknown that long (the other nodes: their own suite's
+nodes in other processes are unknown for a few ms after discovery).
 
 `ros_interface.GraphGuard` feeds this from `get_publishers_info_by_topic`.
 """
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass
 from typing import Callable, Collection, Mapping
 
@@ -83,10 +86,14 @@ class PublisherGuard:
     """
 
     def __init__(self, rules: Mapping[str, Collection[str] | None],
-                 on_change: Callable[[list[Publisher], list[Publisher]], None] | None = None
+                 on_change: Callable[[list[Publisher], list[Publisher]], None] | None = None,
+                 unknown_grace: float = 0.0, clock: Callable[[], float] = time.monotonic
                  ) -> None:
+        """`unknown_grace` [s]: how long a publisher of an unknown node is not yet foreign."""
         self.rules = dict(rules)
         self.on_change = on_change
+        self.unknown_grace, self.clock = unknown_grace, clock
+        self._unknown_since: dict[tuple[str, str], float] = {}
         self.foreign: dict[str, list[Publisher]] = {t: [] for t in self.rules}
         self.seen: dict[Publisher, None] = {}          # insertion-ordered set
         self.changes = 0
@@ -102,6 +109,19 @@ class PublisherGuard:
     def check(self, topic: str, publishers: Collection[Publisher]) -> bool:
         """Take the publishers on `topic` now; return whether it has a foreign one."""
         found = foreign(publishers, self.rules[topic])
+        for p in publishers:
+            if not is_unknown(p):        # known now: if it was met unknown, it was not foreign
+                for q in [q for q in self.seen if q.gid == p.gid and q.topic == p.topic
+                          and is_unknown(q) and p not in found]:
+                    del self.seen[q]
+        if self.unknown_grace > 0:
+            now = self.clock()
+            unknown = {(p.topic, p.gid) for p in publishers if is_unknown(p)}
+            self._unknown_since = {key: self._unknown_since.get(key, now) for key in unknown
+                                   } | {k: v for k, v in self._unknown_since.items()
+                                        if k[0] != topic}
+            found = [p for p in found if not is_unknown(p)
+                     or now - self._unknown_since[(p.topic, p.gid)] >= self.unknown_grace]
         before = self.foreign[topic]
         if found != before:
             self.changes += 1

@@ -56,6 +56,9 @@ PUBLISHER_OF = {JOINT_STATES: "plant", HEEL: "plant", TRUTH: "plant", PRESSURE_A
                 PRESSURE_B: "plant", VALVE_FLOW: "plant", CLOCK: "plant",
                 REFERENCE: "trajectory_node", VALVE_COMMAND: "nec_controller", ESTIMATE: None}
 GUARD_PERIOD = 0.1                 # s of wall time between two looks at the graph
+# s a publisher of a node the graph does not know by name yet is not yet foreign (every guard
+# but the plant's on its commands, which is strict): the suite's own nodes in other processes
+UNKNOWN_GRACE = 1.0
 
 # Reliable, deep queues: lockstep never drops a step (and a recorder can fall behind a little).
 LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -282,9 +285,11 @@ class GraphGuard:
     topic's publisher count changed since the last look (`count_publishers`, ~4 us).
     Appearing and leaving foreign publishers are logged (error, warning), and
     `on_change(clear)` is called (clear: no input has a foreign publisher now).
+    `unknown_grace` [s]: see hydro_plant.publisher_guard (0: strict, the plant's).
     """
 
-    def __init__(self, node, inputs, period: float = GUARD_PERIOD, on_change=None) -> None:
+    def __init__(self, node, inputs, period: float = GUARD_PERIOD, on_change=None,
+                 unknown_grace: float = 0.0) -> None:
         self.node, self.on_change = node, on_change
         namespace = node.get_namespace()
         self.resolved = {topic: node.resolve_topic_name(topic) for topic in inputs}
@@ -294,7 +299,7 @@ class GraphGuard:
                 allowed = [allowed]
             rules[self.resolved[topic]] = (None if allowed is None
                                            else {qualified(n, namespace) for n in allowed})
-        self.guard = PublisherGuard(rules, self._log)
+        self.guard = PublisherGuard(rules, self._log, unknown_grace=unknown_grace)
         self.counts = {t: -1 for t in rules}
         self.poll()
         node.create_timer(period, self.poll)
@@ -312,7 +317,8 @@ class GraphGuard:
                           "node names (comma-separated) allowed to publish on every input in "
                           "place of the suite's; empty: the suite's", read_only=True)
         names = [n.strip() for n in trusted.split(",") if n.strip()]
-        return cls(node, {t: names or PUBLISHER_OF[t] for t in topics}, on_change=on_change)
+        return cls(node, {t: names or PUBLISHER_OF[t] for t in topics}, on_change=on_change,
+                   unknown_grace=UNKNOWN_GRACE)
 
     def publishers(self, resolved: str) -> list[Publisher]:
         """Return the graph's publishers on a resolved topic."""

@@ -62,6 +62,22 @@ def test_the_guard_reports_changes_and_keeps_every_foreign_publisher_it_met():
     assert [p["node"] for p in json.loads(guard.seen_json())] == ["intruder", "ros2cli"]
 
 
+def test_an_unknown_node_is_foreign_at_once_where_strict_and_after_the_grace_elsewhere():
+    unknown = pub(f"/_NODE_NAMESPACE_UNKNOWN_/{UNKNOWN_NODE}", "ee")
+    own = pub("/nec_controller", "ee")
+    strict = PublisherGuard({CMD: {"/nec_controller"}})
+    assert strict.check(CMD, [unknown])
+    assert not strict.check(CMD, [own])            # it was ours: not kept among those met
+    assert json.loads(strict.seen_json()) == []
+    clock = Clock()
+    lenient = PublisherGuard({CMD: {"/nec_controller"}}, unknown_grace=1.0, clock=clock)
+    assert not lenient.check(CMD, [unknown])
+    clock.t += 0.9
+    assert not lenient.check(CMD, [unknown])
+    clock.t += 0.2
+    assert lenient.check(CMD, [unknown])            # unknown for longer than the grace
+
+
 class Log:
     def warning(self, message: str) -> None:
         pass

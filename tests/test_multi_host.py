@@ -1,0 +1,263 @@
+"""Across hosts: the plant in one network namespace, the other nodes in another, over a veth.
+
+Two network namespaces joined by a veth pair on a private /30 of their own stand for the
+keel's valve driver and the controller's computer: the launcher and every node but the
+plant run in one (`ip netns exec`), the plant in the other (`hydro launch --netns
+plant=NS`), DDS discovery over that subnet (SUBNET and static peers), Fast DDS forced to
+UDPv4 (its shared-memory transport would otherwise join the namespaces through /dev/shm).
+Then the link is set down for 300 ms mid-tack, in lockstep and in realtime. Skipped, with
+the reason, where network namespaces cannot be made (not root, no iproute2).
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytestmark = [pytest.mark.dds, pytest.mark.slow]
+
+REPO = Path(__file__).resolve().parents[1]
+ADDRESS_A, ADDRESS_B, PREFIX = "10.231.0.1", "10.231.0.2", 30      # the plant's, the controller's
+BREAK_S = 0.3
+
+
+def ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    return subprocess.run(["ip", *args], capture_output=True, text=True, check=check)
+
+
+def netns_unavailable() -> str | None:
+    """Return why network namespaces cannot be made here, None if they can."""
+    if shutil.which("ip") is None:
+        return "needs iproute2's ip for network namespaces"
+    if os.geteuid() != 0:
+        return "needs root to make network namespaces (ip netns add)"
+    probe = f"hyprobe{os.getpid()}"
+    made = ip("netns", "add", probe, check=False)
+    if made.returncode != 0:
+        return f"cannot make a network namespace: {made.stderr.strip()}"
+    ip("netns", "del", probe, check=False)
+    return None
+
+
+@dataclass
+class Hosts:
+    plant_ns: str
+    control_ns: str
+    veth_plant: str
+    veth_control: str
+
+    @property
+    def env(self) -> dict:
+        return {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
+                "ROS_STATIC_PEERS": f"{ADDRESS_A};{ADDRESS_B}", "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+                "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
+
+    def link(self, up: bool) -> None:
+        ip("-n", self.plant_ns, "link", "set", self.veth_plant, "up" if up else "down")
+        if up:
+            self._multicast_routes(check=False)
+
+    def _multicast_routes(self, check: bool = True) -> None:
+        for ns, dev in ((self.plant_ns, self.veth_plant), (self.control_ns, self.veth_control)):
+            ip("-n", ns, "route", "replace", "224.0.0.0/4", "dev", dev, check=check)
+
+    def tx_bytes(self) -> int:
+        """Return the bytes the plant's side has sent over the veth."""
+        stats = json.loads(ip("-n", self.plant_ns, "-s", "-j", "link", "show", self.veth_plant).stdout)
+        return int(stats[0]["stats64"]["tx"]["bytes"])
+
+    def in_control_ns(self, *argv: str) -> list[str]:
+        return ["ip", "netns", "exec", self.control_ns, *argv]
+
+
+@pytest.fixture
+def hosts():
+    reason = netns_unavailable()
+    if reason:
+        pytest.skip(reason)
+    pid = os.getpid()
+    h = Hosts(f"hydro_keel_{pid}", f"hydro_ctl_{pid}", f"hk{pid}"[:15], f"hc{pid}"[:15])
+    try:
+        for ns in (h.plant_ns, h.control_ns):
+            ip("netns", "add", ns)
+            ip("-n", ns, "link", "set", "lo", "up")
+        ip("link", "add", h.veth_plant, "type", "veth", "peer", "name", h.veth_control)
+        for ns, dev, address in ((h.plant_ns, h.veth_plant, ADDRESS_A), (h.control_ns, h.veth_control, ADDRESS_B)):
+            ip("link", "set", dev, "netns", ns)
+            ip("-n", ns, "addr", "add", f"{address}/{PREFIX}", "dev", dev)
+            ip("-n", ns, "link", "set", dev, "up")
+        h._multicast_routes()
+        yield h
+    finally:
+        for ns in (h.plant_ns, h.control_ns):        # deleting a namespace deletes its veth end
+            ip("netns", "del", ns, check=False)
+        ip("link", "del", h.veth_plant, check=False)
+
+
+def launch(h: Hosts, *args: str) -> subprocess.Popen:
+    """`hydro launch` in the controller's namespace with the plant in the keel's (alone)."""
+    return subprocess.Popen(h.in_control_ns(sys.executable, "-m", "hydro_bringup.cli", "launch",
+                                            "--netns", f"plant={h.plant_ns}",
+                                            "--compose", "trajectory+observers+controller",
+                                            "--discovery", "SUBNET", *args),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=h.env, cwd=REPO)
+
+
+class Watch:
+    """hydro_testing.watch in the controller's namespace: truth steps and diagnostics, as they come."""
+
+    def __init__(self, h: Hosts) -> None:
+        self.proc = subprocess.Popen(h.in_control_ns(sys.executable, "-m", "hydro_testing.watch"),
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                                     env=h.env, cwd=REPO)
+        self.lines: list[dict] = []
+        self.thread = threading.Thread(target=self._read, daemon=True)
+        self.thread.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(json.loads(line))
+
+    @property
+    def step(self) -> int:
+        return max((line["step"] for line in list(self.lines) if "step" in line), default=-1)
+
+    def wait_step(self, step: int, launcher: subprocess.Popen, timeout: float = 240.0) -> None:
+        deadline = time.monotonic() + timeout
+        while self.step < step:
+            assert launcher.poll() is None, launcher.communicate()
+            assert time.monotonic() < deadline, f"the loop did not reach step {step} within {timeout:g} s"
+            time.sleep(0.01)
+
+    def steps(self) -> list[tuple[float, int]]:
+        return [(line["wall"], line["step"]) for line in self.lines if "step" in line]
+
+    def close(self) -> None:
+        self.proc.send_signal(signal.SIGINT)
+        self.proc.wait(timeout=30)
+
+
+def break_link(h: Hosts) -> tuple[float, float]:
+    """Set the veth down for BREAK_S s, then up; return the wall times it went down and up."""
+    h.link(False)
+    down = time.monotonic()
+    time.sleep(BREAK_S)
+    h.link(True)
+    return down, time.monotonic()
+
+
+def offline(scenario: str, duration: float) -> dict:
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import resolve
+
+    return run(resolve(scenario), "nec", duration=duration).log
+
+
+FIELDS = ("angle", "speed", "pressure_a", "pressure_b", "angle_ref", "disturbance_hat", "valve_volts")
+
+
+def test_lockstep_across_two_hosts_equals_hydro_sim_bit_for_bit(hosts, tmp_path):
+    sent = hosts.tx_bytes()
+    proc = launch(hosts, "--scenario", "mismatch", "--duration", "1", "--log", str(tmp_path / "run.npz"),
+                  "--json", str(tmp_path / "run.json"))
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    assert "DDS discovery SUBNET" in err
+    log, sim = np.load(tmp_path / "run.npz"), offline("mismatch", 1.0)
+    for field in FIELDS:
+        assert np.array_equal(log[field], sim[field]), field
+    # every step crossed the veth: 1000 steps of seven measurement messages at least 100 B each
+    assert hosts.tx_bytes() - sent > 1000 * 7 * 100
+    report = json.loads((tmp_path / "run.json").read_text())
+    assert report["foreign_publishers"] == [] and all(c == 0 for c in report["node_exit_codes"].values())
+
+
+def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroken_run(hosts, tmp_path):
+    watch = Watch(hosts)
+    # command_wait beyond the break and its repair: the plant waits for each command as it should
+    proc = launch(hosts, "--scenario", "nominal", "--duration", "4", "--command-wait", "30",
+                  "--log", str(tmp_path / "run.npz"))
+    try:
+        watch.wait_step(2000, proc)                                  # mid-tack (0.5 ... 8.5 s)
+        down, up = break_link(hosts)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        watch.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    log, sim = np.load(tmp_path / "run.npz"), offline("nominal", 4.0)
+    for field in FIELDS:
+        assert np.array_equal(log[field], sim[field]), field
+    # the loop stood still while the link was down: no new step seen for at least the break
+    steps = watch.steps()
+    gaps = [(w1 - w0, k0) for (w0, k0), (w1, _) in zip(steps, steps[1:]) if w1 > down]
+    assert max(gaps)[0] >= 0.9 * BREAK_S, max(gaps)
+
+
+def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts, tmp_path):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    from hydro_plant.scenario import resolve
+
+    watch = Watch(hosts)
+    bag, logs = tmp_path / "bag", tmp_path / "logs"
+    proc = launch(hosts, "--scenario", "nominal", "--duration", "6", "--mode", "realtime", "--no-standby",
+                  "--record", str(bag), "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"),
+                  "--node-logs", str(logs))
+    try:
+        watch.wait_step(2500, proc)                                  # mid-tack
+        down, up = break_link(hosts)
+        out, err = proc.communicate(timeout=300)
+    finally:
+        watch.close()
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+            proc.communicate(timeout=60)
+    # nothing crashed, and the run finished
+    assert proc.returncode == 0, err
+    report = json.loads((tmp_path / "run.json").read_text())
+    assert all(code == 0 for code in report["node_exit_codes"].values()), report["node_exit_codes"]
+    # the plant put the valve at null after its command_timeout (50 ms) for the rest of the break
+    assert report["command_timeouts_after_startup"] >= 0.5 * (BREAK_S - 0.05) * 1000, report
+    # the controller went to its safe state on stale measurements, and left it by itself
+    controller_log = (logs / "nec_controller.log").read_text()
+    assert "safe state, valve to null" in controller_log and "leaving the safe state" in controller_log
+    # inside the cant and pressure limits
+    sc = resolve("nominal")
+    drive = sc.truth.drives[0]
+    log = np.load(tmp_path / "run.npz")
+    assert np.nanmax(np.abs(log["angle"])) <= drive.cant_limit
+    assert max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"])) < drive.relief_pressure
+    # the bag (recorded on the controller's side) shows the gap and the recovery: the plant's
+    # truth stops arriving for the break, the controller commands null meanwhile, then both go on
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    arrivals, commands = [], []
+    with Reader(bag) as reader:
+        for conn, t_ns, raw in reader.messages():
+            if conn.topic == "/truth":
+                arrivals.append(t_ns * 1e-9)
+            elif conn.topic == "/valve_command":
+                msg = typestore.deserialize_cdr(raw, conn.msgtype)
+                commands.append((t_ns * 1e-9, float(msg.effort[0]), msg.header.frame_id))
+    arrivals = np.sort(arrivals)
+    gap = np.max(np.diff(arrivals))
+    assert gap >= 0.9 * BREAK_S, gap
+    at = arrivals[np.argmax(np.diff(arrivals))]
+    during = [c for c in commands if at + 0.15 < c[0] < at + BREAK_S - 0.05]
+    assert during and all(v == 0.0 and source == "" for _, v, source in during), during[:5]
+    after = [c for c in commands if c[0] > at + gap + 0.5]
+    assert after and any(v != 0.0 for _, v, _ in after)
+    assert arrivals[-1] - (at + gap) > 1.0                          # the truth came back and went on
