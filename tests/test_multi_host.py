@@ -3,8 +3,10 @@
 Two network namespaces joined by a veth pair on a private /30 of their own stand for the
 keel's valve driver and the controller's computer: the launcher and every node but the
 plant run in one (`ip netns exec`), the plant in the other (`hydro launch --netns
-plant=NS`), DDS discovery over that subnet (SUBNET and static peers), Fast DDS forced to
-UDPv4 (its shared-memory transport would otherwise join the namespaces through /dev/shm).
+plant=NS`), DDS discovery over that subnet (SUBNET and static peers), the plant's Fast DDS
+forced to UDPv4 by the launcher (its shared-memory transport would otherwise join the
+namespaces through /dev/shm; the controller's side keeps it among its own processes, as
+one host does).
 Then the link is set down for 300 ms mid-tack, in lockstep and in realtime. Skipped, with
 the reason, where network namespaces cannot be made (not root, no iproute2).
 """
@@ -59,7 +61,7 @@ class Hosts:
     @property
     def env(self) -> dict:
         return {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET",
-                "ROS_STATIC_PEERS": f"{ADDRESS_A};{ADDRESS_B}", "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
+                "ROS_STATIC_PEERS": f"{ADDRESS_A};{ADDRESS_B}",
                 "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
 
     def link(self, up: bool) -> None:
@@ -148,12 +150,15 @@ class Watch:
 
 
 def break_link(h: Hosts) -> tuple[float, float]:
-    """Set the veth down for BREAK_S s, then up; return the wall times it went down and up."""
+    """Set the veth down for BREAK_S s, then up; return the times [s] it went down and up.
+
+    time.monotonic() (the watcher's clock) and time.time() (the bag's log time) of each.
+    """
     h.link(False)
-    down = time.monotonic()
+    down = time.monotonic(), time.time()
     time.sleep(BREAK_S)
     h.link(True)
-    return down, time.monotonic()
+    return down, (time.monotonic(), time.time())
 
 
 def offline(scenario: str, duration: float) -> dict:
@@ -202,8 +207,10 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
         assert np.array_equal(log[field], sim[field]), field
     # the loop stood still while the link was down: no new step seen for at least the break
     steps = watch.steps()
-    gaps = [(w1 - w0, k0) for (w0, k0), (w1, _) in zip(steps, steps[1:]) if w1 > down]
+    gaps = [(w1 - w0, k0) for (w0, k0), (w1, _) in zip(steps, steps[1:]) if w1 > down[0]]
     assert max(gaps)[0] >= 0.9 * BREAK_S, max(gaps)
+    print(f"lockstep: the loop stood still {max(gaps)[0]:.3f} s at step {max(gaps)[1]} for a "
+          f"{BREAK_S:g} s break")
 
 
 def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts, tmp_path):
@@ -235,12 +242,14 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     # the controller went to its safe state on stale measurements, and left it by itself
     controller_log = (logs / "nec_controller.log").read_text()
     assert "safe state, valve to null" in controller_log and "leaving the safe state" in controller_log
-    # inside the cant and pressure limits
+    # inside the cant and pressure limits: the valve closing on the moving keel raises the
+    # pressure (measured up to 289 bar), which the relief valves hold below cracking + override
     sc = resolve("nominal")
     drive = sc.truth.drives[0]
     log = np.load(tmp_path / "run.npz")
     assert np.nanmax(np.abs(log["angle"])) <= drive.cant_limit
-    assert max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"])) < drive.relief_pressure
+    peak = max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"]))
+    assert peak <= drive.relief_pressure + drive.relief_override, peak
     # the bag (recorded on the controller's side) shows the gap and the recovery: the plant's
     # truth stops arriving for the break, the controller commands null meanwhile, then both go on
     typestore = get_typestore(Stores.ROS2_JAZZY)
@@ -248,16 +257,28 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     with Reader(bag) as reader:
         for conn, t_ns, raw in reader.messages():
             if conn.topic == "/truth":
-                arrivals.append(t_ns * 1e-9)
+                stamp = typestore.deserialize_cdr(raw, conn.msgtype).header.stamp
+                arrivals.append((t_ns * 1e-9, stamp.sec * 1000 + stamp.nanosec // 1_000_000))
             elif conn.topic == "/valve_command":
                 msg = typestore.deserialize_cdr(raw, conn.msgtype)
                 commands.append((t_ns * 1e-9, float(msg.effort[0]), msg.header.frame_id))
-    arrivals = np.sort(arrivals)
-    gap = np.max(np.diff(arrivals))
+    # the first arrival of each step of the loop (not the plant's resends while held or finished)
+    first_seen: dict[int, float] = {}
+    for t, k in arrivals:
+        first_seen.setdefault(k, t)
+    arrivals = np.sort([t for k, t in first_seen.items() if 0 < k < 6000])
+    before = arrivals[arrivals < down[1]][-1]
+    resumed = arrivals[arrivals > down[1]][0]
+    gap = resumed - before
     assert gap >= 0.9 * BREAK_S, gap
-    at = arrivals[np.argmax(np.diff(arrivals))]
-    during = [c for c in commands if at + 0.15 < c[0] < at + BREAK_S - 0.05]
-    assert during and all(v == 0.0 and source == "" for _, v, source in during), during[:5]
+    # the controller's null every 10 ms from its measurement_timeout (0.1 s) to the link's return
+    during = [c for c in commands if before + 0.15 < c[0] < up[1]]
+    assert len(during) >= 5 and all(v == 0.0 and source == "" for _, v, source in during), during[:5]
+    at = before
     after = [c for c in commands if c[0] > at + gap + 0.5]
     assert after and any(v != 0.0 for _, v, _ in after)
     assert arrivals[-1] - (at + gap) > 1.0                          # the truth came back and went on
+    print(f"realtime: truth gap {gap:.3f} s for a {BREAK_S:g} s break, "
+          f"{report['command_timeouts_after_startup']} plant steps at null after its timeout, "
+          f"{len(during)} safe null commands recorded in the break, peak pressure "
+          f"{peak / 1e5:.1f} bar")

@@ -94,7 +94,10 @@ class NodeProcess:
         log = open(self.log_path, "w")
         argv = self.argv()
         if self.netns:                   # ip execs the node in place: the pid stays the node's
-            argv = ["ip", "netns", "exec", self.netns, *argv]
+            # UDP only: Fast DDS's shared memory would join the namespaces through /dev/shm
+            transports = (env or os.environ).get("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+            argv = ["ip", "netns", "exec", self.netns, "env",
+                    f"FASTDDS_BUILTIN_TRANSPORTS={transports}", *argv]
         self.popen = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT,
                                       stdin=subprocess.DEVNULL,
                                       start_new_session=True, preexec_fn=_die_with_parent, env=env)

@@ -86,8 +86,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--netns", nargs="*", default=[], metavar="NODE=NETNS",
                    help="run NODE's process in the network namespace NETNS (ip netns exec; "
                         "root), e.g. plant=keel to put the valve driver on another 'host'; "
-                        "a composed NODE takes its whole container; give --discovery SUBNET and "
-                        "ROS_STATIC_PEERS so the namespaces find each other")
+                        "a composed NODE takes its whole container, which talks UDPv4 only "
+                        "(FASTDDS_BUILTIN_TRANSPORTS, unless set: shared memory would join the "
+                        "namespaces); give --discovery SUBNET and ROS_STATIC_PEERS so the "
+                        "namespaces find each other")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
