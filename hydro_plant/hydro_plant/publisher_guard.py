@@ -103,6 +103,10 @@ class PublisherGuard:
         """Return whether no input topic has a foreign publisher now."""
         return not any(self.foreign.values())
 
+    def pending_topics(self) -> set[str]:
+        """Return the topics with a publisher of an unknown node not yet foreign (in its grace)."""
+        return {topic for topic, _ in self._unknown_since}
+
     def now_foreign(self) -> list[Publisher]:
         return [p for topic in self.rules for p in self.foreign[topic]]
 

@@ -59,6 +59,7 @@ GUARD_PERIOD = 0.1                 # s of wall time between two looks at the gra
 # s a publisher of a node the graph does not know by name yet is not yet foreign (every guard
 # but the plant's on its commands, which is strict): the suite's own nodes in other processes
 UNKNOWN_GRACE = 1.0
+FULL_LOOK_EVERY = 5                # polls: who publishes, even when no count changed
 
 # Reliable, deep queues: lockstep never drops a step (and a recorder can fall behind a little).
 LOOP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
@@ -273,6 +274,13 @@ def declare(node, name: str, default, description: str, low: float | None = None
     return node.declare_parameter(name, default, desc).value
 
 
+def graph_publishers(node, resolved: str) -> list[Publisher]:
+    """Return the graph's publishers on a resolved topic (node, namespace, endpoint GID)."""
+    return [Publisher(resolved, qualified(i.node_name, i.node_namespace),
+                      bytes(i.endpoint_gid).hex())
+            for i in node.get_publishers_info_by_topic(resolved)]
+
+
 class GraphGuard:
     """
     A node's stray-publisher guard on the ROS graph (hydro_plant.publisher_guard).
@@ -280,7 +288,8 @@ class GraphGuard:
     `inputs`: topic as the node names it (expanded and remapped here) -> the node names
     allowed to publish on it (relative names resolve in the node's namespace), None for any
     node (each name once); default: the suite's publisher (PUBLISHER_OF). A timer looks at
-    every input's publishers every `period` s (`get_publishers_info_by_topic`, ~25 us);
+    every input's publisher count every `period` s and who they are when it changed (and
+    every FULL_LOOK_EVERY-th time; `get_publishers_info_by_topic`, ~25 us);
     `topic_clear(topic)` is the cheap per-message check: it looks again at once when the
     topic's publisher count changed since the last look (`count_publishers`, ~4 us).
     Appearing and leaving foreign publishers are logged (error, warning), and
@@ -301,6 +310,7 @@ class GraphGuard:
                                            else {qualified(n, namespace) for n in allowed})
         self.guard = PublisherGuard(rules, self._log, unknown_grace=unknown_grace)
         self.counts = {t: -1 for t in rules}
+        self.polls = -1
         self.poll()
         node.create_timer(period, self.poll)
 
@@ -320,21 +330,24 @@ class GraphGuard:
         return cls(node, {t: names or PUBLISHER_OF[t] for t in topics}, on_change=on_change,
                    unknown_grace=UNKNOWN_GRACE)
 
-    def publishers(self, resolved: str) -> list[Publisher]:
-        """Return the graph's publishers on a resolved topic."""
-        return [Publisher(resolved, qualified(i.node_name, i.node_namespace),
-                          bytes(i.endpoint_gid).hex())
-                for i in self.node.get_publishers_info_by_topic(resolved)]
-
     def refresh(self, resolved: str) -> bool:
         """Look at one topic's publishers now; return whether it has a foreign one."""
         self.counts[resolved] = self.node.count_publishers(resolved)
-        return self.guard.check(resolved, self.publishers(resolved))
+        return self.guard.check(resolved, graph_publishers(self.node, resolved))
 
     def poll(self) -> None:
-        """Look at every input's publishers (the timer's callback)."""
+        """
+        Look at the inputs' publishers (the timer's callback).
+
+        Each topic's count every time; who they are when the count changed, while one is
+        foreign or unknown, and every FULL_LOOK_EVERY-th time (a node leaving as another comes).
+        """
+        self.polls += 1
+        full = self.polls % FULL_LOOK_EVERY == 0
         for resolved in self.counts:
-            self.refresh(resolved)
+            if (full or self.guard.foreign[resolved] or resolved in self.guard.pending_topics()
+                    or self.node.count_publishers(resolved) != self.counts[resolved]):
+                self.refresh(resolved)
 
     def topic_clear(self, resolved: str) -> bool:
         """Return whether a topic has no foreign publisher, looking again if its count changed."""

@@ -226,3 +226,39 @@ def test_the_null_command_is_whatever_the_plant_takes(null):
         clock.t += 0.03
         st.watch()
     assert plant.applied == ["first", "first", null, null]
+
+
+def test_realtime_steps_at_null_while_guarded_and_forgets_the_commands_of_before():
+    st, plant, clock, _ = stepping(mode="realtime")
+    st.accept(0, 4.0)
+    st.tick()
+    assert plant.applied == [4.0]
+    st.accept(1, 10.0)                 # say, the intruder's, before the graph showed it
+    st.guard(True)
+    for _ in range(3):
+        clock.t += 1e-3
+        st.tick()
+    assert plant.applied[1:] == [0.0, 0.0, 0.0] and st.guarded_steps == 3
+    st.guard(False)
+    clock.t += 1e-3
+    st.tick()                          # the 10 V of before is forgotten: null until a new one
+    assert plant.applied[-1] == 0.0
+    st.accept(5, -2.0)
+    clock.t += 1e-3
+    st.tick()
+    assert plant.applied[-1] == -2.0 and st.guarded_steps == 3
+
+
+def test_lockstep_steps_on_a_guarded_command_with_the_valve_at_null():
+    st, plant, clock, _ = stepping()
+    st.accept(0, 3.0)
+    st.guard(True)
+    st.refuse(1)
+    st.refuse(7)                       # not the current step: nothing
+    assert plant.applied == [3.0, 0.0] and st.guarded_steps == 1
+    clock.t += 2.0
+    st.watch()                         # overdue: no command of its own, the null of the guard
+    assert plant.applied[-1] == 0.0
+    st.guard(False)
+    st.accept(3, 1.5)
+    assert plant.applied[-1] == 1.5

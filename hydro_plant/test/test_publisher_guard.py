@@ -1,9 +1,8 @@
-"""The stray-publisher guard's rule (ROS-free) and the plant's stepping while it is engaged."""
+"""The stray-publisher guard's rule, without ROS (the plant's stepping under it: test_lockstep)."""
 from __future__ import annotations
 
 import json
 
-from hydro_plant.lockstep import BurstLog, LockstepStepping
 from hydro_plant.publisher_guard import UNKNOWN_NODE, Publisher, PublisherGuard, foreign, qualified
 
 CMD = "/valve_command"
@@ -69,76 +68,10 @@ def test_an_unknown_node_is_foreign_at_once_where_strict_and_after_the_grace_els
     assert strict.check(CMD, [unknown])
     assert not strict.check(CMD, [own])            # it was ours: not kept among those met
     assert json.loads(strict.seen_json()) == []
-    clock = Clock()
-    lenient = PublisherGuard({CMD: {"/nec_controller"}}, unknown_grace=1.0, clock=clock)
+    now = [100.0]
+    lenient = PublisherGuard({CMD: {"/nec_controller"}}, unknown_grace=1.0, clock=lambda: now[0])
     assert not lenient.check(CMD, [unknown])
-    clock.t += 0.9
+    now[0] += 0.9
     assert not lenient.check(CMD, [unknown])
-    clock.t += 0.2
+    now[0] += 0.2
     assert lenient.check(CMD, [unknown])            # unknown for longer than the grace
-
-
-class Log:
-    def warning(self, message: str) -> None:
-        pass
-
-
-class Clock:
-    t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
-class FakePlant:
-    def __init__(self) -> None:
-        self.steps = 0
-        self.applied: list[float] = []
-
-    def step(self, volts: float) -> None:
-        self.applied.append(volts)
-        self.steps += 1
-
-
-def stepping(mode: str):
-    plant, clock = FakePlant(), Clock()
-    st = LockstepStepping(plant, plant.step, final_step=1000, period=1e-3, null_command=0.0,
-                          command_wait=1.0, command_timeout=0.05, holding=False,
-                          timeout_log=BurstLog(Log(), "command timeouts"), mode=mode, clock=clock)
-    return st, plant, clock
-
-
-def test_realtime_steps_at_null_while_guarded_and_forgets_the_commands_of_before():
-    st, plant, clock = stepping("realtime")
-    st.accept(0, 4.0)
-    st.tick()
-    assert plant.applied == [4.0]
-    st.accept(1, 10.0)                 # say, the intruder's, before the graph showed it
-    st.guard(True)
-    for _ in range(3):
-        clock.t += 1e-3
-        st.tick()
-    assert plant.applied[1:] == [0.0, 0.0, 0.0] and st.guarded_steps == 3
-    st.guard(False)
-    clock.t += 1e-3
-    st.tick()                          # the 10 V of before is forgotten: null until a new one
-    assert plant.applied[-1] == 0.0
-    st.accept(5, -2.0)
-    clock.t += 1e-3
-    st.tick()
-    assert plant.applied[-1] == -2.0 and st.guarded_steps == 3
-
-
-def test_lockstep_steps_on_a_guarded_command_with_the_valve_at_null():
-    st, plant, clock = stepping("lockstep")
-    st.accept(0, 3.0)
-    st.guard(True)
-    st.refuse(1)
-    st.refuse(7)                       # not the current step: nothing
-    assert plant.applied == [3.0, 0.0] and st.guarded_steps == 1
-    clock.t += 2.0
-    st.watch()                         # overdue: no command of its own, the null of the guard
-    assert plant.applied[-1] == 0.0
-    st.guard(False)
-    st.accept(3, 1.5)
-    assert plant.applied[-1] == 1.5

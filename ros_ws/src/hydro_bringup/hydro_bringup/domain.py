@@ -17,7 +17,8 @@ import os
 import time
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.publisher_guard import Publisher, foreign, is_unknown, qualified
+from hydro_plant.publisher_guard import foreign, is_unknown, qualified
+from hydro_plant.ros_interface import graph_publishers
 
 from .launcher import LaunchError
 
@@ -55,11 +56,6 @@ def loop_rules(injected: str | None = None) -> dict[str, set[str] | None]:
     if injected is not None:
         rules[qualified(injected)] = {qualified("fault_injector")}
     return rules
-
-
-def graph_publishers(node, topic: str) -> list[Publisher]:
-    return [Publisher(topic, qualified(i.node_name, i.node_namespace), bytes(i.endpoint_gid).hex())
-            for i in node.get_publishers_info_by_topic(topic)]
 
 
 def node_names(node) -> list[str]:

@@ -199,7 +199,6 @@ def run(args: argparse.Namespace) -> int:
     args.netns_of = netns
     if not 0.0 <= args.busy_wait <= 600.0:
         raise UserError(f"--busy-wait must be in [0, 600] s, got {args.busy_wait:g}")
-    set_domain(args)
     scenario = resolve(args.scenario)
     if args.duration is not None:
         check_duration("--duration", args.duration, scenario.control_period)
@@ -216,6 +215,7 @@ def run(args: argparse.Namespace) -> int:
         except BagError as exc:
             raise UserError(str(exc)) from None
     launch = _launcher(scenario, args)
+    set_domain(args)            # after every check: a bad command line stays one line
     signal.signal(signal.SIGTERM, _raise_interrupt)
     outcomes = []
     for law in laws:
