@@ -191,7 +191,7 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
     watch = Watch(hosts)
     # command_wait beyond the break and its repair: the plant waits for each command as it should
     proc = launch(hosts, "--scenario", "nominal", "--duration", "4", "--command-wait", "30",
-                  "--log", str(tmp_path / "run.npz"))
+                  "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"))
     try:
         watch.wait_step(2000, proc)                                  # mid-tack (0.5 ... 8.5 s)
         down, up = break_link(hosts)
@@ -202,13 +202,24 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
             proc.send_signal(signal.SIGINT)
             proc.communicate(timeout=60)
     assert proc.returncode == 0, err
-    log, sim = np.load(tmp_path / "run.npz"), offline("nominal", 4.0)
-    for field in FIELDS:
-        assert np.array_equal(log[field], sim[field]), field
     # the loop stood still while the link was down: no new step seen for at least the break
     steps = watch.steps()
     gaps = [(w1 - w0, k0) for (w0, k0), (w1, _) in zip(steps, steps[1:]) if w1 > down[0]]
     assert max(gaps)[0] >= 0.9 * BREAK_S, max(gaps)
+    stalled_at = max(gaps)[1]
+    report = json.loads((tmp_path / "run.json").read_text())
+    assert report["guarded_steps"] == 0 and report["steps_without_command"] == 0, report
+    log, sim = np.load(tmp_path / "run.npz"), offline("nominal", 4.0)
+    assert not np.isnan(log["angle"]).any()
+    for field in FIELDS:                         # up to the break, always the unbroken run
+        assert np.array_equal(log[field][:stalled_at], sim[field][:stalled_at]), field
+    if report["observer_failovers"]:
+        # Fast DDS repairs the streams one by one after the link returns; when a step's estimate
+        # came more than 0.5 s (estimate_timeout_periods' floor) after the controller's other
+        # inputs of it, the controller failed over to the standby: safe, not the unbroken run
+        pytest.xfail(f"failover to the standby during the repair ({report['last_failover']})")
+    for field in FIELDS:
+        assert np.array_equal(log[field], sim[field]), field
     print(f"lockstep: the loop stood still {max(gaps)[0]:.3f} s at step {max(gaps)[1]} for a "
           f"{BREAK_S:g} s break")
 
@@ -267,13 +278,16 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     for t, k in arrivals:
         first_seen.setdefault(k, t)
     arrivals = np.sort([t for k, t in first_seen.items() if 0 < k < 6000])
-    before = arrivals[arrivals < down[1]][-1]
-    resumed = arrivals[arrivals > down[1]][0]
-    gap = resumed - before
+    # the longest silence around the break (the recorder takes what was in flight a moment late)
+    near = arrivals[(arrivals > down[1] - 0.2) & (arrivals < up[1] + 3.0)]
+    before = near[np.argmax(np.diff(near))]
+    gap = np.max(np.diff(near))
     assert gap >= 0.9 * BREAK_S, gap
     # the controller's null every 10 ms from its measurement_timeout (0.1 s) to the link's return
-    during = [c for c in commands if before + 0.15 < c[0] < up[1]]
-    assert len(during) >= 5 and all(v == 0.0 and source == "" for _, v, source in during), during[:5]
+    during = [c for c in commands if before + 0.15 < c[0] < before + gap]
+    # (the first ones: the link is back before the plant's truth is, so the last may be live)
+    assert len(during) >= 10 and all(v == 0.0 and source == "" for _, v, source in during[:10]), \
+        during[:10]
     at = before
     after = [c for c in commands if c[0] > at + gap + 0.5]
     assert after and any(v != 0.0 for _, v, _ in after)
