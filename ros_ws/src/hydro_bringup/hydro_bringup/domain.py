@@ -26,7 +26,9 @@ from .launcher import LaunchError
 # (a recorder is not one: `hydro record` beside a run is fine)
 SUITE_NODES = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
                "fault_injector", "hydro_launch_monitor")
-DISCOVERY_WAIT = 1.0        # s the launcher looks at its domain before it starts a node
+# s the launcher looks at its domain before it starts a node (at least; longer while the
+# graph it sees still changes, up to 3x): discovery takes 0.15-0.2 s here when quiet
+DISCOVERY_WAIT = 1.5
 # s it then waits for suite nodes it saw to leave before it refuses: a process killed a moment
 # ago stays on the graph until its DDS lease (Fast DDS: 20 s) runs out
 BUSY_WAIT = 25.0
@@ -83,9 +85,14 @@ def refuse_if_busy(node, executor, own_name: str, wait: float = DISCOVERY_WAIT,
     graph until its DDS lease runs out), said through `say(line)`. `own_name`: this
     launcher's monitor node (fully qualified), seen once as itself.
     """
-    deadline = time.monotonic() + wait
-    while time.monotonic() < deadline:
+    start = time.monotonic()
+    seen, changed = node_names(node), start
+    while time.monotonic() - start < wait or (time.monotonic() - changed < 0.5
+                                              and time.monotonic() - start < 3 * wait):
         executor.spin_once(timeout_sec=0.05)
+        now = node_names(node)
+        if sorted(now) != sorted(seen):
+            seen, changed = now, time.monotonic()
     found = occupants(node, own_name)
     if found and busy_wait > 0:
         if say is not None:
