@@ -123,3 +123,14 @@ def foxglove_endpoint(args: argparse.Namespace) -> tuple[str, int] | None:
             raise ValueError(f"--foxglove {args.foxglove} --foxglove-host {host}: cannot serve "
                              f"there: {exc.strerror or exc}") from None
     return host, args.foxglove
+
+
+def domain_id(text: str) -> int:
+    """Return a ROS domain id, a whole number 0 ... 232 (what Fast DDS's UDP ports allow)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value <= 232:
+        raise argparse.ArgumentTypeError(f"must be a ROS domain id, 0 ... 232, got {text!r}")
+    return value
