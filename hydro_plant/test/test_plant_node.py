@@ -13,9 +13,14 @@ pytestmark = pytest.mark.dds      # both tests start the plant node and talk to 
 
 
 def start_plant(ns: str, *params: str) -> subprocess.Popen:
-    """plant_node on the impact scenario in namespace ns, with extra `name:=value` parameters."""
+    """
+    plant_node on the impact scenario in namespace ns, with extra `name:=value` parameters.
+
+    The test's probe node (conftest's ros_node) sends the commands: it is the plant's
+    `command_source`, or the stray-publisher guard would hold the valve at null.
+    """
     args = [sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-r", f"__ns:={ns}",
-            "-p", "scenario:=impact"]
+            "-p", "scenario:=impact", "-p", "command_source:=/hydro_test_probe"]
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
