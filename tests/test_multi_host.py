@@ -187,20 +187,26 @@ def test_lockstep_across_two_hosts_equals_hydro_sim_bit_for_bit(hosts, tmp_path)
     assert report["foreign_publishers"] == [] and all(c == 0 for c in report["node_exit_codes"].values())
 
 
-def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroken_run(hosts, tmp_path):
-    watch = Watch(hosts)
-    # command_wait beyond the break and its repair: the plant waits for each command as it should
-    proc = launch(hosts, "--scenario", "nominal", "--duration", "4", "--command-wait", "30",
-                  "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"))
+def run_with_break(h: Hosts, watch, proc, step: int) -> tuple[float, float, str, str]:
+    """Break the link once the loop reaches `step`, let the run finish; (down, up, out, err)."""
     try:
-        watch.wait_step(2000, proc)                                  # mid-tack (0.5 ... 8.5 s)
-        down, up = break_link(hosts)
+        watch.wait_step(step, proc)
+        down, up = break_link(h)
         out, err = proc.communicate(timeout=300)
     finally:
         watch.close()
         if proc.poll() is None:
             proc.send_signal(signal.SIGINT)
             proc.communicate(timeout=60)
+    return down, up, out, err
+
+
+def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroken_run(hosts, tmp_path):
+    watch = Watch(hosts)
+    # command_wait beyond the break and its repair: the plant waits for each command as it should
+    proc = launch(hosts, "--scenario", "nominal", "--duration", "4", "--command-wait", "30",
+                  "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"))
+    down, up, out, err = run_with_break(hosts, watch, proc, 2000)   # mid-tack (0.5 ... 8.5 s)
     assert proc.returncode == 0, err
     # the loop stood still while the link was down: no new step seen for at least the break
     steps = watch.steps()
@@ -239,15 +245,7 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     proc = launch(hosts, "--scenario", "nominal", "--duration", "6", "--mode", "realtime", "--no-standby",
                   "--record", str(bag), "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"),
                   "--node-logs", str(logs))
-    try:
-        watch.wait_step(2500, proc)                                  # mid-tack
-        down, up = break_link(hosts)
-        out, err = proc.communicate(timeout=300)
-    finally:
-        watch.close()
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            proc.communicate(timeout=60)
+    down, up, out, err = run_with_break(hosts, watch, proc, 2500)   # mid-tack
     # nothing crashed, and the run finished
     assert proc.returncode == 0, err
     report = json.loads((tmp_path / "run.json").read_text())
