@@ -255,13 +255,17 @@ def test_the_crane_is_served_the_same_way(tmp_path):
     from hydro_bringup.foxglove_client import FoxgloveClient
 
     port = _free_port()
-    proc = start_hydro("launch", "--scenario", "multi_axis", "--duration", "2", "--foxglove",
+    # 6 s: the live view subscribes to a topic only once a client watches it, and DDS then
+    # matches each topic's reader on its own time (seconds apart under load, as in CI)
+    proc = start_hydro("launch", "--scenario", "multi_axis", "--duration", "6", "--foxglove",
                        str(port), "--node-logs", str(tmp_path / "logs"))
     client = None
     try:
         client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout=120)
         client.subscribe(["/joint_states", "/pressure_a"], timeout=120)
-        client.wait(lambda: len(client.received("/joint_states")) >= 100, 120, "crane steps")
+        client.wait(lambda: min(len(client.received("/joint_states")),
+                                len(client.received("/pressure_a")) // 3) >= 100, 120,
+                    "100 crane steps on both topics")
         gains = client.get_parameters(["/nec_controller.controller_bandwidth",
                                        "/plant.scenario"])
         out, err = proc.communicate(timeout=300)

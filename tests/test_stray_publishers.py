@@ -120,14 +120,28 @@ def test_an_intruder_commanding_10_V_never_moves_the_spool_and_the_run_resumes(r
     assert cleared and cleared[-1]["foreign_command_publishers"] == "none"
 
 
-def start_plant(ros_node, *params: str) -> subprocess.Popen:
-    """Start a held plant_node and wait until it publishes (its resends of step 0 on /clock)."""
-    from rosgraph_msgs.msg import Clock
+# a plant_node process with its modules imported, that joins the graph on a line on its stdin:
+# a run can then meet it at once, not after the seconds an import of rclpy and numpy takes
+PRELOADED_PLANT = ("import sys\nfrom hydro_plant import plant_node\nsys.stdin.readline()\n"
+                   "sys.exit(plant_node.main(sys.argv))")
 
-    args = [sys.executable, "-m", "hydro_plant.plant_node", "--ros-args", "-p", "hold:=true"]
+
+def preload_plant(*params: str) -> subprocess.Popen:
+    """A held plant_node, imported but not on the graph yet (`start_plant` lets it join)."""
+    args = [sys.executable, "-c", PRELOADED_PLANT, "--ros-args", "-p", "hold:=true"]
     for p in params:
         args += ["-p", p]
-    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+
+
+def start_plant(ros_node, *params: str, proc: subprocess.Popen | None = None) -> subprocess.Popen:
+    """Let a held plant_node join the graph; return once it publishes (step 0 on /clock)."""
+    from rosgraph_msgs.msg import Clock
+
+    proc = preload_plant(*params) if proc is None else proc
+    proc.stdin.write("go\n")
+    proc.stdin.flush()
     got = []
     sub = ros_node.create_subscription(Clock, "/clock", got.append, 10)
     try:
@@ -173,23 +187,29 @@ def test_a_plant_started_during_a_run_makes_it_hold_and_fail_naming_it(ros_node,
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
-    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "6", "--no-standby",
+    duration = 12.0                                                  # s of sim time
+
+    # the stray is imported first and the run is long (lockstep, about 1 s of wall per s here):
+    # it joins 1-3 s into the run and the launcher's watch (every 0.2 s) has seconds to see it
+    stray = preload_plant()
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", str(duration), "--no-standby",
                        "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"))
-    stray = None
     try:
         spin_until(ros_node, lambda: "nec_controller" in ros_node.get_node_names(), 120.0, "the suite")
-        stray = start_plant(ros_node)              # a second /plant: its measurements, 1 per 0.5 s
+        start_plant(ros_node, proc=stray)          # a second /plant: its measurements, 1 per 0.5 s
         out, err = proc.communicate(timeout=300)
     finally:
-        if stray is not None:
-            stop(stray)
+        stop(stray)
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 1, err
     assert "a second node /plant" in err
     report = json.loads((tmp_path / "run.json").read_text())
     assert any("/plant on /joint_states" in f or "a second node /plant" in f for f in report["foreign_publishers"])
     # the controller saw two plants on joint_states and held the valve at null: not the offline run
     log = np.load(tmp_path / "run.npz")
-    offline = run(resolve("nominal"), "nec", duration=6.0).log
+    offline = run(resolve("nominal"), "nec", duration=duration).log
     held = np.isclose(log["valve_volts"][:, 0], 0.0)
     assert held.sum() > 100 and not np.array_equal(log["angle"], offline["angle"])
 
