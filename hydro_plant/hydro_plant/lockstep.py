@@ -144,9 +144,10 @@ class LockstepStepping(Generic[Command]):
     came was rejected) runs on the newest valid command while that is younger than
     `command_timeout` s of sim time, else with `null_command`; each such null step is a
     command timeout (counted, logged once per burst). Realtime (`tick` on a wall timer):
-    the newest command while it is younger than `command_timeout` s of wall time, else
-    null. With `holding` nothing steps until `start()`. Stepping stops at `final_step`.
-    `command_wait` and `command_timeout` may be changed while running.
+    the newest command while it is younger than `command_timeout` s, both since it came (wall
+    time) and since the step it was computed for (sim time), else null. With `holding`
+    nothing steps until `start()`. Stepping stops at `final_step`. `command_wait` and
+    `command_timeout` may be changed while running.
     """
 
     def __init__(self, plant: Stepped, advance: Callable[[Command], None], *, final_step: int,
@@ -264,17 +265,23 @@ class LockstepStepping(Generic[Command]):
         Realtime timer, every control period.
 
         Step with the newest command (from the first one on, so the loop is connected), null when
-        it is older than `command_timeout` s.
+        it is older than `command_timeout` s: since it arrived (wall time), or since the step it
+        was computed for (sim time). The second catches a command that arrives new but was
+        computed from an old measurement, e.g. the controller answering a link's backlog.
         """
         if self.finished or self.command_wall is None or self.holding:
             return
         if self.guarded:
             self._advance_guarded()
             return
-        command, age = self.command, self.clock() - self.command_wall
+        command = self.command
+        arrived = self.clock() - self.command_wall
+        computed = (self.plant.steps - self.command_step) * self.period
+        age = max(arrived, computed)
         if age > self.command_timeout:
             self._count_timeout()
-            self.timeout_log.reject(f"newest command {age:.3f} s old")
+            self.timeout_log.reject(f"newest command {age:.3f} s old" + (
+                f" (computed for step {self.command_step})" if computed > arrived else ""))
             command = self.null_command
         else:
             self.timeout_log.accept()

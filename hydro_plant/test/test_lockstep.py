@@ -214,6 +214,26 @@ def test_realtime_steps_every_tick_on_the_newest_command_and_nulls_a_stale_one()
     assert plant.applied == [2.0, 2.0, 0.0] and st.late == 1 and st.timeouts == 1
 
 
+def test_realtime_nulls_a_fresh_command_computed_from_an_old_measurement():
+    # a link back after a break: the controller answers the backlog of measurements, so
+    # commands for steps long gone arrive new; the plant must not put them on the valve
+    st, plant, clock, _ = stepping(mode="realtime", timeout=0.05)
+    st.accept(0, 2.0)
+    for _ in range(300):                        # the break: 300 ticks on no new command
+        clock.t += 1e-3
+        st.tick()
+    assert plant.applied[-1] == 0.0 and plant.steps == 300
+    st.accept(10, -10.0)                        # just arrived, computed for step 10
+    st.tick()
+    st.accept(249, -10.0)                       # the last of the backlog: 52 ms old
+    st.tick()
+    st.accept(252, -5.0)                        # 50 ms old: still within command_timeout
+    st.tick()
+    st.accept(303, 1.0)                         # a fresh one
+    st.tick()
+    assert plant.applied[-4:] == [0.0, 0.0, -5.0, 1.0]
+
+
 @pytest.mark.parametrize("null", [0.0, [0.0, 0.0, 0.0]])
 def test_the_null_command_is_whatever_the_plant_takes(null):
     plant, clock = FakePlant(), Clock()
