@@ -203,8 +203,11 @@ def run_with_break(h: Hosts, watch, proc, step: int) -> tuple[float, float, str,
 
 def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroken_run(hosts, tmp_path):
     watch = Watch(hosts)
-    # command_wait beyond the break and its repair: the plant waits for each command as it should
+    # command_wait and the controller's failover time beyond the break and its repair (Fast DDS
+    # repairs each stream on its own, one estimate came 0.5 s after the rest of its step): the
+    # plant waits for each command and the controller for each estimate, as lockstep should
     proc = launch(hosts, "--scenario", "nominal", "--duration", "4", "--command-wait", "30",
+                  "--param", "nec_controller:estimate_timeout_periods:=30000",
                   "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"))
     down, up, out, err = run_with_break(hosts, watch, proc, 2000)   # mid-tack (0.5 ... 8.5 s)
     assert proc.returncode == 0, err
@@ -219,21 +222,13 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
     assert not np.isnan(log["angle"]).any()
     for field in FIELDS:                         # up to the break, always the unbroken run
         assert np.array_equal(log[field][:stalled_at], sim[field][:stalled_at]), field
-    if report["observer_failovers"]:
-        # Fast DDS repairs the streams one by one after the link returns; when a step's estimate
-        # came more than 0.5 s (estimate_timeout_periods' floor) after the controller's other
-        # inputs of it, the controller failed over to the standby: safe, not the unbroken run
-        pytest.xfail(f"failover to the standby during the repair ({report['last_failover']})")
+    assert not report["observer_failovers"], report["last_failover"]
     for field in FIELDS:
         assert np.array_equal(log[field], sim[field]), field
     print(f"lockstep: the loop stood still {max(gaps)[0]:.3f} s at step {max(gaps)[1]} for a "
           f"{BREAK_S:g} s break")
 
 
-@pytest.mark.xfail(strict=False, reason="failed once in a full run (2026-12-15 16:2x): inside "
-                   "the truth's gap the controller's side recorded -10 V commands from nec_observer "
-                   "instead of its safe null; passed in the run before and in 3 runs on its branch; "
-                   "to be diagnosed (issue 20 stays open)")
 def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts, tmp_path):
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
@@ -264,12 +259,14 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     peak = max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"]))
     assert peak <= drive.relief_pressure + drive.relief_override, peak
     # the bag (recorded on the controller's side) shows the gap and the recovery: the plant's
-    # truth stops arriving for the break, the controller commands null meanwhile, then both go on
+    # measurements stop arriving for the break, the controller commands null meanwhile, then both
+    # go on. (Not the truth's gap: Fast DDS repairs each stream on its own after the link returns,
+    # and in one run the truth came 0.2 s after joint_states, the controller live meanwhile.)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     arrivals, commands = [], []
     with Reader(bag) as reader:
         for conn, t_ns, raw in reader.messages():
-            if conn.topic == "/truth":
+            if conn.topic == "/joint_states":
                 stamp = typestore.deserialize_cdr(raw, conn.msgtype).header.stamp
                 arrivals.append((t_ns * 1e-9, stamp.sec * 1000 + stamp.nanosec // 1_000_000))
             elif conn.topic == "/valve_command":
@@ -285,16 +282,17 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     before = near[np.argmax(np.diff(near))]
     gap = np.max(np.diff(near))
     assert gap >= 0.9 * BREAK_S, gap
-    # the controller's null every 10 ms from its measurement_timeout (0.1 s) to the link's return
-    during = [c for c in commands if before + 0.15 < c[0] < before + gap]
-    # (the first ones: the link is back before the plant's truth is, so the last may be live)
-    assert len(during) >= 10 and all(v == 0.0 and source == "" for _, v, source in during[:10]), \
-        during[:10]
+    # while the link is down nothing new can reach the controller: from its measurement_timeout
+    # (0.1 s, and 0.1 s for the recorder to take what was in flight) to the link's return, every
+    # command it sent is its safe null, one every 10 ms
+    during = [c for c in commands if down[1] + 0.2 < c[0] < up[1]]
+    assert len(during) >= 5 and all(v == 0.0 and source == "" for _, v, source in during), \
+        [c for c in during if c[1] != 0.0 or c[2] != ""][:10]
     at = before
     after = [c for c in commands if c[0] > at + gap + 0.5]
     assert after and any(v != 0.0 for _, v, _ in after)
-    assert arrivals[-1] - (at + gap) > 1.0                          # the truth came back and went on
-    print(f"realtime: truth gap {gap:.3f} s for a {BREAK_S:g} s break, "
+    assert arrivals[-1] - (at + gap) > 1.0                  # the measurements came back and went on
+    print(f"realtime: measurement gap {gap:.3f} s for a {BREAK_S:g} s break, "
           f"{report['command_timeouts_after_startup']} plant steps at null after its timeout, "
           f"{len(during)} safe null commands recorded in the break, peak pressure "
           f"{peak / 1e5:.1f} bar")

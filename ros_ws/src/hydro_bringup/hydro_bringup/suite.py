@@ -101,6 +101,8 @@ class SuiteConfig:
     busy_wait: float = 25.0
     # node name -> network namespace (ip netns) its process runs in (a container: its first node)
     netns: dict = field(default_factory=dict)
+    # node name -> {parameter: value} set at its start over the suite's own (hydro launch --param)
+    node_params: dict = field(default_factory=dict)
 
 
 def stamp_step_of_cdr(data: bytes, period: float) -> int:
@@ -267,6 +269,13 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
         controller["swap_schedule"] = ";".join(f"{t:g}:{name}" for t, name in cfg.swaps)
     nodes.append(NodeProcess("nec_controller", "hydro_controller", "nec_controller", controller,
                              log_dir))
+    by_name = {p.name: p for p in nodes}
+    unknown = sorted(set(cfg.node_params) - set(by_name))
+    if unknown:
+        raise LaunchError(f"--param names {', '.join(unknown)}: not a node of this run "
+                          f"({', '.join(by_name)})")
+    for name, params in cfg.node_params.items():
+        by_name[name].parameters.update(params)
     groups = parse_compose(DEFAULT_COMPOSE) if cfg.compose is None else cfg.compose
     if cfg.skeleton:
         return _skeleton_processes(nodes, groups)

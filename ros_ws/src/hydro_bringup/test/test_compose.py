@@ -74,3 +74,32 @@ def test_hydro_launch_refuses_an_unknown_compose_group_in_one_line():
     out = hydro("launch", "--scenario", "nominal", "--compose", "plant+rudder")
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert "unknown node 'rudder' in --compose 'plant+rudder'" in out.stderr
+
+
+def test_param_sets_a_node_parameter_in_the_arguments_it_starts_with_and_refuses_bad_items(
+        tmp_path):
+    from hydro_bringup.commands.launch import parse_node_parameters
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.launcher import LaunchError
+    from hydro_bringup.suite import SuiteConfig, node_processes
+    from hydro_plant.scenario import resolve
+
+    params = parse_node_parameters(["nec_controller:estimate_timeout_periods:=5000",
+                                    "plant:command_timeout:=0.08",
+                                    "nec_controller:law:=adrc"])
+    assert params == {"nec_controller": {"estimate_timeout_periods": 5000, "law": "adrc"},
+                      "plant": {"command_timeout": 0.08}}
+    cfg = SuiteConfig(scenario=resolve("nominal"), compose=[], node_params=params)
+    processes = {p.name: p for p in node_processes(cfg, "nominal", tmp_path)}
+    controller = processes["nec_controller"].ros_args()
+    # over the suite's own value (the law it was launched with), as given
+    assert "estimate_timeout_periods:=5000" in controller and "law:=adrc" in controller
+    assert "law:=nec" not in controller
+    assert "command_timeout:=0.08" in processes["plant"].ros_args()
+    for bad in ["nec_controller:estimate_timeout_periods=5000", "plant:=1", ":x:=1",
+                "plant:x:=[1, 2]"]:
+        with pytest.raises(UserError, match="--param"):
+            parse_node_parameters([bad])
+    with pytest.raises(LaunchError, match="--param names nec_controlr: not a node of this run"):
+        node_processes(SuiteConfig(scenario=resolve("nominal"), compose=[],
+                                   node_params={"nec_controlr": {"x": 1}}), "nominal", tmp_path)

@@ -92,12 +92,40 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(FASTDDS_BUILTIN_TRANSPORTS, unless set: shared memory would join the "
                         "namespaces); give --discovery SUBNET and ROS_STATIC_PEERS so the "
                         "namespaces find each other")
+    p.add_argument("--param", action="append", default=[], metavar="NODE:NAME:=VALUE",
+                   help="set a node's parameter at its start (repeatable), as ros2 run's -p "
+                        "NAME:=VALUE does, the value read as YAML; e.g. "
+                        "nec_controller:estimate_timeout_periods:=5000 (the node validates it "
+                        "and refuses to start on a bad one)")
     p.add_argument("--node-logs", metavar="DIR",
                    help="directory for each node's output (default: a temp dir; with several laws "
                         "a subdirectory per law)")
 
 
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
+
+
+def parse_node_parameters(items: list[str]) -> dict[str, dict]:
+    """Return {node: {name: value}} of --param NODE:NAME:=VALUE items (the value as YAML)."""
+    import yaml
+
+    from ..errors import UserError
+
+    params: dict[str, dict] = {}
+    for item in items:
+        target, sep, text = item.partition(":=")
+        node, _, name = target.partition(":")
+        if not sep or not node or not name:
+            raise UserError(f"--param takes NODE:NAME:=VALUE (e.g. "
+                            f"nec_controller:controller_bandwidth:=8.0), got {item!r}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        if not isinstance(value, (bool, int, float, str)):
+            raise UserError(f"--param {item}: the value must be a number, a bool or a string")
+        params.setdefault(node, {})[name] = value
+    return params
 
 
 def set_domain(args: argparse.Namespace) -> None:
@@ -199,6 +227,13 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"--netns takes NODE=NETNS (e.g. plant=keel), got {item!r}")
         netns[node] = space
     args.netns_of = netns
+    args.params_of = parse_node_parameters(args.param)
+    from ..suite import COMPOSABLE
+
+    unknown = sorted(set(args.params_of) - set(COMPOSABLE) - {"recorder", "live_view"})
+    if unknown:
+        raise UserError(f"--param names {', '.join(unknown)}: not a node of the suite "
+                        f"({', '.join((*COMPOSABLE, 'recorder', 'live_view'))})")
     if not 0.0 <= args.busy_wait <= 600.0:
         raise UserError(f"--busy-wait must be in [0, 600] s, got {args.busy_wait:g}")
     scenario = resolve(args.scenario)
@@ -284,7 +319,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     from ..suite import SuiteConfig, run_suite
 
     cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
-                      netns=args.netns_of, busy_wait=args.busy_wait,
+                      netns=args.netns_of, busy_wait=args.busy_wait, node_params=args.params_of,
                       observer=args.observer, controller=law, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,
