@@ -273,7 +273,7 @@ def test_fault_injection_run_keeps_the_keel_safe_and_the_bag_whole(tmp_path):
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     steps: dict[str, set[int]] = {}
-    injected, spool, pressure, angle = {}, {}, [], []
+    injected, spool, pressure, angle, source = {}, {}, [], [], {}
     with Reader(bag) as reader:
         for conn, _, raw in reader.messages():
             msg = typestore.deserialize_cdr(raw, conn.msgtype)
@@ -286,14 +286,24 @@ def test_fault_injection_run_keeps_the_keel_safe_and_the_bag_whole(tmp_path):
                 injected[k] = msg.effort[0]
             elif conn.topic == "/valve_flow":
                 spool[k] = msg.vector.z
+            elif conn.topic == "/valve_command":
+                source[k] = msg.header.frame_id          # the observer whose estimate it used
             elif conn.topic == "/truth":
                 angle.append(msg.position[0])
                 pressure += [msg.position[1], msg.position[2]]
     final = round(RUN_FOR * 1e3)
     every = set(range(final + 1))
     for topic in ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth", "/clock",
-                  "/reference", "/estimate", "/valve_command"):
+                  "/reference", "/valve_command"):
         assert steps[topic] == every, (topic, sorted(every - steps[topic])[:10])
+    # /estimate: every step, but for what the killed observer had published and the recorder not
+    # yet taken when it died (its writer's unacknowledged tail is lost with it: measured up to
+    # 250 steps when the recorder lagged on a loaded machine); every step of the standby is there
+    lost = sorted(every - steps["/estimate"])
+    killed = sorted(k for k, name in source.items() if name == "nec_observer")
+    assert all(source[k] == "nec_observer" for k in lost), [(k, source[k]) for k in lost][:10]
+    assert not lost or lost == list(range(lost[0], killed[-1] + 1)), (lost[:5], killed[-5:])
+    assert {k for k, name in source.items() if name == "bilinear_observer"} <= steps["/estimate"]
     assert steps["/valve_command_injected"] == every - drop_steps
     assert {k for k, v in injected.items() if math.isnan(v)} == nan_steps
     # the keel and the hydraulics stayed inside their limits

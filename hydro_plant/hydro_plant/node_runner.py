@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -135,6 +136,30 @@ def spin_until_stopped(executor, each_round: Callable[[], None] | None = None) -
         pass
 
 
+DELIVER_TIMEOUT = 2.0     # s a stopping node waits for its subscribers to take what it published
+
+
+def deliver_published(nodes, timeout: float = DELIVER_TIMEOUT) -> bool:
+    """
+    Wait until every reliable subscriber has acknowledged what the nodes' publishers sent.
+
+    A publisher's unacknowledged messages die with it: a subscriber that lags (a recorder on a
+    loaded machine) would lose the run's last steps when the nodes stop. False on timeout.
+    """
+    from rclpy.duration import Duration
+    from rclpy.qos import ReliabilityPolicy
+
+    deadline = time.monotonic() + timeout
+    for node in nodes:
+        for pub in list(node.publishers):
+            if pub.qos_profile.reliability != ReliabilityPolicy.RELIABLE:
+                continue
+            left = deadline - time.monotonic()
+            if left <= 0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+                return False
+    return True
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
     if help_requested(argv):
@@ -170,6 +195,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     finally:
         if node is not None:
             try:
+                deliver_published([node])
                 node.destroy_node()
             except Exception:
                 pass

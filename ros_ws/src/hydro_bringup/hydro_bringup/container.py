@@ -177,6 +177,13 @@ class Container:
             self.node.get_logger().warning(f"node '{name}' unloaded (killed): the others run on")
 
     def destroy(self) -> None:
+        """Stop cleanly: deliver what the nodes published, then destroy them."""
+        from hydro_plant.node_runner import deliver_published
+
+        try:
+            deliver_published(list(self.members.values()))
+        except Exception:
+            pass
         for member in list(self.members.values()) + [self.node]:
             try:
                 member.destroy_node()
