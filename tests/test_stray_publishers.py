@@ -57,7 +57,8 @@ def test_an_intruder_commanding_10_V_never_moves_the_spool_and_the_run_resumes(r
         first = max(spool)
         start, sent = time.monotonic(), 0
         while time.monotonic() - start < INTRUDE_FOR:
-            if sent < (time.monotonic() - start) * INTRUDER_RATE:
+            # (while, not if: a loaded test process catches up, so 100 Hz is what is sent)
+            while sent < (time.monotonic() - start) * INTRUDER_RATE:
                 # the current step's stamp: the plant cannot tell it from its controller's
                 pub.publish(ri.joints_message(ri.stamp_of_step(max(spool), 1e-3), ["keel_cant_valve"],
                                               [float("nan")], [float("nan")], [10.0]))

@@ -134,8 +134,13 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
         for s in subs:
             ros_node.destroy_subscription(s)
         ros_node.destroy_publisher(pub)
-    finally:
+    except AssertionError as exc:                # say what the plant said (it exited? stuck?)
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=20)
+        raise AssertionError(f"{exc}\nplant (exit {proc.returncode}) said:\n{out}") from None
+    finally:
+        if proc.returncode is None:              # not collected above
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0, out
     assert out.count("rejected valve commands:") == 1          # one burst, logged once

@@ -124,7 +124,7 @@ class ParameterBridge:
     `timeout` [s]: how long one request waits for the nodes' answers.
     """
 
-    def __init__(self, context, name: str, exclude: set[str], timeout: float = 2.0) -> None:
+    def __init__(self, context, name: str, exclude: set[str], timeout: float = 5.0) -> None:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 

@@ -156,7 +156,7 @@ class LiveViewNode(Node):
                                   "(0.0.0.0: every interface)", read_only=True)
         backlog = ri.declare(self, "message_backlog", 1024, "messages queued per client before "
                              "the oldest is dropped", 16, 1_000_000, read_only=True)
-        timeout = ri.declare(self, "parameter_timeout", 2.0, "s a parameter request waits for "
+        timeout = ri.declare(self, "parameter_timeout", 5.0, "s a parameter request waits for "
                              "the nodes", 0.1, 60.0, read_only=True)
         niceness = ri.declare(self, "nice", 10, "CPU priority below the loop's (os.nice "
                               "increment; 0: the same)", 0, 19, read_only=True)
