@@ -79,12 +79,16 @@ def live_run(tmp_path_factory):
         client.subscribe(["/joint_states", "/estimate", "/diagnostics"], timeout=120)
         client.channel("/pressure_a", timeout=60)
         slow = _raw_client(port, sorted(client.channels))
+        run.slow_address = "127.0.0.1:%d" % slow.getsockname()[1]
+        # the SDK names one slow client per 30 s, whichever overflows first (one throttle for
+        # all clients): the reset client comes once the slow one has been named
+        client.wait(lambda: run.slow_address in _slow_clients(client), 60,
+                    "the live view to name the slow client on /diagnostics")
         vanished = _raw_client(port, sorted(client.channels))
         vanished.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
         vanished.close()                         # a reset, no close frame
         client.wait(lambda: len(client.received("/joint_states")) >= 200, 120,
                     "200 joint_states (the loop running)")
-        run.slow_address = "127.0.0.1:%d" % slow.getsockname()[1]
         run.before = client.get_parameters([])
         run.good = client.set_parameters({"/nec_controller.controller_bandwidth": 8})
         run.bad = client.set_parameters({"/nec_controller.controller_bandwidth": 1000.0})
@@ -104,6 +108,18 @@ def live_run(tmp_path_factory):
     run.report = json.loads(report.read_text()) if report.exists() else {}
     run.client = client
     return run
+
+
+def _slow_clients(client) -> str:
+    """The slow clients the live view's newest /diagnostics names ("" before any)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    for m in reversed(client.received("/diagnostics")):
+        for status in deserialize_message(m.payload, DiagnosticArray).status:
+            if status.name == "hydro_bringup: live_view":
+                return {kv.key: kv.value for kv in status.values}.get("slow_clients", "")
+    return ""
 
 
 def _bag_messages(bag_dir, topic: str) -> list:
@@ -192,8 +208,6 @@ def test_parameters_are_read_set_and_refused_through_foxglove(live_run):
     assert set(live[switch:]) == {"bilinear_observer"}
 
 
-@pytest.mark.xfail(strict=False, reason="flaky since the merge (2026-12-15): in one full run "
-                   "the diagnostics named the other client's address; not yet diagnosed")
 def test_slow_and_vanished_clients_never_block_the_loop(live_run):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
     from rclpy.serialization import deserialize_message

@@ -180,4 +180,7 @@ def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_nod
     report = json.loads((tmp_path / "j.json").read_text())
     assert report["observer_swaps"] == 1 and "nec_observer -> nec_fast" in report["last_swap"]
     assert f"step {int(round(at * 1000))} " in report["last_swap"]      # at the step boundary asked for
-    assert report["steps_without_estimate"] == 0 and report["active_observer_at_end"] == "nec_fast"
+    # (when not: the failover that undid the swap, and what the late observer said)
+    assert report["steps_without_estimate"] == 0 and report["active_observer_at_end"] == "nec_fast", (
+        report.get("observer_failovers"), report.get("last_failover"),
+        (tmp_path / "nec_fast.log").read_text()[-2000:])
