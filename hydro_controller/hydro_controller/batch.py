@@ -336,6 +336,7 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     if controller not in LAWS:
         raise ValueError(f"the compiled loop runs {', '.join(LAWS)}, not {controller!r}")
     check_law(controller, scenario)
+    scenario = scenario.for_law(controller)            # the bandwidths `hydro design` chose
     plant = HydrostaticPlant.for_scenario(scenario)
     steps, n = scenario.steps, scenario.axes
     if reference is None:

@@ -84,6 +84,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
     readings (`sensors.Measurement` per joint), the IMU's heel [rad] and the valve commands [V]:
     what a recording of the run holds, for identification without truth.
     """
+    scenario = scenario.for_law(controller)            # the bandwidths `hydro design` chose
     refs = joint_references(scenario)
     law = ControlLaw(controller, scenario)
     observers = make_observers(observer, scenario) if law.needs_observer else None

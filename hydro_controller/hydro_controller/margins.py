@@ -157,6 +157,7 @@ class ControllerMap:
     """The controller of `closed_loop.run` as a map on a state vector: (c, y) -> (c', u)."""
 
     def __init__(self, scenario: Scenario, law: str) -> None:
+        scenario = scenario.for_law(law)                # the bandwidths `hydro design` chose
         self.scenario = scenario
         self.law = ControlLaw(law, scenario)
         self.observers = make_observers("nec", scenario) if self.law.needs_observer else []
@@ -472,7 +473,7 @@ def analyse(scenario: Scenario, law: str, times: list[float] | None = None,
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
         warnings.simplefilter("ignore", RuntimeWarning)
-        return _analyse(scenario, law, times, boundaries)
+        return _analyse(scenario.for_law(law), law, times, boundaries)
 
 
 def _analyse(scenario: Scenario, law: str, times: list[float] | None,

@@ -43,17 +43,22 @@ controller: {controller_bandwidth: 6.0, pressure_bandwidth: 130.0, torque_filter
              adrc_observer_bandwidth: 100.0}     # rad/s; the LESO of law adrc
     # torque_filter_bandwidth rad/s: the inner loop's demand filter (torque_loop), 0: off;
     # nominal_inertia_ratio: with an uncertainty: section, M0 = this x J at its lightest corner
+tuning:                    # per law, what `hydro design` chose (optional; overrides the above)
+  nec: {controller_bandwidth: 12.0, disturbance_intensity: 1.0e9}
+  adrc: {controller_bandwidth: 6.0, adrc_observer_bandwidth: 100.0}
 ```
 
 With an `uncertainty:` section the design rule applies: M0_j (`Scenario.nominal_inertias`)
 is `controller.nominal_inertia_ratio` (default 1.5) times the M0_j of the lightest corner of
 the declared range, so M0 M^-1 <= 1.5 at every corner (NEC's linearised loop turns unstable
 near J/M0 = 0.43, `hydro margins`); a smaller M0 would leave the heavy corners' hydraulic
-mode undamped. `hydro design` searches the ratio and the inner loop's bandwidth and prints
-the margins at every corner (`robust.yaml`: the sweep's range). Every section but `params`,
-`duration` and `trajectory` is optional. Unknown keys and bad values are refused with a
-message naming them. Each joint's trajectory mapping is checked in full by
-`hydro_controller.trajectory.make_trajectory`.
+mode undamped. `hydro design` searches the ratio and the inner loop's bandwidth, then per law
+the outer loop's and the observer's, and prints the margins at every corner and the
+`tuning:` it chose (`robust.yaml`: the sweep's range); `Scenario.for_law` applies a law's
+entry wherever that law is built offline (`closed_loop`, `batch`, `margins`; the ROS nodes
+do not yet). Every section but `params`, `duration` and `trajectory` is optional. Unknown
+keys and bad values are refused with a message naming them. Each joint's trajectory mapping
+is checked in full by `hydro_controller.trajectory.make_trajectory`.
 """
 from __future__ import annotations
 
@@ -114,8 +119,12 @@ SEA_WAVES = {"significant_height_m": (float, 0.0, 0.0, 15.0),
 SEA_ROLL = {"amplitude_deg": (float, 0.0, 0.0, 30.0), "period_s": (float, 6.0, 1.0, 60.0)}
 UNCERTAIN = ("payload_factor", "inertia_factor", "friction_factor")   # what `uncertainty:` ranges
 TOP_LEVEL = {"params", "design_params", "duration", "control_period", "trajectory",
-             "initial_angle_deg", "impacts", "description", "sea", "uncertainty",
+             "initial_angle_deg", "impacts", "description", "sea", "uncertainty", "tuning",
              *SECTIONS}
+# what a law's entry in `tuning:` may set, and the section it overrides for that law
+TUNABLE = {"controller_bandwidth": "controller", "adrc_observer_bandwidth": "controller",
+           "pressure_integral_bandwidth": "controller",
+           "observer_bandwidth": "observer", "disturbance_intensity": "observer"}
 
 
 class ScenarioError(ParameterError):
@@ -156,6 +165,8 @@ class Scenario:
     sea: dict | None = None
     # the `uncertainty:` section: factor -> (low, high); empty: none declared
     uncertainty: dict = field(default_factory=dict)
+    # the `tuning:` section: law -> {key of TUNABLE: value}, what `hydro design` chose per law
+    tuning: dict = field(default_factory=dict)
     # the `params` system the truth is scaled from, when `design_params` names another set than
     # the controllers' `nominal`; None: the same (so a scenario without it digests as before)
     plant: DriveSystem | None = None
@@ -225,6 +236,21 @@ class Scenario:
         ratio = self.controller.get("nominal_inertia_ratio", 1.0)
         return ratio * np.min([system.mechanics.nominal_inertias(start, end)
                                for _, system in self.corners()], axis=0)
+
+    def for_law(self, law: str) -> "Scenario":
+        """
+        Return the scenario with `law`'s entry of `tuning:` put into its sections.
+
+        The bandwidths `hydro design` chose for that law (issue 16); the same scenario when
+        the law has no entry.
+        """
+        entry = self.tuning.get(law)
+        if not entry:
+            return self
+        parts = {name: {**getattr(self, name),
+                        **{k: v for k, v in entry.items() if TUNABLE[k] == name}}
+                 for name in ("controller", "observer")}
+        return dataclasses.replace(self, **parts, tuning={})
 
     def corners(self) -> list[tuple[dict, DriveSystem]]:
         """
@@ -463,6 +489,26 @@ def _uncertainty(raw: Any, nominal: DriveSystem) -> dict:
     return out
 
 
+def _tuning(raw: Any) -> dict:
+    """Return the `tuning:` section, law -> {key: value}, each value checked as its section's."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
+        raise ScenarioError("'tuning' must map law names to mappings of "
+                            f"{', '.join(TUNABLE)}")
+    out = {}
+    for law, entry in raw.items():
+        unknown = sorted(set(entry) - set(TUNABLE))
+        if unknown:
+            raise ScenarioError(f"unknown key(s) {', '.join(f'tuning.{law}.{k}' for k in unknown)}"
+                                f"; allowed: {', '.join(TUNABLE)}")
+        out[str(law)] = {}
+        for key, value in entry.items():
+            kind, _, low, high = SECTIONS[TUNABLE[key]][key]
+            out[str(law)][key] = _number(f"tuning.{law}.{key}", value, kind, low, high)
+    return out
+
+
 def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed scenario document."""
     if not isinstance(doc, dict):
@@ -492,6 +538,7 @@ def parse(doc: Any, name: str = "scenario", base_dir: Path | None = None) -> Sce
                                      math.radians(heel_sensor["bias_deg"])),
                         sea=sea,
                         uncertainty=_uncertainty(doc.get("uncertainty"), nominal),
+                        tuning=_tuning(doc.get("tuning")),
                         plant=None if design is None else plant)
     if nominal.axes > 1:
         for joint in nominal.joints:

@@ -103,6 +103,31 @@ def test_a_bad_uncertainty_section_is_refused_by_name(tmp_path, section, message
     assert message in str(err.value)
 
 
+def test_a_law_tuning_applies_to_that_law_only(tmp_path):
+    doc = dict(BASE, tuning={"nec": {"controller_bandwidth": 7.5, "disturbance_intensity": 1e10,
+                                     "pressure_integral_bandwidth": 1.0}})
+    sc = S.load(write(tmp_path, doc))
+    nec, other = sc.for_law("nec"), sc.for_law("exact_linearization_integral")
+    assert nec.controller["controller_bandwidth"] == 7.5
+    assert nec.controller["pressure_integral_bandwidth"] == 1.0
+    assert nec.observer["disturbance_intensity"] == 1e10
+    assert nec.tuning == {} and nec.for_law("nec") == nec          # applied once
+    assert other is sc and other.controller["controller_bandwidth"] == 6.0
+    assert sc.observer["disturbance_intensity"] == 1e9
+
+
+@pytest.mark.parametrize("section, message", [
+    ({"nec": {"bandwidth": 3.0}}, "unknown key(s) tuning.nec.bandwidth"),
+    ({"nec": {"controller_bandwidth": 900.0}},
+     "'tuning.nec.controller_bandwidth' = 900 is out of range"),
+    ({"nec": 6.0}, "'tuning' must map law names to mappings"),
+])
+def test_a_bad_tuning_section_is_refused_by_name(tmp_path, section, message):
+    with pytest.raises(S.ScenarioError) as err:
+        S.load(write(tmp_path, dict(BASE, tuning=section)))
+    assert message in str(err.value)
+
+
 def test_the_crane_declares_payload_and_friction_only(tmp_path):
     crane = yaml.safe_load((S.SCENARIO_DIR / "multi_axis.yaml").read_text())
     with pytest.raises(S.ScenarioError, match="allowed for this system: payload_factor, "
