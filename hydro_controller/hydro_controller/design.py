@@ -9,26 +9,50 @@ The design rule over a declared uncertainty range (issue 16), and its check at e
   scales with M0/J).
 - the inner load-pressure loop's bandwidth: the loop at the valve input crosses over near
   omega_p, against the 30 Hz spool and the 1 ms sample and hold, so it sets the gain margin.
+- per law (`tune`): the outer (position) loop's bandwidth omega_c, the law's observer and
+  the load-pressure loop's integral. NEC's error over the range is the P load-pressure
+  loop's torque lag (which its n-hat cannot see: it acts after the measured torque) over
+  the outer loop's stiffness M0 omega_c^2; an integral in that loop, a larger omega_c or M0
+  take it down, and the heavy corners' 1.6 Hz mode and the light corners' J/M0 bound all
+  three (docs/results.md).
 
 `design` searches `PRESSURE_BANDWIDTHS` x `INERTIA_RATIOS` at the middle operating point of
 the move, every corner, and keeps the pair with the best worst-corner score (the smallest of
-GM / 6 dB, PM / 30 deg, DM / 2 periods; >= 1: the margins hold); that pair is then checked
-at every operating point along the move. The observer and the outer loop's bandwidth are
-the scenario's: they cross over an order of magnitude below the inner loop. It returns what
-it chose, each corner's worst margins, the worst corner and, if the range cannot be held
-with these margins, which corner fails and by what.
+GM / 6 dB, PM / 30 deg, DM / 2 periods; >= 1: the margins hold); that pair is shared by
+every law (M0 and the inner loop are the drive's). Then, per law and by one rule for all,
+`tune` runs every candidate of `CONTROLLER_BANDWIDTHS` x `PRESSURE_INTEGRAL_BANDWIDTHS` x the
+law's observer knob (`OBSERVER_KNOBS`) at every corner on the compiled loop (`batch`), keeps
+the candidates whose valve holds at every corner (saturated in < 2 % of the steps,
+`valve_chatter_V` <= 0.1 V, no limit cycle) and whose margins hold at every corner (the
+middle of the move first), and picks the smallest worst-corner
+RMS tracking error; the pick is checked at every operating point along the move (the next
+best if it falls short). It returns what it chose, each corner's worst margins, the worst
+corner and, if the range cannot be held with these margins, which corner fails and by what.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
 
+import numpy as np
+
 from hydro_plant.scenario import Scenario
 
-from . import margins
+from . import batch, margins
 
 PRESSURE_BANDWIDTHS = (130.0, 115.0, 100.0)            # rad/s
 INERTIA_RATIOS = (1.0, 1.5, 2.0, 2.5)                  # kappa
+CONTROLLER_BANDWIDTHS = (6.0, 7.5, 9.0)               # rad/s: omega_c, the outer loop's poles
+# rad/s: the load-pressure loop's integral (torque_loop; 0: the P loop), per law
+PRESSURE_INTEGRAL_BANDWIDTHS = (0.0, 1.0, 2.0, 5.0)
+# per law, the observer's knob and its candidates (`tuning:` keys); laws without an observer
+# have none: NEC's LQE by the random-walk intensity of n [(N m)^2/s], ADRC's LESO by its
+# bandwidth [rad/s]
+OBSERVER_KNOBS = {"nec": ("disturbance_intensity", (1e8, 1e9, 1e10)),
+                  "adrc": ("adrc_observer_bandwidth", (50.0, 100.0, 150.0))}
+# what the valve may do at any corner of the range (issue 16): saturated steps, step to step
+# RMS [V] (the suite's 0.1 V on `nominal`)
+VALVE_LIMITS = {"valve_saturation_fraction": 0.02, "valve_chatter_V": 0.1}
 
 
 def corners_of(scenario: Scenario) -> list[dict]:
@@ -49,8 +73,14 @@ def score(m: dict) -> float:
     return max(0.0, min(parts))
 
 
-def corner_margins(scenario: Scenario, law: str = "nec", middle_only: bool = False) -> list[dict]:
-    """Return, per corner, the worst margins over the joints and operating points."""
+def corner_margins(scenario: Scenario, law: str = "nec", middle_only: bool = False,
+                   stop_below: float | None = None) -> list[dict]:
+    """
+    Return, per corner, the worst margins over the joints and operating points.
+
+    `stop_below`: stop after the first corner whose score is below it (a candidate that
+    already fails needs no more linearisations).
+    """
     out = []
     for factors in corners_of(scenario):
         truth = scenario.with_truth(**factors) if factors else scenario
@@ -61,6 +91,8 @@ def corner_margins(scenario: Scenario, law: str = "nec", middle_only: bool = Fal
         short = [s for j in result["joints"].values() for s in j["short_of_required"]]
         out.append({"factors": factors, "worst": worst, "score": score(worst),
                     "short_of_required": short})
+        if stop_below is not None and out[-1]["score"] < stop_below:
+            break
     return out
 
 
@@ -71,13 +103,97 @@ def with_design(scenario: Scenario, pressure_bandwidth: float, ratio: float) -> 
         "nominal_inertia_ratio": float(ratio)})
 
 
-def design(scenario: Scenario, law: str = "nec") -> dict:
-    """
-    Apply the rule and return what it chose and the margins at every corner.
+def with_tuning(scenario: Scenario, law: str, entry: dict) -> Scenario:
+    """Return the scenario with `law`'s `tuning:` entry set to `entry` (the others kept)."""
+    return dataclasses.replace(scenario, tuning={**scenario.tuning, law: dict(entry)})
 
-    {"m0_kg_m2", "lightest_corner", "pressure_bandwidth_rad_s", "nominal_inertia_ratio",
-    "corners", "worst_corner", "holds", "tried", ...}.
+
+def own_tuning(scenario: Scenario, law: str) -> dict:
+    """Return the `tuning:` entry `law` runs with as the scenario stands (its own values)."""
+    tuned = scenario.for_law(law)
+    knob = OBSERVER_KNOBS.get(law)
+    entry = {"controller_bandwidth": float(tuned.controller["controller_bandwidth"]),
+             "pressure_integral_bandwidth": float(tuned.controller["pressure_integral_bandwidth"])}
+    if knob:
+        entry[knob[0]] = float({**tuned.controller, **tuned.observer}[knob[0]])
+    return entry
+
+
+def candidates(scenario: Scenario, law: str) -> list[dict]:
     """
+    Return the `tuning:` entries the rule tries for `law`: omega_c x its observer's knob.
+
+    The scenario's own entry first (what is kept when no candidate holds).
+    """
+    knob = OBSERVER_KNOBS.get(law)
+    grid = [{"controller_bandwidth": w, "pressure_integral_bandwidth": i,
+             **({knob[0]: v} if knob else {})}
+            for w in CONTROLLER_BANDWIDTHS for i in PRESSURE_INTEGRAL_BANDWIDTHS
+            for v in (knob[1] if knob else (None,))]
+    own = own_tuning(scenario, law)
+    return [own] + [g for g in grid if g != own]
+
+
+def valve_faults(fig: dict) -> list[str]:
+    """Return what a run's valve figures break of `VALVE_LIMITS` and the limit cycle."""
+    out = []
+    for axis, a in fig["axes"].items():
+        if a["valve_saturation_fraction"] >= VALVE_LIMITS["valve_saturation_fraction"]:
+            out.append(f"{axis}: valve saturated in {100 * a['valve_saturation_fraction']:.1f} %")
+        if a["valve_chatter_V"] > VALVE_LIMITS["valve_chatter_V"]:
+            out.append(f"{axis}: valve chatter {a['valve_chatter_V']:.3f} V")
+        if a.get("limit_cycle_amplitude_rad") is not None:
+            out.append(f"{axis}: limit cycle at {a['limit_cycle_frequency_Hz']:.1f} Hz")
+    return out
+
+
+def simulate_corners(scenario: Scenario, law: str, entry: dict) -> dict:
+    """Run one candidate at every corner on the compiled loop; its worst RMS and faults."""
+    tuned = with_tuning(scenario, law, entry)
+    runs = batch.run_many([tuned.with_truth(**f) if f else tuned for f in corners_of(scenario)],
+                          law)
+    figure = "rms_position_error_m" if scenario.axes > 1 else "rms_error_rad"
+    rms = [float(r[figure]) for r in runs]
+    return {"tuning": dict(entry), "worst_rms": max(rms) if all(map(np.isfinite, rms))
+            else math.inf, "rms_figure": figure,
+            "valve_faults": sorted({f for r in runs for f in valve_faults(r)})}
+
+
+def tune(scenario: Scenario, law: str, entries: list[dict] | None = None) -> dict:
+    """
+    Choose `law`'s omega_c and observer by the rule (module docstring); every candidate's figures.
+
+    {"tuning", "tried", "holds", "corners"}: "tried" lists each candidate's worst-corner RMS,
+    valve faults and (where checked) worst margin score; "holds" False when no candidate
+    keeps the valve and the margins at every corner (then the first entry, the scenario's
+    own, is kept). `entries`: the candidates (default `candidates`).
+    """
+    entries = candidates(scenario, law) if entries is None else entries
+    tried = [simulate_corners(scenario, law, entry) for entry in entries]
+    ranked = sorted((t for t in tried if not t["valve_faults"]), key=lambda t: t["worst_rms"])
+    for t in ranked:
+        tuned = with_tuning(scenario, law, t["tuning"])
+        rows = corner_margins(tuned, law, middle_only=True, stop_below=1.0)
+        t["worst_score"] = min(r["score"] for r in rows)
+        if t["worst_score"] < 1.0:
+            continue
+        corners = corner_margins(tuned, law)
+        t["worst_score_along_the_move"] = min(r["score"] for r in corners)
+        if not any(r["short_of_required"] for r in corners):
+            return {"tuning": t["tuning"], "tried": tried, "holds": True, "corners": corners}
+    own = tried[0]["tuning"]          # none holds: the law keeps its tuning, the design says so
+    return {"tuning": own, "tried": tried, "holds": False,
+            "corners": corner_margins(with_tuning(scenario, law, own), law)}
+
+
+def inner_design(scenario: Scenario, law: str = "nec") -> tuple[Scenario, list[dict]]:
+    """
+    Return the scenario with the chosen inner loop and M0 ratio, and every pair's score.
+
+    At the scenario's own outer-loop and observer bandwidths (its `tuning:` left out), the
+    worst corner's margin score at the middle of the move; the best pair wins.
+    """
+    base = dataclasses.replace(scenario, tuning={})
     own = (float(scenario.controller["pressure_bandwidth"]),
            float(scenario.controller["nominal_inertia_ratio"]))
     pairs = [own] + [(w, k) for w in PRESSURE_BANDWIDTHS
@@ -85,13 +201,36 @@ def design(scenario: Scenario, law: str = "nec") -> dict:
                      if (w, k) != own]
     tried = []
     for w, k in pairs:
-        rows = corner_margins(with_design(scenario, w, k), law, middle_only=True)
+        rows = corner_margins(with_design(base, w, k), law, middle_only=True)
         tried.append({"pressure_bandwidth_rad_s": w, "nominal_inertia_ratio": k,
                       "worst_score": min(r["score"] for r in rows)})
     best = max(tried, key=lambda t: t["worst_score"])
-    chosen = with_design(scenario, best["pressure_bandwidth_rad_s"],
-                         best["nominal_inertia_ratio"])
-    corners = corner_margins(chosen, law)
+    return with_design(scenario, best["pressure_bandwidth_rad_s"],
+                       best["nominal_inertia_ratio"]), tried
+
+
+def design(scenario: Scenario, law: str = "nec", outer: bool = True,
+           inner: tuple[Scenario, list[dict]] | None = None) -> dict:
+    """
+    Apply the rule and return what it chose and the margins at every corner.
+
+    {"m0_kg_m2", "lightest_corner", "pressure_bandwidth_rad_s", "nominal_inertia_ratio",
+    "tuning", "corners", "worst_corner", "holds", "tried", "tuning_tried", ...}; `outer`
+    False: M0 and the inner loop only, the law's bandwidths as the scenario has them;
+    `inner`: `inner_design`'s result to reuse (the baselines get NEC's drive design).
+    """
+    chosen, tried = inner if inner is not None else inner_design(scenario, law)
+    own = (float(scenario.controller["pressure_bandwidth"]),
+           float(scenario.controller["nominal_inertia_ratio"]))
+    best = {"pressure_bandwidth_rad_s": float(chosen.controller["pressure_bandwidth"]),
+            "nominal_inertia_ratio": float(chosen.controller["nominal_inertia_ratio"])}
+    if outer:
+        outcome = tune(chosen, law)
+        corners, tuning, tuning_tried = outcome["corners"], outcome["tuning"], outcome["tried"]
+        chosen = with_tuning(chosen, law, tuning)
+    else:
+        corners, tuning, tuning_tried = corner_margins(chosen, law), None, []
+    own_law = chosen.for_law(law)
     worst = min(corners, key=lambda r: r["score"])
     lightest = None
     if scenario.uncertainty:
@@ -103,7 +242,11 @@ def design(scenario: Scenario, law: str = "nec") -> dict:
             "nominal_inertia_ratio": best["nominal_inertia_ratio"],
             "scenario_values": {"pressure_bandwidth_rad_s": own[0],
                                 "nominal_inertia_ratio": own[1]},
-            "controller_bandwidth_rad_s": float(scenario.controller["controller_bandwidth"]),
+            "controller_bandwidth_rad_s": float(own_law.controller["controller_bandwidth"]),
             "torque_filter_bandwidth_rad_s": float(scenario.controller["torque_filter_bandwidth"]),
-            "observer": dict(scenario.observer), "corners": corners, "worst_corner": worst,
+            "observer": dict(own_law.observer),
+            "adrc_observer_bandwidth_rad_s": float(own_law.controller["adrc_observer_bandwidth"]),
+            "tuning": tuning, "tuning_tried": tuning_tried,
+            "scenario_tuning": dict(scenario.tuning.get(law, {})),
+            "corners": corners, "worst_corner": worst,
             "holds": not any(r["short_of_required"] for r in corners), "tried": tried}

@@ -1,27 +1,25 @@
 """
 The design rule over a declared range, and the result over the sweep (issue 16).
 
-Measured (`hydro sweep --scenario robust --vary payload_factor=0.5:1.6 --vary
-inertia_factor=0.6:1.5 --vary friction_factor=0.5:3 --grid 4`, the design M0 = 1.5 x the
-lightest corner's J, inner loop 115 rad/s; NEC with its known bias): NEC's valve saturated in
-at most 0.07 % of the steps, chatter 0.046 V median and 0.060 V worst (0.045 V on `nominal`),
-no limit cycle, RMS error at most 0.104 x exact linearisation's. Before the known bias, on the
-3 x 3 x 3 grid, which has samples at payload 1.05 where exact linearisation's gravity model
-is right: at most 0.52 x there
-(payload 1.05, inertia 1.5, friction 0.5: EL 1.01 mrad, NEC 0.52 mrad), at most 0.057 x
-wherever the payload is off by more than 10 %. `hydro design --scenario robust`: every
-corner holds, the worst (payload 0.5, inertia 0.6, friction 3) at 7.9 dB, 31.7 deg, 5.8
-periods.
+`hydro design --scenario robust --controller nec exact_linearization_integral adrc arc
+exact_linearization` (about 6 min): M0 = 1.5 x the lightest corner's J, the inner loop at
+115 rad/s; per law the outer loop, observer and load-pressure integral it chose are in
+robust.yaml's `tuning:` (NEC: omega_c 6 rad/s, a 1 rad/s load-pressure integral, LQE
+intensity 1e9). Measured over the sweep (`hydro sweep --scenario robust --vary
+payload_factor=0.5:1.6 --vary inertia_factor=0.6:1.5 --vary friction_factor=0.5:3 --grid 4`):
+NEC's valve saturated in at most 0.07 % of the steps, chatter at most 0.060 V (0.045 V on
+`nominal`), no limit cycle; NEC / the best strong baseline median 0.367, worst 0.689 (at
+payload 0.87, inertia 0.6, friction 0.5), better in 64 of 64, at most 0.5x in 52: the 0.5x
+is not met inside the margins. With a 2 rad/s load-pressure integral it is (worst 0.452x),
+but the heavy corner's phase margin is then 22.5 deg (docs/results.md).
 """
 import numpy as np
 import pytest
 
-from hydro_controller import batch, design, sweep
+from hydro_controller import batch, design, margins, sweep
+from hydro_controller.laws import STRONG_BASELINES
 from hydro_plant.scenario import resolve
 
-# the paper's comparison; against the strong baselines (laws.STRONG_BASELINES) NEC is 0.66x
-# at the median and 1.29x at worst over this range, so issue 16's 0.5x is not claimed for them
-# (docs/results.md)
 PAPER_BASELINES = ("exact_linearization",)
 RANGE = [("payload_factor", 0.5, 1.6), ("inertia_factor", 0.6, 1.5),
          ("friction_factor", 0.5, 3.0)]
@@ -50,22 +48,64 @@ def test_the_design_checks_every_corner_and_names_the_worst():
                        and r["factors"]["inertia_factor"] == 0.6 for r in bad)
 
 
-@pytest.mark.slow
-def test_nec_holds_the_whole_range_without_chatter():
+HEAVY = {"payload_factor": 1.6, "inertia_factor": 1.5, "friction_factor": 0.5}
+
+
+def test_every_law_gets_the_same_candidates():
+    sc = resolve("robust")
+    nec, eli = design.candidates(sc, "nec"), design.candidates(sc, "exact_linearization_integral")
+    assert nec[0] == sc.tuning["nec"] | {"controller_bandwidth": 6.0}      # its own first
+    outer = lambda c: {(e["controller_bandwidth"], e["pressure_integral_bandwidth"])  # noqa
+                       for e in c}
+    assert outer(nec) == outer(eli) == outer(design.candidates(sc, "adrc"))
+    assert len(nec) == 3 * len(eli) == 36 and len({tuple(sorted(e.items())) for e in nec}) == 36
+
+
+@pytest.mark.slow                  # two candidates at every corner: runs and margins, ~40 s
+def test_the_rule_keeps_the_margins_before_the_error():
+    """A 2 rad/s load-pressure integral tracks better but leaves the heavy corner short."""
+    sc = resolve("robust")
+    chosen = dict(sc.tuning["nec"])
+    faster = {**chosen, "pressure_integral_bandwidth": 2.0}
+    out = design.tune(sc, "nec", entries=[chosen, faster])
+    by = {t["tuning"]["pressure_integral_bandwidth"]: t for t in out["tried"]}
+    assert by[2.0]["worst_rms"] < 0.95 * by[1.0]["worst_rms"]     # measured 0.324 vs 0.359 mrad
+    assert by[2.0]["worst_score"] < 1.0                            # measured 0.75
+    assert out["holds"] and out["tuning"] == chosen
+    assert by[1.0]["worst_score_along_the_move"] >= 1.0            # measured 1.04
+
+
+@pytest.mark.slow                  # 5 laws x 64 samples on the compiled loop, ~45 s
+def test_nec_over_the_whole_range_against_every_baseline():
     nominal = batch.figures(batch.prepare(resolve("nominal"), "nec"))
-    result = sweep.run(resolve("robust"), RANGE, count=3, grid=True,
-                       controllers=("nec", *PAPER_BASELINES))
+    sc = resolve("robust")
+    result = sweep.run(sc, RANGE, count=4, grid=True,
+                       controllers=("nec", *PAPER_BASELINES, *STRONG_BASELINES))
     sat = result.axis_column("nec", "valve_saturation_fraction")
     chatter = result.axis_column("nec", "valve_chatter_V")
     cycles = result.axis_column("nec", "limit_cycle_amplitude_rad")
-    assert np.all(sat < 0.02)                                      # measured <= 0.25 %
-    assert np.all(chatter <= 1.5 * nominal["valve_chatter_V"])     # measured <= 1.04x
+    assert np.all(sat < 0.02)                                      # measured <= 0.07 %
+    assert np.all(chatter <= 1.5 * nominal["valve_chatter_V"])     # measured <= 1.33x
     assert np.all(np.isnan(cycles))                                # no limit cycle
     nec = result.column("nec", "rms_error_rad")
-    best = np.min([result.column(b, "rms_error_rad") for b in PAPER_BASELINES], axis=0)
-    off = np.abs(result.factors[:, 0] - 1.0) > 0.1                 # the payload model wrong
-    assert np.all(nec[off] <= 0.5 * best[off])                     # measured <= 0.057
-    assert np.all(nec <= 0.6 * best)                               # measured 0.52 at 1.05
+    paper = result.column("exact_linearization", "rms_error_rad")
+    assert np.all(nec <= 0.2 * paper)                              # measured <= 0.125
+    best = np.min([result.column(b, "rms_error_rad") for b in STRONG_BASELINES], axis=0)
+    ratio = nec / best
+    assert np.all(ratio < 0.75) and np.median(ratio) < 0.45        # measured 0.689, 0.367
+    # issue 16's 0.5x is not met inside the margins: near the weighed payload (0.87) computed
+    # torque with an integrator holds a nearly right model (docs/results.md)
+    near = np.isclose(result.factors[:, 0], 0.5 + 1.1 / 3)
+    assert np.all(ratio[~near] <= 0.5) and ratio[near].max() > 0.6    # 12 of its 16 above
+    # what bounds NEC there is the P load-pressure loop's torque lag: a 2 rad/s integral
+    # meets 0.5x at every sample, and takes the heavy corner's phase margin below 30 deg
+    faster = design.with_tuning(sc, "nec", {**sc.tuning["nec"],
+                                            "pressure_integral_bandwidth": 2.0})
+    fast = sweep.run(faster, RANGE, count=4, grid=True, controllers=("nec",))
+    assert np.all(fast.column("nec", "rms_error_rad") <= 0.5 * best)   # measured <= 0.452
+    heavy = faster.with_truth(**HEAVY)
+    mid = margins.analyse(heavy, "nec", [margins.move_times(heavy)[1]], boundaries=False)
+    assert mid["joints"]["keel_cant"]["worst"]["phase_margin_deg"] < 30.0   # measured 22.5
 
 
 @pytest.mark.slow

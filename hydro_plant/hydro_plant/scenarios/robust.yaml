@@ -1,9 +1,13 @@
 description: >
   The mismatch tack (payload +30 %, friction x3 with the Stribeck peak) designed for a
   declared range: payload 0.5-1.6, inertia 0.6-1.5, friction 0.5-3 x the nominal model.
-  The design rule (hydro design --scenario robust) takes M0 = 1.5 x the lightest corner's J
-  and the inner loop at 115 rad/s: gain >= 6 dB, phase >= 30 deg, delay >= 2 periods at
-  every corner of the range (hydro margins); hydro sweep over the same range.
+  The design rule (hydro design --scenario robust --controller nec
+  exact_linearization_integral adrc arc exact_linearization) takes M0 = 1.5 x the lightest
+  corner's J and the inner loop at 115 rad/s, then per law the outer loop, the observer and
+  the load-pressure integral (tuning: below): gain >= 6 dB, phase >= 30 deg, delay >= 2
+  periods at every corner of the range (hydro margins), the valve quiet there, the smallest
+  worst-corner RMS error. arc keeps its tuning: no candidate holds the margins (its
+  linearised loop is unstable at every corner). hydro sweep over the same range.
 params: keel_vo70
 duration: 12.0
 control_period: 0.001
@@ -14,3 +18,8 @@ impacts: []
 noise: {enabled: true, seed: 1}
 uncertainty: {payload_factor: [0.5, 1.6], inertia_factor: [0.6, 1.5], friction_factor: [0.5, 3.0]}
 controller: {pressure_bandwidth: 115.0, nominal_inertia_ratio: 1.5}
+tuning:
+  nec: {controller_bandwidth: 6.0, pressure_integral_bandwidth: 1.0, disturbance_intensity: 1.0e9}
+  exact_linearization_integral: {controller_bandwidth: 6.0, pressure_integral_bandwidth: 0.0}
+  adrc: {controller_bandwidth: 6.0, pressure_integral_bandwidth: 0.0, adrc_observer_bandwidth: 50.0}
+  exact_linearization: {controller_bandwidth: 9.0, pressure_integral_bandwidth: 1.0}

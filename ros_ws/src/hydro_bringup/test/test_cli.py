@@ -288,7 +288,7 @@ def test_margins_prints_and_writes_each_law_s_margins(tmp_path):
     assert bad.returncode == 2 and "--times must be inside" in bad.stderr
 
 
-@pytest.mark.slow                  # about 15 s of linearisations
+@pytest.mark.slow                  # about 30 s of linearisations and corner runs
 def test_design_names_the_corner_that_fails(tmp_path):
     """
     A range no M0 holds: inertia 0.2..3 x nominal (J/M0 spans 15x).

@@ -7,11 +7,16 @@ inner load-pressure loop's bandwidth (130, 115, 100 rad/s; the scenario's own pa
 for the best margins at the valve input at the worst corner (middle of the move), then
 checks the pair at every corner and every operating point along the move against gain >= 6
 dB, phase >= 30 deg, delay >= 2 control periods (`hydro margins`: the linearised sampled
-loop). The observer and the outer loop's bandwidth are the scenario's. Prints what it
-chose, each corner's worst margins, the worst corner, and, when the range cannot be held
-with these margins, which corner fails and by what (exit status 1). A scenario without an
-`uncertainty:` section is checked at its truth alone. Takes about a second per corner and
-candidate.
+loop). Then, per law given (`--controller`, several: the baselines tuned by the same rule,
+on the first law's M0 and inner loop), the outer loop's bandwidth omega_c (6, 7.5, 9, 12
+rad/s) and the law's observer (NEC's LQE intensity 1e8, 1e9, 1e10 (N m)^2/s; ADRC's LESO at
+50, 100, 150 rad/s): every candidate run at every corner on the compiled loop, kept if the
+valve holds there (saturated < 2 %, chatter <= 0.1 V, no limit cycle) and the margins hold,
+the smallest worst-corner RMS error chosen. Prints what it chose (and the `tuning:` entry
+that applies it), each corner's worst margins, the worst corner, and, when the range cannot
+be held with these margins, which corner fails and by what (exit status 1). A scenario
+without an `uncertainty:` section is checked at its truth alone. Takes about a second per
+corner and candidate for the margins, 0.2 s per corner and candidate for the runs.
 """
 from __future__ import annotations
 
@@ -23,8 +28,9 @@ import math
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
                    help="shipped scenario name or YAML file (with an uncertainty: section)")
-    p.add_argument("--controller", default="nec", metavar="LAW",
-                   help="the law designed for (default nec)")
+    p.add_argument("--controller", nargs="+", default=["nec"], metavar="LAW",
+                   help="the law(s) designed for (default nec); the first sets M0 and the inner "
+                        "loop, each gets its own outer-loop and observer bandwidths")
     p.add_argument("--json", metavar="OUT", help="write what it chose and every corner as JSON")
 
 
@@ -40,8 +46,54 @@ def _margins(m: dict) -> str:
             f"phase {pm}, delay {dm} (at t = {m['time']:.2f} s)")
 
 
+def _tuning(entry: dict) -> str:
+    return ", ".join(f"{k}: {v:g}" for k, v in entry.items())
+
+
+def _print_law(result: dict) -> None:
+    law = result["law"]
+    o = result["observer"]
+    observer = (f"observer {o['design']} (disturbance_intensity {o['disturbance_intensity']:g} "
+                f"(N m)^2/s)" if law == "nec" else
+                f"LESO at {result['adrc_observer_bandwidth_rad_s']:g} rad/s" if law == "adrc"
+                else "no observer")
+    print(f"  {law}: outer loop controller_bandwidth {result['controller_bandwidth_rad_s']:g} "
+          f"rad/s; {observer}")
+    if result["tuning_tried"]:
+        unit = "mm" if result["tuning_tried"][0]["rms_figure"] == "rms_position_error_m" \
+            else "mrad"
+        rows = []
+        for t in result["tuning_tried"]:
+            verdict = ("valve: " + "; ".join(t["valve_faults"][:1]) if t["valve_faults"] else
+                       "margins not checked" if "worst_score" not in t else
+                       f"margin score {t['worst_score']:.2f}"
+                       + (f", along the move {t['worst_score_along_the_move']:.2f}"
+                          if "worst_score_along_the_move" in t else ""))
+            rms = f"{1e3 * t['worst_rms']:.3f} {unit}"
+            rows.append(f"{{{_tuning(t['tuning'])}}} {rms} ({verdict})")
+        print(f"    tried (worst-corner RMS error; kept if the valve and the margins hold at "
+              f"every corner): {'; '.join(rows)}")
+        if result["tuning"] != result["scenario_tuning"]:
+            print(f"    to use it: tuning: {{{law}: {{{_tuning(result['tuning'])}}}}} in the "
+                  f"scenario (it has {{{_tuning(result['scenario_tuning'])}}})")
+    print("    corners (worst over the move):")
+    for row in result["corners"]:
+        verdict = "ok" if not row["short_of_required"] else "; ".join(row["short_of_required"])
+        print(f"      {_corner(row['factors']):58s} {_margins(row['worst'])}: {verdict}")
+    worst = result["worst_corner"]
+    print(f"    worst corner: {_corner(worst['factors'])}: {_margins(worst['worst'])}")
+    if result["holds"]:
+        print("    the declared range holds with gain >= 6 dB, phase >= 30 deg, delay >= 2 "
+              "periods at every corner")
+    else:
+        failing = [r for r in result["corners"] if r["short_of_required"]]
+        print(f"    the declared range cannot be held with these margins: {len(failing)} of "
+              f"{len(result['corners'])} corners fall short; worst {_corner(worst['factors'])}: "
+              f"{'; '.join(worst['short_of_required'])}")
+
+
 def run(args: argparse.Namespace) -> int:
-    from hydro_controller.design import design
+    from hydro_controller.design import design, inner_design
     from hydro_plant.scenario import resolve
 
     from ..laws import scenario_laws
@@ -49,47 +101,36 @@ def run(args: argparse.Namespace) -> int:
 
     check_outputs({"--json": args.json})
     scenario = resolve(args.scenario)
-    (law,) = scenario_laws([args.controller], scenario)
-    result = design(scenario, law)
+    laws = scenario_laws(args.controller, scenario)
+    inner = inner_design(scenario, laws[0])
+    results = [design(scenario, law, inner=inner) for law in laws]
+    first = results[0]
     declared = (", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in scenario.uncertainty.items())
                 or "none (checked at the scenario's truth)")
-    print(f"design of {law} for scenario {scenario.name}; declared uncertainty: {declared}")
-    m0 = ", ".join(f"{m:.4g}" for m in result["m0_kg_m2"])
-    where = (f"the lightest corner ({_corner(result['lightest_corner'])})"
-             if result["lightest_corner"] is not None else "the nominal model")
+    print(f"design of {', '.join(laws)} for scenario {scenario.name}; declared uncertainty: "
+          f"{declared}")
+    m0 = ", ".join(f"{m:.4g}" for m in first["m0_kg_m2"])
+    where = (f"the lightest corner ({_corner(first['lightest_corner'])})"
+             if first["lightest_corner"] is not None else "the nominal model")
     print(f"  M0 = {m0} kg m^2 at {where}")
-    o = result["observer"]
-    print(f"  outer loop: controller_bandwidth {result['controller_bandwidth_rad_s']:g} rad/s; "
-          f"observer {o['design']} (observer_bandwidth {o['observer_bandwidth']:g} rad/s, "
-          f"disturbance_intensity {o['disturbance_intensity']:g} (N m)^2/s): the scenario's")
     tried = ", ".join(f"{t['pressure_bandwidth_rad_s']:g}/{t['nominal_inertia_ratio']:g}: "
-                      f"{t['worst_score']:.2f}" for t in result["tried"])
-    print(f"  inner loop: pressure_bandwidth {result['pressure_bandwidth_rad_s']:g} rad/s, "
-          f"M0 ratio {result['nominal_inertia_ratio']:g} (tried omega_p [rad/s] / ratio: worst "
-          f"corner's score min(GM/6 dB, PM/30 deg, DM/2), {tried}); torque_filter_bandwidth "
-          f"{result['torque_filter_bandwidth_rad_s']:g} rad/s")
-    print("  corners (worst over the move):")
-    for row in result["corners"]:
-        verdict = "ok" if not row["short_of_required"] else "; ".join(row["short_of_required"])
-        print(f"    {_corner(row['factors']):60s} {_margins(row['worst'])}: {verdict}")
-    worst = result["worst_corner"]
-    print(f"  worst corner: {_corner(worst['factors'])}: {_margins(worst['worst'])}")
-    own = result["scenario_values"]
+                      f"{t['worst_score']:.2f}" for t in first["tried"])
+    print(f"  inner loop ({laws[0]}'s margins): pressure_bandwidth "
+          f"{first['pressure_bandwidth_rad_s']:g} rad/s, M0 ratio "
+          f"{first['nominal_inertia_ratio']:g} (tried omega_p [rad/s] / ratio: worst corner's "
+          f"score min(GM/6 dB, PM/30 deg, DM/2) at the scenario's own outer loop, {tried}); "
+          f"torque_filter_bandwidth {first['torque_filter_bandwidth_rad_s']:g} rad/s")
+    own = first["scenario_values"]
     if (own["pressure_bandwidth_rad_s"], own["nominal_inertia_ratio"]) != (
-            result["pressure_bandwidth_rad_s"], result["nominal_inertia_ratio"]):
+            first["pressure_bandwidth_rad_s"], first["nominal_inertia_ratio"]):
         print(f"  to use it: controller: {{pressure_bandwidth: "
-              f"{result['pressure_bandwidth_rad_s']:g}, nominal_inertia_ratio: "
-              f"{result['nominal_inertia_ratio']:g}}} in the scenario (it has "
+              f"{first['pressure_bandwidth_rad_s']:g}, nominal_inertia_ratio: "
+              f"{first['nominal_inertia_ratio']:g}}} in the scenario (it has "
               f"{own['pressure_bandwidth_rad_s']:g} and {own['nominal_inertia_ratio']:g})")
-    if result["holds"]:
-        print("  the declared range holds with gain >= 6 dB, phase >= 30 deg, delay >= 2 periods "
-              "at every corner")
-    else:
-        failing = [r for r in result["corners"] if r["short_of_required"]]
-        print(f"  the declared range cannot be held with these margins: {len(failing)} of "
-              f"{len(result['corners'])} corners fall short; worst {_corner(worst['factors'])}: "
-              f"{'; '.join(worst['short_of_required'])}")
+    for result in results:
+        _print_law(result)
     if args.json:
         with open(args.json, "w") as fh:
-            json.dump({"scenario": scenario.name, **result}, fh, indent=2, default=str)
-    return 0 if result["holds"] else 1
+            json.dump({"scenario": scenario.name, **first,
+                       "others": {r["law"]: r for r in results[1:]}}, fh, indent=2, default=str)
+    return 0 if all(r["holds"] for r in results) else 1
