@@ -87,10 +87,13 @@ def corner_margins(scenario: Scenario, law: str = "nec", middle_only: bool = Fal
         times = margins.move_times(truth)
         result = margins.analyse(truth, law, [times[1]] if middle_only else times,
                                  boundaries=False)
-        worst = min((j["worst"] for j in result["joints"].values()), key=score)
-        short = [s for j in result["joints"].values() for s in j["short_of_required"]]
+        # the worst by score over every joint and point (a joint's "worst" is its smallest
+        # gain margin, which may not be where the phase margin is smallest)
+        worst = min((p for j in result["joints"].values() for p in j["points"]), key=score)
         out.append({"factors": factors, "worst": worst, "score": score(worst),
-                    "short_of_required": short})
+                    "short_of_required": margins.meets(margins.Margins(**{
+                        **worst, "gain_margin_dB": (math.inf if worst["gain_margin_dB"] is None
+                                                    else worst["gain_margin_dB"])}))})
         if stop_below is not None and out[-1]["score"] < stop_below:
             break
     return out
@@ -246,7 +249,10 @@ def design(scenario: Scenario, law: str = "nec", outer: bool = True,
             "torque_filter_bandwidth_rad_s": float(scenario.controller["torque_filter_bandwidth"]),
             "observer": dict(own_law.observer),
             "adrc_observer_bandwidth_rad_s": float(own_law.controller["adrc_observer_bandwidth"]),
+            "pressure_integral_bandwidth_rad_s": float(
+                own_law.controller["pressure_integral_bandwidth"]),
             "tuning": tuning, "tuning_tried": tuning_tried,
+            "own_tuning": tuning_tried[0]["tuning"] if tuning_tried else None,
             "scenario_tuning": dict(scenario.tuning.get(law, {})),
             "corners": corners, "worst_corner": worst,
             "holds": not any(r["short_of_required"] for r in corners), "tried": tried}

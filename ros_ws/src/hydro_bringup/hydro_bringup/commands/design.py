@@ -58,6 +58,7 @@ def _print_law(result: dict) -> None:
                 f"LESO at {result['adrc_observer_bandwidth_rad_s']:g} rad/s" if law == "adrc"
                 else "no observer")
     print(f"  {law}: outer loop controller_bandwidth {result['controller_bandwidth_rad_s']:g} "
+          f"rad/s; load-pressure integral {result['pressure_integral_bandwidth_rad_s']:g} "
           f"rad/s; {observer}")
     if result["tuning_tried"]:
         unit = "mm" if result["tuning_tried"][0]["rms_figure"] == "rms_position_error_m" \
@@ -73,9 +74,11 @@ def _print_law(result: dict) -> None:
             rows.append(f"{{{_tuning(t['tuning'])}}} {rms} ({verdict})")
         print(f"    tried (worst-corner RMS error; kept if the valve and the margins hold at "
               f"every corner): {'; '.join(rows)}")
-        if result["tuning"] != result["scenario_tuning"]:
+        if not result["holds"]:
+            print(f"    no candidate holds: {law} keeps its own tuning")
+        elif result["tuning"] != result["own_tuning"]:
             print(f"    to use it: tuning: {{{law}: {{{_tuning(result['tuning'])}}}}} in the "
-                  f"scenario (it has {{{_tuning(result['scenario_tuning'])}}})")
+                  f"scenario (it has {{{_tuning(result['own_tuning'])}}})")
     print("    corners (worst over the move):")
     for row in result["corners"]:
         verdict = "ok" if not row["short_of_required"] else "; ".join(row["short_of_required"])
