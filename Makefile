@@ -37,14 +37,20 @@ experiments: venv
 		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done
 
 # Every test, the ament linter tests (test_flake8.py, test_pep257.py in each package) included:
-# what CI's .ci/run calls.
+# what CI's .ci/run calls. Two passes: the tests that start no ROS 2 node on JOBS workers
+# (pytest-xdist), then the DDS tests one at a time (several suites at once on two cores would
+# measure the machine, not the suite); both always run, and it fails if either does.
+JOBS ?= 2
 test: venv
-	$(PY) -m pytest -q $(TESTS)
+	@status=0; \
+	$(PY) -m pytest -q -n $(JOBS) -m "not dds" $(TESTS) || status=1; \
+	$(PY) -m pytest -q -m dds $(TESTS) || status=1; \
+	exit $$status
 
 # The fast tier, in under 2 minutes: no test that starts ROS 2 nodes or DDS (marked dds), nor the
 # long simulations and the tests that start many hydro processes (marked slow); the linters run.
 test-fast: venv
-	$(PY) -m pytest -q -m "not dds and not slow" $(TESTS)
+	$(PY) -m pytest -q -n $(JOBS) -m "not dds and not slow" $(TESTS)
 
 # Just flake8 and pep257 over each package (marked linter, as in ros2/examples), as colcon test
 # runs them (each in its package's directory).

@@ -236,8 +236,9 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
 
 
 def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts, tmp_path):
-    from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
+
+    from hydro_bringup.bag.reader import open_bag
 
     from hydro_plant.scenario import resolve
 
@@ -264,41 +265,31 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     assert np.nanmax(np.abs(log["angle"])) <= drive.cant_limit
     peak = max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"]))
     assert peak <= drive.relief_pressure + drive.relief_override, peak
-    # the bag (recorded on the controller's side) shows the gap and the recovery: the plant's
-    # measurements stop arriving for the break, the controller commands null meanwhile, then both
-    # go on. (Not the truth's gap: Fast DDS repairs each stream on its own after the link returns,
-    # and in one run the truth came 0.2 s after joint_states, the controller live meanwhile.)
+    # the bag (recorded on the controller's side) shows the gap and the recovery, read by the
+    # commands' publish times (the controller's send times: a recorder lagging on a loaded
+    # machine takes them late, so its receive times can hide the gap): the controller's live
+    # commands (computed from an estimate) stop for the break, its safe nulls fill it, then the
+    # live ones go on
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    arrivals, commands = [], []
-    with Reader(bag) as reader:
-        for conn, t_ns, raw in reader.messages():
-            if conn.topic == "/joint_states":
-                stamp = typestore.deserialize_cdr(raw, conn.msgtype).header.stamp
-                arrivals.append((t_ns * 1e-9, stamp.sec * 1000 + stamp.nanosec // 1_000_000))
-            elif conn.topic == "/valve_command":
-                msg = typestore.deserialize_cdr(raw, conn.msgtype)
-                commands.append((t_ns * 1e-9, float(msg.effort[0]), msg.header.frame_id))
-    # the first arrival of each step of the loop (not the plant's resends while held or finished)
-    first_seen: dict[int, float] = {}
-    for t, k in arrivals:
-        first_seen.setdefault(k, t)
-    arrivals = np.sort([t for k, t in first_seen.items() if 0 < k < 6000])
-    # the longest silence around the break (the recorder takes what was in flight a moment late)
-    near = arrivals[(arrivals > down[1] - 0.2) & (arrivals < up[1] + 3.0)]
-    before = near[np.argmax(np.diff(near))]
-    gap = np.max(np.diff(near))
+    commands = []
+    for m in open_bag(bag).messages({"/valve_command"}):
+        msg = typestore.deserialize_cdr(m.data, "sensor_msgs/msg/JointState")
+        commands.append((m.publish_time * 1e-9, float(msg.effort[0]), msg.header.frame_id))
+    commands.sort()
+    live = np.array([t for t, _, source in commands if source != ""])
+    spans = [(t1 - t0, t0) for t0, t1 in zip(live, live[1:]) if t1 > down[1] and t0 < up[1]]
+    gap, before = max(spans)
     assert gap >= 0.9 * BREAK_S, gap
     # while the link is down nothing new can reach the controller: from its measurement_timeout
-    # (0.1 s, and 0.1 s for the recorder to take what was in flight) to the link's return, every
-    # command it sent is its safe null, one every 10 ms
+    # (0.1 s, and 0.1 s for what it had already taken) to the link's return, every command it
+    # sent is its safe null, one every 10 ms
     during = [c for c in commands if down[1] + 0.2 < c[0] < up[1]]
     assert len(during) >= 5 and all(v == 0.0 and source == "" for _, v, source in during), \
         [c for c in during if c[1] != 0.0 or c[2] != ""][:10]
-    at = before
-    after = [c for c in commands if c[0] > at + gap + 0.5]
+    after = [c for c in commands if c[0] > before + gap + 0.5 and c[2] != ""]
     assert after and any(v != 0.0 for _, v, _ in after)
-    assert arrivals[-1] - (at + gap) > 1.0                  # the measurements came back and went on
-    print(f"realtime: measurement gap {gap:.3f} s for a {BREAK_S:g} s break, "
+    assert live[-1] - (before + gap) > 1.0              # the measurements came back and went on
+    print(f"realtime: live commands stopped {gap:.3f} s for a {BREAK_S:g} s break, "
           f"{report['command_timeouts_after_startup']} plant steps at null after its timeout, "
-          f"{len(during)} safe null commands recorded in the break, peak pressure "
+          f"{len(during)} safe null commands sent while the link was down, peak pressure "
           f"{peak / 1e5:.1f} bar")

@@ -6,10 +6,12 @@
 (3) Ctrl-C on the launcher leaves no process behind;
 (4) a node killed mid-run makes the launcher exit non-zero, naming the node;
 (5) several laws run the suite once each, each equal to `hydro sim` of that law;
-(6) offshore (the sea, a heeled boat, the IMU heel) over DDS equals `hydro sim` bit for bit.
+(6) offshore (the sea, a heeled boat, the IMU heel) over DDS equals `hydro sim` bit for bit;
+(7) a scenario's `tuning:` is applied by the controller and the observers as by `hydro sim`.
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -55,6 +57,31 @@ def test_lockstep_run_over_dds_equals_the_offline_simulation(tmp_path, compose, 
     assert all(code == 0 for code in report["node_exit_codes"].values())
     assert len(report["processes"]) == processes and len(report["node_exit_codes"]) == 5
     assert sorted(n for p in report["processes"] for n in p) == sorted(report["node_exit_codes"])
+
+
+def test_a_scenario_with_tuning_runs_the_law_and_its_observers_as_hydro_sim_does(tmp_path):
+    """`tuning:` (what hydro design chose per law): the controller and the observers apply it."""
+    import yaml
+
+    from hydro_controller.closed_loop import run
+    from hydro_plant.scenario import SCENARIO_DIR, resolve
+
+    doc = yaml.safe_load((SCENARIO_DIR / "robust.yaml").read_text())
+    # an entry that moves the controller (outer loop, load-pressure integral) and the observer
+    doc["tuning"]["nec"] = {"controller_bandwidth": 7.5, "pressure_integral_bandwidth": 2.0,
+                            "disturbance_intensity": 1.0e10}
+    scenario = tmp_path / "tuned.yaml"
+    scenario.write_text(yaml.safe_dump(doc))
+    log = tmp_path / "run.npz"
+    proc = start_hydro("launch", "--scenario", str(scenario), "--duration", "1.0", "--log", str(log))
+    out, err = proc.communicate(timeout=240)
+    assert proc.returncode == 0, err
+    dds, sc = np.load(log), resolve(str(scenario))
+    offline, untuned = (run(s, "nec", duration=1.0).log
+                        for s in (sc, dataclasses.replace(sc, tuning={})))
+    for field in ("angle", "disturbance_hat", "valve_volts"):
+        assert np.array_equal(dds[field], offline[field]), field
+        assert not np.array_equal(dds[field], untuned[field]), field       # the entry mattered
 
 
 def test_offshore_over_dds_feeds_exact_linearization_the_imu_heel_bit_for_bit(tmp_path):

@@ -88,7 +88,9 @@ class ControllerNode(Node):
                              f"{self.law_name!r}")
         if self.mode not in ("lockstep", "realtime"):
             raise ValueError(f"parameter 'mode' must be lockstep or realtime, got {self.mode!r}")
-        self.scenario = resolve(scenario_ref)
+        # with the bandwidths `hydro design` chose for this law (the scenario's tuning:), as
+        # hydro sim runs it
+        self.scenario = resolve(scenario_ref).for_law(self.law_name)
         try:
             check_law(self.law_name, self.scenario)
         except ValueError as exc:

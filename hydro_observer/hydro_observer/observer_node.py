@@ -66,7 +66,13 @@ class ObserverNode(LifecycleNode):
             if value not in choices:
                 raise ValueError(f"parameter '{name}' must be one of {', '.join(choices)}, got "
                                  f"{value!r}")
-        self.scenario = resolve(scenario_ref)
+        # the observer's settings `hydro design` chose for the law the controller runs (the
+        # scenario's tuning:, as hydro sim applies it); "" or a law without an entry: its own
+        tuning_law = ri.declare(self, "tuning_law", "",
+                                "law whose entry of the scenario's tuning: to apply ('' none)",
+                                read_only=True)
+        self.scenario = resolve(scenario_ref).for_law(tuning_law) if tuning_law else resolve(
+            scenario_ref)
         self.names = self.scenario.joint_names
         # NEC with a known bias reads the heel (the IMU's), for the nominal h(q, q_dot, heel)
         self.known_bias = takes_known_bias(self.kind, self.scenario)

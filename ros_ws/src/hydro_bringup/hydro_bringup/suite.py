@@ -230,6 +230,8 @@ def recorded_topics(cfg: SuiteConfig) -> tuple[str, ...]:
 def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[NodeProcess]:
     common = {"scenario": scenario_path, "mode": cfg.mode}
     plant = {**common, "duration": float(cfg.duration or cfg.scenario.duration), "hold": True}
+    # the observers take the settings the scenario's tuning: gives the controller's law
+    observer = {**common, **({"tuning_law": cfg.controller} if cfg.scenario.tuning else {})}
     if cfg.command_wait is not None:
         plant["command_wait"] = float(cfg.command_wait)
     plant_args = []
@@ -258,12 +260,12 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
               NodeProcess("trajectory_node", "hydro_controller", "trajectory_node",
                           {"scenario": scenario_path}, log_dir),
               NodeProcess(OBSERVER_NODES[cfg.observer], "hydro_observer",
-                          OBSERVER_NODES[cfg.observer], {**common, "autostart": "active"},
+                          OBSERVER_NODES[cfg.observer], {**observer, "autostart": "active"},
                           log_dir)]
     if cfg.standby:
         other = "bilinear" if cfg.observer == "nec" else "nec"
         nodes.append(NodeProcess(OBSERVER_NODES[other], "hydro_observer", OBSERVER_NODES[other],
-                                 {**common, "autostart": "inactive"}, log_dir))
+                                 {**observer, "autostart": "inactive"}, log_dir))
     controller = {**common, "law": cfg.controller, "active_observer": OBSERVER_NODES[cfg.observer]}
     if cfg.swaps:
         controller["swap_schedule"] = ";".join(f"{t:g}:{name}" for t, name in cfg.swaps)
