@@ -60,17 +60,7 @@ def corners_of(scenario: Scenario) -> list[dict]:
     return [f for f, _ in scenario.corners()] or [{}]
 
 
-def score(m: dict) -> float:
-    """Return the smallest of GM / 6 dB, PM / 30 deg, DM / 2 periods (0 if unstable)."""
-    if not m["stable"] or m.get("valve_saturated"):
-        return 0.0
-    parts = [(m["gain_margin_dB"] if m["gain_margin_dB"] is not None else math.inf)
-             / margins.REQUIRED["gain_margin_dB"]]
-    if m["phase_margin_deg"] is not None:
-        parts.append(m["phase_margin_deg"] / margins.REQUIRED["phase_margin_deg"])
-    if m["delay_margin_periods"] is not None:
-        parts.append(m["delay_margin_periods"] / margins.REQUIRED["delay_margin_periods"])
-    return max(0.0, min(parts))
+score = margins.margin_score           # the smallest of GM / 6 dB, PM / 30 deg, DM / 2 periods
 
 
 def corner_margins(scenario: Scenario, law: str = "nec", middle_only: bool = False,

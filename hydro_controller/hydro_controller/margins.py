@@ -449,6 +449,24 @@ def sensor_noise(scenario: Scenario) -> np.ndarray:
     return np.array(out) if scenario.noise else np.zeros(len(out))
 
 
+def margin_score(m: dict) -> float:
+    """
+    Return the smallest of GM / 6 dB, PM / 30 deg, DM / 2 periods (0 if unstable).
+
+    One number for "how far from the required margins" (below 1: short), so that the worst
+    point of a move is the one nearest to failing on any margin, not only on gain.
+    """
+    if not m["stable"] or m.get("valve_saturated"):
+        return 0.0
+    parts = [(m["gain_margin_dB"] if m["gain_margin_dB"] is not None else math.inf)
+             / REQUIRED["gain_margin_dB"]]
+    if m["phase_margin_deg"] is not None:
+        parts.append(m["phase_margin_deg"] / REQUIRED["phase_margin_deg"])
+    if m["delay_margin_periods"] is not None:
+        parts.append(m["delay_margin_periods"] / REQUIRED["delay_margin_periods"])
+    return max(0.0, min(parts))
+
+
 def meets(m: Margins) -> list[str]:
     """Return what falls short of `REQUIRED` (empty: the margins hold)."""
     short = []
@@ -490,7 +508,8 @@ def _analyse(scenario: Scenario, law: str, times: list[float] | None,
     per_joint = {}
     for j, name in enumerate(scenario.joint_names):
         rows = [margins(lin, j) for lin in lins]
-        worst = min(rows, key=lambda m: (m.stable, m.gain_margin_dB))
+        # nearest to failing on any margin (gain alone missed a 30.4 deg phase margin)
+        worst = min(rows, key=lambda m: (margin_score(m.as_dict()), m.stable, m.gain_margin_dB))
         per_joint[name] = {"points": [m.as_dict() for m in rows], "worst": worst.as_dict(),
                            "short_of_required": meets(worst)}
     middle = points[len(points) // 2]
