@@ -71,8 +71,7 @@ class ObserverNode(LifecycleNode):
         tuning_law = ri.declare(self, "tuning_law", "",
                                 "law whose entry of the scenario's tuning: to apply ('' none)",
                                 read_only=True)
-        self.scenario = resolve(scenario_ref).for_law(tuning_law) if tuning_law else resolve(
-            scenario_ref)
+        self.scenario = resolve(scenario_ref).for_law(tuning_law)      # "": no entry, itself
         self.names = self.scenario.joint_names
         # NEC with a known bias reads the heel (the IMU's), for the nominal h(q, q_dot, heel)
         self.known_bias = takes_known_bias(self.kind, self.scenario)
