@@ -20,6 +20,7 @@ from __future__ import annotations
 import base64
 import json
 import os
+import signal
 import socket
 import struct
 import time
@@ -269,9 +270,10 @@ def test_the_crane_is_served_the_same_way(tmp_path):
     from hydro_bringup.foxglove_client import FoxgloveClient
 
     port = _free_port()
-    # 6 s: the live view subscribes to a topic only once a client watches it, and DDS then
-    # matches each topic's reader on its own time (seconds apart under load, as in CI)
-    proc = start_hydro("launch", "--scenario", "multi_axis", "--duration", "6", "--foxglove",
+    # a long run, stopped with Ctrl-C once the client has what it checks: the live view
+    # subscribes to a topic only once a client watches it, and DDS then matches each topic's
+    # reader in its own time (seconds apart under load: a 6 s run once ended first in CI)
+    proc = start_hydro("launch", "--scenario", "multi_axis", "--duration", "120", "--foxglove",
                        str(port), "--node-logs", str(tmp_path / "logs"))
     client = None
     try:
@@ -283,14 +285,16 @@ def test_the_crane_is_served_the_same_way(tmp_path):
                     "100 crane steps of joint_states and 10 of pressure_a")
         gains = client.get_parameters(["/nec_controller.controller_bandwidth",
                                        "/plant.scenario"])
-        out, err = proc.communicate(timeout=300)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.communicate()
         if client is not None:
             client.close()
-    assert proc.returncode == 0, err
+    assert proc.returncode == 130, err                 # stopped by Ctrl-C, as hydro launch says
     names = {tuple(deserialize_message(m.payload, JointState).name)
              for m in client.received("/joint_states")}
     assert names == {("slew", "boom", "jib")}

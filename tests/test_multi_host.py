@@ -31,6 +31,7 @@ pytestmark = [pytest.mark.dds, pytest.mark.slow]
 REPO = Path(__file__).resolve().parents[1]
 ADDRESS_A, ADDRESS_B, PREFIX = "10.231.0.1", "10.231.0.2", 30      # the plant's, the controller's
 BREAK_S = 0.3
+PERIOD = 1e-3                     # nominal's control period [s]
 
 
 def ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -219,13 +220,10 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
     report = json.loads((tmp_path / "run.json").read_text())
     assert report["guarded_steps"] == 0 and report["steps_without_command"] == 0, report
     log, sim = np.load(tmp_path / "run.npz"), offline("nominal", 4.0)
+    # the launcher waits at the end for the repair of what it lost on the wire (seen in 1 of 7
+    # runs before it did: the loop had ended before this reader's repair came, NaN figures)
     unseen = np.flatnonzero(np.isnan(log["angle"][:, 0]))
-    if unseen.size:
-        # seen in 1 of 7 runs (2026-12-18): the loop went on (the controller had every step's
-        # inputs) but the launcher's monitor never got some steps' truth after the repair; a
-        # known defect of issue 20, said here rather than hidden (the figures would be NaN)
-        pytest.xfail(f"the launcher never got the truth of steps {unseen[:20].tolist()} "
-                     f"({unseen.size} in all; the break at step {stalled_at})")
+    assert report["truth_steps_unseen"] == 0 and unseen.size == 0, unseen[:20]
     for field in FIELDS:                         # up to the break, always the unbroken run
         assert np.array_equal(log[field][:stalled_at], sim[field][:stalled_at]), field
     assert not report["observer_failovers"], report["last_failover"]
@@ -233,6 +231,19 @@ def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroke
         assert np.array_equal(log[field], sim[field]), field
     print(f"lockstep: the loop stood still {max(gaps)[0]:.3f} s at step {max(gaps)[1]} for a "
           f"{BREAK_S:g} s break")
+
+
+def said_about_the_break(node_log: str, down: float) -> list[str]:
+    """The safe-state lines of a node's log, their rclpy stamps as s after `down` (wall time)."""
+    out = []
+    for line in node_log.splitlines():
+        if "safe state" in line:
+            stamp = line.split("[")[2].split("]")[0] if line.count("[") >= 3 else ""
+            try:
+                out.append(f"{float(stamp) - down:+.3f} s: {line.split(']: ')[-1][:80]}")
+            except ValueError:
+                out.append(line[:120])
+    return out
 
 
 def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts, tmp_path):
@@ -266,33 +277,39 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     peak = max(np.nanmax(log["pressure_a"]), np.nanmax(log["pressure_b"]))
     assert peak <= drive.relief_pressure + drive.relief_override, peak
     # the bag (recorded on the controller's side) shows the gap and the recovery, read by the
-    # commands' publish times (the controller's send times: a recorder lagging on a loaded
-    # machine takes them late, so its receive times can hide the gap): the controller's live
-    # commands (computed from an estimate) stop for the break, its safe nulls fill it, then the
-    # live ones go on
+    # commands' stamps (the step each was computed for), not by when the recorder took them:
+    # on two cores the 1 kHz loop is over-full (issue 17) and the recorder took the commands
+    # of the break 2-3 s late, all at once. The break in steps: from the newest truth the
+    # watcher had when the link went down, for as many steps as it was down
     typestore = get_typestore(Stores.ROS2_JAZZY)
     commands = []
     for m in open_bag(bag).messages({"/valve_command"}):
         msg = typestore.deserialize_cdr(m.data, "sensor_msgs/msg/JointState")
-        commands.append((m.publish_time * 1e-9, float(msg.effort[0]), msg.header.frame_id))
+        step = round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) / PERIOD)
+        commands.append((step, float(msg.effort[0]), msg.header.frame_id))
     commands.sort()
-    live = np.array([t for t, _, source in commands if source != ""])
-    spans = [(t1 - t0, t0) for t0, t1 in zip(live, live[1:]) if t1 > down[1] and t0 < up[1]]
-    gap, before = max(spans)
-    assert gap >= 0.9 * BREAK_S, gap
-    # while the link is down nothing new can reach the controller: from its measurement_timeout
-    # (0.1 s, and 0.1 s for what it had already taken) to the link's return, every command it
-    # sent is its safe null, one every 10 ms
-    # (from its first safe null on: a controller lagging on a loaded machine first answers the
-    # measurements it had queued before the break, 130 of them in one run)
-    nulls = [c[0] for c in commands if down[1] < c[0] < up[1] and c[2] == ""]
-    during = [c for c in commands if nulls and max(down[1] + 0.2, nulls[0]) < c[0] < up[1]]
-    assert len(during) >= 5 and all(v == 0.0 and source == "" for _, v, source in during), \
-        [c for c in during if c[1] != 0.0 or c[2] != ""][:10]
-    after = [c for c in commands if c[0] > before + gap + 0.5 and c[2] != ""]
+    k_down = max(k for wall, k in watch.steps() if wall <= down[0])
+    k_up = k_down + round((up[0] - down[0]) / PERIOD)
+    live = np.array([k for k, _, source in commands if source != ""])
+    # the controller's live commands (computed from an estimate) stop for the break: the
+    # longest span without one that overlaps it
+    spans = [(k1 - k0, k0, k1) for k0, k1 in zip(live, live[1:]) if k1 > k_down and k0 < k_up]
+    gap, before, after_gap = max(spans)
+    timeline = [c for c in commands if k_down - 20 <= c[0] <= k_up + 20]
+    assert gap >= 0.9 * BREAK_S / PERIOD, (gap, k_down, k_up, timeline[:20])
+    # it went safe in that span: it sent its null there, and nothing but 0 V
+    inside = [c for c in commands if before < c[0] < after_gap]
+    assert inside and all(v == 0.0 for _, v, _ in inside), \
+        (f"the break: steps {k_down}..{k_up}; commands inside the live gap {before}..{after_gap}: "
+         f"{inside[:20]}; the controller said (s after the link went down): "
+         f"{said_about_the_break(controller_log, down[1])}")
+    # and then the live ones go on, the valve moving again
+    after = [c for c in commands if c[0] > after_gap and c[2] != ""]
     assert after and any(v != 0.0 for _, v, _ in after)
-    assert live[-1] - (before + gap) > 1.0              # the measurements came back and went on
-    print(f"realtime: live commands stopped {gap:.3f} s for a {BREAK_S:g} s break, "
+    assert live[-1] - after_gap > 1.0 / PERIOD        # the measurements came back and went on
+    assert report["truth_steps_unseen"] == 0, report["truth_steps_unseen"]
+    print(f"realtime: live commands stopped {gap * PERIOD:.3f} s (steps {before}..{after_gap}) for "
+          f"the {BREAK_S:g} s break (steps {k_down}..{k_up}), "
           f"{report['command_timeouts_after_startup']} plant steps at null after its timeout, "
-          f"{len(during)} safe null commands sent while the link was down, peak pressure "
+          f"{len(inside)} safe null commands in that span, peak pressure "
           f"{peak / 1e5:.1f} bar")

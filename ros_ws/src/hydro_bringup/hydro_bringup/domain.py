@@ -27,10 +27,11 @@ from .launcher import LaunchError
 SUITE_NODES = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
                "fault_injector", "hydro_launch_monitor")
 # s the launcher looks at its domain before it starts a node (at least; longer while the
-# graph it sees still changes, up to 3x): a small script's node sees a running plant after
-# 0.6 s here, but the launcher's monitor saw the probe at 1.8 s and the plant at 2.5 s
-# (2026-12-15, a plant started a second before; with 1.5 s it missed it)
-DISCOVERY_WAIT = 3.0
+# graph it sees still changes, up to 3x). A new participant learns of an idle one when that
+# one next announces itself (Fast DDS: every 3 s): a new node saw an idle node 0.04-2.87 s
+# after it started here (10 trials, 2026-12-19), so a 3 s look missed a held plant once in a
+# full test run (the run then met it mid-way and failed, as it should, but did not refuse)
+DISCOVERY_WAIT = 4.0
 # s it then waits for suite nodes it saw to leave before it refuses: a process killed a moment
 # ago stays on the graph until its DDS lease (Fast DDS: 20 s) runs out
 BUSY_WAIT = 25.0

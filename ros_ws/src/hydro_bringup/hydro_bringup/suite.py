@@ -125,31 +125,56 @@ class RawMonitor:
 
     def __init__(self, node, period: float, kinds: dict) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
         from hydro_plant import ros_interface as ri
 
         self.period = period
         self.kinds = dict(kinds)
         self.raw: list[tuple[str, bytes]] = []
-        self.seen_topics: set[str] = set()
-        self.last_step = -1
+        self.truth_steps: set[int] = set()
+        self.newest: dict[str, int] = {}             # topic -> the newest step it brought
+        self.progress_topic = ri.TRUTH
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.last_progress = time.monotonic()
+        # KEEP_ALL, as the recorder: a reliable reader hands samples over in order, so behind
+        # one lost on the wire (a link break) the later ones wait in its history until the
+        # repair (up to a writer heartbeat, 3 s); a KEEP_LAST 1000 history overflows in that
+        # time at 1 kHz and loses them for good
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
         for topic, kind in self.kinds.items():
             node.create_subscription(kind, topic, lambda data, t=topic: self._on(t, data),
-                                     ri.LOOP_QOS, raw=True)
+                                     qos, raw=True)
         node.create_subscription(DiagnosticArray, ri.DIAGNOSTICS, self._on_diagnostics, 50)
 
     def _on(self, topic: str, data: bytes) -> None:
-        from hydro_plant import ros_interface as ri
-
         self.raw.append((topic, data))
-        self.seen_topics.add(topic)
-        if topic == ri.TRUTH:
-            k = stamp_step_of_cdr(data, self.period)
-            if k > self.last_step:
-                self.last_step = k
+        k = stamp_step_of_cdr(data, self.period)
+        if k > self.newest.get(topic, -1):
+            self.newest[topic] = k
+            if topic == self.progress_topic:
                 self.last_progress = time.monotonic()
+        if topic == self.progress_topic:
+            self.truth_steps.add(k)
+
+    @property
+    def seen_topics(self) -> set[str]:
+        """Return the topics that brought at least one message."""
+        return set(self.newest)
+
+    @property
+    def last_step(self) -> int:
+        """Return the newest step whose truth came (-1 before the first): the progress."""
+        return self.newest.get(self.progress_topic, -1)
+
+    def behind(self, step: int, slack: int = 100) -> list[str]:
+        """Return the topics seen whose newest step here is more than `slack` before `step`."""
+        return sorted(t for t, k in self.newest.items() if k < step - slack)
+
+    def unseen_truth(self, steps: int) -> int:
+        """Return how many of the steps 0..steps-1 have no truth here (yet)."""
+        return steps - len(self.truth_steps.intersection(range(steps)))
 
     def _on_diagnostics(self, msg) -> None:
         for status in msg.status:
@@ -333,6 +358,8 @@ class SuiteResult:
     cpu_per_step_s: dict = field(default_factory=dict)
     # foreign nodes and publishers the launcher met on the domain during the run
     foreign: list = field(default_factory=list)
+    # steps whose truth the launcher never got (their figures are NaN)
+    truth_steps_unseen: int = 0
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
@@ -410,18 +437,23 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
                        observer_exits=observer_exits,
                        command_sources=monitor.steps.command_sources,
                        processes=[node_names([p]) for p in processes],
-                       cpu_per_step_s=cpu, foreign=watch.report())
+                       cpu_per_step_s=cpu, foreign=watch.report(),
+                       truth_steps_unseen=monitor.unseen_truth(final_step))
 
 
 def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,
-                stalled,
-                progress=None) -> float:
+                stalled, progress=None, repair_timeout: float = 10.0) -> float:
     """
     Spin until the monitor saw the truth of `final_step`.
 
     Calls `each_spin()` (liveness checks, kills) each round; LaunchError(`stalled(step)`) after
     `stall_timeout` s without progress. Then 1.5 s more, so the last command and a diagnostics
-    round land. Returns the loop's wall time [s] (start to last step).
+    round land, and on up to `repair_timeout` s while a step's truth is still missing or a
+    topic's newest message is still far behind the last step (a sample lost on the wire
+    comes back when its writer's next heartbeat, every 3 s in Fast DDS, is answered, and a
+    loop that no longer needs it can end first; the samples after it wait behind it); what
+    is still missing then is counted (`unseen_truth`) and said, not left as silent NaN.
+    Returns the loop's wall time [s] (start to last step).
     """
     monitor.last_progress = started = time.monotonic()
     while monitor.last_step < final_step:
@@ -433,7 +465,9 @@ def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: f
             progress(monitor.last_step, final_step)
     loop_time = time.monotonic() - started
     settle = time.monotonic() + 1.5
-    while time.monotonic() < settle:
+    repaired_by = settle + repair_timeout
+    while time.monotonic() < settle or (time.monotonic() < repaired_by and (
+            monitor.unseen_truth(final_step) or monitor.behind(final_step))):
         executor.spin_once(timeout_sec=0.05)
     return loop_time
 

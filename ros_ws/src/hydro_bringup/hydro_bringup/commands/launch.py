@@ -383,6 +383,10 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
         print(f"warning: observer '{name}' exited with code {code} during the run; the controller "
               + ('failed over' if ctl.get('failovers', '0') != '0'
                  else 'held the keel (safe state)'))
+    if result.truth_steps_unseen:
+        print(f"warning: the launcher never got the truth of {result.truth_steps_unseen} step(s), "
+              "even after waiting for their repair: their figures are NaN and the metrics "
+              "leave them out", file=sys.stderr)
     bad = {name: code for name, code in result.exit_codes.items()
            if code not in (0, None) and name not in result.observer_exits}
 
@@ -416,6 +420,9 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "foreign_command_publishers": parse_seen(
                   diag.get("foreign_command_publishers_seen", "")),
               "guarded_steps": count("guarded_steps"),
+              # steps the launcher never got the truth of, even after waiting for their
+              # repair (their figures are NaN)
+              "truth_steps_unseen": result.truth_steps_unseen,
               "controllers": {run.controller: run.metrics}}
     report["foreign_publishers"] = result.foreign
     errors = []
