@@ -399,6 +399,11 @@ def _arc_columns(law: ControlLaw, joints: int) -> np.ndarray:
                             d.viscous])
 
 
+def rms_figure(scenario: Scenario) -> str:
+    """Return the key of `figures` that sums up a run's tracking: the end point's for an arm."""
+    return "rms_position_error_m" if scenario.axes > 1 else "rms_error_rad"
+
+
 def figures(prepared: Prepared) -> dict:
     """
     Return the kernel's figures in the shape of `closed_loop.metrics`.

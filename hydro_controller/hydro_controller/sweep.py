@@ -160,7 +160,7 @@ def assemble(scenario: Scenario, names: list[str], factors: np.ndarray,
                        figures={law: [by_index[i] for i in range(len(factors))]
                                 for law, by_index in figures.items()},
                        method="grid" if grid else "monte-carlo", seed=None if grid else seed,
-                       rms_figure="rms_position_error_m" if several else "rms_error_rad",
+                       rms_figure=batch.rms_figure(scenario),
                        peak_figure="max_position_error_m" if several else "max_error_rad")
 
 

@@ -108,17 +108,62 @@ def test_nec_over_the_whole_range_against_every_baseline():
     assert mid["joints"]["keel_cant"]["worst"]["phase_margin_deg"] < 30.0   # measured 22.5
 
 
-@pytest.mark.slow
-def test_the_crane_holds_its_payload_and_friction_range():
-    """multi_axis_robust: measured <= 0.11 % saturated, <= 0.068 V, <= 0.185x EL (grid 3)."""
+@pytest.mark.slow                  # 5 laws x 16 samples of the crane's 10 s move, ~30 s
+def test_the_crane_over_its_payload_and_friction_range_against_every_baseline():
+    """
+    multi_axis_robust, each law tuned by the rule (its tuning:), grid 4.
+
+    Measured: NEC's valves 0.00 % saturated, chatter <= 0.048 V, no limit cycle; NEC / the
+    best strong baseline median 0.321, worst 0.941 (payload 0.93, friction 1.33: next to the
+    model, where computed torque with an integrator is nearly exact), better in 16 of 16, at
+    most 0.5x in 11; NEC / exact linearisation <= 0.042.
+    """
     nominal = batch.figures(batch.prepare(resolve("multi_axis_nominal"), "nec"))
     worst_nominal = max(a["valve_chatter_V"] for a in nominal["axes"].values())
-    result = sweep.run(resolve("multi_axis_robust"), [("payload_factor", 0.6, 1.6),
-                                                      ("friction_factor", 0.5, 3.0)],
-                       count=2, grid=True, controllers=("nec", *PAPER_BASELINES))
+    crane_range = [("payload_factor", 0.6, 1.6), ("friction_factor", 0.5, 3.0)]
+    result = sweep.run(resolve("multi_axis_robust"), crane_range, count=4, grid=True,
+                       controllers=("nec", *PAPER_BASELINES, *STRONG_BASELINES))
     assert np.all(result.axis_column("nec", "valve_saturation_fraction") < 0.02)
     assert np.all(result.axis_column("nec", "valve_chatter_V") <= 1.5 * worst_nominal)
     assert np.all(np.isnan(result.axis_column("nec", "limit_cycle_amplitude_rad")))
     nec = result.column("nec", "rms_position_error_m")
-    best = np.min([result.column(b, "rms_position_error_m") for b in PAPER_BASELINES], axis=0)
-    assert np.all(nec <= 0.5 * best)
+    assert np.all(nec <= 0.1 * result.column("exact_linearization", "rms_position_error_m"))
+    best = np.min([result.column(b, "rms_position_error_m") for b in STRONG_BASELINES], axis=0)
+    ratio = nec / best
+    assert np.all(ratio < 1.0) and np.median(ratio) < 0.4
+    assert np.sum(ratio <= 0.5) >= 11
+    # issue 16's 0.5x is not met everywhere: the worst is the sample nearest the model
+    nearest = np.argmin(np.abs(result.factors[:, 0] - 1.0) + np.abs(result.factors[:, 1] - 1.0))
+    assert np.argmax(ratio) == nearest and ratio[nearest] > 0.5
+
+
+@pytest.mark.slow                  # 4 laws at 9 + 5 points of the keel and the crane, ~35 s
+def test_next_to_the_model_nec_is_not_the_best_and_the_design_says_where():
+    """
+    `hydro design`'s comparison adds the nominal model itself to the corners.
+
+    The sweep's grids never hit it (0.87 and 1.23 around the weighed payload). Measured: the
+    keel's corners 0.17-0.29x, the model 7.7x (computed torque + integral 0.023 mrad, NEC
+    0.175); the crane's corners 0.22-0.37x, the model 2.4x. Along the keel's payload with the
+    rest at the model: 0.40x at 0.8, 0.79x at 0.9, 1.5x at 0.95, 0.97x at 1.1, 0.52x at 1.2.
+    """
+    laws = ("nec", *STRONG_BASELINES)
+    for name, corners_at_most, model_at_least in (("robust", 0.35, 5.0),
+                                                  ("multi_axis_robust", 0.45, 2.0)):
+        sc = resolve(name)
+        out = design.compare({law: sc for law in laws}, "nec")
+        model = [p for p in out["points"] if p["model"]]
+        assert len(model) == 1 and set(model[0]["factors"].values()) == {1.0}
+        corners = [p["ratio"] for p in out["points"] if not p["model"]]
+        assert len(corners) == 2 ** len(sc.uncertainty)
+        assert max(corners) <= corners_at_most, (name, corners)
+        assert model[0]["ratio"] >= model_at_least, (name, model[0])
+        assert model[0]["best_other"] == "exact_linearization_integral"
+    # a payload 20 % off the model is enough for NEC to gain again
+    sc = resolve("robust")
+    off = [sc.with_truth(payload_factor=p, inertia_factor=1.0, friction_factor=1.0)
+           for p in (0.8, 1.2)]
+    nec = np.array([r["rms_error_rad"] for r in batch.run_many(off, "nec")])
+    best = np.min([[r["rms_error_rad"] for r in batch.run_many(off, b)]
+                   for b in STRONG_BASELINES], axis=0)
+    assert np.all(nec / best < 0.6), nec / best               # measured 0.40, 0.52

@@ -305,3 +305,25 @@ def test_design_names_the_corner_that_fails(tmp_path):
     assert res.returncode == 1 and "cannot be held with these margins" in res.stdout
     assert not report["holds"] and report["worst_corner"]["factors"] == {"inertia_factor": 3.0}
     assert "worst corner: inertia_factor 3" in res.stdout and "M0 =" in res.stdout
+
+
+@pytest.mark.slow                  # two laws' candidates at two corners of a 3 s tack, ~20 s
+def test_design_of_several_laws_compares_them_at_the_nominal_model_too(tmp_path):
+    """
+    The corners of a declared payload range, and the model itself between them.
+
+    Measured (noise off): NEC 0.20x and 0.29x computed torque + integral at payload 0.8 and
+    1.2, and 3.1x at the model, where a law built on the model is nearly exact.
+    """
+    path = tmp_path / "narrow.yaml"
+    path.write_text("params: keel_vo70\nduration: 3\ntrajectory: {kind: tack, start_deg: 30, "
+                    "end_deg: -30, start_time: 0.5, move_time: 2.0}\n"
+                    "uncertainty: {payload_factor: [0.8, 1.2]}\n")
+    res = hydro("design", "--scenario", str(path), "--controller", "nec",
+                "exact_linearization_integral", "--json", str(tmp_path / "d.json"))
+    assert res.returncode == 0, res.stderr
+    points = json.loads((tmp_path / "d.json").read_text())["comparison"]["points"]
+    assert [p["factors"] for p in points] == [{"payload_factor": 0.8}, {"payload_factor": 1.2},
+                                              {"payload_factor": 1.0}]
+    assert points[2]["model"] and points[2]["ratio"] > 1.0 > max(p["ratio"] for p in points[:2])
+    assert "the least gain at the nominal model" in res.stdout

@@ -8,15 +8,20 @@ for the best margins at the valve input at the worst corner (middle of the move)
 checks the pair at every corner and every operating point along the move against gain >= 6
 dB, phase >= 30 deg, delay >= 2 control periods (`hydro margins`: the linearised sampled
 loop). Then, per law given (`--controller`, several: the baselines tuned by the same rule,
-on the first law's M0 and inner loop), the outer loop's bandwidth omega_c (6, 7.5, 9, 12
-rad/s) and the law's observer (NEC's LQE intensity 1e8, 1e9, 1e10 (N m)^2/s; ADRC's LESO at
-50, 100, 150 rad/s): every candidate run at every corner on the compiled loop, kept if the
-valve holds there (saturated < 2 %, chatter <= 0.1 V, no limit cycle) and the margins hold,
-the smallest worst-corner RMS error chosen. Prints what it chose (and the `tuning:` entry
-that applies it), each corner's worst margins, the worst corner, and, when the range cannot
-be held with these margins, which corner fails and by what (exit status 1). A scenario
-without an `uncertainty:` section is checked at its truth alone. Takes about a second per
-corner and candidate for the margins, 0.2 s per corner and candidate for the runs.
+on the first law's M0 and inner loop), the outer loop's bandwidth omega_c (6, 7.5, 9
+rad/s), the load-pressure loop's integral (0, 1, 2, 5 rad/s) and the law's observer (NEC's
+LQE intensity 1e8, 1e9, 1e10 (N m)^2/s; ADRC's LESO at 50, 100, 150 rad/s): every candidate
+run at every corner on the compiled loop, kept if the valve holds there (saturated < 2 %,
+chatter <= 0.1 V, no limit cycle) and the margins hold, the smallest worst-corner RMS error
+chosen. Prints what it chose (and the `tuning:` entry that applies it), each corner's worst
+margins, the worst corner, and, when the range cannot be held with these margins, which
+corner fails and by what (exit status 1). With several laws it then compares the first with
+the best of the others, each as chosen, at every corner and at the nominal model itself
+(every factor 1, inside the range): where the model is nearly the truth a law built on it
+is nearly exact, so that is where the first law gains least. A scenario without an
+`uncertainty:` section is checked at its truth alone. Takes about a second per corner and
+candidate for the margins, 0.2 s per corner and candidate for the runs (the crane's 10 s
+move: 7 min for four laws).
 """
 from __future__ import annotations
 
@@ -95,8 +100,28 @@ def _print_law(result: dict) -> None:
               f"{'; '.join(worst['short_of_required'])}")
 
 
+def _print_comparison(comparison: dict, first: str) -> None:
+    """Print `first` against the best other law at each corner and the model point."""
+    unit = "mm" if comparison["figure"] == "rms_position_error_m" else "mrad"   # m, rad x 1e3
+    points = comparison["points"]
+    print(f"  {first} against the best other law designed here, each with its choice, RMS "
+          f"error at every corner and at the nominal model itself:")
+    for row in points:
+        where = "the nominal model (every factor 1)" if row["model"] else _corner(row["factors"])
+        print(f"    {where:58s} {first} {1e3 * row['rms'][first]:.3f} {unit}, "
+              f"{row['best_other']} {1e3 * row['rms'][row['best_other']]:.3f} {unit}: "
+              f"{row['ratio']:.2f}x")
+    within = sum(row["ratio"] <= 0.5 for row in points)
+    worst = max(points, key=lambda row: row["ratio"])
+    where = "the nominal model" if worst["model"] else _corner(worst["factors"])
+    why = (": where the model is nearly the truth a law built on it is nearly exact"
+           if worst["model"] else "")
+    print(f"    at most 0.5x at {within} of {len(points)} points; the least gain at {where} "
+          f"({worst['ratio']:.2f}x){why}")
+
+
 def run(args: argparse.Namespace) -> int:
-    from hydro_controller.design import design, inner_design
+    from hydro_controller.design import compare, design, inner_design, with_tuning
     from hydro_plant.scenario import resolve
 
     from ..laws import scenario_laws
@@ -132,8 +157,14 @@ def run(args: argparse.Namespace) -> int:
               f"{own['pressure_bandwidth_rad_s']:g} and {own['nominal_inertia_ratio']:g})")
     for result in results:
         _print_law(result)
+    comparison = None
+    if len(laws) > 1:
+        comparison = compare({r["law"]: with_tuning(inner[0], r["law"], r["tuning"])
+                              for r in results}, laws[0])
+        _print_comparison(comparison, laws[0])
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"scenario": scenario.name, **first,
-                       "others": {r["law"]: r for r in results[1:]}}, fh, indent=2, default=str)
+                       "others": {r["law"]: r for r in results[1:]},
+                       "comparison": comparison}, fh, indent=2, default=str)
     return 0 if all(r["holds"] for r in results) else 1
