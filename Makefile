@@ -43,8 +43,8 @@ experiments: venv
 JOBS ?= 2
 test: venv
 	@status=0; \
-	$(PY) -m pytest -q -n $(JOBS) -m "not dds" $(TESTS) || status=1; \
-	$(PY) -m pytest -q -m dds $(TESTS) || status=1; \
+	$(PY) -m pytest -q -n $(JOBS) -m "not dds" --durations=10 $(TESTS) || status=1; \
+	$(PY) -m pytest -q -m dds --durations=15 $(TESTS) || status=1; \
 	exit $$status
 
 # The fast tier, in under 2 minutes: no test that starts ROS 2 nodes or DDS (marked dds), nor the

@@ -14,7 +14,9 @@ from hydro_plant.plant import keel_plant
 STEP_TIME, DURATION = 0.2, 2.0
 
 
-@pytest.mark.parametrize("name, volts", [("keel_vo70", 3.0), ("bench_rig", 1.0)])
+@pytest.mark.parametrize("name, volts", [
+    # the keel case integrates 2 s at a tight tolerance (13 s): make test runs it, test-fast not
+    pytest.param("keel_vo70", 3.0, marks=pytest.mark.slow), ("bench_rig", 1.0)])
 def test_matches_tight_solve_ivp_over_a_valve_step_and_an_impact(name, volts):
     p = P.load(name)
     impacts = [(0.6, 0.3 * p.gravity_moment, 0.05, 0.005)]          # a wave slam at 0.6 s

@@ -25,6 +25,7 @@ def test_unknown_parameter_set_is_one_line_and_exit_2():
                                   "'no_such_set'; shipped: bench_rig, keel_vo70")
 
 
+@pytest.mark.slow
 def test_bilinearize_reports_the_fit_of_both_models(tmp_path, capsys):
     out_json = tmp_path / "bls.json"
     assert main(["bilinearize", "--params", "keel_vo70", "--identification-duration", "10",
@@ -38,6 +39,7 @@ def test_bilinearize_reports_the_fit_of_both_models(tmp_path, capsys):
     assert len(analytic["A"]) == 3 and analytic["N"][2][2] < 0.0
 
 
+@pytest.mark.slow
 def test_sim_writes_the_documented_json_and_the_figure(tmp_path):
     out_json, out_png = tmp_path / "run.json", tmp_path / "run.png"
     assert main(["sim", "--scenario", "mismatch", "--controller", "all", "--duration", "3",
