@@ -136,9 +136,13 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
     assert abs(q[-1] - q[-500]) < 1e-3                      # the keel holds (leakage drift only)
 
 
-@pytest.mark.xfail(strict=False, reason="flaky since the stray-publisher guard merged "
-                   "(2026-12-15): in 1 of 3 runs the controller ended on nec_observer after the "
-                   "swap to the late observer; not yet diagnosed")
+# Was xfail (flaky since 2026-12-15: in 1 of 3 runs the controller ended on nec_observer after
+# the swap). Found 2026-12-20: the late observer, shadowing in its own process, lags the loop by
+# 150-340 steps; swapped in, it answers that backlog first, and the lockstep failover counted 0.5 s
+# from the step's wait, not from the observer's silence (now both: supervision.py); and a lag of
+# more than 1000 steps on one of its topics killed it (KeyError in StampSync, now dropped and
+# counted). Made to lag on purpose (nice 19 beside a busy loop) it failed over at the swap before
+# both fixes and not after.
 def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 

@@ -25,7 +25,8 @@ step. `swap_schedule` ("t:node;t:node") plans swaps in advance. The switch happe
 step boundary: the target is activated (it has been shadowing, and republishes its
 latest estimate on activation), the previous one deactivated.
 Failover: if the selected observer's estimate of a step is missing
-`estimate_timeout_periods` control periods (wall time in lockstep, at least 0.5 s;
+`estimate_timeout_periods` control periods (wall time in lockstep, at least 0.5 s, and
+the observer silent for as long: one answering a backlog of older steps is only late;
 realtime: sim time, and the observer silent for as long in wall time, at least 0.5 s,
 so a merely late observer on a loaded machine is not failed) after everything else of
 that step, a standby (another node offering `estimate`) is activated; with none, the valve

@@ -9,7 +9,9 @@ is tested with a fake clock.
 Swaps: `plan` (the parameters active_observer and swap_at) and the swap schedule
 ("t:node;t:node") switch at a step boundary. Failover: the active observer's estimate
 is missing for `timeout_periods` control periods. Lockstep: for max(K T, 0.5 s) of wall
-time once everything else of a step is in. Realtime: the newest measurement is more than
+time once everything else of a step is in, the observer silent for as long (one still
+publishing estimates of older steps is catching up: a shadow that lagged, just swapped in,
+answers its backlog first). Realtime: the newest measurement is more than
 K steps ahead of the newest estimate (sim time) and the observer has been silent for
 max(K T, 0.5 s) of wall time, so a merely late observer on a loaded machine is not
 failed. Failover is armed only once the active observer delivered, or `ACTIVATION_GRACE`
@@ -169,7 +171,11 @@ class ObserverSupervisor:
             if self._waiting_since is None:
                 self._waiting_since = now
                 return None
-            return min(waiting) if now - self._waiting_since >= self.failover_wall else None
+            if now - self._waiting_since < self.failover_wall:
+                return None
+            # still delivering (older steps: a shadow's backlog after a swap) is late, not failed
+            heard = max(self._switch_wall, self._last_estimate_wall or self._switch_wall)
+            return min(waiting) if now - heard >= self.failover_wall else None
         if measured_step is None:
             return None
         if measured_step - self._latest_estimate_step <= self.timeout_periods:

@@ -87,6 +87,18 @@ def test_lockstep_failover_after_exactly_the_timeout_and_not_before():
                             "(failover: no estimate from 'nec_observer')"]
 
 
+def test_lockstep_an_observer_answering_its_backlog_is_late_not_failed():
+    # a shadow swapped in while it lagged the loop publishes the steps it is behind on first
+    # (seen 2026-12-20: a late-started observer 150-340 steps behind, failed over at the swap)
+    sv = lockstep_armed()
+    sv.failover_step(100.0, waiting=[9000])
+    for k, now in enumerate((100.2, 100.4, 100.6, 100.8, 101.0)):
+        assert sv.delivered("nec_observer", 8000 + k, now)              # older steps: alive
+        assert sv.failover_step(now + 0.05, waiting=[9000]) is None      # waiting > 0.5 s
+    assert sv.failover_step(101.49, waiting=[9000]) is None               # silent 0.49 s
+    assert sv.failover_step(101.5, waiting=[9000]) == 9000                # silent 0.5 s: failed
+
+
 def test_the_wait_restarts_when_a_step_completes_or_nothing_waits():
     sv = lockstep_armed()
     sv.failover_step(100.0, waiting=[3])

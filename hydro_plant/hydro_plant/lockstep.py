@@ -46,10 +46,11 @@ class StampSync:
 
     def store(self, topic: str, step: int, msg) -> bool:
         """
-        Keep `msg` as step's input on `topic`.
+        Keep `msg` as step's input on `topic`; return whether the step is kept.
 
         False (and nothing kept) for a step already completed, calling `on_repeat` for a resend of
-        the last one.
+        the last one, and for a step older than the `max_pending` kept (dropped at once, counted:
+        e.g. a lagging topic's message for a step whose other inputs were already dropped).
         """
         if step <= self._last_completed:
             resend = step == self._last_completed and topic == self.topics[0]
@@ -60,7 +61,7 @@ class StampSync:
         while len(self._pending) > self.max_pending:
             del self._pending[min(self._pending)]
             self.dropped += 1
-        return True
+        return step in self._pending
 
     def add(self, topic: str, step: int, msg) -> None:
         """Store `msg`; once every topic of `step` is in, complete it and call back."""

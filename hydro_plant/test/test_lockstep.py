@@ -64,6 +64,21 @@ def test_memory_stays_bounded_when_a_topic_never_comes():
     assert r.sync.waiting_for("estimate") == list(range(900, 1000))
 
 
+def test_a_lagging_topic_for_a_step_already_dropped_is_dropped_not_a_crash():
+    # a shadow observer lagging on one of its topics (seen 2026-12-20: its heel reader behind its
+    # joint_states reader by more than max_pending steps): the late message's step is older than
+    # every kept one; it used to be stored, dropped at once, then looked up (KeyError: the node
+    # died)
+    r = Recorder(topics=["joint_states", "heel"], max_pending=3)
+    for k in range(10, 14):
+        r.give(k, "joint_states")
+    assert r.sync.pending_steps == 3 and r.sync.dropped == 1           # step 10 dropped
+    r.give(10, "heel")
+    assert r.done == [] and r.sync.dropped == 2 and r.sync.pending_steps == 3
+    r.give(11, "heel")                                                  # still kept: completes
+    assert [step for step, _ in r.done] == [11]
+
+
 def test_waiting_for_and_complete_without_one_topic():
     r = Recorder()
     r.give(7, "joint_states", "reference")
