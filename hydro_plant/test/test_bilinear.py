@@ -15,6 +15,7 @@ def validation_runs():
     return step_experiments(KEEL, DT)
 
 
+@pytest.mark.slow          # the step experiments cost 12 s: make test, not test-fast
 def test_analytic_model_reproduces_the_load_pressure_step_responses(validation_runs):
     fit = B.validate(B.analytic(KEEL), validation_runs, DT)
     assert fit["load_pressure"] < 0.10          # issue 3: NRMSE below 10 % (measured 7.9 %)
@@ -33,6 +34,7 @@ def test_identification_recovers_a_known_bilinear_system():
         assert np.all(np.abs(est[~mask]) <= 1e-6 * np.abs(truth).max()), mat
 
 
+@pytest.mark.slow          # the step experiments cost 12 s: make test, not test-fast
 def test_identification_from_noisy_truth_plant_data_predicts_held_out_steps(validation_runs):
     u = valve_doublets(20.0, DT, seed=1, amplitude=(0.5, 2.0))
     x = run_open_loop(KEEL, u, DT, sensor_noise=True, seed=1)

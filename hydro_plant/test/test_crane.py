@@ -109,6 +109,7 @@ def test_end_point_matches_the_geometry():
             z) == pytest.approx((G.jib_length, 0.0, G.pivot_height + G.boom_length), abs=1e-12)
 
 
+@pytest.mark.slow          # 5 s of a tight implicit solve: make test, not test-fast
 def test_coupled_rk4_matches_a_tight_implicit_solver():
     """
     The plant's sub-stepped RK4 against Radau (rtol 1e-9) on the same right-hand side.
