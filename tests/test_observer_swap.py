@@ -143,11 +143,16 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
 # steps on one of its topics killed it (KeyError in StampSync, now dropped and counted). Made to lag
 # on purpose (nice 19 beside a busy loop) it failed over at the swap before the fixes and not after.
 # Still open: 2 of 40 runs after the fixes failed; the one captured failed over at the swap step,
-# 0.6 s after the late observer logged its activation (its log and the JSON are in the assertion
-# message); the cause is not yet found.
-@pytest.mark.xfail(strict=False, reason="2 of 40 runs failed (2026-12-20, after two causes were "
-                   "fixed); the one captured: failover at the swap step 0.6 s after the late "
-                   "observer's activation; cause not found")
+# 0.6 s after the late observer logged its activation. What a probe showed (the late observer at
+# nice 19 beside a busy loop, its state logged at activation): the lockstep loop does not wait for
+# a shadow, so one in its own process that cannot keep up falls behind (1900-2440 steps at the
+# swap) and its inputs of different topics no longer line up (StampSync dropped 470-2360 steps,
+# measurements waited for commands it did not have); activated (confirmed in 0.1 s), it could not
+# answer the swap step, and the failover was right. Not done: a lockstep swap that waits until
+# the target has caught up.
+@pytest.mark.xfail(strict=False, reason="2 of 40 runs failed (2026-12-20): a late shadow in its "
+                   "own process falls behind the lockstep loop and cannot answer the swap step "
+                   "within the failover time; a swap that waits for it is not done")
 def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 

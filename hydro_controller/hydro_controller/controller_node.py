@@ -227,9 +227,20 @@ class ControllerNode(Node):
     def _change_state(self, node_name: str, transition: int) -> None:
         client = self._lifecycle_client(node_name)
         if client.service_is_ready() or client.wait_for_service(timeout_sec=0.2):
-            client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+            future = client.call_async(ChangeState.Request(transition=Transition(id=transition)))
+            if transition == Transition.TRANSITION_ACTIVATE:
+                future.add_done_callback(lambda f, name=node_name: self._on_activated(name, f))
         else:
             self.get_logger().warning(f"lifecycle service of '{node_name}' is not available")
+
+    def _on_activated(self, node_name: str, future) -> None:
+        """Start the new observer's grace before a failover when it answers its activation."""
+        try:
+            if future.result().success:
+                self.supervisor.activated(node_name, time.monotonic())
+                self.get_logger().info(f"observer '{node_name}' confirmed its activation")
+        except Exception as exc:   # a failed call: no answer to take
+            self.get_logger().warning(f"activation of '{node_name}' not confirmed: {exc}")
 
     def _execute(self, switch: Switch) -> None:
         """Activate the new observer, deactivate the old one, and use a waiting estimate."""

@@ -15,8 +15,9 @@ answers its backlog first). Realtime: the newest measurement is more than
 K steps ahead of the newest estimate (sim time) and the observer has been silent for
 max(K T, 0.5 s) of wall time, so a merely late observer on a loaded machine is not
 failed. Failover is armed only once the active observer delivered, or `ACTIVATION_GRACE`
-after a switch. With no standby the controller holds the valve at null (safe state)
-until an observer delivers or appears.
+after a switch (or after the observer confirmed its activation, if that came later). With
+no standby the controller holds the valve at null (safe state) until an observer delivers
+or appears.
 """
 from __future__ import annotations
 
@@ -137,6 +138,16 @@ class ObserverSupervisor:
             switch = self._switch(name, max(s, step), "scheduled swap", now, observers)
             switches += [switch] if switch is not None else []
         return switches
+
+    def activated(self, name: str, now: float) -> None:
+        """
+        Observer `name` confirmed its activation (its lifecycle service answered) at `now` [s].
+
+        If it is the active one and has not delivered yet, its grace starts again: a shadow with a
+        backlog takes the request in turn, after the messages queued before it.
+        """
+        if name == self.active and not self._active_seen:
+            self._switch_wall = max(self._switch_wall, now)
 
     # --- estimates and failover
     def delivered(self, source: str, step: int, now: float) -> bool:

@@ -148,6 +148,28 @@ def test_no_failover_within_the_activation_grace_of_a_new_observer():
     assert sv.failover_step(103.7, waiting=[7]) == 7
 
 
+def test_the_grace_restarts_when_the_new_observer_confirms_its_activation():
+    # a lagging shadow takes the activation request after its backlog (seen 2026-12-20: activated
+    # while its queue still held seconds of the loop's messages): the grace runs from then
+    sv = lockstep_armed()
+    switch = sv.fail_over(7, 100.0, BOTH)
+    sv.activated("nec_observer", 101.0)                      # not the active one: no effect
+    sv.activated("bilinear_observer", 101.8)
+    # without the confirmation armed at 102.0, failed at 102.5; now still in its grace
+    assert sv.failover_step(100.0 + ACTIVATION_GRACE, waiting=[8]) is None
+    assert sv.failover_step(100.0 + ACTIVATION_GRACE + 0.5, waiting=[8]) is None
+    assert sv.failover_step(101.8 + ACTIVATION_GRACE, waiting=[8]) is None    # armed: wait starts
+    assert sv.failover_step(101.8 + ACTIVATION_GRACE + 0.5, waiting=[8]) == 8
+    assert switch.activate == "bilinear_observer"
+    # once it delivered, a late confirmation changes nothing
+    sv = lockstep_armed()
+    sv.fail_over(7, 100.0, BOTH)
+    sv.delivered("bilinear_observer", 7, 100.1)
+    sv.activated("bilinear_observer", 105.0)
+    sv.failover_step(100.2, waiting=[8])
+    assert sv.failover_step(100.7, waiting=[8]) == 8
+
+
 def test_with_no_standby_the_safe_state_until_an_observer_returns():
     sv = lockstep_armed()
     sv.failover_step(100.0, waiting=[9])
