@@ -44,6 +44,8 @@ SLOW_CLIENT_WINDOW = 35.0       # s: a client reported slow this recently makes 
 # that keeps up on average gets every message (about 20 MB at most for the suite's messages)
 REPLAY_BACKLOG = 100_000
 STOP_TIMEOUT = 2.0             # s: the most the server's stop may take
+# s a topic may be off the graph before its channel is closed (its endpoints may be replaced)
+VANISH_GRACE = 2.0
 
 
 def stop_server(server, timeout: float = STOP_TIMEOUT) -> None:
@@ -182,6 +184,8 @@ class LiveViewNode(Node):
         self.parameters = ParameterBridge(self.context, f"{self.get_name()}_parameters",
                                           {self.get_fully_qualified_name()}, timeout)
         self.channels: dict[str, object] = {}
+        self.types: dict[str, str] = {}                  # topic -> its type, while advertised
+        self.vanished: dict[str, float] = {}             # topic -> when it left the graph [s]
         self.subscriptions_raw: dict[str, object] = {}
         self.skipped: set[str] = set()
         self.forwarded = 0
@@ -209,8 +213,15 @@ class LiveViewNode(Node):
     def _selected(self, topic: str) -> bool:
         return not any(part.startswith(HIDDEN_PREFIX) for part in topic.split("/") if part)
 
-    def discover(self) -> None:
-        """Advertise new topics, forget vanished ones, subscribe to those a client watches."""
+    def discover(self, now: float | None = None) -> None:
+        """
+        Advertise new topics, forget vanished ones, subscribe to those a client watches.
+
+        A topic is forgotten (its channel closed) only once it has been off the graph for
+        `VANISH_GRACE`: one whose only endpoints are replaced (an observer's shadow subscription
+        going while its publisher is not yet discovered) keeps its channel id, so a client
+        subscribed to it goes on receiving.
+        """
         from foxglove import Channel, Schema
 
         from .bag.definitions import DefinitionNotFound, message_definition
@@ -232,13 +243,20 @@ class LiveViewNode(Node):
             self.channels[topic] = Channel(
                 topic, message_encoding="cdr", context=self.context_fox,
                 schema=Schema(name=types[0], encoding=encoding, data=text.encode()))
-        for topic in [t for t in self.channels if t not in graph]:
-            self._unsubscribe(topic)
-            self.channels.pop(topic).close()
+            self.types[topic] = types[0]
+        now = time.monotonic() if now is None else now
+        for topic in list(self.channels):
+            if topic in graph:
+                self.vanished.pop(topic, None)
+            elif now - self.vanished.setdefault(topic, now) >= VANISH_GRACE:
+                self._unsubscribe(topic)
+                self.channels.pop(topic).close()
+                self.types.pop(topic, None)
+                self.vanished.pop(topic)
         for topic, channel in self.channels.items():
             watched = channel.has_sinks()
             if watched and topic not in self.subscriptions_raw:
-                self._subscribe(topic, graph[topic][0], channel)
+                self._subscribe(topic, self.types[topic], channel)
             elif not watched and topic in self.subscriptions_raw:
                 self._unsubscribe(topic)
 

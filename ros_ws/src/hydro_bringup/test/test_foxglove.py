@@ -186,3 +186,33 @@ def test_a_port_in_use_is_refused_before_anything_starts():
             assert (f"--foxglove {port} --foxglove-host 127.0.0.1: cannot serve there"
                     in got.stderr), got.stderr
             assert len(got.stderr.strip().splitlines()) == 1
+
+
+def test_a_topic_off_the_graph_for_a_moment_keeps_its_channel(monkeypatch):
+    # 2026-12-20, make test: the live view closed /estimate's channel when the topic left one
+    # graph poll (an observer's shadow subscription going before its publisher was discovered);
+    # the client's subscription went with it and no estimate reached it
+    import foxglove
+
+    from hydro_bringup import live_view
+
+    graph = {"/estimate": ["sensor_msgs/msg/JointState"]}
+    view = live_view.LiveViewNode.__new__(live_view.LiveViewNode)
+    view.context_fox = foxglove.Context()
+    view.channels, view.types, view.vanished = {}, {}, {}
+    view.subscriptions_raw, view.skipped = {}, set()
+    view.get_topic_names_and_types = lambda: list(graph.items())
+    view.get_logger = lambda: None
+    view.discover(now=0.0)
+    channel = view.channels["/estimate"]
+    graph.clear()                                       # off the graph for one poll and more
+    view.discover(now=0.2)
+    view.discover(now=0.2 + live_view.VANISH_GRACE - 0.01)
+    assert view.channels["/estimate"] is channel
+    graph["/estimate"] = ["sensor_msgs/msg/JointState"]  # back: the same channel, the same id
+    view.discover(now=3.0)
+    assert view.channels["/estimate"] is channel and not view.vanished
+    graph.clear()                                       # gone for good: closed after the grace
+    view.discover(now=4.0)
+    view.discover(now=4.0 + live_view.VANISH_GRACE)
+    assert "/estimate" not in view.channels and "/estimate" not in view.types
