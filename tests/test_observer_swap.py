@@ -141,7 +141,9 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
 # swapped in, answers that backlog first, while the lockstep failover counted 0.5 s from the step's
 # wait and not from the observer's silence (now both: supervision.py); and a lag of more than 1000
 # steps on one of its topics killed it (KeyError in StampSync, now dropped and counted). Made to lag
-# on purpose (nice 19 beside a busy loop) it failed over at the swap before the fixes and not after.
+# on purpose (nice 19 beside a busy loop) it failed over at the swap in 2 of 2 runs before the
+# fixes (one with the KeyError); after them the first such run swapped and five later ones failed
+# over, starved 1900-2440 steps behind (below): the crash is gone, the swap under load is not shown.
 # Still open: 2 of 40 runs after the fixes failed; the one captured failed over at the swap step,
 # 0.6 s after the late observer logged its activation. What a probe showed (the late observer at
 # nice 19 beside a busy loop, its state logged at activation): the lockstep loop does not wait for

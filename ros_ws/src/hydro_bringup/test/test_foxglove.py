@@ -188,7 +188,7 @@ def test_a_port_in_use_is_refused_before_anything_starts():
             assert len(got.stderr.strip().splitlines()) == 1
 
 
-def test_a_topic_off_the_graph_for_a_moment_keeps_its_channel(monkeypatch):
+def test_a_topic_off_the_graph_for_a_moment_keeps_its_channel():
     # 2026-12-20, make test: the live view closed /estimate's channel when the topic left one
     # graph poll (an observer's shadow subscription going before its publisher was discovered);
     # the client's subscription went with it and no estimate reached it
