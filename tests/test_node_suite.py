@@ -104,10 +104,13 @@ def test_offshore_over_dds_feeds_exact_linearization_the_imu_heel_bit_for_bit(tm
 
 
 def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
+    temp = tmp_path / "tmp"
+    temp.mkdir()
     proc = start_hydro("launch", "--scenario", "nominal", "--duration", "1.0", "--mode", "realtime", "--no-standby",
-                       "--json", str(tmp_path / "rt.json"))
+                       "--json", str(tmp_path / "rt.json"), env={**os.environ, "TMPDIR": str(temp)})
     out, err = proc.communicate(timeout=240)
     assert proc.returncode == 0, err
+    assert not list(temp.glob("hydro_launch_*"))        # a clean run leaves no node logs behind
     report = json.loads((tmp_path / "rt.json").read_text())
     assert report["mode"] == "realtime"
     assert isinstance(report["late_commands"], int) and report["late_commands"] >= 0
@@ -174,14 +177,14 @@ def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(r
             proc.kill()
 
 
-def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node):
+def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 
     from hydro_plant import ros_interface as ri
 
     steps = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: steps.append(m.clock.nanosec), ri.LOOP_QOS)
-    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "60")
+    proc = start_hydro("launch", "--scenario", "nominal", "--duration", "60", env={**os.environ, "TMPDIR": str(tmp_path)})
     try:
         spin_until(ros_node, lambda: len(steps) > 50, 120.0, "the loop running")
         controller = [p for p in descendants(proc.pid)
@@ -192,6 +195,10 @@ def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node):
         assert proc.returncode == 1, err[-4000:]   # -11: the launcher crashed; faulthandler's trace
         assert "node 'nec_controller'" in err and "exited with code -9" in err
         assert "Traceback" not in err
+        # a failed run keeps its node logs and says where
+        kept = list(tmp_path.glob("hydro_launch_*"))
+        assert len(kept) == 1 and f"(node logs in {kept[0]})" in err
+        assert (kept[0] / "nec_controller.log").exists()
     finally:
         ros_node.destroy_subscription(sub)
         if proc.poll() is None:

@@ -6,6 +6,7 @@ log as the offline `hydro sim`, so `hydro launch` prints the same figures.
 """
 from __future__ import annotations
 
+import shutil
 import struct
 import sys
 import tempfile
@@ -344,7 +345,8 @@ class SuiteResult:
     wall_time_s: float
     plant_diagnostics: dict
     exit_codes: dict
-    log_dir: Path
+    # the node logs; None: they were in a temporary directory, removed after a clean run
+    log_dir: Path | None
     controller_diagnostics: dict = field(default_factory=dict)
     # from the plant's start to the last step
     loop_time_s: float = float("nan")
@@ -367,15 +369,36 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
     Start the suite, run it to the end of the scenario, stop it.
 
     Raises LaunchError naming a failed node, DomainBusy (nothing started) when suite nodes
-    already run on the domain.
+    already run on the domain. The node logs go to `cfg.log_dir`; by default to a temporary
+    directory, removed after a run whose every node exited 0 and kept (a LaunchError names
+    it) otherwise.
     """
+    from .domain import DomainBusy
+
+    if not cfg.scenario.source:
+        raise LaunchError("the scenario must come from a file (its path is passed to every node)")
+    temporary = cfg.log_dir is None
+    log_dir = Path(tempfile.mkdtemp(prefix="hydro_launch_")) if temporary else Path(cfg.log_dir)
+    try:
+        result = _run_suite(cfg, progress, log_dir)
+    except DomainBusy:                    # nothing was started: no log to keep
+        if temporary:
+            shutil.rmtree(log_dir, ignore_errors=True)
+        raise
+    except LaunchError as exc:
+        raise LaunchError(f"{exc}\n(node logs in {log_dir})") from None
+    if temporary and all(code == 0 for code in result.exit_codes.values()):
+        shutil.rmtree(log_dir, ignore_errors=True)
+        result.log_dir = None
+    return result
+
+
+def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
+    """Run the suite with the node logs in `log_dir` (run_suite)."""
     from .domain import DomainBusy, ForeignWatch, loop_rules, refuse_if_busy
     from .fault_injector import INJECTED
 
     scenario = cfg.scenario
-    if not scenario.source:
-        raise LaunchError("the scenario must come from a file (its path is passed to every node)")
-    log_dir = Path(cfg.log_dir) if cfg.log_dir else Path(tempfile.mkdtemp(prefix="hydro_launch_"))
     final_step = int(round((cfg.duration or scenario.duration) / scenario.control_period))
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
     kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults

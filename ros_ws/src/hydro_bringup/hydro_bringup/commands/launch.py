@@ -98,8 +98,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "nec_controller:estimate_timeout_periods:=5000 (the node validates it "
                         "and refuses to start on a bad one)")
     p.add_argument("--node-logs", metavar="DIR",
-                   help="directory for each node's output (default: a temp dir; with several laws "
-                        "a subdirectory per law)")
+                   help="directory for each node's output, kept (default: a temporary directory, "
+                        "removed after a run whose nodes all exited 0, kept and named after a "
+                        "failure; with several laws a subdirectory per law)")
 
 
 DISCOVERY_RANGES = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
