@@ -7,11 +7,26 @@ from __future__ import annotations
 
 import os
 import sys
+import zlib
 
 import pytest
 
+
+def _test_domain() -> int:
+    """
+    Return this test process's ROS domain: the run's own (HYDRO_TEST_DOMAIN_ID, else one drawn
+    from the run), two apart per pytest-xdist worker, so that workers running DDS tests side by
+    side never meet (a test may use its domain + 1 as "another domain").
+    """
+    given = os.environ.get("HYDRO_TEST_DOMAIN_ID")
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID", str(os.getpid()))
+    base = int(given) if given else 100 + int(zlib.crc32(run.encode()) % 50) * 2
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+    return (base + 2 * int(worker.removeprefix("gw") or 0)) % 233
+
+
 # Every test run gets its own domain (unless one is given) and stays on this host.
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("HYDRO_TEST_DOMAIN_ID", str(100 + os.getpid() % 100))
+os.environ["ROS_DOMAIN_ID"] = str(_test_domain())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
 

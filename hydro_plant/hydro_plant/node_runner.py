@@ -120,6 +120,30 @@ def install_stop_handlers() -> None:
     signal.signal(signal.SIGTERM, _request_stop)
 
 
+# hydro launch starts a node's process while it looks at the domain, with this variable naming a
+# file it creates after the look: the process loads its modules meanwhile and joins the domain
+# only then (so a refused launch put nothing on the domain)
+START_GATE = "HYDRO_START_GATE"
+
+
+def wait_for_start_gate(poll: float = 0.01) -> bool:
+    """
+    Wait for the file HYDRO_START_GATE names, if it is set (no ROS is touched before).
+
+    Returns True at once when it is not set (a node started alone, by ros2 run), False if
+    SIGINT or SIGTERM came first (the launch was refused: the process ends, exit 0).
+    """
+    path = os.environ.get(START_GATE)
+    if not path:
+        return True
+    install_stop_handlers()
+    while not os.path.exists(path):
+        if _STOP["requested"]:
+            return False
+        time.sleep(poll)
+    return True
+
+
 def spin_until_stopped(executor, each_round: Callable[[], None] | None = None) -> None:
     """
     Spin `executor` until SIGINT/SIGTERM or shutdown, calling `each_round()` between callbacks.
@@ -171,6 +195,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     name = os.path.basename(argv[0]) if argv else getattr(factory, "__name__", "node")
     try:
         check_params_files(argv)
+        if not wait_for_start_gate():
+            return 0
         rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     except (ValueError, RuntimeError) as exc:
         print(f"{name}: refusing to start: {start_error(exc)}", file=sys.stderr)

@@ -209,6 +209,11 @@ def main(args: list[str] | None = None) -> int:
             node_runner.check_params_files(node_args)
         if executor_kind is not None:
             os.environ["HYDRO_EXECUTOR"] = executor_kind
+        for package, executable, _ in nodes:      # loaded while hydro launch looks at the domain
+            if (package, executable) in NODES:
+                importlib.import_module(NODES[package, executable].split(":")[0])
+        if not node_runner.wait_for_start_gate():
+            return 0
         rclpy.init(args=[argv[0], *own],
                    signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     except (ValueError, RuntimeError) as exc:

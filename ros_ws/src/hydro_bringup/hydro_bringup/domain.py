@@ -4,7 +4,9 @@ The launcher's look at its DDS domain: suite nodes already there, and foreign no
 Two `hydro launch` runs on one ROS_DOMAIN_ID cross-talk (each plant takes the other's
 commands, each controller the other's measurements), and a node left on the domain
 (a held plant_node, a `ros2 topic pub`, a replayed bag) does the same to one run. Before
-it starts anything, the launcher looks at the domain for `DISCOVERY_WAIT` s and refuses
+anything of its own joins the domain, the launcher looks at it for `DISCOVERY_WAIT` s (its
+nodes' processes load their modules meanwhile and wait for its start gate,
+hydro_plant.node_runner.wait_for_start_gate) and refuses
 to start when suite nodes or publishers on the loop's topics are there
 (`DomainBusy`, one line naming them). During the run its monitor looks at the graph every
 `WATCH_PERIOD` s: a second node of one of the run's names, or a publisher on a loop topic
@@ -26,7 +28,7 @@ from .launcher import LaunchError
 # (a recorder is not one: `hydro record` beside a run is fine)
 SUITE_NODES = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
                "fault_injector", "hydro_launch_monitor")
-# s the launcher looks at its domain before it starts a node (at least; longer while the
+# s the launcher looks at its domain before its nodes join it (at least; longer while the
 # graph it sees still changes, up to 3x). A new participant learns of an idle one when that
 # one next announces itself (Fast DDS: every 3 s): a new node saw an idle node 0.04-2.87 s
 # after it started here (10 trials, 2026-12-19), so a 3 s look missed a held plant once in a

@@ -295,8 +295,16 @@ def main(argv: list[str] | None = None) -> int:
     add_arguments(parser)
     from .errors import UserError
 
+    from hydro_plant.node_runner import wait_for_start_gate
+
     try:
-        return record(parser.parse_args(argv), ros_args)
+        args = parser.parse_args(argv)
+        import rclpy  # noqa: F401  (loaded while hydro launch looks at the domain)
+
+        from .bag import writer  # noqa: F401
+        if not wait_for_start_gate():
+            return 0
+        return record(args, ros_args)
     except UserError as exc:
         print(f"recorder: error: {exc}", file=sys.stderr)
         return 2

@@ -6,6 +6,7 @@ log as the offline `hydro sim`, so `hydro launch` prints the same figures.
 """
 from __future__ import annotations
 
+import os
 import shutil
 import struct
 import sys
@@ -395,6 +396,8 @@ def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
 
 def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
     """Run the suite with the node logs in `log_dir` (run_suite)."""
+    from hydro_plant.node_runner import START_GATE
+
     from .domain import DomainBusy, ForeignWatch, loop_rules, refuse_if_busy
     from .fault_injector import INJECTED
 
@@ -413,16 +416,22 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
     started = time.monotonic()
     own = [qualified(n) for p in processes for n in p.node_names] + [qualified(MONITOR)]
     watch = ForeignWatch(node, own, loop_rules(INJECTED if command_faults(cfg) else None))
+    # the processes load while the launcher looks at the domain, and join it after the look
+    gate = log_dir / "start_gate"
+    gate.unlink(missing_ok=True)
     try:
+        for p in processes:
+            p.start({**os.environ, START_GATE: str(gate)})
         try:
             refuse_if_busy(node, executor, qualified(MONITOR), busy_wait=cfg.busy_wait,
                            say=lambda line: print(f"hydro launch: {line}", file=sys.stderr))
         except DomainBusy:
+            stop_all(processes)
             stop_suite([], context, node, executor)
             raise
-        for p in processes:
-            p.start()
+        gate.touch()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
+        gate.unlink()                           # every process is past it
         _start_when_ready(node, executor, processes, monitor,
                           Path(cfg.record) if cfg.record else None,
                           cfg.startup_timeout, recorded_topics(cfg))
