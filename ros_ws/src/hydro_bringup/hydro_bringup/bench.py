@@ -624,11 +624,18 @@ def realtime(duration: float = 60.0, others: float = 20.0) -> list[dict]:
     return rows
 
 
+def publish_cost() -> list[dict]:
+    """One publish to a reader in another process, paced and back to back; CPU steadiness."""
+    from .publish_cost import publish_cost as measure
+
+    return measure()
+
+
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
     "dds_loop": dds_loop, "executors": executors, "ring": ring_loop,
     "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
     "realtime": realtime, "plant": plant_speed, "dask_sweep": dask_sweep,
-    "foxglove": foxglove_live}
+    "foxglove": foxglove_live, "publish_cost": publish_cost}
 
 
 def machine() -> str:
