@@ -32,7 +32,7 @@ from hydro_testing import start_hydro
 
 pytestmark = pytest.mark.dds      # starts the node suite
 
-DURATION = 6.0          # s simulated, 1 ms steps
+DURATION = 8.0          # s simulated, 1 ms steps
 STEPS = int(DURATION * 1000) + 1
 
 
@@ -91,12 +91,14 @@ def live_run(tmp_path_factory):
         client.wait(lambda: len(client.received("/joint_states")) >= 200, 120,
                     "200 joint_states (the loop running)")
         run.before = client.get_parameters([])
+        # the swap first: it takes effect at the loop's next step, so it must come while the
+        # loop still runs (a loaded machine's parameter calls take up to seconds each)
+        run.swap = client.set_parameters({"/nec_controller.active_observer": "bilinear_observer"})
         run.good = client.set_parameters({"/nec_controller.controller_bandwidth": 8})
         run.bad = client.set_parameters({"/nec_controller.controller_bandwidth": 1000.0})
         run.bad_observer = client.set_parameters(
             {"/nec_controller.active_observer": "no_such_observer"})
         run.after = client.get_parameters(["/nec_controller.controller_bandwidth"])
-        run.swap = client.set_parameters({"/nec_controller.active_observer": "bilinear_observer"})
         run.out, run.err = proc.communicate(timeout=300)
         slow.close()
     finally:
@@ -193,7 +195,7 @@ def test_parameters_are_read_set_and_refused_through_foxglove(live_run):
     assert live_run.after == {"/nec_controller.controller_bandwidth": 8.0}
     # refused with the node's own reason, the value unchanged
     assert live_run.bad == {"/nec_controller.controller_bandwidth": 8.0}
-    assert live_run.bad_observer == {"/nec_controller.active_observer": "nec_observer"}
+    assert live_run.bad_observer == {"/nec_controller.active_observer": "bilinear_observer"}
     errors = [s["message"] for s in live_run.client.statuses if s["level"] == 2]
     assert any("/nec_controller.controller_bandwidth: refused" in e and "out of range" in e
                and "200" in e for e in errors), errors

@@ -131,6 +131,14 @@ class Watch:
         for line in self.proc.stdout:
             self.lines.append(json.loads(line))
 
+    def wait_ready(self, timeout: float = 120.0) -> None:
+        """Wait until the watcher subscribes (its start-up must not race the launch's)."""
+        deadline = time.monotonic() + timeout
+        while not any(line.get("ready") for line in list(self.lines)):
+            assert self.proc.poll() is None, "the watcher ended before it was ready"
+            assert time.monotonic() < deadline, f"the watcher not ready within {timeout:g} s"
+            time.sleep(0.01)
+
     @property
     def step(self) -> int:
         return max((line["step"] for line in list(self.lines) if "step" in line), default=-1)
@@ -204,6 +212,7 @@ def run_with_break(h: Hosts, watch, proc, step: int) -> tuple[float, float, str,
 
 def test_a_300_ms_link_break_stalls_lockstep_and_it_resumes_equal_to_the_unbroken_run(hosts, tmp_path):
     watch = Watch(hosts)
+    watch.wait_ready()
     # command_wait and the controller's failover time beyond the break and its repair (Fast DDS
     # repairs each stream on its own, one estimate came 0.5 s after the rest of its step): the
     # plant waits for each command and the controller for each estimate, as lockstep should
@@ -254,6 +263,7 @@ def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts,
     from hydro_plant.scenario import resolve
 
     watch = Watch(hosts)
+    watch.wait_ready()
     bag, logs = tmp_path / "bag", tmp_path / "logs"
     proc = launch(hosts, "--scenario", "nominal", "--duration", "6", "--mode", "realtime", "--no-standby",
                   "--record", str(bag), "--log", str(tmp_path / "run.npz"), "--json", str(tmp_path / "run.json"),
