@@ -129,7 +129,10 @@ class Watch:
 
     def _read(self) -> None:
         for line in self.proc.stdout:
-            self.lines.append(json.loads(line))
+            try:
+                self.lines.append(json.loads(line))
+            except json.JSONDecodeError:   # Fast DDS logs its errors on stdout (a SHM port's lock)
+                continue
 
     def wait_ready(self, timeout: float = 120.0) -> None:
         """Wait until the watcher subscribes (its start-up must not race the launch's)."""
