@@ -138,8 +138,9 @@ class Watch:
         """Wait until the watcher subscribes (its start-up must not race the launch's)."""
         deadline = time.monotonic() + timeout
         while not any(line.get("ready") for line in list(self.lines)):
-            assert self.proc.poll() is None, "the watcher ended before it was ready"
-            assert time.monotonic() < deadline, f"the watcher not ready within {timeout:g} s"
+            if self.proc.poll() is not None or time.monotonic() >= deadline:
+                self.close()                 # never left running
+                raise AssertionError(f"the watcher ended or was not ready within {timeout:g} s")
             time.sleep(0.01)
 
     @property
