@@ -211,7 +211,7 @@ def main(args: list[str] | None = None) -> int:
             os.environ["HYDRO_EXECUTOR"] = executor_kind
         for package, executable, _ in nodes:      # loaded while hydro launch looks at the domain
             if (package, executable) in NODES:
-                importlib.import_module(NODES[package, executable].split(":")[0])
+                node_class(package, executable)
         if not node_runner.wait_for_start_gate():
             return 0
         rclpy.init(args=[argv[0], *own],
