@@ -22,10 +22,10 @@ current-estimator form, discrete poles e^{-omega_o T}).
 """
 from __future__ import annotations
 
-import numpy as np
-
 from hydro_observer.estimate import DiscreteObserver, Estimate
 from hydro_observer.nec_observer import extended_model
+
+from .control_step import eso_step
 
 
 class LinearESO:
@@ -46,13 +46,13 @@ class LinearESO:
         """
         One period: predict with last step's commanded torque u_{k-1} [N*m] held, correct with q_k.
 
-        The first call starts from [q_0, 0, 0].
+        The first call starts from [q_0, 0, 0] (`control_step.eso_step`).
         """
-        if not self.initialised:
-            self.core.set_state(np.array([angle, 0.0, 0.0]))
-            self.initialised = True
-        else:
-            self.core.predict(self.B * last_torque)
-            self.core.correct(np.array([angle]))
-        q, w, n = self.core.x
+        c = self.core
+        x = c.x.copy()
+        eso_step(c.Phi, c.Gamma, c.M, c.C, self.B, x, self.initialised, float(angle),
+                 float(last_torque))
+        c.x = x
+        self.initialised = True
+        q, w, n = x
         return Estimate(angle=float(q), speed=float(w), disturbance=float(n))

@@ -37,6 +37,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .control_step import arc_torques
+
 GRAVITY_SCALE_BOUNDS = (0.5, 2.0)        # theta_1 [1]
 COULOMB_BOUNDS = (0.0, 4.0)              # theta_2 as a multiple of the nominal Coulomb level
 
@@ -56,6 +58,14 @@ class ARCDesign:
     theta0: np.ndarray             # (joints, 2) start: nominal gravity, nominal Coulomb level
     smoothing_speed: np.ndarray    # v_s of tanh(q_dot_d / v_s) [rad/s]
     viscous: np.ndarray            # nominal viscous friction [N*m*s/rad]
+
+    def columns(self) -> np.ndarray:
+        """Return the design as `control_step.ARC_COLUMNS`, (joints, 14)."""
+        return np.ascontiguousarray(np.column_stack([
+            self.m0, self.k_s1, self.robust_level, self.robust_width, self.gamma[:, 0],
+            self.gamma[:, 1], self.lower[:, 0], self.upper[:, 0], self.lower[:, 1],
+            self.upper[:, 1], self.theta0[:, 0], self.theta0[:, 1], self.smoothing_speed,
+            self.viscous]), dtype=float)
 
     @classmethod
     def for_scenario(cls, scenario, controller_bandwidth: float,
@@ -92,6 +102,7 @@ class AdaptiveRobust:
 
     def __init__(self, design: ARCDesign, control_period: float) -> None:
         self.design, self.control_period = design, control_period
+        self.columns = design.columns()
         self.theta = design.theta0.copy()
         self.blocked = np.zeros(len(design.m0))
 
@@ -100,22 +111,14 @@ class AdaptiveRobust:
         """
         Return this step's torque demands [N*m] and adapt theta_hat for the next step.
 
-        `gravity`: g_j(q_d, heel) [N*m]; `known`: h_k at the reference [N*m].
+        `gravity`: g_j(q_d, heel) [N*m]; `known`: h_k at the reference [N*m]
+        (`control_step.arc_torques`, the one implementation).
         """
-        d = self.design
-        e = references[:, 0] - angles
-        e_dot = references[:, 1] - speeds
-        s = e_dot + d.lam * e
-        phi = np.stack([gravity, np.tanh(references[:, 1] / d.smoothing_speed)], axis=1)
-        tau = (d.m0 * (references[:, 2] + d.lam * e_dot) + np.sum(phi * self.theta, axis=1)
-               + known + d.viscous * references[:, 1]
-               + d.k_s1 * s + d.robust_level * np.tanh(s / d.robust_width))
-        for j in range(len(s)):
-            if self.blocked[j] * s[j] <= 0.0:
-                for i in range(2):
-                    step = self.control_period * d.gamma[j, i] * phi[j, i] * s[j]
-                    self.theta[j, i] = min(max(self.theta[j, i] + step, d.lower[j, i]),
-                                           d.upper[j, i])
+        tau = np.empty(len(self.design.m0))
+        arc_torques(self.columns, float(self.design.lam), self.theta, self.blocked,
+                    np.asarray(angles, dtype=float), np.asarray(speeds, dtype=float),
+                    np.asarray(references, dtype=float), np.asarray(gravity, dtype=float),
+                    np.asarray(known, dtype=float), self.control_period, tau)
         return tau
 
     def saturated(self, directions: np.ndarray) -> None:

@@ -31,31 +31,21 @@ import numpy as np
 from numba import njit
 
 from hydro_observer.factory import make_observers, takes_known_bias
+from hydro_observer.observer_step import nec_observer_step
 from hydro_plant import crane
-from hydro_plant import dynamics as dyn
 from hydro_plant.mechanics import KEEL
-from hydro_plant.plant import HydrostaticPlant, advance, system_rhs
+from hydro_plant.plant import HydrostaticPlant, advance, measure_joints, system_rhs
 from hydro_plant.scenario import Scenario
 
+from .control_step import ADRC, LAWS, NEC, control_step, nominal_bias
 from .laws import ControlLaw, check_law
 from .trajectory import joint_references
 from .valve_figures import limit_cycle, window_steps
 
-LAWS = ("nec", "exact_linearization", "exact_linearization_integral", "adrc", "arc", "pd")
-_LAW_CODE = {name: i for i, name in enumerate(LAWS)}
-NEC, EL, ELI, ADRC, ARC, PD = range(len(LAWS))
-# the ARC design per joint as the kernel's columns (arc.ARCDesign; lower/upper/theta0 per
-# parameter): m0, k_s1, h, eps, gamma_1, gamma_2, lower_1, upper_1, lower_2, upper_2,
-# theta0_1, theta0_2, v_s, viscous
 # the figures the kernel returns per joint, in this order
 AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
                 "valve_saturation_fraction",
                 "max_pressure_Pa", "min_angle_rad", "max_angle_rad", "valve_chatter_V")
-
-
-@njit(cache=True)
-def _quantise(value: float, step: float) -> float:
-    return np.round(value / step) * step if step > 0.0 else value
 
 
 @njit(cache=True)
@@ -69,81 +59,36 @@ def _end_point(kind: int, mech: np.ndarray, bulb_arm: float, q: np.ndarray) -> n
     return crane.end_point(q, mech)
 
 
-@njit(cache=True)
-def _nominal_bias(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarray,
-                  heel: float) -> np.ndarray:
-    """Return the nominal h(q, q_dot, heel) without friction, as `mechanics.bias_torques` [N*m]."""
-    if kind == KEEL:
-        c = cs[0]
-        out = np.empty(1)
-        out[0] = c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0])
-        return out
-    return crane.bias_torques(q, w, mech, heel)
-
-
-@njit(cache=True)
-def _nominal_torques(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarray, heel: float,
-                     accel: np.ndarray) -> np.ndarray:
-    """
-    Return exact linearisation's M(q) accel + h(q, q_dot, heel) + F(q_dot) [N*m].
-
-    On the nominal model, with the same arithmetic as `laws.ControlLaw.torques`.
-    """
-    n = q.shape[0]
-    if kind == KEEL:
-        c = cs[0]
-        tau = np.empty(1)
-        tau[0] = (c.inertia * accel[0]
-                  + (c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0]))
-                  + dyn.friction_torque(w[0], c))
-        return tau
-    friction = np.empty(n)
-    for j in range(n):
-        friction[j] = dyn.friction_torque(w[j], cs[j])
-    return crane.mass_matrix(q, mech) @ accel + crane.bias_torques(q, w, mech, heel) + friction
-
-
 @njit(cache=True, nogil=True)
 def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, substeps, dt,
-                 reference, noise,
-                 noise_std,
-                 resolution, disp, law, obs_phi, obs_gamma, obs_m, obs_c, obs_b, measure_speed,
-                 k_x, k_w1, k_w2,
-                 tl, nominal_mech, nominal_cs, k_p, k_v, k_i, omega_c, m0, bulb_arm, arc,
-                 known_bias, tail_steps):
+                 reference, noise, noise_std, resolution, design, state, obs_phi, obs_gamma,
+                 obs_m, obs_c, obs_b, measure_speed, known_bias, m0, bulb_arm, tail_steps):
     """
-    One scenario's run over N joints.
+    One scenario's run over N joints: the truth plant, NEC's observers and the law's step.
 
-    Returns (axes (N, 8) of AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x|
-    |y| |z| [m], tail (N, tail_steps): the tracking error of the last steps [rad], for the
-    limit-cycle detector). `tl` (N, 14) = torque loops (displacement, k_h, k_q, k_qp, leak,
-    pressure_bandwidth, torque_limit, volt_limit, filter_gain, torque_margin, pressure_span,
-    authority, leak_flow, pressure_integral_bandwidth); `arc` (N, 14) the ARC design
-    (`_arc_columns`); `known_bias`: NEC's observers take the nominal h as known;
-    `heel_measured` (steps,) the heel the IMU gives at each step [rad]
-    (`HydrostaticPlant.measured_heel_series`), what the laws read.
+    The observers are `observer_step.nec_observer_step` per joint, the law and its torque
+    loops `control_step.control_step` (`design`, `state`: a `ControlDesign` and its
+    `ControlState`): the steps `closed_loop.run` and the nodes run. Returns (axes (N, 8) of
+    AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x| |y| |z| [m], tail
+    (N, tail_steps): the tracking error of the last steps [rad], for the limit-cycle detector).
+    `known_bias`: NEC's observers take the nominal h as known; `heel_measured` (steps,) the
+    heel the IMU gives at each step [rad] (`HydrostaticPlant.measured_heel_series`), what the
+    laws read.
     """
     steps, n = reference.shape[0], reference.shape[1]
     x = x0.copy()
     z = np.zeros((n, 3))
+    held = np.zeros((n, 2))
     dx = np.empty(x.size)
     u0 = np.zeros(n)
-    last_torque = np.zeros(n)
-    applied = np.zeros(n)          # ADRC: last step's torque demand after the limit [N*m]
-    integral = np.zeros(n)         # exact_linearization_integral: int(e) [rad*s]
-    blocked = np.zeros(n)          # direction of last step's saturation (anti-windup)
-    p_int = np.zeros(n)            # each torque loop's int(p_L,des - p_L) dt [Pa*s]
     known = np.zeros(n)            # NEC with known_bias: the nominal h at the measurements [N*m]
-    n_hat = np.zeros(n)            # the observers' n_hat [N*m]
-    theta = arc[:, 10:12].copy() if law == ARC else np.zeros((n, 2))
-    zero_speed = np.zeros(n)
-    observed = law == NEC or law == ADRC
-    initialised = False
-    q_m, w_m, torque_m, p_l = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    tau, volts, q_true, tau_f = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    tau_f2 = np.empty(n)
-    ny = obs_c.shape[1]
-    y = np.empty(ny)
+    estimate = np.zeros((n, 3))    # the observers' (or ADRC's LESO's) q_hat, omega_hat, n_hat
+    observer = design.law == NEC
+    observed = observer or design.law == ADRC
+    q_m, w_m, torque_m = np.empty(n), np.empty(n), np.empty(n)
+    sensed = np.empty((n, 8))
+    tau, volts, applied, saturated = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    q_true = np.empty(n)
     # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q, sum (u_k - u_k-1)^2
     sums = np.zeros((n, 8))
     last_volts = np.zeros(n)
@@ -156,109 +101,24 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
     point = np.zeros(8)
     for k in range(steps):
         t = k * dt
-        # --- sensors: Gaussian noise, then quantisation (hydro_plant.sensors.SensorModel); the
-        # readings take p_L = torque / D_m (hydro_plant.system.DriveSystem.readings)
-        for j in range(n):
-            b = 6 * j
-            q_m[j] = _quantise(x[b] + noise_std[j, 0] * noise[k, j, 0], resolution[j, 0])
-            w_m[j] = _quantise(x[b + 1] + noise_std[j, 1] * noise[k, j, 1], resolution[j, 1])
-            pa_m = _quantise(x[b + 2] + noise_std[j, 2] * noise[k, j, 2], resolution[j, 2])
-            pb_m = _quantise(x[b + 3] + noise_std[j, 3] * noise[k, j, 3], resolution[j, 3])
-            torque_m[j] = cs[j].disp * (pa_m - pb_m)
-            p_l[j] = torque_m[j] / disp[j]
+        # --- the plant's sensors (plant.measure_joints, with this step's pre-drawn noise)
+        measure_joints(x, zeros, cs, noise_std, resolution, noise[k], sensed)
+        q_m[:], w_m[:], torque_m[:] = sensed[:, 0], sensed[:, 1], sensed[:, 7]
         hl = heel_measured[k]           # the IMU's heel (the truth plant's own is in `heel`)
-        # --- NEC's extended observers (hydro_observer.nec_observer, current-estimator form) or
-        # ADRC's LESO (adrc.LinearESO: the commanded torque held, y = q)
-        if observed:
+        # --- NEC's extended observers, one per joint
+        if observer:
             if known_bias:
-                # NEC's known input: the nominal h(q, q_dot, heel) at the measurements
-                known[:] = _nominal_bias(kind, nominal_mech, nominal_cs, q_m, w_m, hl)
+                known[:] = nominal_bias(kind, design.nominal_mech, design.nominal_cs, q_m, w_m,
+                                        hl)
             for j in range(n):
-                if not initialised:
-                    z[j, 0], z[j, 1], z[j, 2] = q_m[j], w_m[j] if law == NEC else 0.0, 0.0
-                else:
-                    v = (0.5 * (last_torque[j] + torque_m[j] - known[j]) if law == NEC
-                         else applied[j])
-                    z[j] = obs_phi[j] @ z[j] + obs_gamma[j] @ (obs_b[j] * v)
-                    y[0] = q_m[j]
-                    if measure_speed:
-                        y[1] = w_m[j]
-                    z[j] = z[j] + obs_m[j] @ (y - obs_c[j] @ z[j])
-                last_torque[j] = torque_m[j] - known[j]
-                n_hat[j] = z[j, 2] + known[j]
-                tau[j] = (-(k_x[j, 0] * z[j, 0] + k_x[j, 1] * z[j, 1]) - k_w1[j] * n_hat[j]
-                          - (k_w2[j, 0] * reference[k, j, 0] + k_w2[j, 1] * reference[k, j, 1]
-                             + k_w2[j, 2] * reference[k, j, 2]))
-            initialised = True
-        elif law == EL or law == ELI:
-            accel = np.empty(n)
-            for j in range(n):
-                e, e_dot = reference[k, j, 0] - q_m[j], reference[k, j, 1] - w_m[j]
-                accel[j] = reference[k, j, 2] + k_v * e_dot + k_p * e
-                if law == ELI:
-                    if blocked[j] * e <= 0.0:
-                        integral[j] += e * dt
-                    accel[j] += k_i * integral[j]
-            tau[:] = _nominal_torques(kind, nominal_mech, nominal_cs, q_m, w_m, hl, accel)
-        elif law == ARC:
-            # arc.AdaptiveRobust.torques, desired-compensation form
-            q_d, w_d = reference[k, :, 0].copy(), reference[k, :, 1].copy()
-            gravity = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, zero_speed, hl)
-            known_ref = _nominal_bias(kind, nominal_mech, nominal_cs, q_d, w_d, hl) - gravity
-            for j in range(n):
-                a = arc[j]
-                e_dot = w_d[j] - w_m[j]
-                sv = e_dot + omega_c * (q_d[j] - q_m[j])
-                phi1, phi2 = gravity[j], math.tanh(w_d[j] / a[12])
-                tau[j] = (a[0] * (reference[k, j, 2] + omega_c * e_dot)
-                          + (phi1 * theta[j, 0] + phi2 * theta[j, 1])
-                          + known_ref[j] + a[13] * w_d[j]
-                          + a[1] * sv + a[2] * math.tanh(sv / a[3]))
-                if blocked[j] * sv <= 0.0:
-                    theta[j, 0] = min(max(theta[j, 0] + dt * a[4] * phi1 * sv, a[6]), a[7])
-                    theta[j, 1] = min(max(theta[j, 1] + dt * a[5] * phi2 * sv, a[8]), a[9])
-        else:
-            # baselines.pd_torque with M0_j (w_c^2, 2 w_c) and the nominal gravity, as laws
-            gravity = _nominal_bias(kind, nominal_mech, nominal_cs, q_m, zero_speed, hl)
-            for j in range(n):
-                tau[j] = ((m0[j] * omega_c * omega_c * (reference[k, j, 0] - q_m[j])
-                           + 2.0 * m0[j] * omega_c * (reference[k, j, 1] - w_m[j]))
-                          + gravity[j])
-        # --- each joint's inner torque loop (hydro_controller.torque_loop), its ramp-invariant
-        # demand filter F(s) = (1 + 2 s / w_f) / (1 + s / w_f)^2 first
-        for j in range(n):
-            c = tl[j]
-            if k == 0 or not math.isfinite(tau_f[j]):
-                tau_f[j] = tau[j]
-                tau_f2[j] = tau[j]
-            else:
-                tau_f[j] += c[8] * (tau[j] - tau_f[j])
-                tau_f2[j] += c[8] * (tau_f[j] - tau_f2[j])
-            demand = 2.0 * tau_f[j] - tau_f2[j]
-            cap = c[6]                      # torque_cap: holding or braking
-            if demand * w_m[j] > 0.0:       # driving: what the flow leaves of the span
-                flow = c[0] * abs(w_m[j]) + c[12]
-                cap = c[9] * c[0] * max(c[10] - c[11] * flow * flow, 0.0)
-            tau_lim = min(max(demand, -cap), cap)
-            p_des = tau_lim / c[0]
-            q_des = (c[0] * w_m[j] + c[4] * p_l[j]
-                     + c[5] / c[1] * (p_des - p_l[j] + c[13] * p_int[j]))
-            sign = 1.0 if q_des >= 0.0 else -1.0
-            gain = max(c[2] - c[3] * sign * p_l[j], 0.1 * c[2])
-            volts[j] = q_des / gain
-            cut = tau_lim != demand
-            if abs(volts[j]) > c[7]:
-                volts[j], cut = sign * c[7], True
-            if not cut and c[13] > 0.0:
-                p_int[j] += (p_des - p_l[j]) * dt
-            # integral_action.saturation_direction (tau[j]: the law's demand, before the filter)
-            if not cut:
-                blocked[j] = 0.0
-            elif tau_lim != tau[j]:
-                blocked[j] = math.copysign(1.0, tau[j] - tau_lim)
-            else:
-                blocked[j] = math.copysign(1.0, volts[j]) if abs(volts[j]) >= c[7] else 0.0
-            applied[j] = tau_lim
+                nec_observer_step(obs_phi[j], obs_gamma[j], obs_m[j], obs_c[j], obs_b[j], z[j],
+                                  held[j], k > 0, q_m[j], w_m[j], torque_m[j], known[j],
+                                  measure_speed)
+                estimate[j, 0], estimate[j, 1] = z[j, 0], z[j, 1]
+                estimate[j, 2] = z[j, 2] + held[j, 1]
+        # --- the law and each joint's inner torque loop
+        control_step(design, state, q_m, w_m, torque_m, hl, reference[k], estimate, tau, volts,
+                     applied, saturated)
         # --- figures at this step (true state, as closed_loop.run logs it)
         if observed:
             system_rhs(x, u0, t, kind, mech, cs, zeros, heel, impacts, sea, dx)
@@ -270,8 +130,8 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
             sums[j, 1] = max(sums[j, 1], abs(e))
             if observed:
                 n_true = cs[j].disp * (x[b + 2] - x[b + 3]) - m0[j] * dx[b + 1]
-                sums[j, 2] += (n_hat[j] - n_true) ** 2
-            if abs(volts[j]) >= tl[j, 7]:
+                sums[j, 2] += (estimate[j, 2] - n_true) ** 2
+            if abs(volts[j]) >= design.loops[j, 7]:
                 sums[j, 3] += 1.0
             sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
             sums[j, 5] = min(sums[j, 5], x[b])
@@ -338,7 +198,7 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     check_law(controller, scenario)
     scenario = scenario.for_law(controller)            # the bandwidths `hydro design` chose
     plant = HydrostaticPlant.for_scenario(scenario)
-    steps, n = scenario.steps, scenario.axes
+    steps = scenario.steps
     if reference is None:
         reference = sampled_reference(scenario)
     noise = np.stack([s.draw_noise(steps) for s in plant.sensors], axis=1)
@@ -347,26 +207,6 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     law = ControlLaw(controller, scenario)
     observers = make_observers("nec", scenario)
     cores = [o.core for o in observers]
-    obs_b = np.array([o.B[:, 0] for o in observers])
-    measure_speed = bool(observers[0].config.measure_speed)
-    if controller == "adrc":
-        cores, obs_b, measure_speed = [e.core for e in law.strategy.esos], np.array(
-            [e.B for e in law.strategy.esos]), False
-    if controller in ("nec", "adrc"):
-        k_x = np.array([g.K_x[0] for g in law.strategy.gains])
-        k_w1 = np.array([float(g.K_w1[0, 0]) for g in law.strategy.gains])
-        k_w2 = np.array([g.K_w2[0] for g in law.strategy.gains])
-    else:
-        k_x, k_w1, k_w2 = np.zeros((n, 2)), np.zeros(n), np.zeros((n, 3))
-    tl = np.array([[t.displacement, t.k_h, t.k_q, t.k_qp, t.leak, t.pressure_bandwidth,
-                    t.torque_limit,
-                    t.volt_limit, t.filter_gain, t.torque_margin, t.pressure_span, t.authority,
-                    t.leak_flow, t.pressure_integral_bandwidth] for t in law.torque_loops])
-    nominal = scenario.nominal
-    w = law.omega_c
-    k_p, k_v, k_i = (w * w, 2 * w, 0.0)
-    if controller == "exact_linearization_integral":
-        k_p, k_v, k_i = law.strategy.k_p, law.strategy.k_v, law.strategy.k_i
     bulb_arm = scenario.truth.drives[0].bulb_arm
     return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros,
                           plant.heel, plant.impacts, plant.sea,
@@ -374,29 +214,15 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                           scenario.control_period,
                           np.ascontiguousarray(reference),
                           np.ascontiguousarray(noise), noise_std, resolution,
-                          np.array([d.displacement for d in nominal.drives]),
-                          _LAW_CODE[controller],
+                          law.design, law.state,
                           np.array([c.Phi for c in cores]), np.array([c.Gamma for c in cores]),
                           np.array([c.M for c in cores]), np.array([c.C for c in cores]),
-                          obs_b, measure_speed,
-                          np.ascontiguousarray(k_x), k_w1, np.ascontiguousarray(k_w2), tl,
-                          np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
-                          tuple(dyn.constants(d) for d in nominal.drives), k_p, k_v, k_i, w,
-                          law.m0, bulb_arm, _arc_columns(law, n),
+                          np.array([o.b for o in observers]),
+                          bool(observers[0].config.measure_speed),
                           controller == "nec" and takes_known_bias("nec", scenario),
+                          np.asarray(law.m0, dtype=float), bulb_arm,
                           window_steps(scenario.control_period, steps)),
                     joints=scenario.joint_names, control_period=scenario.control_period)
-
-
-def _arc_columns(law: ControlLaw, joints: int) -> np.ndarray:
-    """Return the ARC design as the kernel's (joints, 14) columns; zeros for another law."""
-    if law.name != "arc":
-        return np.zeros((joints, 14))
-    d = law.strategy.arc.design
-    return np.column_stack([d.m0, d.k_s1, d.robust_level, d.robust_width, d.gamma[:, 0],
-                            d.gamma[:, 1], d.lower[:, 0], d.upper[:, 0], d.lower[:, 1],
-                            d.upper[:, 1], d.theta0[:, 0], d.theta0[:, 1], d.smoothing_speed,
-                            d.viscous])
 
 
 def rms_figure(scenario: Scenario) -> str:

@@ -13,9 +13,9 @@ from typing import Callable
 
 import numpy as np
 
-from hydro_observer.factory import make_observers, observe, takes_known_bias
+from hydro_observer.joint_observers import JointObservers
 from hydro_observer.nec_observer import TrajectoryObserver
-from hydro_plant.plant import HydrostaticPlant
+from hydro_plant.plant import HydrostaticPlant, measurements
 from hydro_plant.scenario import Scenario
 
 from .laws import CONTROLLERS, ControlLaw  # noqa: F401  (re-exported: the laws' names)
@@ -87,8 +87,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
     scenario = scenario.for_law(controller)            # the bandwidths `hydro design` chose
     refs = joint_references(scenario)
     law = ControlLaw(controller, scenario)
-    observers = make_observers(observer, scenario) if law.needs_observer else None
-    known_bias = observers is not None and takes_known_bias(observer, scenario)
+    observers = JointObservers(observer, scenario) if law.needs_observer else None
     traj_obs = [TrajectoryObserver(control_period=scenario.control_period) for _ in refs] \
         if law.needs_observer and scenario.controller["reference"] == "observer" else None
     n = scenario.axes
@@ -99,22 +98,22 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
     volts = np.zeros(n)
     for k in range(steps):
         t = plant.time
-        measured = plant.measure()
+        sensed = plant.sense()
+        q, w, torque = sensed[:, 0].copy(), sensed[:, 1].copy(), sensed[:, 7].copy()
         heel = plant.measured_heel()        # the IMU's: what every law and NEC's observer read
-        readings = scenario.nominal.readings([m.angle for m in measured],
-                                             [m.speed for m in measured],
-                                             [m.motor_torque for m in measured],
-                                             heel if known_bias else None)
         reference = references_at(refs, t)
         if traj_obs is not None:
             reference = np.array([o.update(r[0]) for o, r in zip(traj_obs, reference)])
-        estimates = ([observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
-                     if observers else None)
-        commands = law.commands(readings, estimates, reference, heel)
-        estimates = estimates or law.internal_estimates
-        volts = np.array([c.volts for c in commands])
+        estimates = None
+        if observers is not None:           # the observer node's step, then the controller's
+            observers.step(q, w, torque, heel, volts)
+            estimates = observers.estimates
+        volts = law.step(q, w, torque, heel, reference, estimates).copy()
+        if law.name == "adrc":
+            estimates = np.array([[e.angle, e.speed, e.disturbance]
+                                  for e in law.internal_estimates])
         if on_step is not None:
-            on_step(t, measured, heel, volts)
+            on_step(t, measurements(sensed), heel, volts)
         x = plant.state.reshape(n, 6)
         log["time"][k] = t
         log["heel"][k] = plant.heel_angle()
@@ -123,19 +122,17 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
                    angle_ref=reference[:, 0],
                    speed_ref=reference[:, 1], accel_ref=reference[:, 2],
                    disturbance_true=plant.disturbance_torques(m0),
-                   torque_demand=[c.torque_demand for c in commands],
-                   motor_torque=plant.motor_torques(),
-                   valve_volts=volts, saturated=[float(c.saturated) for c in commands])
-        if estimates:
-            row.update(angle_hat=[e.angle for e in estimates],
-                       speed_hat=[e.speed for e in estimates],
-                       disturbance_hat=[e.disturbance for e in estimates])
+                   torque_demand=law.last_demands, motor_torque=plant.motor_torques(),
+                   valve_volts=volts, saturated=law.last_saturated)
+        if estimates is not None:
+            row.update(angle_hat=estimates[:, 0], speed_hat=estimates[:, 1],
+                       disturbance_hat=estimates[:, 2])
         for name, value in row.items():
             log[name][k] = value
         plant.step(volts)
     finish_log(log, scenario)
     result = RunResult(scenario=scenario.name, controller=controller,
-                       observer=observer if observers else None,
+                       observer=observer if observers is not None else None,
                        joints=scenario.joint_names, log=log)
     result.metrics = metrics(log, scenario)
     return result

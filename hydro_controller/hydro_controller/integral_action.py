@@ -15,33 +15,17 @@ the direction that pushes further into the saturation.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .torque_loop import TorqueCommand
+from .control_step import clamped_integral
 
 
 def integral_gains(controller_bandwidth: float) -> tuple[float, float, float]:
     """Return (k_p [1/s^2], k_v [1/s], k_i [1/s^3]) for poles (s + omega_c)^3."""
     w = controller_bandwidth
     return 3.0 * w * w, 3.0 * w, w * w * w
-
-
-def saturation_direction(requested_torque: float, command: TorqueCommand,
-                         volt_limit: float) -> float:
-    """
-    Return the sign in which a command was cut (+1, -1), or 0 if it was not.
-
-    A torque limit cuts in the direction of the requested excess; a valve limit in the
-    direction of the voltage.
-    """
-    if not command.saturated:
-        return 0.0
-    if command.torque_demand != requested_torque:
-        return math.copysign(1.0, requested_torque - command.torque_demand)
-    return math.copysign(1.0, command.volts) if abs(command.volts) >= volt_limit else 0.0
 
 
 @dataclass
@@ -57,9 +41,8 @@ class IntegralAction:
 
     def update(self, errors: np.ndarray) -> np.ndarray:
         """Integrate this step's errors e_k [rad] (forward rectangle) and return the integrals."""
-        for j, e in enumerate(errors):
-            if self.blocked[j] * e <= 0.0:        # does not push further into the saturation
-                self.integral[j] += e * self.control_period
+        clamped_integral(self.integral, self.blocked, np.asarray(errors, dtype=float),
+                         self.control_period)
         return self.integral
 
     def saturated(self, directions: np.ndarray) -> None:

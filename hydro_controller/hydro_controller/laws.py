@@ -25,16 +25,22 @@ Every torque law is tuned by one rule, the position loop's poles at omega_c
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
+from hydro_observer.estimate import Estimate
 from hydro_plant import bilinear
+from hydro_plant import dynamics as dyn
+from hydro_plant.compiled import bound
 from hydro_plant.scenario import Scenario
 
 from .adrc import LinearESO
-from .arc import AdaptiveRobust, ARCDesign, max_gravity_torques
-from .baselines import BLSQuadraticFeedback, nominal_friction, pd_torque
-from .integral_action import IntegralAction, integral_gains, saturation_direction
+from .arc import ARCDesign, max_gravity_torques
+from .baselines import BLSQuadraticFeedback
+from .control_step import (ARC_COLUMNS, LAW_CODE, ControlDesign, ControlState, control_step,
+                           law_torques)
+from .integral_action import integral_gains
 from .nec import NECDesign, NECGains
 from .torque_loop import TorqueCommand, TorqueLoop
 from .trajectory import joint_references
@@ -80,8 +86,10 @@ class ControlLaw:
     """
     One of `CONTROLLERS` from the nominal system.
 
-    `commands(readings, estimates, references, heel)`. What differs from law to law (its
-    torque demands and the state it keeps) is in `strategy`, one class per law below.
+    `step(...)` runs one control period on arrays (`control_step.control_step`, the one
+    implementation every engine and the controller node run); `commands(readings, estimates,
+    references, heel)` is the same on readings. The design is built once (`design`), the
+    state (`state`) carries the filter, integrators, LESO and theta_hat from step to step.
     """
 
     def __init__(self, name: str, scenario: Scenario, **overrides) -> None:
@@ -106,13 +114,21 @@ class ControlLaw:
                                         control_period=scenario.control_period)
                              for d in self.drives]
         self.control_period = scenario.control_period
-        self.strategy = _STRATEGIES[name](self, c, scenario)
-        self.needs_observer = self.strategy.needs_observer
-
-    @property
-    def internal_estimates(self) -> list | None:
-        """Return the estimates a law makes itself (ADRC's LESO), for the log; else None."""
-        return self.strategy.internal_estimates
+        self.needs_observer = name == "nec"
+        self.bls = (BLSQuadraticFeedback(bilinear.analytic(self.drives[0]), self.drives[0])
+                    if name == "bls_quadratic" else None)
+        self.design = None if self.bls else _design(self, c, scenario)
+        self.state = None if self.bls else ControlState.initial(self.design)
+        n = scenario.axes
+        self._tau, self._volts = np.empty(n), np.empty(n)
+        self._applied, self._saturated = np.empty(n), np.empty(n)
+        self._estimate = np.zeros((n, 3))
+        self.internal_estimates: list | None = None   # ADRC's LESO's, for the log
+        if self.design is not None:                   # the step, typed once (compiled.bound)
+            self._control_step = bound(control_step, self.design, self.state, self._tau,
+                                       self._tau, self._tau, 0.0, self._estimate,
+                                       self._estimate, self._tau, self._volts, self._applied,
+                                       self._saturated)
 
     def gravity(self, angles: np.ndarray, heel: float) -> np.ndarray:
         """Return the nominal model's gravity torque g(q, phi) per joint [N*m]."""
@@ -126,206 +142,127 @@ class ControlLaw:
         A law with a state of its own (the integrator, the LESO, theta_hat) advances it by one
         control period here.
         """
-        return self.strategy.torques(angles, speeds, estimates, references, heel)
+        tau = np.empty(len(angles))
+        est = self._estimate if estimates is None else _estimate_array(estimates)
+        law_torques(self.design, self.state, np.asarray(angles, dtype=float),
+                    np.asarray(speeds, dtype=float), float(heel),
+                    np.asarray(references, dtype=float), est, tau)
+        return tau
+
+    def step(self, angles: np.ndarray, speeds: np.ndarray, torques: np.ndarray, heel: float,
+             references: np.ndarray, estimates: np.ndarray | None) -> np.ndarray:
+        """
+        One control period on arrays: valve volts [V] per joint.
+
+        Measured q [rad], q_dot [rad/s], motor torque [N*m] (N,), the IMU's heel [rad],
+        references (N, 3), the observer's estimates (N, 3) of [q_hat, omega_hat, n_hat] (None
+        for a law without one). `last_demands`, `last_saturated` hold this step's torque
+        demands after the limit [N*m] and where a limit acted.
+        """
+        if self.bls is not None:
+            limit = self.drives[0].input_voltage_limit
+            volts = self.bls.volts(float(angles[0]), float(speeds[0]),
+                                   float(torques[0]) / self.drives[0].displacement,
+                                   float(references[0][0]))
+            self._volts[0], self._applied[0] = volts, math.nan
+            self._saturated[0] = float(abs(volts) >= limit)
+            return self._volts
+        contiguous = np.ascontiguousarray
+        est = self._estimate if estimates is None else contiguous(estimates, dtype=float)
+        self._control_step(self.design, self.state, contiguous(angles, dtype=float),
+                           contiguous(speeds, dtype=float), contiguous(torques, dtype=float),
+                           float(heel), contiguous(references, dtype=float), est, self._tau,
+                           self._volts, self._applied, self._saturated)
+        if self.name == "adrc":
+            self.internal_estimates = [Estimate(*row) for row in est.tolist()]
+        return self._volts
+
+    @property
+    def last_demands(self) -> np.ndarray:
+        """Return the last step's torque demands after the filter and the limit [N*m]."""
+        return self._applied
+
+    @property
+    def last_saturated(self) -> np.ndarray:
+        """Return 1 per joint whose last command a limit cut, else 0."""
+        return self._saturated
 
     def commands(self, readings, estimates, references: np.ndarray,
                  heel: float = 0.0) -> list[TorqueCommand]:
         """One step of the law: a `TorqueCommand` (valve volts, torque demand) per joint."""
-        return self.strategy.commands(readings, estimates, np.asarray(references, dtype=float),
-                                      heel)
+        angles = np.array([m.angle for m in readings])
+        speeds = np.array([m.speed for m in readings])
+        torques = np.array([m.motor_torque for m in readings])
+        volts = self.step(angles, speeds, torques, heel, np.asarray(references, dtype=float),
+                          None if estimates is None else _estimate_array(estimates))
+        return [TorqueCommand(volts=float(v), torque_demand=float(t), saturated=bool(s))
+                for v, t, s in zip(volts, self._applied, self._saturated)]
 
     def get_state(self) -> dict[str, np.ndarray]:
         """Return the law's state and its torque loops', to hand over on a redesign."""
-        return {"torque_loops": np.array([t.get_state() for t in self.torque_loops]),
-                **self.strategy.get_state()}
+        if self.state is None:
+            return {"torque_loops": np.array([t.get_state() for t in self.torque_loops])}
+        s = self.state
+        return {"torque_loops": s.loops.copy(),
+                **{key: getattr(s, field).copy() for key, field in _STATE_KEYS[self.name]}}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from `get_state()` of the same law (a redesign keeps what was learnt)."""
-        for loop, loop_state in zip(self.torque_loops, state["torque_loops"]):
-            loop.set_state(tuple(loop_state))
-        self.strategy.set_state(state)
+        if self.state is None:
+            return
+        self.state.loops[:] = np.asarray(state["torque_loops"], dtype=float)
+        for key, field in _STATE_KEYS[self.name]:
+            getattr(self.state, field)[:] = np.asarray(state[key], dtype=float)
 
 
-class _TorqueLaw:
-    """A law's torque demands, made valve commands by each joint's inner torque loop."""
-
-    needs_observer = False
-    internal_estimates: list | None = None
-
-    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
-        self.law = law
-
-    def torques(self, angles: np.ndarray, speeds: np.ndarray, estimates, references: np.ndarray,
-                heel: float) -> np.ndarray:
-        raise NotImplementedError
-
-    def commands(self, readings, estimates, references: np.ndarray,
-                 heel: float) -> list[TorqueCommand]:
-        angles = np.array([m.angle for m in readings])
-        speeds = np.array([m.speed for m in readings])
-        tau = self.torques(angles, speeds, estimates, references, heel)
-        commands = [loop.command(t, m.speed, m.load_pressure) for loop, t,
-                    m in zip(self.law.torque_loops, tau, readings)]
-        self.commanded(tau, commands)
-        return commands
-
-    def commanded(self, tau: np.ndarray, commands: list[TorqueCommand]) -> None:
-        """See what the torque loops made of the demand `tau` (a cut, the applied torque)."""
-
-    def cut(self, tau: np.ndarray, commands: list[TorqueCommand]) -> np.ndarray:
-        """Return per joint the direction a saturated command cut the demand (0: none)."""
-        return np.array([saturation_direction(t, c, loop.volt_limit) for t, c,
-                         loop in zip(tau, commands, self.law.torque_loops)])
-
-    def get_state(self) -> dict[str, np.ndarray]:
-        return {}
-
-    def set_state(self, state: dict[str, np.ndarray]) -> None:
-        pass
+# the entries of each law's state in `get_state`, and the ControlState field each is
+_STATE_KEYS = {
+    "nec": (), "exact_linearization": (), "pd": (),
+    "exact_linearization_integral": (("integral", "integral"), ("blocked", "blocked")),
+    "adrc": (("eso", "eso"), ("initialised", "started"), ("applied", "applied")),
+    "arc": (("theta", "theta"), ("blocked", "blocked")),
+}
 
 
-class _NEC(_TorqueLaw):
-    """Eq. 44-51 per joint on the observer's estimates."""
-
-    needs_observer = True
-
-    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
-        super().__init__(law, c, scenario)
-        self.gains = [NECGains(NECDesign(nominal_inertia=float(m),
-                                         controller_bandwidth=law.omega_c))
-                      for m in law.m0]
-
-    def torques(self, angles, speeds, estimates, references, heel):
-        return np.array([gains.torque(est.angle, est.speed, est.disturbance, tuple(ref))
-                         for gains, est, ref in zip(self.gains, estimates, references)])
+def _estimate_array(estimates) -> np.ndarray:
+    """Return estimates (`Estimate` per joint) as the (N, 3) array the step takes."""
+    return np.array([[e.angle, e.speed, e.disturbance] for e in estimates], dtype=float)
 
 
-class _ADRC(_NEC):
-    """NEC's law on the estimates of its own LESO, fed the torque demand it applied."""
-
-    needs_observer = False
-
-    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
-        super().__init__(law, c, scenario)
-        self.observer_bandwidth = float(c["adrc_observer_bandwidth"])
-        self.esos = [LinearESO(float(m), self.observer_bandwidth, law.control_period)
-                     for m in law.m0]
-        self.applied = np.zeros(scenario.axes)  # last step's torque demand after the limit [N*m]
-
-    def torques(self, angles, speeds, estimates, references, heel):
-        self.internal_estimates = [eso.update(q, u)
-                                   for eso, q, u in zip(self.esos, angles, self.applied)]
-        return super().torques(angles, speeds, self.internal_estimates, references, heel)
-
-    def commanded(self, tau, commands):
-        self.applied = np.array([c.torque_demand for c in commands])
-
-    def get_state(self):
-        return {"eso": np.array([e.core.get_state() for e in self.esos]),
-                "initialised": np.array([e.initialised for e in self.esos], dtype=float),
-                "applied": self.applied.copy()}
-
-    def set_state(self, state):
-        for eso, x, started in zip(self.esos, state["eso"], state["initialised"]):
-            eso.core.set_state(x)
-            eso.initialised = bool(started)
-        self.applied = np.array(state["applied"], dtype=float)
-
-
-class _ExactLinearization(_TorqueLaw):
-    """Computed torque (eq. 6-9) with the full nominal model, poles (s + w_c)^2."""
-
-    def acceleration(self, e: np.ndarray, e_dot: np.ndarray, references: np.ndarray) -> np.ndarray:
-        w = self.law.omega_c
-        return references[:, 2] + 2.0 * w * e_dot + w * w * e
-
-    def torques(self, angles, speeds, estimates, references, heel):
-        law = self.law
-        accel = self.acceleration(references[:, 0] - angles, references[:, 1] - speeds,
-                                  references)
-        friction = np.array([nominal_friction(d, s) for d, s in zip(law.drives, speeds)])
-        return (law.mechanics.mass_matrix(angles) @ accel
-                + law.mechanics.bias_torques(angles, speeds, heel) + friction)
-
-
-class _ExactLinearizationIntegral(_ExactLinearization):
-    """The same with integral action and clamping anti-windup, poles (s + w_c)^3."""
-
-    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
-        super().__init__(law, c, scenario)
-        self.k_p, self.k_v, self.k_i = integral_gains(law.omega_c)
-        self.integral = IntegralAction(law.control_period, scenario.axes)
-
-    def acceleration(self, e, e_dot, references):
-        return (references[:, 2] + self.k_v * e_dot + self.k_p * e
-                + self.k_i * self.integral.update(e))
-
-    def commanded(self, tau, commands):
-        self.integral.saturated(self.cut(tau, commands))
-
-    def get_state(self):
-        return {"integral": self.integral.integral.copy(),
-                "blocked": self.integral.blocked.copy()}
-
-    def set_state(self, state):
-        self.integral.integral = np.array(state["integral"], dtype=float)
-        self.integral.blocked = np.array(state["blocked"], dtype=float)
-
-
-class _ARC(_TorqueLaw):
-    """Yao's adaptive robust control: gravity scale and Coulomb level adapted."""
-
-    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
-        super().__init__(law, c, scenario)
-        self.arc = AdaptiveRobust(
-            ARCDesign.for_scenario(scenario, law.omega_c, max_gravity_torques(
-                law.mechanics, law.system.joints, scenario.heel[0])), law.control_period)
-
-    def torques(self, angles, speeds, estimates, references, heel):
-        law = self.law
-        gravity = law.gravity(references[:, 0], heel)
-        known = law.mechanics.bias_torques(references[:, 0], references[:, 1], heel) - gravity
-        return self.arc.torques(angles, speeds, references, gravity, known)
-
-    def commanded(self, tau, commands):
-        self.arc.saturated(self.cut(tau, commands))
-
-    def get_state(self):
-        return {"theta": self.arc.theta.copy(), "blocked": self.arc.blocked.copy()}
-
-    def set_state(self, state):
-        self.arc.theta = np.array(state["theta"], dtype=float)
-        self.arc.blocked = np.array(state["blocked"], dtype=float)
-
-
-class _PD(_TorqueLaw):
-    """Independent-joint PD with the nominal gravity fed forward."""
-
-    def torques(self, angles, speeds, estimates, references, heel):
-        law, w = self.law, self.law.omega_c
-        return np.array([pd_torque(m * w * w, 2.0 * m * w, q, s, tuple(r))
-                         for m, q, s, r in zip(law.m0, angles, speeds, references)]) + \
-            law.gravity(angles, heel)
-
-
-class _BLSQuadratic(_TorqueLaw):
-    """Eq. 19: valve volts from the bilinear model directly, no torque loop (one joint)."""
-
-    def __init__(self, law: ControlLaw, c: dict, scenario: Scenario) -> None:
-        super().__init__(law, c, scenario)
-        self.bls = BLSQuadraticFeedback(bilinear.analytic(law.drives[0]), law.drives[0])
-
-    def commands(self, readings, estimates, references, heel):
-        m, limit = readings[0], self.law.drives[0].input_voltage_limit
-        volts = self.bls.volts(m.angle, m.speed, m.load_pressure, float(references[0, 0]))
-        return [TorqueCommand(volts=volts, torque_demand=float("nan"),
-                              saturated=abs(volts) >= limit)]
-
-
-_STRATEGIES = {"nec": _NEC, "exact_linearization": _ExactLinearization,
-               "exact_linearization_integral": _ExactLinearizationIntegral, "adrc": _ADRC,
-               "arc": _ARC, "pd": _PD, "bls_quadratic": _BLSQuadratic}
-assert set(_STRATEGIES) == set(CONTROLLERS)
+def _design(law: ControlLaw, c: dict, scenario: Scenario) -> ControlDesign:
+    """Return the `ControlDesign` of a torque law: its gains and the torque loops' columns."""
+    name, n, w = law.name, scenario.axes, law.omega_c
+    gains = np.zeros((n, 6))
+    eso = [np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 1)), np.zeros((n, 1, 3)),
+           np.zeros((n, 3))]
+    if name in ("nec", "adrc"):
+        for j, m in enumerate(law.m0):
+            g = NECGains(NECDesign(nominal_inertia=float(m), controller_bandwidth=w))
+            gains[j] = [g.K_x[0, 0], g.K_x[0, 1], g.K_w1[0, 0], *g.K_w2[0]]
+    if name == "adrc":
+        esos = [LinearESO(float(m), float(c["adrc_observer_bandwidth"]), law.control_period)
+                for m in law.m0]
+        eso = [np.array([e.core.Phi for e in esos]), np.array([e.core.Gamma for e in esos]),
+               np.array([e.core.M for e in esos]), np.array([e.core.C for e in esos]),
+               np.array([e.B for e in esos])]
+    k_p, k_v, k_i = w * w, 2 * w, 0.0
+    if name == "exact_linearization_integral":
+        k_p, k_v, k_i = integral_gains(w)
+    arc = np.zeros((n, ARC_COLUMNS))
+    if name == "arc":
+        arc = ARCDesign.for_scenario(scenario, w, max_gravity_torques(
+            law.mechanics, law.system.joints, scenario.heel[0])).columns()
+    nominal = scenario.nominal
+    return ControlDesign(
+        law=LAW_CODE[name], kind=nominal.mechanics.kind,
+        nominal_mech=np.ascontiguousarray(nominal.mechanics.packed(), dtype=float),
+        nominal_cs=tuple(dyn.constants(d) for d in nominal.drives),
+        loops=np.array([t.columns for t in law.torque_loops]), gains=gains,
+        m0=np.asarray(law.m0, dtype=float), omega_c=float(w), k_p=float(k_p), k_v=float(k_v),
+        k_i=float(k_i), control_period=float(law.control_period), arc=arc,
+        eso_phi=np.ascontiguousarray(eso[0]), eso_gamma=np.ascontiguousarray(eso[1]),
+        eso_m=np.ascontiguousarray(eso[2]), eso_c=np.ascontiguousarray(eso[3]),
+        eso_b=np.ascontiguousarray(eso[4]))
 
 
 def decentralisation_margin(scenario: Scenario, samples: int = 101) -> float:

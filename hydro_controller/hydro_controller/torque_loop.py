@@ -48,9 +48,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from hydro_plant.bilinear import (load_pressure_gain, null_flow_pressure_coefficient,
                                   valve_coefficients)
 from hydro_plant.parameters import PlantParameters
+
+from .control_step import TORQUE_LOOP_COLUMNS, demand_filter, torque_cap, torque_loop_step
 
 
 @dataclass
@@ -94,57 +98,37 @@ class TorqueLoop:
         self.volt_limit = p.input_voltage_limit
         self.pressure_integral_bandwidth = pressure_integral_bandwidth
         self.control_period = control_period
-        self.pressure_error_integral = 0.0      # int(p_L,des - p_L) dt [Pa*s]
         # the demand filter's gain per step (1: no filter)
         self.filter_gain = (1.0 - math.exp(-demand_filter_bandwidth * control_period)
                             if demand_filter_bandwidth > 0 else 1.0)
-        self._stages: list[float] | None = None      # x1, x2 [N*m]
+        # (x1, x2) of the demand filter [N*m] (NaN before the first demand), int(p_L,des - p_L)
+        # dt [Pa*s]: the state `control_step.torque_loop_step` advances
+        self.state = np.array([math.nan, math.nan, 0.0])
+
+    @property
+    def columns(self) -> np.ndarray:
+        """Return the loop's design as `control_step.TORQUE_LOOP_COLUMNS`."""
+        return np.array([getattr(self, name) for name in TORQUE_LOOP_COLUMNS])
 
     def filtered(self, torque_demand: float) -> float:
         """Return the demand through F(s) (one control period on), updating its two stages."""
-        x = self._stages
-        if x is None or not math.isfinite(x[0]):
-            x = self._stages = [torque_demand, torque_demand]
-        else:
-            x[0] += self.filter_gain * (torque_demand - x[0])
-            x[1] += self.filter_gain * (x[0] - x[1])
-        return 2.0 * x[0] - x[1]
+        return demand_filter(self.state, self.filter_gain, float(torque_demand))
 
     def torque_cap(self, torque: float, speed: float) -> float:
         """Return the largest |torque| [N*m] the valve gives a demand of this sign at a speed."""
-        if torque * speed <= 0.0:                 # holding or braking
-            return self.torque_limit
-        flow = self.displacement * abs(speed) + self.leak_flow
-        return self.torque_margin * self.displacement * max(
-            self.pressure_span - self.authority * flow * flow, 0.0)
+        return torque_cap(self.columns, float(torque), float(speed))
 
     def get_state(self) -> tuple[float, float, float]:
         """Return the filter's two stages (NaN before the first demand), the pressure integral."""
-        x1, x2 = self._stages if self._stages is not None else (math.nan, math.nan)
-        return x1, x2, self.pressure_error_integral
+        x1, x2, integral = (float(v) for v in self.state)
+        return x1, x2, integral
 
     def set_state(self, state: tuple[float, float, float]) -> None:
         """Continue from `get_state()` (a redesigned loop keeps its filter and integral)."""
-        x1, x2, self.pressure_error_integral = map(float, state)
-        self._stages = None if math.isnan(x1) else [x1, x2]
+        self.state = np.array([float(v) for v in state])
 
     def command(self, torque_demand: float, speed: float, load_pressure: float) -> TorqueCommand:
         """Return the valve voltage for a torque demand, given speed [rad/s] and p_L [Pa]."""
-        demand = self.filtered(torque_demand)
-        cap = self.torque_cap(demand, speed)
-        tau = min(max(demand, -cap), cap)
-        saturated = tau != demand
-        p_des = tau / self.displacement
-        q_des = (self.displacement * speed + self.leak * load_pressure
-                 + self.pressure_bandwidth / self.k_h
-                 * (p_des - load_pressure
-                    + self.pressure_integral_bandwidth * self.pressure_error_integral))
-        sign = 1.0 if q_des >= 0.0 else -1.0
-        # never invert through zero
-        gain = max(self.k_q - self.k_qp * sign * load_pressure, 0.1 * self.k_q)
-        volts = q_des / gain
-        if abs(volts) > self.volt_limit:
-            volts, saturated = sign * self.volt_limit, True
-        if not saturated and self.pressure_integral_bandwidth > 0.0:
-            self.pressure_error_integral += (p_des - load_pressure) * self.control_period
-        return TorqueCommand(volts=volts, torque_demand=tau, saturated=saturated)
+        volts, tau, cut = torque_loop_step(self.columns, self.state, float(torque_demand),
+                                           float(speed), float(load_pressure))
+        return TorqueCommand(volts=volts, torque_demand=tau, saturated=cut)

@@ -7,6 +7,7 @@ import numpy as np
 from scipy.linalg import solve_discrete_are
 
 from .linear_design import discretize, observer_gain
+from .observer_step import correct, predict
 
 
 @dataclass(frozen=True)
@@ -46,8 +47,10 @@ class DiscreteObserver:
         self.A, self.C = np.asarray(A, dtype=float), np.asarray(C, dtype=float)
         self.control_period = float(control_period)
         n = self.A.shape[0]
-        self.Phi, self.Gamma = discretize(self.A, np.eye(n), self.control_period)
-        self.M = np.asarray(M, dtype=float)
+        self.Phi, self.Gamma = (np.ascontiguousarray(a) for a in
+                                discretize(self.A, np.eye(n), self.control_period))
+        self.M = np.ascontiguousarray(M, dtype=float)
+        self.C = np.ascontiguousarray(self.C)
         self.x = np.zeros(n)
 
     @classmethod
@@ -111,10 +114,15 @@ class DiscreteObserver:
 
         V the input term of x_dot = A x + v, held over the last period.
         """
-        self.x = self.Phi @ self.x + self.Gamma @ rate
+        x = self.x.copy()
+        predict(self.Phi, self.Gamma, x, np.asarray(rate, dtype=float))
+        self.x = x
 
     def correct(self, y: np.ndarray) -> np.ndarray:
-        self.x = self.x + self.M @ (y - self.C @ self.x)
+        """Correct: x = x^- + M (y - C x^-) with this step's measurement y."""
+        x = self.x.copy()
+        correct(self.M, self.C, x, np.asarray(y, dtype=float))
+        self.x = x
         return self.x
 
     def get_state(self) -> np.ndarray:

@@ -31,6 +31,7 @@ import numpy as np
 
 from .estimate import DiscreteObserver, Estimate
 from .linear_design import lqe, observer_gain
+from .observer_step import nec_observer_step
 from .protocol import ObserverState, Reading, finite
 
 DESIGNS = ("lqe", "bandwidth")
@@ -100,8 +101,9 @@ class NECObserver:
             self.L = lqe(self.A, self.C, q, np.diag(std ** 2 * T), state_scale=STATE_SCALE)
             self.core = DiscreteObserver.from_kalman(self.A, self.C, T, q, std, STATE_SCALE)
         self.initialised = False
-        self._last_torque = 0.0        # the last measured torque less the known bias [N*m]
-        self._known = 0.0              # the last known bias torque h_k [N*m]
+        self.b = np.ascontiguousarray(self.B[:, 0])
+        # the last measured torque less the known bias, the last known bias torque h_k [N*m]
+        self.held = np.zeros(2)
 
     @property
     def poles(self) -> np.ndarray:
@@ -116,16 +118,13 @@ class NECObserver:
         """
         return self.core.rise_time_90(2)
 
-    def _outputs(self, angle: float, speed: float) -> np.ndarray:
-        return np.array([angle, speed]) if self.config.measure_speed else np.array([angle])
-
     def reset(self, angle: float, speed: float, disturbance: float = 0.0) -> None:
         """
         Start from a measurement with n_hat = `disturbance` + nothing unknown.
 
         Without a known bias n_hat starts at 0: the observer must converge (paper Fig. 3).
         """
-        self.core.set_state(np.array([angle, speed, disturbance - self._known]))
+        self.core.set_state(np.array([angle, speed, disturbance - self.held[1]]))
         self.initialised = True
 
     def update(self, reading: Reading, previous_volts: float = 0.0) -> Estimate:
@@ -147,14 +146,13 @@ class NECObserver:
         The torque over the last period (less the known bias h_k [N*m]) is taken as the mean of
         its two end samples.
         """
-        torque = motor_torque - known_torque
-        self._known = known_torque
-        if not self.initialised:
-            self.reset(angle, speed, known_torque)
-        else:
-            self.core.predict(self.B[:, 0] * 0.5 * (self._last_torque + torque))
-            self.core.correct(self._outputs(angle, speed))
-        self._last_torque = torque
+        core = self.core
+        x = core.x.copy()
+        nec_observer_step(core.Phi, core.Gamma, core.M, core.C, self.b, x, self.held,
+                          self.initialised, float(angle), float(speed), float(motor_torque),
+                          float(known_torque), self.config.measure_speed)
+        core.x = x
+        self.initialised = True
         return self.estimate()
 
     def coast(self, valve_volts: float = 0.0) -> Estimate:
@@ -164,12 +162,12 @@ class NECObserver:
         The model's prediction with the last measured torque held, no correction.
         """
         if self.initialised:
-            self.core.predict(self.B[:, 0] * self._last_torque)
+            self.core.predict(self.b * self.held[0])
         return self.estimate()
 
     def estimate(self) -> Estimate:
         q, w, n = self.core.x
-        return Estimate(angle=float(q), speed=float(w), disturbance=float(n + self._known))
+        return Estimate(angle=float(q), speed=float(w), disturbance=float(n + self.held[1]))
 
     @property
     def latest(self) -> Estimate:
@@ -178,17 +176,17 @@ class NECObserver:
     def get_state(self) -> ObserverState:
         """Return the estimator state [q, omega, n] and the last measured torque."""
         return ObserverState(kind=self.name, x=self.core.get_state(),
-                             held=(self._last_torque, self._known))
+                             held=(float(self.held[0]), float(self.held[1])))
 
     def set_state(self, state: ObserverState) -> None:
         state.check(self.name)
         self.core.set_state(state.x)
-        self._last_torque, self._known = state.held
+        self.held = np.array([float(v) for v in state.held])
         self.initialised = True
 
     def handover(self, estimate: Estimate) -> None:
         """Take over from another observer: start from its (q_hat, omega_hat, n_hat)."""
-        self.core.set_state(estimate.as_array() - np.array([0.0, 0.0, self._known]))
+        self.core.set_state(estimate.as_array() - np.array([0.0, 0.0, self.held[1]]))
         self.initialised = True
 
 

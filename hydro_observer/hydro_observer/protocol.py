@@ -19,7 +19,7 @@ from .estimate import Estimate
 
 
 class Reading(Protocol):
-    """One step's measurements: ros_interface.MeasuredState, the plant's Measurement, a joint's."""
+    """One step's measurements: the plant's `sensors.Measurement`, a `system.JointReading`."""
 
     @property
     def angle(self) -> float: ...            # q [rad]

@@ -18,6 +18,7 @@ selects the branch of `joint_accelerations` (numba has no dynamic dispatch on ob
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import ClassVar
@@ -57,8 +58,14 @@ class KeelMechanics:
     def bias_torques(self, angles: np.ndarray, speeds: np.ndarray,
                      heel: float = 0.0) -> np.ndarray:
         """Return h without external torques [N*m]: gravity about the heeled vertical, damping."""
-        p, q, w = self.drive, float(angles[0]), float(speeds[0])
-        return np.array([p.gravity_moment * math.sin(q - heel) + p.hydro_damping * w * abs(w)])
+        return bias_torques(KEEL, self.packed(), self.constants,
+                            np.array([float(angles[0])]), np.array([float(speeds[0])]),
+                            float(heel))
+
+    @functools.cached_property
+    def constants(self) -> tuple:
+        """Return the drive's constants as the compiled code takes them (`dynamics.constants`)."""
+        return (dyn.constants(self.drive),)
 
     def end_points(self, angles: np.ndarray) -> np.ndarray:
         """Bulb position (x, y, z) [m] (eq. 59): x = l sin q, z = -l cos q, per row of angles."""
@@ -146,6 +153,23 @@ class CraneMechanics:
 
     def with_payload(self, factor: float) -> "CraneMechanics":
         return CraneMechanics(self.geometry.with_payload(factor))
+
+
+@njit(cache=True)
+def bias_torques(kind: int, mech: np.ndarray, cs, q: np.ndarray, w: np.ndarray,
+                 heel: float) -> np.ndarray:
+    """
+    Return h(q, q_dot, heel) without friction and external torques [N*m], compiled.
+
+    The keel: m g l sin(q - heel) + c_h q_dot |q_dot|; the crane: `crane.bias_torques`. `cs` the
+    drives' constants (`dynamics.constants`), `mech` `Mechanics.packed()`.
+    """
+    if kind == KEEL:
+        c = cs[0]
+        out = np.empty(1)
+        out[0] = c.gravity_moment * math.sin(q[0] - heel) + c.hydro_c * w[0] * abs(w[0])
+        return out
+    return crane.bias_torques(q, w, mech, heel)
 
 
 @njit(cache=True)

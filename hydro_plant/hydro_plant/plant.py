@@ -19,7 +19,9 @@ from scipy.optimize import fsolve
 from . import dynamics as dyn
 from .mechanics import KEEL, joint_accelerations
 from .sea import pack
-from .sensors import HEEL_NOISE_STD, HeelSensor, Measurement, SensorModel, heel_orientation
+from .compiled import bound
+from .sensors import (HEEL_NOISE_STD, HeelSensor, Measurement, SensorModel, heel_orientation,
+                      sensed)
 from .system import DriveSystem
 
 DEFAULT_CONTROL_PERIOD = 1e-3  # s
@@ -89,6 +91,30 @@ def advance(x: np.ndarray, u: np.ndarray, t0: float, dt: float, substeps: int, k
     return y
 
 
+@njit(cache=True)
+def measure_joints(x: np.ndarray, zeros: np.ndarray, cs, noise_std: np.ndarray,
+                   resolution: np.ndarray, draws: np.ndarray, out: np.ndarray) -> None:
+    """
+    Every joint's sensors at state x into `out` (N, 8), columns `sensors.SENSED`.
+
+    q [rad], omega [rad/s], p_A, p_B [Pa gauge], Q_A into port A, Q_B out of port B [m^3/s],
+    spool [1], each `sensors.sensed` with the joint's noise std, resolution and standard-normal
+    draws (N, 7); then the motor torque D_m (p_A - p_B) of the measured pressures [N*m].
+    """
+    true = np.empty(7)
+    xj = np.empty(6)
+    for j in range(zeros.shape[0]):
+        for i in range(6):
+            xj[i] = x[6 * j + i]
+        xj[dyn.Q] -= zeros[j]
+        q_pa, q_at, q_pb, q_bt = dyn.flows(xj, cs[j])[:4]
+        true[0], true[1], true[2], true[3] = x[6 * j], x[6 * j + 1], x[6 * j + 2], x[6 * j + 3]
+        true[4], true[5], true[6] = q_pa - q_at, q_bt - q_pb, x[6 * j + 4]
+        for i in range(7):
+            out[j, i] = sensed(true[i], noise_std[j, i], resolution[j, i], draws[j, i])
+        out[j, 7] = cs[j].disp * (out[j, 2] - out[j, 3])
+
+
 class HydrostaticPlant:
     """
     The truth plant of a system (the keel, the crane) with its environment and sensors.
@@ -134,6 +160,18 @@ class HydrostaticPlant:
                                       seed=seed + HEEL_SEED_OFFSET)
         self.time = 0.0
         self.steps = 0
+        self._noise_std = np.array([s.noise_std for s in self.sensors])
+        self._resolution = np.array([s.resolution for s in self.sensors])
+        self._sensed = np.empty((self.axes, 8))
+        self._dx = np.empty(6 * self.axes)
+        self._u0 = np.zeros(self.axes)
+        # the compiled steps, typed once (`compiled.bound`)
+        env = (self.kind, self.mech, self.constants, self.zeros, self.heel, self.impacts, self.sea)
+        self._advance = bound(advance, self._dx, self._u0, 0.0, self.control_period,
+                              self.substeps, *env)
+        self._system_rhs = bound(system_rhs, self._dx, self._u0, 0.0, *env, self._dx)
+        self._measure = bound(measure_joints, self._dx, self.zeros, self.constants,
+                              self._noise_std, self._resolution, self._sensed, self._sensed)
         start = self.zeros if initial_angles is None else np.asarray(initial_angles, dtype=float)
         self.state = self.hold_state(start)
 
@@ -156,8 +194,9 @@ class HydrostaticPlant:
     def rhs(self, x: np.ndarray, volts: np.ndarray, t: float) -> np.ndarray:
         """dx/dt at state x, valve voltages `volts` and time t."""
         dx = np.empty(x.size)
-        system_rhs(x, np.asarray(volts, dtype=float), t, self.kind, self.mech, self.constants,
-                   self.zeros, self.heel, self.impacts, self.sea, dx)
+        self._system_rhs(np.ascontiguousarray(x, dtype=float),
+                         np.ascontiguousarray(volts, dtype=float), float(t), self.kind, self.mech,
+                         self.constants, self.zeros, self.heel, self.impacts, self.sea, dx)
         return dx
 
     def hold_state(self, angles: np.ndarray) -> np.ndarray:
@@ -198,9 +237,9 @@ class HydrostaticPlant:
         u = np.atleast_1d(np.asarray(volts, dtype=float))
         if u.shape != (self.axes,) or not np.all(np.isfinite(u)):
             raise ValueError(f"need {self.axes} finite valve command(s), got {volts!r}")
-        self.state = advance(self.state, u, self.time, self.control_period, self.substeps,
-                             self.kind, self.mech,
-                             self.constants, self.zeros, self.heel, self.impacts, self.sea)
+        self.state = self._advance(self.state, np.ascontiguousarray(u), float(self.time),
+                                   self.control_period, self.substeps, self.kind, self.mech,
+                                   self.constants, self.zeros, self.heel, self.impacts, self.sea)
         self.steps += 1
         self.time = self.steps * self.control_period
 
@@ -220,14 +259,21 @@ class HydrostaticPlant:
         q_pa, q_at, q_pb, q_bt, *_ = dyn.flows(x, self.constants[j])
         return q_pa - q_at, q_bt - q_pb
 
+    def sense(self) -> np.ndarray:
+        """
+        Sample every sensor of every joint once: (N, 8), columns `sensors.SENSED`.
+
+        Takes each joint's next noise draws (`measure_joints`); the array is reused by the next
+        call.
+        """
+        draws = np.array([s.draw() for s in self.sensors])
+        self._measure(self.state, self.zeros, self.constants, self._noise_std, self._resolution,
+                      draws, self._sensed)
+        return self._sensed
+
     def measure(self) -> list[Measurement]:
-        """Every sensor of every joint, in joint order."""
-        out = []
-        for j, sensors in enumerate(self.sensors):
-            s = self.joint_state(j)
-            qa, qb = self.port_flows(j)
-            out.append(sensors.read(s[dyn.Q], s[dyn.W], s[dyn.PA], s[dyn.PB], qa, qb, s[dyn.S]))
-        return out
+        """Every sensor of every joint, in joint order (`sense` as `Measurement`s)."""
+        return measurements(self.sense())
 
     def _heel_raw(self) -> float:
         return self.heel_sensor.raw(self.heel_angle(), self.heel_sensor.noise_at(self.steps))
@@ -287,6 +333,13 @@ class HydrostaticPlant:
         """
         return self.motor_torques() - np.asarray(nominal_inertias,
                                                  dtype=float) * self.accelerations()
+
+
+def measurements(sensed: np.ndarray) -> list[Measurement]:
+    """Return a `HydrostaticPlant.sense` sample (N, 8) as one `Measurement` per joint."""
+    return [Measurement(angle=q, speed=w, pressure_a=pa, pressure_b=pb, motor_torque=tq,
+                        flow_a=qa, flow_b=qb, spool=sp)
+            for q, w, pa, pb, qa, qb, sp, tq in sensed.tolist()]
 
 
 def is_finite_command(volts: Sequence[float], limits: Sequence[float]) -> bool:

@@ -5,6 +5,7 @@ import math
 from dataclasses import astuple, dataclass, fields
 
 import numpy as np
+from numba import njit
 
 from .parameters import PlantParameters
 
@@ -86,20 +87,22 @@ class SensorModel:
             return np.zeros((steps, self._noise.size))
         return self._rng.standard_normal((steps, self._noise.size))
 
-    def read(self, angle: float, speed: float, pressure_a: float, pressure_b: float,
-             flow_a: float, flow_b: float, spool: float) -> Measurement:
-        true = np.array([angle, speed, pressure_a, pressure_b, flow_a, flow_b, spool])
-        if self.enabled:
-            noisy = true + self._noise * self._rng.standard_normal(true.size)
-            quantised = np.where(self._step > 0.0,
-                                 np.round(noisy / np.where(self._step > 0.0, self._step, 1.0))
-                                 * self._step, noisy)
-        else:
-            quantised = true
-        q, w, pa, pb, qa, qb, s = (float(v) for v in quantised)
-        return Measurement(angle=q, speed=w, pressure_a=pa, pressure_b=pb,
-                           motor_torque=self._displacement * (pa - pb), flow_a=qa, flow_b=qb,
-                           spool=s)
+    def draw(self) -> np.ndarray:
+        """Return the standard-normal draws of the next read (7,); zeros when disabled."""
+        if not self.enabled:
+            return np.zeros(self._noise.size)
+        return self._rng.standard_normal(self._noise.size)
+
+
+SENSED = ("angle", "speed", "pressure_a", "pressure_b", "flow_a", "flow_b", "spool",
+          "motor_torque")     # the columns of `plant.measure_joints`, as Measurement names them
+
+
+@njit(cache=True)
+def sensed(value: float, noise_std: float, resolution: float, draw: float) -> float:
+    """Return one sensor's reading: value + std * draw, quantised to `resolution` (0: none)."""
+    noisy = value + noise_std * draw
+    return np.round(noisy / resolution) * resolution if resolution > 0.0 else noisy
 
 
 def heel_orientation(heel: float) -> tuple[float, float]:
