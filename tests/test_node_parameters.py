@@ -77,7 +77,7 @@ def test_observer_gains_change_while_running_and_bad_designs_are_rejected(ros_no
     proc = start("hydro_observer.observer_node:main_bilinear", name="obs_params_test")
     try:
         bad = set_(ros_node, "obs_params_test", "design", "magic")
-        assert not bad.successful and "must be lqe or bandwidth" in bad.reason
+        assert not bad.successful and "must be one of lqe, bandwidth" in bad.reason
         assert set_(ros_node, "obs_params_test", "observer_bandwidth", 40.0).successful
         assert set_(ros_node, "obs_params_test", "design", "bandwidth").successful
         assert get(ros_node, "obs_params_test", ["design", "observer_bandwidth"]) == ["bandwidth", 40.0]

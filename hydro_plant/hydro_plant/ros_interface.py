@@ -23,6 +23,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from . import raw_messages
 from .lockstep import BurstLog, StampSync  # noqa: F401
 from .publisher_guard import Publisher, PublisherGuard, qualified
+from .scenario import DESCRIPTIONS, SECTIONS
 from .sensors import heel_of_orientation, heel_orientation
 
 _RAW_DECODERS = {JointState: raw_messages.joint_state, Imu: raw_messages.imu,
@@ -233,16 +234,19 @@ def joints_message(stamp: Time, names: list[str], position, velocity, effort,
     return msg
 
 
+def padded(values, count: int) -> list[float]:
+    """Return the first `count` values, NaN where the field is short."""
+    values = list(values)[:count]
+    return values + [float("nan")] * (count - len(values))
+
+
 def joints_values(msg: JointState, count: int) -> tuple[list[float], list[float], list[float]]:
     """
     Return (position, velocity, effort) of the first `count` entries, NaN where a field is short.
 
     A malformed message is then rejected as not finite, never an exception in a callback.
     """
-    def pad(values):
-        values = list(values)[:count]
-        return values + [float("nan")] * (count - len(values))
-    return pad(msg.position), pad(msg.velocity), pad(msg.effort)
+    return padded(msg.position, count), padded(msg.velocity, count), padded(msg.effort, count)
 
 
 def joints_reference(stamp: Time, names: list[str], refs) -> JointTrajectory:
@@ -280,6 +284,20 @@ def declare(node, name: str, default, description: str, low: float | None = None
     elif low is not None and isinstance(default, int) and not isinstance(default, bool):
         desc.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
     return node.declare_parameter(name, default, desc).value
+
+
+def declare_from_schema(node, section: str, key: str, value):
+    """
+    Declare the tunable parameter `key` of a scenario section with the schema's range and text.
+
+    `value` is the scenario's (the default); `scenario.SECTIONS` gives its type and range,
+    `scenario.DESCRIPTIONS` what it means and its unit: written once, for the scenario files
+    and the nodes alike.
+    """
+    kind, _, low, high = SECTIONS[section][key]
+    ranged = kind is float or kind is int
+    return declare(node, key, kind(value), DESCRIPTIONS[(section, key)],
+                   low if ranged else None, high if ranged else None)
 
 
 def graph_publishers(node, resolved: str) -> list[Publisher]:

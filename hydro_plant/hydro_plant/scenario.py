@@ -105,6 +105,19 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
                    "adrc_observer_bandwidth": (float, 100.0, 1.0, 2000.0),
                    "reference": (str, "generator", 0, 0)},
 }
+# what a key means, with its unit: the descriptions of the node parameters declared from it
+DESCRIPTIONS = {
+    ("observer", "design"): "observer gains: lqe (Kalman) | bandwidth (all poles at -omega_o)",
+    ("observer", "observer_bandwidth"): "bandwidth design: pole location [rad/s]",
+    ("observer", "disturbance_intensity"): "lqe design: random-walk intensity of n "
+                                           "[(N*m)^2/s]",
+    ("controller", "controller_bandwidth"): "closed-loop poles of the position loop at "
+                                            "-omega_c [rad/s]",
+    ("controller", "pressure_bandwidth"): "inner load-pressure loop bandwidth [rad/s]",
+    ("controller", "pressure_integral_bandwidth"): "integral corner of the load-pressure loop "
+                                                   "[rad/s]; 0: none",
+    ("controller", "adrc_observer_bandwidth"): "law adrc: the LESO's poles at -omega_o [rad/s]",
+}
 CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
            ("controller", "reference"): ("generator", "observer")}
 IMPACT_KEYS = {"time": (0.0, 1e6), "torque": (-1e7, 1e7), "duration": (1e-4, 1e6),
