@@ -230,12 +230,14 @@ def _arrangements() -> list[tuple[str, str]]:
             (f"default, 1 process ({DEFAULT_COMPOSE})", DEFAULT_COMPOSE)]
 
 
-def dds_loop(duration: float = 3.0) -> list[dict]:
+def dds_loop(duration: float = 3.0,
+             arrangements: list[tuple[str, str]] | None = None) -> list[dict]:
     """
     Measure the lockstep steps per second of the node suite against its skeleton.
 
     The suite (plant, both observers, controller, trajectory node; no recorder) as `hydro launch`
-    runs it, in each arrangement; the skeleton (hydro_bringup.skeleton): the same nodes, topics,
+    runs it, in each arrangement (`arrangements`: (label, --compose); default
+    `_arrangements()`); the skeleton (hydro_bringup.skeleton): the same nodes, topics,
     types, QoS and fan-out per step doing no work, in the same processes, with the same monitor.
     """
     from hydro_plant.scenario import resolve
@@ -245,7 +247,7 @@ def dds_loop(duration: float = 3.0) -> list[dict]:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rows = []
     steps = int(round(duration / 1e-3))
-    for label, arrangement in _arrangements():
+    for label, arrangement in arrangements or _arrangements():
         runs = {}
         for skeleton in (False, True):
             load = os.getloadavg()[0]
@@ -445,28 +447,33 @@ def _solve_ivp_closed_loop_rate(scenario, seconds: float) -> float:
     start = time.perf_counter()
     for k in range(n):
         r = plant.measure()[0]
-        heel = plant.measured_heel()
-        m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque], heel)
+        # the IMU's heel, a float: not `heel`, the packed heel section f hands dyn.rhs
+        measured_heel = plant.measured_heel()
+        m = scenario.nominal.readings([r.angle], [r.speed], [r.motor_torque], measured_heel)
         est = observe(obs, m[0], volts)
-        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]), heel)[0].volts
+        volts = law.commands(m, [est], np.array([traj.sample(k * dt)]), measured_heel)[0].volts
         plant.state = solve_ivp(f, (k * dt, (k + 1) * dt), plant.state, args=(volts,)).y[:, -1]
         plant.steps += 1
         plant.time = plant.steps * dt
     return n / (time.perf_counter() - start)
 
 
-def offline_sim() -> dict:
+def offline_sim(duration: float | None = None, reference_seconds: float = 0.5) -> dict:
     """
-    Time hydro sim of the mismatch scenario (NEC).
+    Time hydro sim of the mismatch scenario (NEC), `duration` s of it (default: all).
 
     Simulated seconds per wall second, Python reference loop and compiled loop, against the same
-    loop with solve_ivp per period.
+    loop with solve_ivp per period (`reference_seconds` of it).
     """
+    import dataclasses
+
     from hydro_controller import batch
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
     sc = resolve("mismatch")
+    if duration is not None:
+        sc = dataclasses.replace(sc, duration=duration)
     run(sc, "nec", duration=0.1)                              # compile outside the timing
     start = time.perf_counter()
     run(sc, "nec")
@@ -476,7 +483,7 @@ def offline_sim() -> dict:
     start = time.perf_counter()
     batch.figures(prepared)
     compiled_rate = sc.duration / (time.perf_counter() - start)
-    reference = _solve_ivp_closed_loop_rate(sc, 0.5) * sc.control_period
+    reference = _solve_ivp_closed_loop_rate(sc, reference_seconds) * sc.control_period
     return {"figure": "offline closed loop, mismatch, NEC: simulated s per wall s (compiled loop, "
             "hydro sweep)",
             "value": compiled_rate, "unit": "sim s/s", "reference": reference,
@@ -487,19 +494,23 @@ def offline_sim() -> dict:
                     "real time"}
 
 
-def sweep_rate(samples: int = 256, one_by_one: int = 4) -> dict:
+def sweep_rate(samples: int = 256, one_by_one: int = 4, duration: float | None = None) -> dict:
     """
     Time hydro sweep of mismatch over payload 0.6..1.6 and friction 0.5..3.
 
-    NEC and exact linearisation.
+    NEC and exact linearisation, `duration` s of each scenario (default: all of it).
 
     Scenarios per second batched, against closed_loop.run one by one.
     """
+    import dataclasses
+
     from hydro_controller import sweep
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
     sc = resolve("mismatch")
+    if duration is not None:
+        sc = dataclasses.replace(sc, duration=duration)
     ranges = [("payload_factor", 0.6, 1.6), ("friction_factor", 0.5, 3.0)]
     sweep.run(sc, ranges, count=2, seed=1)                   # compile outside the timing
     start = time.perf_counter()
@@ -512,7 +523,8 @@ def sweep_rate(samples: int = 256, one_by_one: int = 4) -> dict:
         for c in ("nec", "exact_linearization"):
             run(variant, c)
     single = one_by_one / (time.perf_counter() - start)
-    return {"figure": f"robustness sweep: {samples} scenarios x 2 controllers, mismatch 12 s each",
+    return {"figure": f"robustness sweep: {samples} scenarios x 2 controllers, mismatch "
+            f"{sc.duration:g} s each",
             "value": batched, "unit": "scenarios/s", "reference": single,
             "reference_name": f"closed_loop.run (hydro sim) one by one, {one_by_one} of the same "
             "scenarios",
@@ -565,9 +577,10 @@ def dask_sweep(samples: int = 32, duration: float = 3.0) -> list[dict]:
              "note": f"Dask's overhead {overhead_ms:.1f} ms per sample"}]
 
 
-def realtime(duration: float = 60.0, others: float = 20.0) -> list[dict]:
+def realtime(duration: float = 60.0, others: float = 20.0,
+             arrangements: list[tuple[str, str]] | None = None) -> list[dict]:
     """
-    Realtime at 1 kHz on nominal with recording, in each arrangement.
+    Realtime at 1 kHz on nominal with recording, in each arrangement (default `_arrangements()`).
 
     `duration` s in the default arrangement, `others` s in the others. Late commands against
     the 1 % target, command timeouts after the first second, p99 loop latency against 1 ms,
@@ -585,7 +598,7 @@ def realtime(duration: float = 60.0, others: float = 20.0) -> list[dict]:
 
     scenario = resolve("nominal")
     rows = []
-    for label, arrangement in _arrangements():
+    for label, arrangement in arrangements or _arrangements():
         seconds = duration if arrangement == DEFAULT_COMPOSE else others
         lockstep_rms = run(scenario, "nec", duration=seconds).metrics["rms_error_rad"]
         bag = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / "bag"
@@ -624,11 +637,11 @@ def realtime(duration: float = 60.0, others: float = 20.0) -> list[dict]:
     return rows
 
 
-def publish_cost() -> list[dict]:
+def publish_cost(count: int = 3000, history_count: int = 20000, runs: int = 10) -> list[dict]:
     """One publish to a reader in another process, paced and back to back; CPU steadiness."""
     from .publish_cost import publish_cost as measure
 
-    return measure()
+    return measure(count, history_count, runs)
 
 
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {

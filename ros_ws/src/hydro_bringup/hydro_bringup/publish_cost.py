@@ -66,8 +66,8 @@ def cpu_steadiness(runs: int = 10, gap: float = 0.5) -> list[float]:
     return times
 
 
-def publish_cost(count: int = 3000, history_count: int = 20000) -> list[dict]:
-    """Measure one publish to a reader in another process, paced and back to back."""
+def publish_cost(count: int = 3000, history_count: int = 20000, runs: int = 10) -> list[dict]:
+    """Measure one publish to a reader in another process, paced and back to back (`runs`: CPU)."""
     import rclpy
     from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile
@@ -112,7 +112,7 @@ def publish_cost(count: int = 3000, history_count: int = 20000) -> list[dict]:
         except subprocess.TimeoutExpired:
             reader.kill()
             reader.wait()
-    steady = cpu_steadiness()
+    steady = cpu_steadiness(runs)
     note = f"load {load:.2f} -> {os.getloadavg()[0]:.2f}"
     return [{"figure": "one publish of a JointState to a reliable KEEP_ALL reader in another "
                        f"process, paced at 1 kHz ({count}, the loop's publisher QoS)",
@@ -127,8 +127,8 @@ def publish_cost(count: int = 3000, history_count: int = 20000) -> list[dict]:
              "ratio": figures["burst 10000"] / figures["burst 1000"],
              "note": f"paced at 1 kHz: {figures['paced 10000']:.1f} us (10000) against "
                      f"{figures['paced 1000']:.1f} us (1000); {note}"},
-            {"figure": "CPU time of a fixed piece of Python (3e6 multiply-adds), slowest of 10 "
-                       "runs 0.5 s apart",
+            {"figure": "CPU time of a fixed piece of Python (3e6 multiply-adds), slowest of "
+                       f"{runs} runs 0.5 s apart",
              "value": 1e3 * max(steady), "unit": "ms",
              "reference": 1e3 * min(steady), "reference_name": "the fastest of them",
              "ratio": max(steady) / min(steady),
