@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from hydro_testing import hydro, spin_until
+from hydro_testing.offline_bag import LOOP_TOPICS, write_run_bag
 
 # rosbag2's own bags: ../shared/rosbag2_reference beside the repository (as in CI), or $HYDRO_SHARED
 REFERENCE = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents[2] / "shared")) / "rosbag2_reference"
@@ -62,20 +63,97 @@ def publish_series(ros_node, recorder_bag: Path, topic: str, n: int, period: flo
 
 
 @pytest.fixture(scope="module")
-def suite_bag(tmp_path_factory):
-    """A lockstep run of the suite, recorded by hydro launch --record."""
+def run_bag(tmp_path_factory):
+    """
+    The bag of `hydro launch --scenario impact --duration 0.5 --record`, written offline.
+
+    `hydro sim`'s loop through the recorder's writer (hydro_testing.offline_bag); a recording
+    over DDS holds the same (`test_a_recorded_suite_run_is_the_offline_bag_and_holds_every_step`).
+    """
     out = tmp_path_factory.mktemp("run") / "bag"
+    write_run_bag(out, "impact", 0.5)
+    return out
+
+
+@pytest.fixture(scope="module")
+def recorded_bag(tmp_path_factory):
+    """A lockstep run of the suite, recorded by hydro launch --record."""
+    out = tmp_path_factory.mktemp("recorded") / "bag"
     res = hydro("launch", "--scenario", "impact", "--duration", "0.5", "--record", str(out),
                 "--log", str(out.parent / "log.npz"))
     assert res.returncode == 0, res.stderr
     return out
 
 
+def _by_step(bag: Path) -> dict[tuple[str, int], tuple]:
+    """Every loop message's values, decoded by rosbags, by (topic, step); the first of resends."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    def plain(v):
+        if dataclasses.is_dataclass(v):
+            return tuple(plain(getattr(v, f.name)) for f in dataclasses.fields(v))
+        if isinstance(v, np.ndarray):
+            v = v.tolist()
+        if isinstance(v, (list, tuple)):
+            return tuple(plain(x) for x in v)
+        return "nan" if isinstance(v, float) and v != v else v
+
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    out: dict[tuple[str, int], tuple] = {}
+    with Reader(bag) as reader:
+        for conn, _, raw in reader.messages():
+            if conn.topic not in LOOP_TOPICS:
+                continue
+            m = typestore.deserialize_cdr(raw, conn.msgtype)
+            stamp = m.clock if conn.topic == "/clock" else m.header.stamp
+            out.setdefault((conn.topic, round((stamp.sec * 1e9 + stamp.nanosec) / 1e6)), plain(m))
+    return out
+
+
 @pytest.mark.dds
-def test_recorded_run_has_rosbag2_structure(suite_bag):
+def test_a_recorded_suite_run_is_the_offline_bag_and_holds_every_step(recorded_bag, run_bag):
+    """
+    What the bag tests read offline is what hydro launch --record writes over DDS.
+
+    The same loop topics, types, definitions, QoS, type hashes, custom data and embedded files;
+    every step 0..500 of every loop topic recorded (the plant holds until the recorder takes
+    them; the valve's last command may come after the recorder's end), each with the values of
+    the offline bag (rosbags decodes both), and the truth equal to the launcher's own log.
+    """
+    from hydro_bringup.bag.reader import open_bag
+
+    recorded, offline = open_bag(recorded_bag), open_bag(run_bag)
+    assert set(offline.topics) == set(LOOP_TOPICS) and set(offline.topics) <= set(recorded.topics)
+    # the rest is the graph's own: diagnostics, log, parameter and lifecycle events
+    assert set(recorded.topics) - set(offline.topics) == {
+        "/diagnostics", "/rosout", "/parameter_events", "/nec_observer/transition_event",
+        "/bilinear_observer/transition_event"}
+    for name, topic in offline.topics.items():
+        other = recorded.topics[name]
+        assert (topic.type, topic.serialization_format, topic.offered_qos_profiles,
+                topic.type_description_hash, topic.definition) == (
+            other.type, other.serialization_format, other.offered_qos_profiles,
+            other.type_description_hash, other.definition), name
+        # once per step offline; a lockstep recording also holds the resends of a step
+        assert topic.message_count == 501 <= other.message_count, name
+    assert recorded.custom_data == offline.custom_data and recorded.embedded == offline.embedded
+    steps, offline_steps = _by_step(recorded_bag), _by_step(run_bag)
+    assert len(offline_steps) == 501 * len(LOOP_TOPICS)
+    missing = sorted(set(offline_steps) - set(steps))
+    assert missing in ([], [("/valve_command", 500)]), missing
+    differ = [key for key in steps if steps[key] != offline_steps[key]]
+    assert not differ, f"{len(differ)} messages differ, the first {differ[:5]}"
+    # and the run's own log (hydro launch --log): the recorded truth is its angle
+    log = np.load(recorded_bag.parent / "log.npz")
+    assert len(log["angle"]) >= 500
+    assert all(steps[("/truth", k)][3][0] == log["angle"][k] for k in range(len(log["angle"])))
+
+
+def test_recorded_run_has_rosbag2_structure(run_bag):
     from mcap.reader import make_reader
 
-    meta = yaml.safe_load((suite_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta = yaml.safe_load((run_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     reference = yaml.safe_load((REFERENCE / "cdr_test" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["version"] == 9 and meta["storage_identifier"] == "mcap" and meta["ros_distro"] == "jazzy"
     assert set(reference) <= set(meta)                        # every key rosbag2 writes, and more
@@ -88,7 +166,7 @@ def test_recorded_run_has_rosbag2_structure(suite_bag):
     qos = yaml.safe_load(js["offered_qos_profiles"])
     # discovery carries reliability and durability, not the history depth (rmw reports 0, as rosbag2 records)
     assert qos[0]["reliability"] == "reliable" and qos[0]["durability"] == "volatile"
-    with open(suite_bag / "bag_0.mcap", "rb") as fh:
+    with open(run_bag / "bag_0.mcap", "rb") as fh:
         reader = make_reader(fh)
         assert reader.get_header().profile == "ros2"
         summary = reader.get_summary()
@@ -106,8 +184,7 @@ def test_recorded_run_has_rosbag2_structure(suite_bag):
         assert sorted(records[0].metadata) == ["params", "scenario"]
 
 
-@pytest.mark.dds
-def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag):
+def test_recorded_run_decodes_identically_with_two_independent_readers(run_bag):
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from rosbags.rosbag2 import Reader
@@ -115,27 +192,18 @@ def test_recorded_run_decodes_identically_with_two_independent_readers(suite_bag
 
     typestore = get_typestore(Stores.ROS2_JAZZY)
     via_rosbags = []
-    with Reader(suite_bag) as reader:
+    with Reader(run_bag) as reader:
         for conn, t, raw in reader.messages():
             if conn.topic == "/joint_states":
                 m = typestore.deserialize_cdr(raw, conn.msgtype)
                 via_rosbags.append((m.header.stamp.sec, m.header.stamp.nanosec, m.position[0], m.velocity[0], m.effort[0]))
     via_mcap = []
-    with open(suite_bag / "bag_0.mcap", "rb") as fh:
+    with open(run_bag / "bag_0.mcap", "rb") as fh:
         for _, channel, _, m in make_reader(fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
                 topics=["/joint_states"]):
             via_mcap.append((m.header.stamp.sec, m.header.stamp.nanosec, m.position[0], m.velocity[0], m.effort[0]))
-    assert len(via_rosbags) >= 500
+    assert len(via_rosbags) == 501
     assert via_rosbags == via_mcap                       # bit-identical values, same order
-    # and they are the values of the run: the recorded truth equals the launcher's own log
-    log = np.load(suite_bag.parent / "log.npz")
-    truth = {}
-    with Reader(suite_bag) as reader:
-        for conn, t, raw in reader.messages():
-            if conn.topic == "/truth":
-                m = typestore.deserialize_cdr(raw, conn.msgtype)
-                truth[round((m.header.stamp.sec * 1e9 + m.header.stamp.nanosec) / 1e6)] = m.position[0]
-    assert all(truth[k] == log["angle"][k] for k in range(len(log["angle"])))
 
 
 @pytest.mark.dds
@@ -275,9 +343,9 @@ def test_split_bags_are_written_and_read_as_one(ros_node, tmp_path):
     assert len(values) == 400
 
 
-@pytest.mark.dds
-def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
-    out = hydro("evaluate", str(suite_bag), "--observer", "nec", "--json", str(tmp_path / "e.json"))
+@pytest.mark.slow                  # three hydro processes
+def test_evaluate_and_plot_a_recorded_run(run_bag, tmp_path):
+    out = hydro("evaluate", str(run_bag), "--observer", "nec", "--json", str(tmp_path / "e.json"))
     assert out.returncode == 0, out.stderr
     report = json.loads((tmp_path / "e.json").read_text())
     # the same observer offline reproduces what the run's observer published
@@ -288,10 +356,10 @@ def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
     valve = report["valve"]["keel_cant"]
     assert 0.0 < valve["valve_chatter_V"] < 10.0 and 0.0 <= valve["valve_saturation_fraction"] <= 1
     assert "recorded valve" in out.stdout and "chatter [V]" in out.stdout
-    other = hydro("evaluate", str(suite_bag), "--observer", "bilinear")
+    other = hydro("evaluate", str(run_bag), "--observer", "bilinear")
     assert other.returncode == 0 and "bilinear observer (offline)" in other.stdout
     png = tmp_path / "run.png"
-    assert hydro("plot", str(suite_bag), "-o", str(png)).returncode == 0
+    assert hydro("plot", str(run_bag), "-o", str(png)).returncode == 0
     assert png.read_bytes()[:4] == b"\x89PNG"
 
 
@@ -304,27 +372,6 @@ def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
 def test_bad_bag_inputs_are_clear_errors(args, message, tmp_path):
     res = hydro(*args)
     assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr
-
-
-@pytest.mark.dds
-def test_a_recorded_suite_run_holds_every_step_of_every_loop_topic(suite_bag):
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
-
-    typestore = get_typestore(Stores.ROS2_JAZZY)
-    steps: dict[str, set[int]] = {}
-    with Reader(suite_bag) as reader:
-        for conn, t, raw in reader.messages():
-            msg = typestore.deserialize_cdr(raw, conn.msgtype)
-            stamp = getattr(msg, "header", None) or getattr(msg, "clock", None)
-            stamp = stamp.stamp if hasattr(stamp, "stamp") else stamp
-            if stamp is not None and hasattr(stamp, "nanosec"):
-                steps.setdefault(conn.topic, set()).add(round((stamp.sec * 1e9 + stamp.nanosec) / 1e6))
-    final = 500                                          # 0.5 s at 1 ms
-    for topic in ("/joint_states", "/pressure_a", "/pressure_b", "/valve_flow", "/heel", "/truth", "/clock",
-                  "/reference", "/estimate"):
-        assert steps[topic] >= set(range(final + 1)), topic
-    assert steps["/valve_command"] >= set(range(final)), "/valve_command"
 
 
 def _damage(kind: str, good: Path, where: Path) -> Path:
@@ -353,18 +400,17 @@ def _damage(kind: str, good: Path, where: Path) -> Path:
     return bag
 
 
-@pytest.mark.dds
 @pytest.mark.parametrize("kind, message", [
     ("truncated", "damaged"), ("corrupt", "damaged"), ("not_mcap", "is not an MCAP file"),
     ("bad_metadata", "is not rosbag2 metadata"), ("text_file", "is not a bag"),
     ("empty_directory", "not a bag"),
 ])
-def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, message, suite_bag, tmp_path, capsys):
+def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, message, run_bag, tmp_path, capsys):
     """In-process (`hydro_bringup.cli.main`, the entry point the `hydro` executable runs): an
     exception escaping it would fail the test, as a traceback would."""
     from hydro_bringup.cli import main
 
-    bag = str(_damage(kind, suite_bag, tmp_path))
+    bag = str(_damage(kind, run_bag, tmp_path))
     for args in (["bag", "info", bag], ["replay", bag], ["evaluate", bag], ["plot", bag, "-o", str(tmp_path / "x.png")]):
         capsys.readouterr()
         code = main(args)
@@ -374,15 +420,14 @@ def test_damaged_and_foreign_inputs_are_clear_errors_in_every_bag_command(kind, 
     assert not (tmp_path / "x.png").exists()
 
 
-@pytest.mark.dds
-def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(suite_bag, tmp_path):
+def test_a_damaged_byte_anywhere_in_a_recorded_file_is_found(run_bag, tmp_path):
     """Chunk, data-section and summary CRCs together cover the whole file: 32 zeroed bytes at
     any of 64 places spread over it (chunks, the rosbag2 Metadata record, schemas in the
     summary, the footer) make the bag read as damaged, never as whole."""
     from hydro_bringup.bag.reader import open_bag
 
     bag = tmp_path / "bag"
-    shutil.copytree(suite_bag, bag)
+    shutil.copytree(run_bag, bag)
     mcap = next(bag.glob("*.mcap"))
     good = mcap.read_bytes()
     assert not open_bag(bag).damaged
@@ -480,12 +525,11 @@ def _rewrite_metadata(bag: Path, change) -> None:
     (bag / "metadata.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
 
 
-@pytest.mark.dds
 @pytest.mark.parametrize("which", ["suite", "cdr_test"])
-def test_recover_leaves_an_intact_bag_untouched(which, suite_bag, tmp_path):
+def test_recover_leaves_an_intact_bag_untouched(which, run_bag, tmp_path):
     """Today it said "nothing to recover" and rewrote metadata.yaml (cdr_test: version 7 -> 9,
     ros_distro added) without a backup."""
-    source = suite_bag if which == "suite" else REFERENCE / "cdr_test"
+    source = run_bag if which == "suite" else REFERENCE / "cdr_test"
     bag = _writable_copy(source, tmp_path / "bag")
     before = _stat_all(bag)
     time.sleep(0.01)                                     # a rewrite would show in the mtime
@@ -494,9 +538,9 @@ def test_recover_leaves_an_intact_bag_untouched(which, suite_bag, tmp_path):
     assert _stat_all(bag) == before
 
 
-@pytest.mark.dds
-def test_a_second_recover_keeps_the_first_backup(suite_bag, tmp_path):
-    bag = _writable_copy(suite_bag, tmp_path / "bag")
+@pytest.mark.slow                  # three hydro processes
+def test_a_second_recover_keeps_the_first_backup(run_bag, tmp_path):
+    bag = _writable_copy(run_bag, tmp_path / "bag")
     mcap = bag / "bag_0.mcap"
     whole = mcap.read_bytes()
     first = whole[: len(whole) // 2]
@@ -514,20 +558,19 @@ def test_a_second_recover_keeps_the_first_backup(suite_bag, tmp_path):
     # the rewritten file still carries the run's scenario and parameter files (issue 21)
     from hydro_bringup.bag.reader import open_bag
 
-    assert open_bag(mcap).embedded == open_bag(suite_bag).embedded != {}
+    assert open_bag(mcap).embedded == open_bag(run_bag).embedded != {}
 
 
-@pytest.mark.dds
-def test_a_file_outside_the_bag_is_refused_by_every_bag_command(suite_bag, tmp_path, capsys):
+def test_a_file_outside_the_bag_is_refused_by_every_bag_command(run_bag, tmp_path, capsys):
     """A metadata.yaml whose relative_file_paths leaves the bag: today `bag recover` rewrote the
     file outside it (here a damaged one, which recover would repair)."""
     from hydro_bringup.cli import main
 
     victim = tmp_path / "victim"
     victim.mkdir()
-    data = (suite_bag / "bag_0.mcap").read_bytes()
+    data = (run_bag / "bag_0.mcap").read_bytes()
     (victim / "victim_0.mcap").write_bytes(data[: len(data) // 2])
-    evil = _writable_copy(suite_bag, tmp_path / "evil")
+    evil = _writable_copy(run_bag, tmp_path / "evil")
     (evil / "bag_0.mcap").unlink()
     outside = "../victim/victim_0.mcap"
     _rewrite_metadata(evil, lambda info: info.update(relative_file_paths=[outside]))
@@ -558,17 +601,17 @@ def test_a_yaml_bomb_in_bag_metadata_is_one_line(tmp_path):
     assert len(res.stdout) == 0 and len(res.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.dds
-def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(suite_bag, tmp_path):
+@pytest.mark.slow                  # six hydro processes
+def test_evaluate_and_plot_refuse_a_scenario_changed_since_the_recording(run_bag, tmp_path):
     """Today they rebuilt the scenario from the edited file and judged the run against it."""
     from hydro_bringup.bag.series import DIGEST_KEY, scenario_digest
     from hydro_plant.scenario import SCENARIO_DIR, resolve
 
-    meta = yaml.safe_load((suite_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    meta = yaml.safe_load((run_bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["custom_data"][DIGEST_KEY] == scenario_digest(resolve("impact"))
     scenario = tmp_path / "impact.yaml"                # the bag, pointed at a copy we may edit
     scenario.write_text((SCENARIO_DIR / "impact.yaml").read_text() + "# comments do not count\n")
-    bag = _writable_copy(suite_bag, tmp_path / "bag")
+    bag = _writable_copy(run_bag, tmp_path / "bag")
     _rewrite_metadata(bag, lambda info: info["custom_data"].update(hydro_scenario=str(scenario)))
     # a bag recorded before bags carried their scenario (issue 21): no embedded text, the path
     _rewrite_metadata(bag, _strip_embedded)
@@ -656,19 +699,19 @@ def _copy_without(src: Path, dst: Path, drop: str, scenario: bool = True) -> Pat
     return dst
 
 
-@pytest.mark.dds
-def test_a_recorded_bag_carries_its_scenario_and_reads_anywhere(suite_bag, tmp_path):
+@pytest.mark.slow                  # four hydro processes
+def test_a_recorded_bag_carries_its_scenario_and_reads_anywhere(run_bag, tmp_path):
     """Issue 21: before, evaluate rebuilt the scenario from the recording machine's path."""
     from hydro_bringup.bag.reader import open_bag
     from hydro_plant.scenario import SCENARIO_DIR
 
-    embedded = open_bag(suite_bag).embedded
+    embedded = open_bag(run_bag).embedded
     assert embedded["scenario"] == (SCENARIO_DIR / "impact.yaml").read_text()
     assert embedded["params"].startswith("name: keel_vo70")
-    here = hydro("evaluate", str(suite_bag), "--json", str(tmp_path / "here.json"))
+    here = hydro("evaluate", str(run_bag), "--json", str(tmp_path / "here.json"))
     assert here.returncode == 0, here.stderr
     # on another machine: the recorded path names nothing there
-    moved = _writable_copy(suite_bag, tmp_path / "moved")
+    moved = _writable_copy(run_bag, tmp_path / "moved")
     _rewrite_metadata(moved, lambda info: info["custom_data"].update(
         hydro_scenario="/elsewhere/hydro/impact.yaml"))
     there = hydro("evaluate", str(moved), "--json", str(tmp_path / "there.json"))
@@ -677,7 +720,7 @@ def test_a_recorded_bag_carries_its_scenario_and_reads_anywhere(suite_bag, tmp_p
         (tmp_path / "here.json").read_text())["new"]
     # a bare .mcap file of the bag (no metadata.yaml): its own metadata record carries the files
     bare = tmp_path / "bare.mcap"
-    shutil.copy(next(suite_bag.glob("*.mcap")), bare)
+    shutil.copy(next(run_bag.glob("*.mcap")), bare)
     assert open_bag(bare).embedded == embedded
     png = tmp_path / "bare.png"
     assert hydro("plot", str(bare), "-o", str(png)).returncode == 0 and png.is_file()
@@ -687,10 +730,10 @@ def test_a_recorded_bag_carries_its_scenario_and_reads_anywhere(suite_bag, tmp_p
     assert "Traceback" not in short.stderr and len(short.stderr.strip().splitlines()) == 1
 
 
-@pytest.mark.dds
-def test_evaluate_and_plot_a_bag_without_truth(suite_bag, tmp_path):
+@pytest.mark.slow                  # five hydro processes
+def test_evaluate_and_plot_a_bag_without_truth(run_bag, tmp_path):
     """A real keel has no truth topic: compare with the measurements and the run's estimate."""
-    bag = _copy_without(suite_bag, tmp_path / "keel", "/truth")
+    bag = _copy_without(run_bag, tmp_path / "keel", "/truth")
     out = hydro("evaluate", str(bag), "--json", str(tmp_path / "e.json"))
     assert out.returncode == 0, out.stderr
     assert f"no truth in '{bag}'" in out.stdout
@@ -705,7 +748,7 @@ def test_evaluate_and_plot_a_bag_without_truth(suite_bag, tmp_path):
     res = hydro("plot", str(bag), "-o", str(png))
     assert res.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG", res.stderr
     # recorded by `hydro record` on a real keel: no scenario; identify needs the nominal geometry
-    plain = _copy_without(suite_bag, tmp_path / "plain", "/truth", scenario=False)
+    plain = _copy_without(run_bag, tmp_path / "plain", "/truth", scenario=False)
     res = hydro("identify", str(plain))
     assert res.returncode == 2 and "carries no scenario: give --nominal" in res.stderr, res.stderr
     res = hydro("identify", str(plain), "--nominal", "keel_vo70")
