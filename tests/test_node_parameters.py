@@ -10,7 +10,6 @@ import pytest
 
 from hydro_testing import spin_until
 
-pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
 CONFIG = Path(__file__).resolve().parents[1] / "ros_ws/src/hydro_bringup/hydro_bringup/config/hydro.yaml"
 
@@ -54,6 +53,7 @@ def stop(proc):
     return err
 
 
+@pytest.mark.dds                   # a controller node process
 def test_params_file_and_runtime_gain_changes_of_the_controller(ros_node, tmp_path):
     params = tmp_path / "p.yaml"
     params.write_text(CONFIG.read_text().replace("law: nec ", "law: pd  ").replace(
@@ -73,6 +73,7 @@ def test_params_file_and_runtime_gain_changes_of_the_controller(ros_node, tmp_pa
     assert "controller redesigned" in err
 
 
+@pytest.mark.dds                   # an observer node process
 def test_observer_gains_change_while_running_and_bad_designs_are_rejected(ros_node):
     proc = start("hydro_observer.observer_node:main_bilinear", name="obs_params_test")
     try:
@@ -86,6 +87,7 @@ def test_observer_gains_change_while_running_and_bad_designs_are_rejected(ros_no
     assert "observer redesigned" in err
 
 
+@pytest.mark.dds                   # controller node processes
 @pytest.mark.parametrize("args, message", [
     (["-p", "law:=magic"], "parameter 'law' must be one of"),
     (["-p", "lawz:=pd"], "unknown parameter(s) lawz"),
@@ -99,18 +101,41 @@ def test_a_bad_parameter_at_start_is_one_line_and_exit_2(args, message):
     assert message in err and "Traceback" not in err
 
 
+def _params_file(tmp_path: Path, text: str | None) -> Path:
+    path = tmp_path / "params.yaml"
+    if text is not None:
+        path.write_text(text)
+    return path
+
+
 @pytest.mark.parametrize("text, message", [
     ("nec_controller:\n  ros__parameters:\n    law: [unclosed\n", "is not valid YAML (line 4"),
     ("just a string\n", "must map node names to"),
     ("nec_controller:\n  law: pd\n", "entry 'nec_controller' needs a 'ros__parameters' mapping"),
-    ("/**:\n  ros__parameters:\n    controller_bandwidth: 5000.0\n", "controller_bandwidth"),
-    ("/**:\n  ros__parameters:\n    no_such_parameter: 1\n", "unknown parameter(s) no_such_parameter"),
     (None, "cannot be read: No such file"),
 ])
+def test_a_parameter_file_of_the_wrong_shape_is_refused_in_one_line(text, message, tmp_path):
+    """What every node's start (node_runner.run_node) checks before rclpy reads the file."""
+    from hydro_plant.node_runner import check_params_files, start_error
+
+    path = _params_file(tmp_path, text)
+    with pytest.raises(ValueError) as refused:
+        check_params_files(["nec_controller", "--ros-args", "-r", "__node:=nec_controller",
+                            "--params-file", str(path)])
+    line = start_error(refused.value)
+    assert message in line and str(path) in line and "\n" not in line, line
+    # a file given before --ros-args is not a ROS argument: not looked at
+    check_params_files(["nec_controller", "--params-file", str(path)])
+
+
+@pytest.mark.dds                   # controller node processes: rclpy reads the file
+@pytest.mark.parametrize("text, message", [
+    ("/**:\n  ros__parameters:\n    controller_bandwidth: 5000.0\n", "controller_bandwidth"),
+    ("/**:\n  ros__parameters:\n    no_such_parameter: 1\n", "unknown parameter(s) no_such_parameter"),
+])
 def test_a_bad_parameter_file_is_one_line_and_exit_2(text, message, tmp_path):
-    path = tmp_path / "params.yaml"
-    if text is not None:
-        path.write_text(text)
+    """A well-formed file with a value or name the node refuses: end to end, one line, exit 2."""
+    path = _params_file(tmp_path, text)
     proc = start("hydro_controller.controller_node:main", "--params-file", str(path), name="nec_controller")
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 2, err
