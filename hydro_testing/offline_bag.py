@@ -4,8 +4,9 @@ A recorded suite run's bag, written offline: `hydro sim`'s closed loop through t
 A lockstep run over DDS equals `hydro sim` bit for bit (README), so the loop messages the
 suite's nodes publish at step k can be built from `closed_loop.run` with the nodes' own
 message builders (`hydro_plant.ros_interface`) and written with the recorder's writer, QoS
-text, type hashes and custom data: the bag `hydro launch --record` writes, without DDS. It
-holds each loop topic once per step, 0 to the final step (a recording also holds the
+text, type hashes and custom data: the bag `hydro launch --record` writes, without DDS, each
+loop message the recorded one to the byte (CDR as Fast DDS sends it, see `cdr`). It holds
+each loop topic once per step, 0 to the final step (a recording also holds the
 lockstep resends and the graph's own topics: /diagnostics, /rosout, /parameter_events,
 lifecycle transition events), with log time = publish time = a time per step and message,
 sequence = a per-topic count, as the recorder stamps them (docs/bags.md).
@@ -64,6 +65,44 @@ def discovered_qos_yaml() -> str:
     return qos_profiles_yaml([offered])
 
 
+@lru_cache(maxsize=None)
+def _typestore():
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _type_name(msg) -> str:
+    """Return `pkg/msg/Type` of an rclpy message."""
+    return f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
+
+
+def _as_rosbags(msg):
+    """Return an rclpy message as the rosbags message of the same type and values."""
+    values = {}
+    for field, kind in msg.get_fields_and_field_types().items():
+        v = getattr(msg, field)
+        if hasattr(v, "get_fields_and_field_types"):
+            v = _as_rosbags(v)
+        elif isinstance(v, list) and v and hasattr(v[0], "get_fields_and_field_types"):
+            v = [_as_rosbags(x) for x in v]
+        elif kind.startswith(("sequence<double", "double[")):
+            v = np.asarray(v, dtype=np.float64)
+        values[field] = v
+    return _typestore().types[_type_name(msg)](**values)
+
+
+def cdr(msg) -> bytes:
+    """
+    Return an rclpy message as the CDR bytes the suite's publishers put on the wire.
+
+    rosbags' serializer: zero padding and the exact length, as Fast DDS sends them (rclpy's
+    `serialize_message` leaves the padding unset and can add 4 bytes at the end, which rosbags'
+    reader refuses).
+    """
+    return bytes(_typestore().serialize_cdr(_as_rosbags(msg), _type_name(msg)))
+
+
 def _step_messages(scenario, log: dict, measured: list, k: int, observer_node: str) -> list:
     """Return the loop messages of step k as the nodes build them, in LOOP_TOPICS' order."""
     from rosgraph_msgs.msg import Clock
@@ -114,8 +153,6 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
     Steps 0 to D / T inclusive, as the plant publishes its final state; returns the run's log
     of those steps (`closed_loop.run`'s, what `hydro launch --log` saves).
     """
-    from rclpy.serialization import serialize_message
-
     from hydro_bringup.bag.series import DIGEST_KEY, scenario_digest
     from hydro_bringup.bag.writer import BagWriter, Topic
     from hydro_bringup.suite import OBSERVER_NODES
@@ -150,6 +187,6 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
                                                         OBSERVER_NODES[observer])):
             sequence[topic] += 1
             taken = start + k * period_ns + 1000 * i          # 1 us apart within a step
-            writer.write(topic, serialize_message(msg), taken, taken, sequence[topic])
+            writer.write(topic, cdr(msg), taken, taken, sequence[topic])
     writer.close()
     return {key: np.asarray(value) for key, value in log.items() if key != "heel_orientation"}

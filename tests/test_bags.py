@@ -86,7 +86,7 @@ def recorded_bag(tmp_path_factory):
 
 
 def _by_step(bag: Path) -> dict[tuple[str, int], tuple]:
-    """Every loop message's values, decoded by rosbags, by (topic, step); the first of resends."""
+    """Every loop message's bytes and values (rosbags), by (topic, step); the first of resends."""
     from rosbags.rosbag2 import Reader
     from rosbags.typesys import Stores, get_typestore
 
@@ -107,7 +107,8 @@ def _by_step(bag: Path) -> dict[tuple[str, int], tuple]:
                 continue
             m = typestore.deserialize_cdr(raw, conn.msgtype)
             stamp = m.clock if conn.topic == "/clock" else m.header.stamp
-            out.setdefault((conn.topic, round((stamp.sec * 1e9 + stamp.nanosec) / 1e6)), plain(m))
+            out.setdefault((conn.topic, round((stamp.sec * 1e9 + stamp.nanosec) / 1e6)),
+                           (bytes(raw), plain(m)))
     return out
 
 
@@ -118,8 +119,8 @@ def test_a_recorded_suite_run_is_the_offline_bag_and_holds_every_step(recorded_b
 
     The same loop topics, types, definitions, QoS, type hashes, custom data and embedded files;
     every step 0..500 of every loop topic recorded (the plant holds until the recorder takes
-    them; the valve's last command may come after the recorder's end), each with the values of
-    the offline bag (rosbags decodes both), and the truth equal to the launcher's own log.
+    them; the valve's last command may come after the recorder's end), each the offline bag's
+    message to the byte, and the truth equal to the launcher's own log.
     """
     from hydro_bringup.bag.reader import open_bag
 
@@ -131,10 +132,14 @@ def test_a_recorded_suite_run_is_the_offline_bag_and_holds_every_step(recorded_b
         "/bilinear_observer/transition_event"}
     for name, topic in offline.topics.items():
         other = recorded.topics[name]
-        assert (topic.type, topic.serialization_format, topic.offered_qos_profiles,
-                topic.type_description_hash, topic.definition) == (
-            other.type, other.serialization_format, other.offered_qos_profiles,
-            other.type_description_hash, other.definition), name
+        assert (topic.type, topic.serialization_format, topic.type_description_hash,
+                topic.definition) == (other.type, other.serialization_format,
+                                      other.type_description_hash, other.definition), name
+        # one profile per publisher discovery saw: /estimate's standby observer, configured
+        # (inactive) before or after the recorder subscribed, may be there or not
+        offered = yaml.safe_load(other.offered_qos_profiles)
+        assert yaml.safe_load(topic.offered_qos_profiles) == offered[:1], name
+        assert all(profile == offered[0] for profile in offered), name
         # once per step offline; a lockstep recording also holds the resends of a step
         assert topic.message_count == 501 <= other.message_count, name
     assert recorded.custom_data == offline.custom_data and recorded.embedded == offline.embedded
@@ -142,12 +147,13 @@ def test_a_recorded_suite_run_is_the_offline_bag_and_holds_every_step(recorded_b
     assert len(offline_steps) == 501 * len(LOOP_TOPICS)
     missing = sorted(set(offline_steps) - set(steps))
     assert missing in ([], [("/valve_command", 500)]), missing
+    # the same bytes (CDR as Fast DDS sends it), and rosbags decodes them to the same values
     differ = [key for key in steps if steps[key] != offline_steps[key]]
     assert not differ, f"{len(differ)} messages differ, the first {differ[:5]}"
     # and the run's own log (hydro launch --log): the recorded truth is its angle
     log = np.load(recorded_bag.parent / "log.npz")
     assert len(log["angle"]) >= 500
-    assert all(steps[("/truth", k)][3][0] == log["angle"][k] for k in range(len(log["angle"])))
+    assert all(steps[("/truth", k)][1][2][0] == log["angle"][k] for k in range(len(log["angle"])))
 
 
 def test_recorded_run_has_rosbag2_structure(run_bag):
