@@ -40,6 +40,19 @@ def start_hydro(*args: str, **kw) -> subprocess.Popen:
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
+def interrupt(proc: subprocess.Popen, timeout: float = 120) -> tuple[str, str]:
+    """Send a started process SIGINT (Ctrl-C); return its (stdout, stderr), killed if it hangs."""
+    import signal
+
+    try:
+        proc.send_signal(signal.SIGINT)
+        return proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
 def descendants(pid: int) -> set[int]:
     """Return every live process whose parent chain leads to pid."""
     parents = {}

@@ -52,6 +52,8 @@ def test_out_writes_every_sample_and_resume_runs_only_the_rest(tmp_path):
     again = hydro(*SWEEP, "--out", str(out), "--resume", "--json", str(json_out))
     assert again.returncode == 0, again.stderr
     assert "5/8 runs" in again.stderr and "4/8 runs" not in again.stderr  # 4 held, 4 run
+    # the rate counts the runs run, not those read back
+    assert f"4 runs run, 4 read back from {out};" in again.stdout.splitlines()[0]
     _, resumed = records(out)
     assert resumed == full
     table = lambda text: text.splitlines()[1:]   # noqa: E731 (the first line has the wall time)
@@ -61,6 +63,28 @@ def test_out_writes_every_sample_and_resume_runs_only_the_rest(tmp_path):
     # nothing left to run: the summary comes from the file alone
     done = hydro(*SWEEP, "--out", str(out), "--resume")
     assert done.returncode == 0 and table(done.stdout) == table(first.stdout)
+    assert f"0 runs run, 8 read back from {out};" in done.stdout.splitlines()[0]
+    assert done.stdout.splitlines()[0].endswith("(nothing to run)")
+    assert json.loads(json_out.read_text())["runs_run"] == 4
+
+
+@pytest.mark.slow                  # one hydro process, interrupted
+def test_an_interrupted_sweep_says_how_to_go_on(tmp_path):
+    from hydro_testing import interrupt, start_hydro
+
+    out = tmp_path / "r.jsonl"
+    args = [*SWEEP[:SWEEP.index("--samples")], "--samples", "400", "--seed", "3", "--controller",
+            "nec", "--threads", "1", "--out", str(out)]
+    proc = start_hydro(*args)
+    # the progress line at 10 %: the sweep is running, some results are in the file
+    next(line for line in proc.stderr if "runs (10 %)" in line or proc.poll() is not None)
+    _, err = interrupt(proc)
+    assert proc.returncode == 130, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("hydro sweep: interrupted after ") and line.endswith(
+        f"go on with the same command and --resume --out {out}"), line
+    ran = int(line.split("after ")[1].split(" runs run")[0])
+    assert 40 <= ran < 400 and len(out.read_text().splitlines()) - 1 >= 40
 
 
 def mismatch_digest(duration: float = 0.1) -> str:

@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="Monte-Carlo samples (default 256)")
     p.add_argument("--grid", type=int, metavar="K",
                    help="instead: a full grid of K values per factor")
-    p.add_argument("--seed", type=int, default=1, metavar="S",
+    p.add_argument("--seed", type=int, default=1, metavar="N",
                    help="seed of the Monte-Carlo samples (default 1)")
     add_controller_argument(p, LAWS, ["all"], "controllers to compare")
     p.add_argument("--duration", type=arguments.duration, metavar="S",
@@ -106,16 +106,27 @@ def run(args: argparse.Namespace) -> int:
         scenario = dataclasses.replace(scenario, duration=args.duration)
     count = args.grid or args.samples
     started = time.monotonic()
+    tally = {"run": 0, "read back": 0}
     try:
-        result = _execute(args, scenario, ranges, count, laws)
+        result = _execute(args, scenario, ranges, count, laws, tally)
     except ValueError as exc:
         raise UserError(str(exc)) from None
+    except KeyboardInterrupt:
+        kept = (f"the {tally['run'] + tally['read back']} runs done are in {args.out}: go on "
+                f"with the same command and --resume --out {args.out}" if args.out else
+                "nothing kept (without --out); give --out RESULTS.jsonl to be able to --resume")
+        print(f"\nhydro sweep: interrupted after {tally['run']} runs run; {kept}",
+              file=sys.stderr)
+        return 130
     wall = time.monotonic() - started
     n = len(result.factors)
     varied = ", ".join(f"{name} {lo:g}..{hi:g}" for name, lo, hi in ranges)
+    # the rate counts the runs run here, not those read back from --out
+    rate = f"{tally['run'] / wall:.1f} runs/s" if tally["run"] else "nothing to run"
     print(f"sweep of {scenario.name}: {n} samples ({result.method}) of {varied}; "
-          f"{scenario.duration:g} s each; {len(laws)} controllers; {wall:.1f} s wall "
-          f"({n * len(laws) / wall:.1f} runs/s)")
+          f"{scenario.duration:g} s each; {len(laws)} controllers; {tally['run']} runs run"
+          + (f", {tally['read back']} read back from {args.out}" if tally["read back"] else "")
+          + f"; {wall:.1f} s wall ({rate})")
     summary = result.summary()
     what, unit = ("P_err", "[mm]") if arm else ("err", "[mrad]")       # both figures x 1e3
     print(f"{'controller':<30}{f'rms {what} median':>16}{'p95':>10}"
@@ -144,7 +155,8 @@ def run(args: argparse.Namespace) -> int:
                   "method": result.method,
                   "seed": result.seed, "samples": n,
                   "varied": {name: [lo, hi] for name, lo, hi in ranges},
-                  "wall_time_s": wall, "summary": summary,
+                  "wall_time_s": wall, "runs_run": tally["run"],
+                  "runs_read_back": tally["read back"], "summary": summary,
                   "nec_ratio": {k: v for k, v in ratios.items() if v is not None},
                   "runs": [{**dict(zip(result.names, map(float, row))),
                             **{c: result.figures[c][i] for c in result.figures}}
@@ -158,9 +170,12 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws: tuple):
+def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws: tuple,
+             tally: dict):
     """
     Run the samples still to run, in threads or on Dask, and return the sweep's result.
+
+    Counts in `tally` the runs read back from --out ("read back") and those run ("run").
 
     With --out, each result is appended to the file as it arrives and the result is read
     back from the file; ValueError (one line) for what the user must change.
@@ -193,12 +208,14 @@ def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws:
     held = sweep_results.read(args.out, head) if resume else {}
     figures = {law: dict(held.get(law, {})) for law in laws}
     todo = {law: [i for i in range(len(factors)) if i not in figures[law]] for law in laws}
+    tally["read back"] = sum(map(len, figures.values()))
     total = len(factors) * len(laws)
     progress = Progress(f"sweep {scenario.name}")
     writer = sweep_results.Writer(args.out, head, append=resume) if args.out else None
 
     def arrived(law: str, index: int, fig: dict) -> None:
         figures[law][index] = fig
+        tally["run"] += 1
         if writer is not None:
             writer.write(index, law, dict(zip(names, map(float, factors[index]))), fig)
         progress(sum(map(len, figures.values())), total)
