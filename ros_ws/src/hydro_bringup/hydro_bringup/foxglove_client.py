@@ -8,12 +8,18 @@ timestamp [ns], payload; little endian); the client's subscribe, unsubscribe, ge
 setParameters and subscribeParameterUpdates. A thread reads everything the server sends as it
 comes (an unbounded queue: the client never holds the server back unless asked to with
 `read=False`). Used by the tests and `make bench`; it decodes nothing itself.
+
+As a command, it reads and sets a live view's parameters from a terminal:
+  python -m hydro_bringup.foxglove_client [--url URL] [--get NAME ...] [--set NAME=VALUE ...]
+(`--help` says more).
 """
 from __future__ import annotations
 
+import argparse
 import itertools
 import json
 import struct
+import sys
 import threading
 import time
 from dataclasses import dataclass
@@ -158,3 +164,57 @@ class FoxgloveClient:
     def close(self) -> None:
         self.ws.close()
         self._reader.join(timeout=5.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Read or set a live view's parameters (``python -m hydro_bringup.foxglove_client``)."""
+    p = argparse.ArgumentParser(
+        prog="python -m hydro_bringup.foxglove_client",
+        description="Read and set the parameters a live view (hydro launch --foxglove) serves, "
+                    "as the Foxglove app's parameter panel does; prints each as NAME = VALUE and "
+                    "the server's error statuses (a refusal and its reason).")
+    p.add_argument("--url", default="ws://127.0.0.1:8765",
+                   help="the live view (default ws://127.0.0.1:8765)")
+    p.add_argument("--get", nargs="*", metavar="NAME",
+                   help="parameters to read, /node.parameter (default, without --set: every "
+                        "parameter of every node)")
+    p.add_argument("--set", nargs="*", default=[], metavar="NAME=VALUE",
+                   help="parameters to set, the value read as YAML (a number, bool or string), "
+                        "e.g. /nec_controller.controller_bandwidth=7.5")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="wait this long [s] to connect and for each answer (default 10)")
+    args = p.parse_args(argv)
+    import yaml
+
+    values = {}
+    for item in args.set:
+        name, sep, text = item.partition("=")
+        if not sep:
+            p.error(f"--set takes NAME=VALUE, got {item!r}")
+        values[name] = yaml.safe_load(text)
+    try:
+        client = FoxgloveClient(args.url, timeout=args.timeout)
+    except (OSError, TimeoutError) as exc:
+        print(f"foxglove_client: cannot connect to {args.url}: {exc}", file=sys.stderr)
+        return 2
+    try:
+        answers = {}
+        if values:
+            answers.update(client.set_parameters(values, timeout=args.timeout))
+        if args.get is not None or not values:
+            answers.update(client.get_parameters(args.get or [], timeout=args.timeout))
+    except TimeoutError as exc:
+        print(f"foxglove_client: {exc}", file=sys.stderr)
+        return 1
+    finally:
+        client.close()
+    for name in sorted(answers):
+        print(f"{name} = {answers[name]}")
+    errors = [s["message"] for s in client.statuses if s.get("level") == 2]
+    for message in errors:
+        print(f"error: {message}", file=sys.stderr)
+    return 1 if errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -173,16 +173,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--exclude", nargs="*", default=[], metavar="TOPIC",
                    help="topics not to record")
     p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
-                   help="split when a file reaches this size")
+                   help="split when a file reaches this size [bytes] (default 0: never; at "
+                   "least 1024)")
     p.add_argument("--max-bag-duration", type=float, default=0.0, metavar="S",
-                   help="split when a file spans this many seconds")
+                   help="split when a file spans this long [s] (default 0: never)")
     p.add_argument("--compression", choices=("zstd", "lz4", "none"), default="zstd",
-                   help="MCAP chunk compression")
+                   help="MCAP chunk compression (default zstd)")
     p.add_argument("--flush-period", type=float, default=0.25, metavar="S",
                    help="close the open chunk this often: the most a SIGKILL can lose (default "
                    "0.25 s)")
     p.add_argument("--duration", type=duration_or_zero, default=0.0, metavar="S",
-                   help="stop after this many seconds (0: run until stopped)")
+                   help="stop after this long [s] (default 0: run until stopped)")
     p.add_argument("--custom", nargs="*", default=[], metavar="KEY=VALUE",
                    help="entries for the bag's custom_data (metadata.yaml)")
     p.add_argument("--embed-scenario", metavar="SCENARIO.yaml",

@@ -18,6 +18,60 @@ def test_every_subcommand_has_help(command):
     assert out.returncode == 0 and f"usage: hydro {command}" in out.stdout
 
 
+def _options():
+    """Yield (command, option, argparse action) of every option of every subcommand."""
+    import argparse
+
+    from hydro_bringup.cli import build_parser
+
+    def walk(name, parser):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for sub, subparser in action.choices.items():
+                    yield from walk(f"{name} {sub}".strip(), subparser)
+            elif action.option_strings and action.nargs != 0 and not action.required:
+                yield name, action.option_strings[-1], action
+
+    yield from walk("", build_parser())
+
+
+UNITS = {"S": "[s]", "BYTES": "[bytes]", "HZ": "Hz", "RAD_S": "rad/s", "PA": "Pa"}
+
+
+def test_every_option_says_its_default_and_unit():
+    missing = []
+    for command, option, action in _options():
+        text, default = action.help or "", action.default
+        if not (default is None or default is False or default == []) and "default" not in text:
+            missing.append(f"hydro {command} {option}: no default ({default!r}): {text}")
+        unit = UNITS.get(action.metavar)
+        # a unit in brackets, or after a number ("default 0.25 s")
+        if unit and unit not in text and not re.search(r"\d " + re.escape(unit.strip("[]")) + r"\b",
+                                                       text):
+            missing.append(f"hydro {command} {option} {action.metavar}: no unit {unit}: {text}")
+    assert not missing, "\n".join(missing)
+    helps = {(c, o): a.help for c, o, a in _options()}
+    assert "[s]" in helps["swap-observer", "--timeout"] and "default 10" in helps[
+        "swap-observer", "--timeout"]
+    for command, option, default in (("record", "--compression", "default zstd"),
+                                     ("record", "--max-bag-size", "default 0"),
+                                     ("record", "--max-bag-duration", "default 0"),
+                                     ("launch", "--max-bag-size", "default 0")):
+        assert default in helps[command, option], (command, option)
+
+
+def test_the_foxglove_client_is_a_command_with_help():
+    out = subprocess.run([sys.executable, "-m", "hydro_bringup.foxglove_client", "--help"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and "usage: python -m hydro_bringup.foxglove_client" in out.stdout
+    assert "--set" in out.stdout and "default ws://127.0.0.1:8765" in out.stdout
+    down = subprocess.run([sys.executable, "-m", "hydro_bringup.foxglove_client", "--url",
+                           "ws://127.0.0.1:9", "--timeout", "0.2"],
+                          capture_output=True, text=True, timeout=60)
+    assert down.returncode == 2
+    assert down.stderr.startswith("foxglove_client: cannot connect to ws://127.0.0.1:9")
+
+
 def test_unknown_parameter_set_is_one_line_and_exit_2():
     out = hydro("bilinearize", "--params", "no_such_set")
     assert out.returncode == 2

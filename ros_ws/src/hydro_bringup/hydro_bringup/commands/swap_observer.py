@@ -26,7 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="/nec_controller", metavar="NODE",
                    help="controller node (default /nec_controller)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S",
-                   help="wait this long for the controller")
+                   help="wait this long [s] for the controller to answer (default 10)")
 
 
 def observer_node(target: str) -> str:
