@@ -291,8 +291,29 @@ def test_evaluate_and_plot_a_recorded_run(suite_bag, tmp_path):
     other = hydro("evaluate", str(suite_bag), "--observer", "bilinear")
     assert other.returncode == 0 and "bilinear observer (offline)" in other.stdout
     png = tmp_path / "run.png"
-    assert hydro("plot", str(suite_bag), "-o", str(png)).returncode == 0
-    assert png.read_bytes()[:4] == b"\x89PNG"
+    plotted = hydro("plot", str(suite_bag), "-o", str(png))
+    assert plotted.returncode == 0 and png.read_bytes()[:4] == b"\x89PNG"
+    # one step count: the loop's 500 steps of 0.5 s at 1 ms, in evaluate and plot alike
+    assert report["steps"] == report["run_steps"] == 500 and report["recording_complete"]
+    assert "500 steps of scenario impact" in out.stdout and "(500 steps)" in plotted.stdout
+    assert report["changes"] == [] and report["changed_while_running"] is False
+
+
+@pytest.mark.dds
+def test_evaluate_and_plot_say_when_a_recording_ends_before_its_run(suite_bag, tmp_path):
+    # the bag of a run launched for 2 s whose recording holds its first 0.5 s
+    bag = _writable_copy(suite_bag, tmp_path / "bag")
+    meta = bag / "metadata.yaml"
+    meta.write_text(meta.read_text().replace("hydro_duration: '0.5'", "hydro_duration: '2'"))
+    early = ("the recording ends early: at step 500 (t = 0.5 s) of the run's 2000 (2 s); the "
+             "figures cover the recorded part only")
+    out = hydro("evaluate", str(bag), "--json", str(tmp_path / "e.json"))
+    assert out.returncode == 0, out.stderr
+    assert early in out.stdout.splitlines()
+    report = json.loads((tmp_path / "e.json").read_text())
+    assert (report["steps"], report["run_steps"], report["recording_complete"]) == (500, 2000, False)
+    plotted = hydro("plot", str(bag), "-o", str(tmp_path / "p.png"))
+    assert plotted.returncode == 0 and early in plotted.stdout.splitlines()
 
 
 @pytest.mark.parametrize("args, message", [

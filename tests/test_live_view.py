@@ -13,7 +13,11 @@ client); one that subscribes and vanishes without a word. Then:
 (3) the slow and the vanished client never block the loop: every step is in the bag, and the
     live view says on /diagnostics that it drops for the slow client;
 (4) `hydro replay BAG --foxglove` serves the same bag, every message byte for byte;
-(5) the crane (three joints) is served the same way, its parameters too.
+(5) the crane (three joints) is served the same way, its parameters too;
+(6) what was changed through the live view is on the run's record: the printed summary, its
+    JSON and the bag (hydro evaluate and hydro plot read it back), each with its step, and
+    typos (an unknown node, an undeclared parameter) are refused in under 1 s, naming what
+    is there, and hold up no valid set after them.
 """
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ from types import SimpleNamespace
 
 import pytest
 
-from hydro_testing import start_hydro
+from hydro_testing import hydro, start_hydro
 
 pytestmark = pytest.mark.dds      # starts the node suite
 
@@ -94,7 +98,17 @@ def live_run(tmp_path_factory):
         # the swap first: it takes effect at the loop's next step, so it must come while the
         # loop still runs (a loaded machine's parameter calls take up to seconds each)
         run.swap = client.set_parameters({"/nec_controller.active_observer": "bilinear_observer"})
-        run.good = client.set_parameters({"/nec_controller.controller_bandwidth": 8})
+        # typos are refused at once, naming what is there, and hold up no valid set after them
+        run.answer_s = {}
+        for key, values in (("nobody", {"/nobody.x": 1}),
+                            ("no_such", {"/nec_controller.no_such": 1}),
+                            ("good", {"/nec_controller.controller_bandwidth": 8})):
+            sent = time.monotonic()
+            setattr(run, key, client.set_parameters(values))
+            run.answer_s[key] = time.monotonic() - sent
+        sent = time.monotonic()
+        run.partial = client.get_parameters(["/nobody.x", "/nec_controller.controller_bandwidth"])
+        run.answer_s["partial_read"] = time.monotonic() - sent
         run.bad = client.set_parameters({"/nec_controller.controller_bandwidth": 1000.0})
         run.bad_observer = client.set_parameters(
             {"/nec_controller.active_observer": "no_such_observer"})
@@ -305,3 +319,59 @@ def test_the_crane_is_served_the_same_way(tmp_path):
     assert joints == {"slew", "boom", "jib"}
     assert gains["/nec_controller.controller_bandwidth"] > 0
     assert gains["/plant.scenario"].endswith("multi_axis.yaml")
+
+
+def test_typos_are_refused_at_once_and_hold_up_nothing(live_run):
+    assert live_run.returncode == 0, live_run.err
+    errors = [s["message"] for s in live_run.client.statuses if s["level"] == 2]
+    assert live_run.nobody == {} and live_run.no_such == {}
+    assert any(e.startswith("/nobody.x: refused: no node /nobody; nodes: ")
+               and "/nec_controller" in e for e in errors), errors
+    assert any(e.startswith("/nec_controller.no_such: refused: no parameter no_such on "
+                            "/nec_controller; it has: ") and "controller_bandwidth" in e
+               for e in errors), errors
+    # each answered on its own, the valid set right after the two typos too
+    print(f"answer times [s]: {live_run.answer_s}")
+    assert max(live_run.answer_s.values()) < 1.0, live_run.answer_s
+    # a read that misses a node gives what the others hold and names the one missing
+    assert live_run.partial == {"/nec_controller.controller_bandwidth": 8.0}
+    assert any(e.startswith("parameters of /nobody left out of this read") for e in errors)
+
+
+def test_what_was_changed_live_is_on_the_record(live_run, tmp_path):
+    assert live_run.returncode == 0, live_run.err
+    changes = live_run.report["changes"]
+    assert live_run.report["changed_while_running"] is True
+    swap, gain = changes          # the typos and the refused values changed nothing
+    assert (swap["node"], swap["name"], swap["old"], swap["new"], swap["by"]) == (
+        "/nec_controller", "active_observer", "nec_observer", "bilinear_observer", "live view")
+    assert (gain["node"], gain["name"], gain["old"], gain["new"], gain["by"]) == (
+        "/nec_controller", "controller_bandwidth", 6.0, 8.0, "live view")
+    assert 0 < swap["step"] <= gain["step"] < STEPS
+    # the swap's step is where the commands start using the new observer's estimates (the
+    # change reaches the launcher about when the controller acts on it)
+    assert "swap asked by live view" in live_run.report["last_swap"]
+    out = live_run.out
+    assert "observer nec (swapped while running: bilinear_observer at the end)" in out
+    assert "changed while running: 2 change(s)" in out
+    assert (f"step {gain['step']} (t = {gain['step'] / 1000:.3f} s): "
+            "/nec_controller.controller_bandwidth 6 -> 8 (live view)") in out
+    assert (f"step {swap['step']} (t = {swap['step'] / 1000:.3f} s): "
+            "/nec_controller.active_observer nec_observer -> bilinear_observer (live view)") in out
+    # the bag carries them: /parameter_events and the live view's record, read back
+    evaluated = hydro("evaluate", str(live_run.bag), "--json", str(tmp_path / "e.json"))
+    assert evaluated.returncode == 0, evaluated.stderr
+    report = json.loads((tmp_path / "e.json").read_text())
+    recorded = [(c["node"], c["name"], c["old"], c["new"], c["by"]) for c in report["changes"]]
+    assert recorded == [(c["node"], c["name"], c["old"], c["new"], c["by"]) for c in changes]
+    for mine, theirs in zip(report["changes"], changes):      # the recorder's step, nearby
+        assert abs(mine["step"] - theirs["step"]) < 200, (mine, theirs)
+    # one step count: the loop's steps, as the launch's figures and hydro plot count them
+    assert report["steps"] == report["run_steps"] == int(DURATION * 1000)
+    assert report["recording_complete"] is True
+    assert "changed while running: 2 change(s)" in evaluated.stdout
+    plotted = hydro("plot", str(live_run.bag), "-o", str(tmp_path / "p.png"))
+    assert plotted.returncode == 0, plotted.stderr
+    assert f"({int(DURATION * 1000)} steps)" in plotted.stdout
+    assert "/nec_controller.controller_bandwidth 6 -> 8 (live view)" in plotted.stdout
+

@@ -8,15 +8,18 @@ parameter name); reads go through each node's standard `~/list_parameters` and
 own descriptors (ranges, read-only) and its on-set callback decide, and a refusal comes back with
 the node's reason, as it would over ROS.
 
-The calls run on a node of their own with a private executor, serialised by a lock, from
-whatever thread asks (the Foxglove server's): nothing here runs on, or waits for, the
-executor of the live view's topics.
+The calls run on a node of their own whose executor spins in a thread of its own; each request
+(from whatever thread asks: the Foxglove server's, one per client) sends its calls and waits for
+its own answers only, so one slow or bad request never holds up another. What can be known at
+once is answered at once: a node not on the graph, or a parameter the node does not declare
+(each node's names are listed once, when it is first seen, and again on every full read), is
+refused without a call, naming what is there.
 """
 from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 # rcl_interfaces/msg/ParameterType
 NOT_SET, BOOL, INTEGER, DOUBLE, STRING, BYTE_ARRAY, BOOL_ARRAY, INTEGER_ARRAY, DOUBLE_ARRAY, \
@@ -114,6 +117,16 @@ class SetOutcome:
     name: str               # /node.parameter
     successful: bool
     reason: str             # the node's reason when refused ("" when accepted)
+    old: object = None      # the value before (native; None when not read)
+    new: object = None      # the value sent (native)
+
+
+@dataclass
+class Reading:
+    """The answer to one read: the values, and the nodes that did not answer in time."""
+
+    values: list = field(default_factory=list)      # [(/node.parameter, ParameterValue)]
+    silent: list = field(default_factory=list)      # fully qualified names of nodes
 
 
 class ParameterBridge:
@@ -135,14 +148,24 @@ class ParameterBridge:
         self.executor.add_node(self.node)
         self.exclude = set(exclude) | {self.node.get_fully_qualified_name()}
         self.timeout = timeout
-        self.lock = threading.Lock()
+        self.lock = threading.Lock()            # the clients and the names; never held waiting
         self.clients: dict[tuple[str, str], object] = {}
+        self.names: dict[str, set[str]] = {}    # node -> its declared parameters, as listed
+        self.listing: set[str] = set()          # nodes whose list is under way
         self.requests = 0
+        self.spinner = threading.Thread(target=self._spin, daemon=True)
+        self.spinner.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:       # shut down under it: nothing left to answer
+            pass
 
     def close(self) -> None:
-        with self.lock:
-            self.executor.shutdown()
-            self.node.destroy_node()
+        self.executor.shutdown()
+        self.spinner.join(timeout=2.0)
+        self.node.destroy_node()
 
     def _client(self, node: str, service: str):
         from rcl_interfaces.srv import GetParameters, ListParameters, SetParameters
@@ -150,9 +173,10 @@ class ParameterBridge:
         kind = {"list_parameters": ListParameters, "get_parameters": GetParameters,
                 "set_parameters": SetParameters}[service]
         key = (node, service)
-        if key not in self.clients:
-            self.clients[key] = self.node.create_client(kind, f"{node}/{service}")
-        return self.clients[key]
+        with self.lock:
+            if key not in self.clients:
+                self.clients[key] = self.node.create_client(kind, f"{node}/{service}")
+            return self.clients[key]
 
     def nodes(self) -> list[str]:
         """Return the nodes offering parameter services, fully qualified, sorted."""
@@ -164,103 +188,181 @@ class ParameterBridge:
                 found.append(fqn)
         return sorted(set(found))
 
+    def _ready(self, clients: list, deadline: float) -> bool:
+        """Wait until every client's service is discovered (or the deadline); True if all are."""
+        while not all(c.service_is_ready() for c in clients):
+            if time.monotonic() >= deadline:
+                return False
+            # discovery has no event rclpy hands out: look again shortly
+            time.sleep(0.005)
+        return True
+
     def _call_all(self, calls: list[tuple[str, str, object]]) -> dict[str, object]:
         """Send each (node, service, request) at once; return node -> response (None: none)."""
-        futures = {}
-        for node, service, request in calls:
-            client = self._client(node, service)
-            futures[node] = client.call_async(request) if client.service_is_ready() else None
         deadline = time.monotonic() + self.timeout
-        pending = [f for f in futures.values() if f is not None]
-        while any(not f.done() for f in pending) and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+        clients = {node: self._client(node, service) for node, service, _ in calls}
+        self._ready(list(clients.values()), deadline)
+        done = threading.Condition()
+        futures = {}
+        for node, _, request in calls:
+            if clients[node].service_is_ready():
+                futures[node] = clients[node].call_async(request)
+                futures[node].add_done_callback(lambda _f: _notify(done))
+        with done:
+            done.wait_for(lambda: all(f.done() for f in futures.values()),
+                          max(0.0, deadline - time.monotonic()))
         out = {}
-        for node, future in futures.items():
+        for node, _, _ in calls:
+            future = futures.get(node)
             out[node] = future.result() if future is not None and future.done() else None
             if future is not None and not future.done():
                 future.cancel()
         return out
 
-    def _await_services(self, nodes: list[str], service: str) -> None:
-        """Give new clients up to `timeout` s to discover their services."""
-        deadline = time.monotonic() + self.timeout
-        clients = [self._client(n, service) for n in nodes]
-        while not all(c.service_is_ready() for c in clients) and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.01)
+    def _list(self, nodes: list[str]) -> dict[str, list[str]]:
+        """List the nodes' parameters (remembered for the refusals); node -> names."""
+        from rcl_interfaces.srv import ListParameters
 
-    def get(self, names: list[str]) -> list[tuple[str, object]]:
-        """
-        Return [(/node.parameter, ParameterValue)] of `names`, or of every node's every one.
+        listed = self._call_all([(n, "list_parameters", ListParameters.Request()) for n in nodes])
+        names = {n: sorted(r.result.names) for n, r in listed.items() if r is not None}
+        with self.lock:
+            self.names.update({n: set(v) for n, v in names.items()})
+        return names
 
-        A node that does not answer within the timeout is left out; a name not of the form
-        /node.parameter raises ValueError.
+    def warm(self) -> None:
+        """List, in the background, the parameters of every node on the graph not yet listed."""
+        with self.lock:
+            new = [n for n in self.nodes() if n not in self.names and n not in self.listing]
+            self.listing.update(new)
+        for node in new:
+            threading.Thread(target=self._warm, args=(node,), daemon=True).start()
+
+    def _warm(self, node: str) -> None:
+        try:
+            self._list([node])
+        finally:
+            with self.lock:
+                self.listing.discard(node)
+
+    def read(self, names: list[str]) -> Reading:
         """
-        from rcl_interfaces.srv import GetParameters, ListParameters
+        Return the values of `names`, or of every node's every one, and who did not answer.
+
+        A node that does not answer within the timeout is left out and named in `silent`; a
+        name not of the form /node.parameter raises ValueError.
+        """
+        from rcl_interfaces.srv import GetParameters
 
         with self.lock:
             self.requests += 1
-            wanted: dict[str, list[str]] = {}
-            if names:
-                for name in names:
-                    node, parameter = split_name(name)
-                    wanted.setdefault(node, []).append(parameter)
-            else:
-                nodes = self.nodes()
-                self._await_services(nodes, "list_parameters")
-                listed = self._call_all([(n, "list_parameters", ListParameters.Request())
-                                         for n in nodes])
-                wanted = {n: sorted(r.result.names) for n, r in listed.items() if r is not None}
-            self._await_services(list(wanted), "get_parameters")
-            got = self._call_all([(n, "get_parameters", GetParameters.Request(names=params))
-                                  for n, params in wanted.items()])
-            out = []
-            for node, response in got.items():
-                if response is None:
-                    continue
-                out += [(f"{node}.{p}", v) for p, v in zip(wanted[node], response.values)]
-            return out
+        reading = Reading()
+        wanted: dict[str, list[str]] = {}
+        if names:
+            graph = set(self.nodes())
+            for name in names:
+                node, parameter = split_name(name)
+                wanted.setdefault(node, []).append(parameter)
+            # a node not on the graph cannot answer: said at once, never waited for
+            reading.silent += [n for n in wanted if n not in graph]
+            wanted = {n: p for n, p in wanted.items() if n in graph}
+        else:
+            nodes = self.nodes()
+            wanted = self._list(nodes)
+            reading.silent += [n for n in nodes if n not in wanted]
+        got = self._call_all([(n, "get_parameters", GetParameters.Request(names=params))
+                              for n, params in wanted.items()])
+        for node, response in got.items():
+            if response is None:
+                reading.silent.append(node)
+                continue
+            reading.values += [(f"{node}.{p}", v) for p, v in zip(wanted[node], response.values)]
+        reading.silent.sort()
+        return reading
+
+    def get(self, names: list[str]) -> list[tuple[str, object]]:
+        """Return [(/node.parameter, ParameterValue)] of `names` (read()'s values)."""
+        return self.read(names).values
+
+    def refusal(self, node: str, parameter: str, graph: list[str]) -> str | None:
+        """
+        Return why /node.parameter is refused at once (None: ask the node).
+
+        A node not on the graph, or a parameter not among the node's listed ones.
+        """
+        if node not in graph:
+            return f"no node {node}; nodes: {', '.join(graph) or 'none'}"
+        with self.lock:
+            declared = self.names.get(node)
+        if declared is not None and parameter not in declared:
+            return (f"no parameter {parameter} on {node}; it has: "
+                    f"{', '.join(sorted(declared))}")
+        return None
 
     def set(self, values: list[tuple[str, object]]) -> list[SetOutcome]:
         """
         Write [(/node.parameter, native value)]; return what each node said to each.
 
-        Each value is converted for its parameter's declared type (read first), then sent in one
+        Refused at once: a node not on the graph, a parameter the node does not declare. The
+        rest is converted for its parameter's declared type (read first), then sent in one
         SetParameters request per node, so the node's range checks and on-set callback decide.
         """
         from rcl_interfaces.msg import Parameter
         from rcl_interfaces.srv import SetParameters
 
-        current = dict(self.get([name for name, _ in values]))
         with self.lock:
             self.requests += 1
-            by_node: dict[str, list[tuple[str, object]]] = {}
-            outcomes: list[SetOutcome] = []
-            for name, native in values:
-                node, parameter = split_name(name)
-                declared = current.get(name)
-                if declared is None:
-                    outcomes.append(SetOutcome(name, False, f"node {node} did not answer"))
-                    continue
-                try:
-                    value = ros_value(native, declared.type)
-                except ValueError as exc:
-                    outcomes.append(SetOutcome(name, False, str(exc)))
-                    continue
-                by_node.setdefault(node, []).append((parameter, value))
-            self._await_services(list(by_node), "set_parameters")
-            answers = self._call_all([
-                (node, "set_parameters", SetParameters.Request(
-                    parameters=[Parameter(name=p, value=v) for p, v in items]))
-                for node, items in by_node.items()])
-            for node, items in by_node.items():
-                response = answers.get(node)
-                for index, (parameter, _) in enumerate(items):
-                    name = f"{node}.{parameter}"
-                    if response is None:
-                        outcomes.append(SetOutcome(name, False, f"node {node} did not answer "
-                                                   f"within {self.timeout:g} s"))
-                        continue
-                    result = response.results[index]
-                    outcomes.append(SetOutcome(name, bool(result.successful),
-                                               "" if result.successful else result.reason))
+        graph = self.nodes()
+        outcomes: list[SetOutcome] = []
+        asked = []
+        for name, native in values:
+            node, parameter = split_name(name)
+            reason = self.refusal(node, parameter, graph)
+            if reason is not None:
+                outcomes.append(SetOutcome(name, False, reason, new=native))
+            else:
+                asked.append((name, native))
+        if not asked:
             return outcomes
+        current = dict(self.read([name for name, _ in asked]).values)
+        by_node: dict[str, list[tuple[str, object, object]]] = {}
+        for name, native in asked:
+            node, parameter = split_name(name)
+            declared = current.get(name)
+            if declared is None:
+                outcomes.append(SetOutcome(name, False, f"node {node} did not answer within "
+                                           f"{self.timeout:g} s", new=native))
+                continue
+            if declared.type == NOT_SET:
+                names = self._list([node]).get(node, [])
+                outcomes.append(SetOutcome(name, False, f"no parameter {parameter} on {node}; "
+                                           f"it has: {', '.join(names)}", new=native))
+                continue
+            try:
+                value = ros_value(native, declared.type)
+            except ValueError as exc:
+                outcomes.append(SetOutcome(name, False, str(exc), new=native))
+                continue
+            by_node.setdefault(node, []).append((parameter, value, native_value(declared)))
+        answers = self._call_all([
+            (node, "set_parameters", SetParameters.Request(
+                parameters=[Parameter(name=p, value=v) for p, v, _ in items]))
+            for node, items in by_node.items()])
+        for node, items in by_node.items():
+            response = answers.get(node)
+            for index, (parameter, value, old) in enumerate(items):
+                name = f"{node}.{parameter}"
+                if response is None:
+                    outcomes.append(SetOutcome(name, False, f"node {node} did not answer "
+                                               f"within {self.timeout:g} s", old,
+                                               native_value(value)))
+                    continue
+                result = response.results[index]
+                outcomes.append(SetOutcome(name, bool(result.successful),
+                                           "" if result.successful else result.reason, old,
+                                           native_value(value)))
+        return outcomes
+
+
+def _notify(condition: threading.Condition) -> None:
+    with condition:
+        condition.notify_all()

@@ -17,8 +17,10 @@ on /diagnostics (`slow_clients`, level WARN). The SDK does not say how many mess
 Parameters: Foxglove's parameter capability reads and writes every node's parameters, named
 `/node.parameter`, through the nodes' standard parameter services (`hydro_bringup.
 foxglove_parameters`); a write the node refuses comes back unchanged and its reason goes to the
-client as an error status. Changes made elsewhere (`ros2 param set`, a swap by the controller)
-reach subscribed clients from /parameter_events.
+client as an error status; an unknown node or undeclared parameter is refused at once, naming
+what is there; each accepted write is published on /live_view/parameter_changes (JSON: node,
+name, old, new value, wall time) for the run's record. Changes made elsewhere (`ros2 param
+set`, a swap by the controller) reach subscribed clients from /parameter_events.
 
 Parameters of this node: `port` (0: any free one), `address` (default 127.0.0.1),
 `message_backlog`, `parameter_timeout`. SIGINT and SIGTERM stop the server and the node (exit 0);
@@ -44,6 +46,9 @@ SLOW_CLIENT_WINDOW = 35.0       # s: a client reported slow this recently makes 
 # that keeps up on average gets every message (about 20 MB at most for the suite's messages)
 REPLAY_BACKLOG = 100_000
 STOP_TIMEOUT = 2.0             # s: the most the server's stop may take
+# the live view's record of the writes it made: std_msgs/String, one JSON object each
+LIVE_CHANGES = "/live_view/parameter_changes"
+LIVE_VIEW = "live view"         # who asked, in the run's record
 # s a topic may be off the graph before its channel is closed (its endpoints may be replaced)
 VANISH_GRACE = 2.0
 
@@ -109,11 +114,15 @@ class Listener:
         from .foxglove_parameters import foxglove_parameter
 
         try:
-            return [foxglove_parameter(name, value)
-                    for name, value in self.view.parameters.get(list(param_names))]
+            reading = self.view.parameters.read(list(param_names))
         except ValueError as exc:
             self.view.status(str(exc), error=True)
             return []
+        if reading.silent:
+            self.view.status(f"parameters of {', '.join(reading.silent)} left out of this "
+                             f"read: no answer within {self.view.parameters.timeout:g} s (or "
+                             "not on the graph)", error=True)
+        return [foxglove_parameter(name, value) for name, value in reading.values]
 
     def on_set_parameters(self, client, parameters: list, request_id=None) -> list:
         from .foxglove_parameters import foxglove_parameter
@@ -124,12 +133,16 @@ class Listener:
             self.view.status(str(exc), error=True)
             return []
         for outcome in outcomes:
-            if not outcome.successful:
+            if outcome.successful:
+                self.view.record_change(outcome)
+            else:
                 self.view.refused += 1
                 self.view.status(f"{outcome.name}: refused: {outcome.reason}", error=True)
-        # the values as the nodes hold them now: a refused one comes back unchanged
+        # the values as the nodes hold them now: a refused one comes back unchanged (a name
+        # refused before any node answered has no value to send back)
+        answered = [o.name for o in outcomes if o.old is not None]
         return [foxglove_parameter(name, value)
-                for name, value in self.view.parameters.get([o.name for o in outcomes])]
+                for name, value in self.view.parameters.get(answered)] if answered else []
 
     def on_parameters_subscribe(self, param_names: list[str]) -> None:
         with self.lock:
@@ -192,10 +205,18 @@ class LiveViewNode(Node):
         self.refused = 0
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         from rcl_interfaces.msg import ParameterEvent
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
 
         self.create_subscription(ParameterEvent, "/parameter_events", self._on_parameter_event,
                                  100)
+        # every write this view made, for the run's record (the launcher, the bag): who asked
+        self.pub_changes = self.create_publisher(String, LIVE_CHANGES, QoSProfile(
+            depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_timer(0.2, self.discover)
+        # each new node's parameters listed in the background: a typo is refused at once
+        self.create_timer(0.2, self.parameters.warm)
         self.create_timer(1.0, self._publish_diagnostics)
         self.get_logger().info(f"Foxglove live view on ws://{self.address}:{self.port}")
         self.discover()
@@ -209,6 +230,17 @@ class LiveViewNode(Node):
         from foxglove import StatusLevel
 
         self.server.publish_status(message, StatusLevel.Error if error else StatusLevel.Info)
+
+    def record_change(self, outcome) -> None:
+        """Publish one accepted write on LIVE_CHANGES (JSON: node, name, old, new, wall_ns)."""
+        import json
+
+        from std_msgs.msg import String
+
+        node, _, name = outcome.name.partition(".")
+        self.pub_changes.publish(String(data=json.dumps({
+            "node": node, "name": name, "old": _jsonable(outcome.old),
+            "new": _jsonable(outcome.new), "by": LIVE_VIEW, "wall_ns": time.time_ns()})))
 
     def _selected(self, topic: str) -> bool:
         return not any(part.startswith(HIDDEN_PREFIX) for part in topic.split("/") if part)
@@ -375,6 +407,11 @@ class BagServer:
 
     def stop(self) -> None:
         stop_server(self.server)
+
+
+def _jsonable(value):
+    """Return a parameter's native value as JSON can hold it (bytes as a list)."""
+    return list(value) if isinstance(value, (bytes, bytearray)) else value
 
 
 def main(args: list[str] | None = None) -> int:

@@ -22,6 +22,17 @@ from hydro_plant.scenario import Scenario
 LOGGED_TOPICS = (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND, ri.HEEL, ri.JOINT_STATES)
 
 
+def loop_steps(duration: float, period: float) -> int:
+    """
+    Return the steps of a run of `duration` [s] at `period` [s]: the loop's steps, not messages.
+
+    The one step count of the suite (hydro launch, evaluate, plot): a 6 s run at 1 ms is 6000
+    steps, each from state k to k + 1; its states 0 ... 6000 are 6001 samples, and a topic
+    carries more messages still (the plant resends step 0 until the run starts).
+    """
+    return int(round(duration / period))
+
+
 class StepLog:
     """Every loop message of a run, filed by step; `joints` is the system's joint count."""
 
@@ -70,6 +81,11 @@ class StepLog:
     def last_step(self) -> int:
         """Return the last step with truth, else (a recording without it) with measurements."""
         return self.last_truth_step if self.truth else max(self.measured, default=-1)
+
+    @property
+    def steps(self) -> int:
+        """Return the loop steps the record covers (loop_steps): its last state's step."""
+        return max(self.last_step, 0)
 
     def log(self, steps: int, scenario: Scenario) -> dict[str, np.ndarray]:
         """Return the offline log's columns for steps 0..steps-1 (NaN where nothing arrived)."""

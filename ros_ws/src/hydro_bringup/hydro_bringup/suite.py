@@ -22,10 +22,11 @@ from hydro_plant.scenario import Scenario
 
 from hydro_plant.publisher_guard import qualified
 
-from .bag.series import DIGEST_KEY, scenario_digest
+from .bag.series import DIGEST_KEY, DURATION_KEY, SWAPS_KEY, scenario_digest
+from .changes import attribute
 from .bag.writer import recorded_counts
 from .launcher import ContainerProcess, LaunchError, NodeProcess, compose, stop_all
-from .steplog import StepLog
+from .steplog import StepLog, loop_steps
 
 OBSERVER_NODES = {"nec": "nec_observer", "bilinear": "bilinear_observer"}
 MONITOR = "hydro_launch_monitor"          # the launcher's own node
@@ -187,6 +188,29 @@ class RawMonitor:
         return self.diagnostics.get("hydro_plant: plant", {})
 
 
+def parameter_changes(event, step: int) -> list[dict]:
+    """Return {step, node, name, new} of each parameter a ParameterEvent says was changed."""
+    from .foxglove_parameters import native_value
+
+    return [{"step": step, "node": event.node, "name": p.name, "new": native_value(p.value)}
+            for p in event.changed_parameters]
+
+
+def watch_changes(node, on_event, on_live_change) -> None:
+    """Subscribe to /parameter_events and to the live view's record of its writes."""
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from .live_view import LIVE_CHANGES
+
+    node.create_subscription(ParameterEvent, "/parameter_events", on_event, QoSProfile(
+        history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
+    node.create_subscription(String, LIVE_CHANGES, on_live_change, QoSProfile(
+        depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL))
+
+
 class Monitor(RawMonitor):
     """The loop's messages, decoded into a StepLog at the end."""
 
@@ -201,6 +225,17 @@ class Monitor(RawMonitor):
                                         ri.VALVE_COMMAND: JointState, ri.HEEL: Imu})
         self._steps: StepLog | None = None
         self.joints = joints
+        self.parameter_events: list[dict] = []       # {step, node, name, new}
+        self.live_claims: list[dict] = []            # the live view's writes (changes.attribute)
+        watch_changes(node, self._on_parameter_event, self._on_live_change)
+
+    def _on_parameter_event(self, event) -> None:
+        self.parameter_events += parameter_changes(event, self.last_step + 1)
+
+    def _on_live_change(self, msg) -> None:
+        import json
+
+        self.live_claims.append(json.loads(msg.data))
 
     @property
     def controller_diagnostics(self) -> dict[str, str]:
@@ -278,6 +313,8 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
             f"{DIGEST_KEY}={scenario_digest(cfg.scenario)}",
             f"hydro_mode={cfg.mode}", f"hydro_observer={cfg.observer}",
             f"hydro_controller={cfg.controller}",
+            f"{DURATION_KEY}={float(cfg.duration or cfg.scenario.duration):g}",
+            f"{SWAPS_KEY}={';'.join(f'{t:g}:{name}' for t, name in cfg.swaps)}",
             *cfg.record_args]))
     if cfg.foxglove:
         nodes.append(NodeProcess("live_view", "hydro_bringup", "live_view", {
@@ -363,6 +400,8 @@ class SuiteResult:
     foreign: list = field(default_factory=list)
     # steps whose truth the launcher never got (their figures are NaN)
     truth_steps_unseen: int = 0
+    # what was changed while the run went (hydro_bringup.changes.Change, in step order)
+    changes: list = field(default_factory=list)
 
 
 def run_suite(cfg: SuiteConfig, progress=None) -> SuiteResult:
@@ -402,7 +441,7 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
     from .fault_injector import INJECTED
 
     scenario = cfg.scenario
-    final_step = int(round((cfg.duration or scenario.duration) / scenario.control_period))
+    final_step = loop_steps(cfg.duration or scenario.duration, scenario.control_period)
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
     kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults
                    if f.kind == "kill")
@@ -412,6 +451,7 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
                           f"({', '.join(node_names(processes))})")
     context, node, executor = open_monitor_node(MONITOR)
     monitor = Monitor(node, scenario.control_period, scenario.axes)
+    initial = None
     observer_exits: dict[str, int] = {}
     started = time.monotonic()
     own = [qualified(n) for p in processes for n in p.node_names] + [qualified(MONITOR)]
@@ -432,6 +472,7 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
         gate.touch()
         _wait_for_graph(node, executor, processes, cfg.startup_timeout)
         gate.unlink()                           # every process is past it
+        initial = ParameterSnapshot(context)     # the values before the run, for the record
         _start_when_ready(node, executor, processes, monitor,
                           Path(cfg.record) if cfg.record else None,
                           cfg.startup_timeout, recorded_topics(cfg))
@@ -456,9 +497,17 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
         cpu["launcher (monitor)"] = (time.process_time() - own_start) / final_step
         wall = time.monotonic() - started
     finally:
+        if initial is not None:
+            initial.close()
         codes = stop_suite(processes, context, node, executor,
                            abandon=bool(died_abruptly(processes)))
     log = monitor.log(final_step, scenario)
+    ours = {qualified(n) for n in node_names(processes)}
+    changes = attribute(
+        [e for e in monitor.parameter_events if e["node"] in ours], monitor.live_claims,
+        [(k, name) for k, name in ((int(round(t / scenario.control_period)), name)
+                                   for t, name in cfg.swaps) if k <= final_step],
+        initial.values if initial is not None else {}, OBSERVER_NODES[cfg.observer])
     run = RunResult(scenario=scenario.name, controller=cfg.controller,
                     observer=cfg.observer if cfg.controller == "nec" else None,
                     joints=scenario.joint_names,
@@ -470,7 +519,31 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
                        command_sources=monitor.steps.command_sources,
                        processes=[node_names([p]) for p in processes],
                        cpu_per_step_s=cpu, foreign=watch.report(),
-                       truth_steps_unseen=monitor.unseen_truth(final_step))
+                       truth_steps_unseen=monitor.unseen_truth(final_step), changes=changes)
+
+
+class ParameterSnapshot:
+    """Every node's parameters, read in the background as the run starts (the old values)."""
+
+    def __init__(self, context) -> None:
+        import threading
+
+        from .foxglove_parameters import ParameterBridge, native_value
+
+        self.values: dict[tuple[str, str], object] = {}
+        self.bridge = ParameterBridge(context, f"{MONITOR}_parameters", set())
+
+        def read() -> None:
+            for name, value in self.bridge.read([]).values:
+                node, _, parameter = name.partition(".")
+                self.values.setdefault((node, parameter), native_value(value))
+
+        self.reader = threading.Thread(target=read, daemon=True)
+        self.reader.start()
+
+    def close(self) -> None:
+        self.reader.join(timeout=self.bridge.timeout)
+        self.bridge.close()
 
 
 def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,

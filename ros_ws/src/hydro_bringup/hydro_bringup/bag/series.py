@@ -17,6 +17,8 @@ from .writer import BagError
 
 
 DIGEST_KEY = "hydro_scenario_digest"
+DURATION_KEY = "hydro_duration"         # s: the run's duration (the scenario's, or --duration)
+SWAPS_KEY = "hydro_swaps"               # the planned swaps, 't:node;t:node' [s]
 
 
 def _canonical(value: Any) -> Any:
@@ -251,3 +253,79 @@ def joint_recordings(bag: Bag, joint_names: list[str], atmospheric_pressures: li
                  heel.get(k, 0.0)) for k in steps]
         out.append(JointRecording(*np.array(rows, dtype=float).reshape(-1, 8).T))
     return out
+
+
+def recorded_duration(bag: Bag, scenario) -> float:
+    """Return the duration [s] the run was launched for (custom data; else the scenario's)."""
+    try:
+        return float(bag.custom_data[DURATION_KEY])
+    except (KeyError, ValueError):
+        return float(scenario.duration)
+
+
+def recorded_changes(bag: Bag, scenario) -> list:
+    """
+    Return what was changed while the recorded run went (hydro_bringup.changes.Change list).
+
+    From the bag's /parameter_events (each change's step: the one after the newest
+    joint_states the recorder had taken by then), the live view's record of its writes and
+    the planned swaps in the custom data.
+    """
+    from rcl_interfaces.msg import ParameterEvent
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import String
+
+    from hydro_plant import ros_interface as ri
+
+    from ..changes import attribute
+    from ..live_view import LIVE_CHANGES
+    from ..suite import OBSERVER_NODES, parameter_changes, stamp_step_of_cdr
+
+    period = scenario.control_period
+    topics = {t.name for t in bag.topics.values()
+              if t.name in ("/parameter_events", LIVE_CHANGES)
+              or t.name.rsplit("/", 1)[-1] == ri.JOINT_STATES}
+    events, claims, step = [], [], -1
+    for m in bag.messages(topics):
+        if m.topic == "/parameter_events":
+            events += parameter_changes(deserialize_message(m.data, ParameterEvent), step + 1)
+        elif m.topic == LIVE_CHANGES:
+            claims.append(json.loads(deserialize_message(m.data, String).data))
+        else:
+            step = max(step, stamp_step_of_cdr(m.data, period))
+    custom = bag.custom_data
+    scheduled = []
+    for item in filter(None, custom.get(SWAPS_KEY, "").split(";")):
+        t, _, name = item.partition(":")
+        scheduled.append((int(round(float(t) / period)), name))
+    observer = OBSERVER_NODES.get(custom.get("hydro_observer", "nec"), "nec_observer")
+    # a planned swap after the recording's end did not happen in it
+    return attribute(events, claims, [(k, n) for k, n in scheduled if k <= step], {}, observer)
+
+
+def recording_notes(bag: Bag, scenario, log: StepLog) -> tuple[dict, list[str]]:
+    """
+    Return what `evaluate` and `plot` say of a recording beside its figures: (JSON, lines).
+
+    Its steps (`loop_steps`) against those of the run it was launched for (a recording that ends
+    early says so), and what was changed while the run went (`recorded_changes`).
+    """
+    from ..changes import SCHEDULED, headline, lines
+    from ..steplog import loop_steps
+
+    period = scenario.control_period
+    duration = recorded_duration(bag, scenario)
+    expected = loop_steps(duration, period)
+    changes = recorded_changes(bag, scenario)
+    out = []
+    if log.steps < expected:
+        out.append(f"the recording ends early: at step {log.steps} (t = {log.steps * period:g} "
+                   f"s) of the run's {expected} ({duration:g} s); the figures cover the "
+                   "recorded part only")
+    asked = [c for c in changes if c.by != SCHEDULED]
+    if asked:
+        out.append(headline(asked))
+    out += lines(changes, period)
+    return {"steps": log.steps, "run_steps": expected, "recording_complete":
+            log.steps >= expected, "changed_while_running": bool(asked),
+            "changes": [c.as_dict() for c in changes]}, out

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import metrics
     from hydro_observer.factory import make_observers, observe
 
-    from ..bag.series import load_run
+    from ..bag.series import load_run, recording_notes
     from ..bag.writer import BagError
     from ..errors import UserError
     from ..outputs import check_outputs
@@ -79,10 +79,13 @@ def run(args: argparse.Namespace) -> int:
     observers = make_observers(args.observer, scenario, **overrides)
     n = scenario.axes
     truth = bool(log.truth)
-    new, recorded, between, steps = [], [], [], 0
+    new, recorded, between, compared = [], [], [], 0
     nan3 = ([np.nan] * n,) * 3
+    notes, note_lines = recording_notes(bag, scenario, log)
+    steps = log.steps
     for step, readings in log.measurements(scenario):
-        if truth and step not in log.truth:
+        # the loop's steps 0 .. steps-1, as hydro launch's figures (the last state has no step)
+        if (truth and step not in log.truth) or step >= steps:
             continue
         volts = log.command.get(step - 1, [0.0] * n)
         estimates = [observe(o, r, v) for o, r, v in zip(observers, readings, volts)]
@@ -98,23 +101,25 @@ def run(args: argparse.Namespace) -> int:
         new.append(mine - reference)
         recorded.append(rec - reference)
         between.append(mine - rec)
-        steps += 1
-    if not steps:
+        compared += 1
+    if not compared:
         raise UserError(f"'{args.bag}' has no step with both measurements and truth")
     # (steps, joints, 3): against the truth, or without it against the measurements
     errors = {"new": np.array(new), "recorded": np.array(recorded)}
     if not truth:
         errors["new_minus_recorded"] = np.array(between)
-    result = {"bag": str(args.bag), "scenario": scenario.name, "steps": steps,
-              "observer": args.observer, "truth": truth,
+    result = {"bag": str(args.bag), "scenario": scenario.name, **notes,
+              "compared_steps": compared, "observer": args.observer, "truth": truth,
               **{key: _figures(e.reshape(-1, 3)) for key, e in errors.items()},
               "axes": {name: {key: _figures(e[:, j]) for key, e in errors.items()}
                        for j, name in enumerate(scenario.joint_names)}}
-    recorded_figures = metrics(log.log(log.last_step + 1, scenario), scenario)["axes"]
+    recorded_figures = metrics(log.log(steps, scenario), scenario)["axes"]
     result["valve"] = {name: {k: a[k] for k in VALVE_FIGURES}
                        for name, a in recorded_figures.items()}
     print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} "
           f"joint{'s' if n > 1 else ''})")
+    for line in note_lines:
+        print(line)
     labels = ((f"{args.observer} observer (offline)", "new"), ("recorded estimate", "recorded"))
     if not truth:
         print(f"no truth in '{args.bag}' (a real keel's recording): the {args.observer} observer "

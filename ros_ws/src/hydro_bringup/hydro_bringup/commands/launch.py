@@ -50,7 +50,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--record", metavar="DIR",
                    help="record every topic of the run to this bag directory; one law only")
     p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES",
-                   help="with --record: split size")
+                   help="with --record: split a file of the bag when it reaches this size "
+                        "[bytes] (default 0: never; at least 1024)")
     p.add_argument("--json", metavar="OUT",
                    help="write the figures as JSON (the shape of hydro sim --json)")
     p.add_argument("--plot", metavar="OUT.png", help="write the tracking-error and n/n_hat figure")
@@ -317,7 +318,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     from ..errors import UserError
     from ..launcher import LaunchError
     from ..plots import format_table
-    from ..suite import SuiteConfig, run_suite
+    from ..suite import OBSERVER_NODES, SuiteConfig, run_suite
 
     cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
                       netns=args.netns_of, busy_wait=args.busy_wait, node_params=args.params_of,
@@ -349,13 +350,20 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
         return None
     if sys.stderr.isatty():
         print(file=sys.stderr)
+    from ..changes import SCHEDULED, headline, lines, relabel_swap
+
     run, diag = result.run, result.plant_diagnostics
     duration = args.duration or scenario.duration
     late = diag.get("late_commands", "n/a")
+    ctl = result.controller_diagnostics
+    changes = result.changes
+    observer = args.observer
+    if changes and ctl.get("active_observer") not in (None, OBSERVER_NODES[args.observer]):
+        observer += f" (swapped while running: {ctl.get('active_observer')} at the end)"
     print(f"scenario {scenario.name}: {scenario.axes} joint(s) "
           f"({', '.join(scenario.joint_names)}), {duration:g} s at "
           f"{scenario.control_period * 1e3:g} ms over DDS ({args.mode}), observer "
-          f"{args.observer}, {result.wall_time_s:.1f} s wall "
+          f"{observer}, {result.wall_time_s:.1f} s wall "
           f"({duration / result.wall_time_s:.2f}x real time; the loop from the start "
           f"{result.loop_time_s:.1f} s, {duration / result.loop_time_s:.2f}x); processes "
           f"{' | '.join('+'.join(p) for p in result.processes)}; late commands: {late}; "
@@ -363,12 +371,17 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
           f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, p99 "
           f"{diag.get('command_latency_p99_ms', '?')} ms")
     print(format_table([run]))
+    asked = [c for c in changes if c.by != SCHEDULED]
+    if asked:               # next to the figures: they are of the run as changed
+        print(headline(asked))
+    if changes:
+        print("\n".join(lines(changes, scenario.control_period)))
     if faults:
         print(f"faults injected: {', '.join(map(str, faults))}; plant: "
               f"{diag.get('rejected_commands', '?')} commands rejected, "
               f"{diag.get('steps_without_command', '?')} steps without a command, "
               f"{diag.get('command_timeouts', '?')} with the valve at null (timeout)")
-    ctl = result.controller_diagnostics
+    last_swap = relabel_swap(ctl.get("last_swap") or "", changes)
     steps = len(run.log["time"])
     # a step without an estimate: the controller commanded it from none (or not at all). Read
     # from the commands, which name the estimate they used: an estimate the controller got may
@@ -376,7 +389,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     uncovered = [k for k in range(steps) if not result.command_sources.get(k)] \
         if law == "nec" else []
     if ctl.get("swaps", "0") != "0" or ctl.get("failovers", "0") != "0" or result.observer_exits:
-        print(f"observer: {ctl.get('swaps', 0)} swap(s), last {ctl.get('last_swap') or '-'}; "
+        print(f"observer: {ctl.get('swaps', 0)} swap(s), last {last_swap or '-'}; "
               f"{ctl.get('failovers', 0)} failover(s), last {ctl.get('last_failover') or '-'}; "
               f"active at the end: {ctl.get('active_observer', '?')}; steps without an estimate: "
               f"{len(uncovered)}")
@@ -412,7 +425,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "node_exit_codes": result.exit_codes, "observer_exits": result.observer_exits,
               "observer_swaps": int(ctl.get("swaps", 0)),
               "observer_failovers": int(ctl.get("failovers", 0)),
-              "last_swap": ctl.get("last_swap", ""), "last_failover": ctl.get("last_failover", ""),
+              "last_swap": last_swap, "last_failover": ctl.get("last_failover", ""),
               "active_observer_at_end": ctl.get("active_observer"),
               "steps_without_estimate": len(uncovered),
               "foxglove": (f"ws://{cfg.foxglove[0]}:{cfg.foxglove[1]}" if cfg.foxglove
@@ -424,6 +437,9 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               # steps the launcher never got the truth of, even after waiting for their
               # repair (their figures are NaN)
               "truth_steps_unseen": result.truth_steps_unseen,
+              # what was changed while the run went (step, node, name, old, new, by)
+              "changed_while_running": bool(asked),
+              "changes": [c.as_dict() for c in changes],
               "controllers": {run.controller: run.metrics}}
     report["foreign_publishers"] = result.foreign
     errors = []

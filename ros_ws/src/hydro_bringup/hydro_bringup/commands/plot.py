@@ -25,7 +25,7 @@ def run(args: argparse.Namespace) -> int:
     from ..bag.reader import open_bag, require_intact
     from hydro_controller.closed_loop import RunResult, joint_columns, metrics
 
-    from ..bag.series import scenario_of, step_log
+    from ..bag.series import recording_notes, scenario_of, step_log
     from ..bag.writer import BagError
     from ..errors import UserError
     from ..outputs import check_outputs
@@ -38,7 +38,10 @@ def run(args: argparse.Namespace) -> int:
         log = step_log(bag, scenario, require_truth=False)
     except BagError as exc:
         raise UserError(str(exc)) from None
-    steps = log.last_step
+    steps = log.steps
+    _, notes = recording_notes(bag, scenario, log)
+    for line in notes:
+        print(line)
     if scenario.axes > 1:                                 # several joints: the paper's Fig. 4-5
         arm = log.log(steps, scenario)
         run = RunResult(scenario=scenario.name, controller="recorded", observer="recorded",

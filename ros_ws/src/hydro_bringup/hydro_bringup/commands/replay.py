@@ -23,7 +23,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--topics", nargs="*", default=[], metavar="T", help="only these topics")
     p.add_argument("--exclude", nargs="*", default=[], metavar="T", help="not these topics")
     p.add_argument("--start-offset", type=arguments.finite, default=0.0, metavar="S",
-                   help="skip the first S [s] of the bag (0 <= S <= the bag's duration; default 0)")
+                   help="skip the first S [s] of the bag (0 <= S <= the bag's duration; "
+                   "default 0)")
     p.add_argument("--clock", nargs="?", const=40.0, type=float, metavar="HZ",
                    help="publish /clock with the bag time (default 40 Hz)")
     p.add_argument("--remap", nargs="*", default=[], metavar="FROM:=TO", help="publish FROM on TO")
