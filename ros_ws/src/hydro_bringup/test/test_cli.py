@@ -46,8 +46,8 @@ def test_every_option_says_its_default_and_unit():
             missing.append(f"hydro {command} {option}: no default ({default!r}): {text}")
         unit = UNITS.get(action.metavar)
         # a unit in brackets, or after a number ("default 0.25 s")
-        if unit and unit not in text and not re.search(r"\d " + re.escape(unit.strip("[]")) + r"\b",
-                                                       text):
+        after_number = r"\d " + re.escape(unit.strip("[]")) + r"\b"
+        if unit and unit not in text and not re.search(after_number, text):
             missing.append(f"hydro {command} {option} {action.metavar}: no unit {unit}: {text}")
     assert not missing, "\n".join(missing)
     helps = {(c, o): a.help for c, o, a in _options()}
