@@ -46,7 +46,7 @@ def test_every_option_says_its_default_and_unit():
             missing.append(f"hydro {command} {option}: no default ({default!r}): {text}")
         unit = UNITS.get(action.metavar)
         # a unit in brackets, or after a number ("default 0.25 s")
-        after_number = r"\d " + re.escape(unit.strip("[]")) + r"\b"
+        after_number = r"\d " + re.escape((unit or "").strip("[]")) + r"\b"
         if unit and unit not in text and not re.search(after_number, text):
             missing.append(f"hydro {command} {option} {action.metavar}: no unit {unit}: {text}")
     assert not missing, "\n".join(missing)
