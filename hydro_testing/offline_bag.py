@@ -153,7 +153,7 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
     Steps 0 to D / T inclusive, as the plant publishes its final state; returns the run's log
     of those steps (`closed_loop.run`'s, what `hydro launch --log` saves).
     """
-    from hydro_bringup.bag.series import DIGEST_KEY, scenario_digest
+    from hydro_bringup.bag.series import DIGEST_KEY, DURATION_KEY, SWAPS_KEY, scenario_digest
     from hydro_bringup.bag.writer import BagWriter, Topic
     from hydro_bringup.suite import OBSERVER_NODES
     from hydro_controller.closed_loop import run
@@ -173,7 +173,8 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
                                for k, h in enumerate(log["heel"])]
     writer = BagWriter(directory, custom_data={
         "hydro_scenario": scenario.source, DIGEST_KEY: scenario_digest(scenario),
-        "hydro_mode": "lockstep", "hydro_observer": observer, "hydro_controller": controller},
+        "hydro_mode": "lockstep", "hydro_observer": observer, "hydro_controller": controller,
+        DURATION_KEY: f"{duration:g}", SWAPS_KEY: ""},
         embedded=collect(scenario.source))
     qos = discovered_qos_yaml()
     for name, type_name in LOOP_TOPICS.items():
