@@ -69,26 +69,30 @@ class ControllerCore:
         self.law, self.tuning = law, {**self.tuning, **tuning}
 
     def step(self, angles: Sequence[float], speeds: Sequence[float], torques: Sequence[float],
-             reference: np.ndarray | None, estimate: np.ndarray | None,
-             heel: float) -> Decision:
+             reference: Sequence[Sequence[float]] | None,
+             estimate: Sequence[Sequence[float]] | None, heel: float) -> Decision:
         """
         Return the command of one step.
 
         `angles` [rad], `speeds` [rad/s], `torques` [N*m] as measured, one per joint (a short
-        field counts as not finite); `reference` (N, 3) of q_d, q_dot_d, q_ddot_d; `estimate`
-        (N, 3) of q_hat, omega_hat, n_hat (the law's observer), `heel` [rad]. No reference, or
-        no estimate for a law that needs one: no command (`volts` None, counted missing).
+        field counts as not finite); `reference` one row (q_d, q_dot_d, q_ddot_d) per joint;
+        `estimate` the fields (q_hat, omega_hat, n_hat), each one value per joint (the law's
+        observer); `heel` [rad]. No reference, or no estimate for a law that needs one: no
+        command (`volts` None, counted missing).
         """
         if reference is None or (self.law.needs_observer and estimate is None):
             self.counts.missing += 1
             return Decision(None)
-        q, w, tq = (np.asarray(v, dtype=float) for v in (angles, speeds, torques))
-        bad = self._not_finite(q, w, tq, reference, estimate, heel)
+        bad = self._not_finite(angles, speeds, torques, reference, estimate, heel)
         if bad:
             self.counts.rejected += 1
             return self.null_command(rejected=bad)
-        volts = self.law.step(q, w, tq, heel, reference, estimate)
-        self.counts.saturated += int(self.law.last_saturated.any())
+        volts = self.law.step(np.array(angles, dtype=float), np.array(speeds, dtype=float),
+                              np.array(torques, dtype=float), heel,
+                              np.array(reference, dtype=float),
+                              None if estimate is None else np.array(estimate, dtype=float).T)
+        saturated = self.law.last_saturated
+        self.counts.saturated += int(any(saturated)) if self.joints > 1 else int(saturated[0])
         self.counts.commands += 1
         return Decision(volts.copy())
 
@@ -98,18 +102,16 @@ class ControllerCore:
         self.counts.safe += 1
         return Decision(self.null.copy(), rejected=rejected)
 
-    def _not_finite(self, q: np.ndarray, w: np.ndarray, tq: np.ndarray, reference: np.ndarray,
-                    estimate: np.ndarray | None, heel: float) -> str:
+    def _not_finite(self, angles, speeds, torques, reference, estimate, heel: float) -> str:
         """Return what is wrong with a step's inputs ("" if nothing)."""
         n = self.joints
-        parts = {"measurement": (q, w, tq), "reference": (reference,),
-                 "estimate": () if estimate is None else (estimate,)}
-        for name, arrays in parts.items():
-            for a in arrays:
-                if a.shape[0] != n or not np.isfinite(a).all():
-                    return (f"{name} not finite or short: q {q.tolist()}, omega {w.tolist()}, "
-                            f"torque {tq.tolist()}, reference {np.asarray(reference).tolist()}, "
-                            f"estimate {None if estimate is None else estimate.tolist()}")
-        if not math.isfinite(heel):
-            return f"heel not finite: {heel!r}"
-        return ""
+        fields = [angles, speeds, torques, reference, *(estimate or ())]
+        values = [heel, *angles, *speeds, *torques, *(v for row in reference for v in row),
+                  *(v for row in (estimate or ()) for v in row)]
+        if (all(len(f) == n for f in fields) and all(len(r) == 3 for r in reference)
+                and all(map(math.isfinite, values))):
+            return ""
+        return (f"an input not finite or short: q {list(angles)}, omega {list(speeds)}, "
+                f"torque {list(torques)}, reference {[list(r) for r in reference]}, "
+                f"estimate {None if estimate is None else [list(f) for f in estimate]}, "
+                f"heel {heel!r}")

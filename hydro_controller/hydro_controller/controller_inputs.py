@@ -109,8 +109,8 @@ class ControllerInputs:
         js, ref, est, heel = (get(t) for t in topics)
         decision = self.core.step(
             js.position, js.velocity, js.effort,
-            None if ref is None else np.array(ri.joints_reference_values(ref, self.n)),
-            None if est is None else np.array(ri.joints_values(est, self.n)).T.copy(),
+            None if ref is None else ri.joints_reference_values(ref, self.n),
+            None if est is None else ri.joints_values(est, self.n),
             ri.heel_of(heel) if heel is not None else 0.0)
         if decision.volts is None:
             return

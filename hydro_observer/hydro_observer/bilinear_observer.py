@@ -23,6 +23,7 @@ from hydro_plant.bilinear import BilinearModel
 
 from .estimate import DiscreteObserver, Estimate
 from .linear_design import lqe, observer_gain
+from .observer_step import bilinear_disturbance, bilinear_input_rate, bilinear_observer_step
 from .protocol import ObserverState, Reading, finite
 
 DESIGNS = ("lqe", "bandwidth")
@@ -83,6 +84,7 @@ class BilinearObserver:
         self.C[:, :3] = C
         self.N_y = np.zeros((n, len(rows)))
         self.N_y[:3] = N_y
+        self.speed_row = np.ascontiguousarray(model.A[1], dtype=float)
         self._design()
         self.initialised = False
         self._last_y: np.ndarray | None = None
@@ -117,8 +119,8 @@ class BilinearObserver:
 
     def input_rate(self, y: np.ndarray, u: float) -> np.ndarray:
         """(N_y y sign(u) + b) u: the model's input term, its bilinear part from measurements."""
-        n_y = self.N_y @ y * (np.sign(u) if self.model.sign_switched else 1.0)
-        return (n_y + self.b) * u
+        return bilinear_input_rate(self.N_y, self.b, self.model.sign_switched,
+                                   np.ascontiguousarray(y, dtype=float), float(u))
 
     def continuous_derivative(self, x_hat: np.ndarray, y: np.ndarray, u: float) -> np.ndarray:
         """x_hat_dot of eq. 21 with the continuous design gain (for analysis)."""
@@ -157,11 +159,16 @@ class BilinearObserver:
         self._last_load_pressure = load_pressure
         if not self.initialised:
             self.reset(angle, speed, load_pressure)
+            self._last_y = y
         else:
-            y_prev = self._last_y if self._last_y is not None else y
-            self.core.predict(self.input_rate(0.5 * (y_prev + y), valve_volts))
-            self.core.correct(y)
-        self._last_y = y
+            if self._last_y is None:
+                self._last_y = y.copy()
+            core = self.core
+            x = core.x.copy()
+            bilinear_observer_step(core.Phi, core.Gamma, core.M, core.C, self.N_y, self.b,
+                                   self.model.sign_switched, x, self._last_y, y,
+                                   float(valve_volts))
+            core.x = x
         return self.estimate()
 
     def coast(self, valve_volts: float) -> Estimate:
@@ -180,11 +187,9 @@ class BilinearObserver:
 
         That is the NEC definition.
         """
-        x = self.core.x
-        c = self.config
-        d = x[3] if c.estimate_disturbance else 0.0
-        omega_dot_model = self.model.A[1] @ x[:3]           # without the -d/J term
-        n_hat = c.displacement * self._last_load_pressure - c.inertia * omega_dot_model + d
+        x, c = self.core.x, self.config
+        n_hat = bilinear_disturbance(x, self.speed_row, c.displacement, c.inertia,
+                                     float(self._last_load_pressure), c.estimate_disturbance)
         return Estimate(angle=float(x[0]), speed=float(x[1]), disturbance=float(n_hat))
 
     @property

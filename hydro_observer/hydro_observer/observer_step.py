@@ -59,3 +59,39 @@ def nec_observer_step(phi: np.ndarray, gamma: np.ndarray, m: np.ndarray, c: np.n
             y[1] = speed
         linear_observer_step(phi, gamma, m, c, x, b * (0.5 * (held[0] + torque)), y)
     held[0] = torque
+
+
+@njit(cache=True)
+def bilinear_input_rate(n_y: np.ndarray, b: np.ndarray, sign_switched: bool, y: np.ndarray,
+                        volts: float) -> np.ndarray:
+    """Return the bilinear model's input term (N_y y sign(u) + b) u, N x taken from y."""
+    s = np.sign(volts) if sign_switched else 1.0
+    return (n_y @ y * s + b) * volts
+
+
+@njit(cache=True)
+def bilinear_observer_step(phi: np.ndarray, gamma: np.ndarray, m: np.ndarray, c: np.ndarray,
+                           n_y: np.ndarray, b: np.ndarray, sign_switched: bool, x: np.ndarray,
+                           y_prev: np.ndarray, y: np.ndarray, volts: float) -> None:
+    """
+    One period of the bilinear observer (eq. 20-21, `bilinear_observer`) after its first, in place.
+
+    The input term ``(N_y y sign(u) + b) u`` over the last period takes the mean of its two end
+    measurements (`y_prev`, this step's `y`) and the valve voltage u [V] applied over it;
+    `y_prev` becomes `y`.
+    """
+    rate = bilinear_input_rate(n_y, b, sign_switched, 0.5 * (y_prev + y), volts)
+    linear_observer_step(phi, gamma, m, c, x, rate, y)
+    y_prev[:] = y
+
+
+@njit(cache=True)
+def bilinear_disturbance(x: np.ndarray, speed_row: np.ndarray, displacement: float,
+                         inertia: float, load_pressure: float, with_disturbance: bool) -> float:
+    """
+    Return the bilinear observer's n_hat = D_m p_L - J omega_dot_hat [N*m] (NEC's definition).
+
+    `speed_row` the model's row of omega_dot (without the -d/J term), x = [q, omega, p_L, d].
+    """
+    d = x[3] if with_disturbance else 0.0
+    return displacement * load_pressure - inertia * (speed_row @ x[:3]) + d

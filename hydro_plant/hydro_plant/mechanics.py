@@ -28,6 +28,7 @@ from numba import njit
 
 from . import crane
 from . import dynamics as dyn
+from .compiled import bound
 from .parameters import PlantParameters
 
 KEEL, CRANE = 0, 1
@@ -58,14 +59,24 @@ class KeelMechanics:
     def bias_torques(self, angles: np.ndarray, speeds: np.ndarray,
                      heel: float = 0.0) -> np.ndarray:
         """Return h without external torques [N*m]: gravity about the heeled vertical, damping."""
-        return bias_torques(KEEL, self.packed(), self.constants,
-                            np.array([float(angles[0])]), np.array([float(speeds[0])]),
-                            float(heel))
+        return self._bias_torques(KEEL, self._packed, self._constants,
+                                  np.array([float(angles[0])]), np.array([float(speeds[0])]),
+                                  float(heel))
 
     @functools.cached_property
-    def constants(self) -> tuple:
+    def _constants(self) -> tuple:
         """Return the drive's constants as the compiled code takes them (`dynamics.constants`)."""
         return (dyn.constants(self.drive),)
+
+    @functools.cached_property
+    def _packed(self) -> np.ndarray:
+        return self.packed()
+
+    @functools.cached_property
+    def _bias_torques(self):
+        """Return `bias_torques` typed once for this keel (`compiled.bound`)."""
+        one = np.zeros(1)
+        return bound(bias_torques, KEEL, self._packed, self._constants, one, one, 0.0)
 
     def end_points(self, angles: np.ndarray) -> np.ndarray:
         """Bulb position (x, y, z) [m] (eq. 59): x = l sin q, z = -l cos q, per row of angles."""

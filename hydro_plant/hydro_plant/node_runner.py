@@ -7,6 +7,7 @@ exit code 2, never a traceback.
 """
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -149,8 +150,12 @@ def spin_until_stopped(executor, each_round: Callable[[], None] | None = None) -
     Spin `executor` until SIGINT/SIGTERM or shutdown, calling `each_round()` between callbacks.
 
     spin_once in a Python loop: the EventsExecutor's spin() does not run timers here, and the
-    loop lets the signal handlers run between callbacks (seen within 0.1 s).
+    loop lets the signal handlers run between callbacks (seen within 0.1 s). What start-up
+    made (modules, numba's and rclpy's objects) is frozen out of the garbage collector first:
+    the loop's collections then look only at what the loop itself allocates.
     """
+    gc.collect()
+    gc.freeze()
     try:
         while rclpy.ok() and not _STOP["requested"]:
             executor.spin_once(timeout_sec=0.1)

@@ -1,52 +1,29 @@
 """
-ROS 2 adapter of the truth plant, for any number of joints: measurements out, valve commands in.
+ROS 2 adapter of the truth plant, for any number of joints: valve commands in, measurements out.
 
-Topics (one entry per joint in the system's joint order: keel_cant for the keel; slew,
-boom, jib for the crane; see hydro_plant.ros_interface and docs/nodes.md):
-  out  joint_states   sensor_msgs/JointState     q [rad], omega [rad/s],
-                                                 motor torque D_m (p_A - p_B) [N*m]
-  out  pressure_a/_b  sensor_msgs/FluidPressure  chamber pressures, absolute [Pa];
-                                                 one message per joint, header.frame_id = the joint
-  out  valve_flow     geometry_msgs/Vector3Stamped  x = Q_A, y = Q_B [m^3/s], z = spool [1];
-                                                 per joint
-  out  heel           sensor_msgs/Imu            the boat's heel (keel) or the ship's roll (crane)
-                                                 as its IMU measures it (noise, bias)
-  out  truth          sensor_msgs/JointState     the joints: true q, omega, n_j [N*m] as effort;
-                                                 then <joint>_chamber_a/_b: true gauge pressure
-                                                 [Pa] as position; then heel: the true heel
-                                                 [rad] as position
-  out  /clock         rosgraph_msgs/Clock        sim time
-  out  /diagnostics   diagnostic_msgs/DiagnosticArray, 1 Hz wall
-  in   valve_command  sensor_msgs/JointState     effort[j] = joint j's valve voltage [V],
-                                                 stamped t_k
-  srv  ~/start        std_srvs/Trigger           with hold:=true, stepping begins only when called
+Topics (one entry per joint, in the system's joint order; messages: `plant_messages`,
+docs/nodes.md): out joint_states (q, omega, motor torque), pressure_a/_b and valve_flow per
+joint, heel (the IMU's), truth, /clock, /diagnostics (1 Hz); in valve_command (effort[j] =
+joint j's valve voltage [V], stamped t_k); srv ~/start (with hold:=true, stepping begins when
+called).
 
-Modes: ``lockstep`` advances one control period when the command stamped with the
-current sim time arrives (deterministic; the last measurement is republished every
-`resend_period` s of wall time while it waits); ``realtime`` steps on a wall timer with
-the newest command (from the first command on, so the loop is connected) and counts
-late ones (older than the latest measurement). Stepping stops at `duration` (the
-scenario's by default); the node then keeps publishing its final state on the resend
-timer until it is stopped.
+Modes: ``lockstep`` advances one control period when the command stamped with the current
+sim time arrives (the last measurement republished every `resend_period` s of wall time while
+it waits); ``realtime`` steps on a wall timer with the newest command, counting late ones.
+Stepping stops at `duration` (the scenario's by default); `lockstep.LockstepStepping` decides
+when to step.
 
-Fail-safe: a command with a value that is NaN, inf or beyond its valve's input limit
-(+/-10 V for the keel) is rejected whole (counted, logged once per burst), never
-integrated. A step without a valid command of its own (lockstep: none arrived within
-`command_wait` s of wall time, armed from the first valid command on, or the one that
-arrived was rejected) runs on the newest valid command while that is younger than
-`command_timeout` (lockstep: sim time; realtime: wall time), else with every valve at
-null; each such null step is a command timeout, reported on /diagnostics.
-
-Stray publishers: commands are accepted only while the node `command_source` (default
-nec_controller) is the only publisher on the command topic
-(hydro_plant.publisher_guard; checked on the graph every 0.1 s and on every command whose
-topic's publisher count changed); while any other publisher is there (another node, a
-second nec_controller, a node not yet known by name) every step runs with the valves at
-null, /diagnostics says ERROR naming its node, namespace and endpoint GID, and the plant
-resumes with the next command after it is gone. Relief valves
-and end stops are physics of the plant and always act. The plant also measures its loop
-latency: the wall time from a step's measurement going out to that step's command coming
-in (p50/p99 over the last 20000 commands, on /diagnostics).
+Fail-safe: a command that is NaN, inf or beyond its valve's input limit is rejected whole
+(counted, logged once per burst), never integrated. A step without a valid command of its own
+(lockstep: none within `command_wait` s of wall time from the first valid command on, or it
+was rejected) runs on the newest valid command while that is younger than `command_timeout`
+(lockstep: sim time; realtime: wall time), else with every valve at null: a command timeout,
+on /diagnostics. Commands are accepted only while `command_source` (nec_controller) is the
+only publisher on the command topic (hydro_plant.publisher_guard, checked on the graph every
+0.1 s and on every command whose topic's publisher count changed); while another is there every
+step runs with the valves at null and /diagnostics names it. Relief valves and end stops are
+physics and always act. The loop latency (a step's measurement out to its command in, p50/p99
+over the last 20000) is on /diagnostics.
 """
 
 from __future__ import annotations
