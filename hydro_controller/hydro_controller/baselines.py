@@ -1,17 +1,13 @@
 """
 Comparison controllers (paper §3.1, §3.3, §3.6).
 
-- `exact_linearization_torque`: computed torque / exact linearisation, eq. 9, on the
-  *nominal* model: ``u = M (q_ddot_d + k_v (q_dot_d - q_dot) + k_p (q_d - q)) + h(q, q_dot)``
-  with measured q, q_dot; it needs M and h exactly, which a mismatch scenario denies it.
-- `pd_torque`: independent joint control, a plain PD on the measured angle and speed.
+- computed torque / exact linearisation (eq. 9) and the PD baseline are laws of `laws`, their
+  step `control_step` (written once for every engine).
 - `BLSQuadraticFeedback`: state feedback for the bilinear model for regulation, eq. 19
   with a stabilising linear part, ``u = -k^T e - alpha (N_s x + b)^T Q e``, where ``Q``
   solves the Lyapunov equation of ``A - b k^T``; it commands the valve directly.
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -19,44 +15,6 @@ from scipy.linalg import solve_continuous_lyapunov
 from hydro_observer.linear_design import lqr
 from hydro_plant.bilinear import BilinearModel
 from hydro_plant.parameters import PlantParameters
-
-
-def nominal_friction(params: PlantParameters, speed: float) -> float:
-    """Return the nominal Armstrong friction torque of a drive at `speed` [rad/s] [N*m]."""
-    p = params
-    sgn = math.tanh(speed / p.friction_smoothing_velocity)
-    coulomb = 0.5 * (p.coulomb_friction_positive + p.coulomb_friction_negative) + \
-        0.5 * (p.coulomb_friction_positive - p.coulomb_friction_negative) * sgn
-    r = speed / p.stribeck_velocity
-    return (coulomb + (p.static_friction - coulomb)
-            * math.exp(-r * r)) * sgn + p.viscous_friction * speed
-
-
-def nominal_h(params: PlantParameters, angle: float, speed: float, heel: float = 0.0) -> float:
-    """
-    h(q, q_dot) of eq. 3 for the keel from the nominal parameters [N*m].
-
-    gravity, friction, damping.
-    """
-    p = params
-    return (p.gravity_moment * math.sin(angle - heel) + nominal_friction(p, speed)
-            + p.hydro_damping * speed * abs(speed))
-
-
-def exact_linearization_torque(params: PlantParameters, k_p: float, k_v: float, angle: float,
-                               speed: float,
-                               reference: tuple[float, float, float], heel: float = 0.0) -> float:
-    """Eq. 9 with the nominal M = J and h; k_p [1/s^2], k_v [1/s] per unit inertia."""
-    q_d, w_d, a_d = reference
-    return params.inertia * (a_d + k_v * (w_d - speed) + k_p
-                             * (q_d - angle)) + nominal_h(params, angle, speed, heel)
-
-
-def pd_torque(k_p: float, k_d: float, angle: float, speed: float,
-              reference: tuple[float, float, float]) -> float:
-    """Decentralised PD: k_p [N*m/rad] (q_d - q) + k_d [N*m*s/rad] (q_dot_d - q_dot)."""
-    q_d, w_d, _ = reference
-    return k_p * (q_d - angle) + k_d * (w_d - speed)
 
 
 class BLSQuadraticFeedback:

@@ -8,9 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from hydro_controller.baselines import BLSQuadraticFeedback, exact_linearization_torque, nominal_h
+from hydro_controller.baselines import BLSQuadraticFeedback
+from hydro_controller.laws import ControlLaw
 from hydro_controller.trajectory import make_trajectory
 from hydro_plant import bilinear, parameters
+from hydro_plant import dynamics as dyn
+from hydro_plant.scenario import resolve
 
 KEEL = parameters.load("keel_vo70")
 
@@ -20,14 +23,19 @@ def test_exact_linearization_tracks_perfectly_when_the_model_is_exact():
     # k_p e = 0
     tr = make_trajectory({"kind": "tack", "start_deg": 20, "end_deg": -20, "start_time": 0.2,
                           "move_time": 6.0})
-    k_p, k_v, dt = 36.0, 12.0, 1e-4
+    dt = 1e-4
+    law = ControlLaw("exact_linearization", resolve("nominal"), controller_bandwidth=6.0)
+    constants = dyn.constants(KEEL)
     q, w = math.radians(20.5), 0.0                     # start 0.5 deg off
     e0 = q - math.radians(20.0)
     errors = []
     for k in range(int(3.0 / dt)):
         r = tr.sample(k * dt)
-        u = exact_linearization_torque(KEEL, k_p, k_v, q, w, (r.angle, r.speed, r.acceleration))
-        acc = (u - nominal_h(KEEL, q, w)) / KEEL.inertia
+        u = law.torques(np.array([q]), np.array([w]), None,
+                        np.array([[r.angle, r.speed, r.acceleration]]))[0]
+        h = (law.mechanics.bias_torques(np.array([q]), np.array([w]))[0]
+             + dyn.friction_torque(w, constants))               # the nominal h of the law's model
+        acc = (u - h) / KEEL.inertia
         q, w = q + w * dt + 0.5 * acc * dt * dt, w + acc * dt
         errors.append(q - tr.sample((k + 1) * dt).angle)
     # critically damped double pole at -6: e(t) = e0 (1 + 6 t) exp(-6 t)

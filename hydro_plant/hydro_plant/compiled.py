@@ -20,8 +20,20 @@ from numba.core import config as numba_config
 
 
 def bound(dispatcher, *example_args) -> Callable:
-    """Return `dispatcher`'s compiled overload for the example arguments' types (cached)."""
-    return dispatcher.compile(tuple(typeof(a) for a in example_args))
+    """
+    Return `dispatcher`'s compiled overload for the example arguments' types.
+
+    Compiled (or loaded from numba's cache) at the first call, not here: a node that is
+    started and stopped without stepping (`ros2 run`, a refused launch) compiles nothing.
+    """
+    types = tuple(typeof(a) for a in example_args)
+    entry: list[Callable] = []
+
+    def call(*args):
+        if not entry:
+            entry.append(dispatcher.compile(types))
+        return entry[0](*args)
+    return call
 
 
 # the packages whose compiled functions call each other across files

@@ -23,6 +23,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from . import raw_messages
 from .lockstep import BurstLog, StampSync  # noqa: F401
 from .publisher_guard import Publisher, PublisherGuard, qualified
+from .roster import (CLOCK, ESTIMATE, HEEL, JOINT_STATES, PRESSURE_A, PRESSURE_B,  # noqa: F401
+                     PUBLISHER_OF, REFERENCE, TRUTH, VALVE_COMMAND, VALVE_FLOW)
 from .scenario import DESCRIPTIONS, SECTIONS
 from .sensors import heel_of_orientation, heel_orientation
 
@@ -31,31 +33,18 @@ _RAW_DECODERS = {JointState: raw_messages.joint_state, Imu: raw_messages.imu,
 
 JOINT = "keel_cant"
 
-# topic -> (type, meaning); the interface table of docs/nodes.md is this list
-# JointState: q [rad], omega [rad/s], motor torque [N*m] (every joint of an arm)
-JOINT_STATES = "joint_states"
-PRESSURE_A = "pressure_a"          # FluidPressure: chamber A, absolute [Pa]
-PRESSURE_B = "pressure_b"          # FluidPressure: chamber B, absolute [Pa]
-VALVE_FLOW = "valve_flow"          # Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]
-# Imu: orientation = the MEASURED boat roll (heel) quaternion (sensors.HeelSensor)
-HEEL = "heel"
-# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]; then the true heel [rad]
-TRUTH = "truth"
+# topic -> (type, meaning); the interface table of docs/nodes.md is this list (the names, and who
+# publishes each, `roster`)
+# JointState: q [rad], omega [rad/s], motor torque [N*m] (every joint of an arm): JOINT_STATES
+# FluidPressure: chamber A, B absolute [Pa]: PRESSURE_A, PRESSURE_B
+# Vector3Stamped: x Q_A, y Q_B [m^3/s], z spool [1]: VALVE_FLOW
+# Imu: orientation = the MEASURED boat roll (heel) quaternion (sensors.HeelSensor): HEEL
+# JointState: true q, omega, n [N*m]; chamber gauge pressures [Pa]; then the true heel [rad]: TRUTH
+# JointState: effort[j] = joint j's valve voltage [V]; frame_id = observer used: VALVE_COMMAND
+# JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node: ESTIMATE
+# JointTrajectory: one point, q_d, q_dot_d, q_ddot_d: REFERENCE
 TRUTH_HEEL = "heel"                # the truth's last name: position = the true heel [rad]
-# JointState: effort[0] = valve voltage [V]; frame_id = observer used
-VALVE_COMMAND = "valve_command"
-# JointState: q_hat, omega_hat, n_hat [N*m]; frame_id = observer node
-ESTIMATE = "estimate"
-REFERENCE = "reference"            # JointTrajectory: one point, q_d, q_dot_d, q_ddot_d
-CLOCK = "/clock"
 DIAGNOSTICS = "/diagnostics"
-
-# who publishes each loop topic in the suite (node names, resolved in the consumer's
-# namespace); None: any node, each name once (the estimate: any observer may be swapped in).
-# The stray-publisher guard (GraphGuard) takes every other publisher as foreign.
-PUBLISHER_OF = {JOINT_STATES: "plant", HEEL: "plant", TRUTH: "plant", PRESSURE_A: "plant",
-                PRESSURE_B: "plant", VALVE_FLOW: "plant", CLOCK: "plant",
-                REFERENCE: "trajectory_node", VALVE_COMMAND: "nec_controller", ESTIMATE: None}
 GUARD_PERIOD = 0.1                 # s of wall time between two looks at the graph
 # s a publisher of a node the graph does not know by name yet is not yet foreign (every guard
 # but the plant's on its commands, which is strict): the suite's own nodes in other processes

@@ -30,14 +30,11 @@ import importlib
 import os
 import sys
 
+from hydro_plant.roster import entry_points
+
 # package, executable -> module:class of the node (the executables' entry points run these)
 NODES = {
-    ("hydro_plant", "plant_node"): "hydro_plant.plant_node:PlantNode",
-    ("hydro_observer", "nec_observer"): "hydro_observer.observer_node:NECObserverNode",
-    ("hydro_observer", "bilinear_observer"): "hydro_observer.observer_node:BilinearObserverNode",
-    ("hydro_controller", "nec_controller"): "hydro_controller.controller_node:ControllerNode",
-    ("hydro_controller", "trajectory_node"): "hydro_controller.trajectory_node:TrajectoryNode",
-    ("hydro_bringup", "fault_injector"): "hydro_bringup.fault_injector:FaultInjector",
+    **entry_points(),                   # the suite's nodes (hydro_plant.roster)
     # the benchmark's skeletons of the suite's nodes (hydro_bringup.skeleton)
     ("hydro_bringup", "skeleton_plant"): "hydro_bringup.skeleton:SkeletonPlant",
     ("hydro_bringup", "skeleton_trajectory"): "hydro_bringup.skeleton:SkeletonTrajectory",

@@ -19,15 +19,15 @@ import os
 import time
 
 from hydro_plant import ros_interface as ri
-from hydro_plant.publisher_guard import foreign, is_unknown, qualified
+from hydro_plant.publisher_guard import UNKNOWN_NODE, foreign, is_unknown, qualified
+from hydro_plant.roster import NAMES
 from hydro_plant.ros_interface import graph_publishers
 
 from .launcher import LaunchError
 
 # node names a suite puts on the graph (besides hydro_container_<n>)
 # (a recorder is not one: `hydro record` beside a run is fine)
-SUITE_NODES = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
-               "fault_injector", "hydro_launch_monitor")
+SUITE_NODES = (*NAMES, "hydro_launch_monitor")
 # s the launcher looks at its domain before its nodes join it (at least; longer while the
 # graph it sees still changes, up to 3x). A new participant learns of an idle one when that
 # one next announces itself (Fast DDS: every 3 s): a new node saw an idle node 0.04-2.87 s
@@ -124,6 +124,7 @@ class ForeignWatch:
     def __init__(self, node, own: list[str], rules: dict, period: float = WATCH_PERIOD) -> None:
         self.node, self.own, self.rules, self.period = node, set(own), rules, period
         self.met: dict[str, None] = {}
+        self.names: dict[str, str] = {}      # endpoint GID -> its node, once the graph knew it
         self._next = 0.0
 
     def poll(self) -> None:
@@ -140,9 +141,27 @@ class ForeignWatch:
             elif name not in self.own and is_suite_node(short):
                 self.met.setdefault(f"suite node {name} of another run", None)
         for topic, allowed in self.rules.items():
-            for p in foreign(graph_publishers(self.node, topic), allowed):
+            publishers = graph_publishers(self.node, topic)
+            self.names.update((p.gid, p.node) for p in publishers if not is_unknown(p))
+            for p in foreign(publishers, allowed):
                 if not is_unknown(p):
                     self.met.setdefault(str(p), None)
+
+    def named(self, seen: list[dict[str, str]]) -> list[dict[str, str]]:
+        """
+        Return publishers as `PublisherGuard.seen_json` gives them, each named by its GID.
+
+        A node's endpoints reach the graph a moment before its name: a guard that met one then
+        reports it unknown; the watch, which looked at the graph until the run's end, knows it.
+        """
+        out = []
+        for p in seen:
+            node = self.names.get(p.get("gid", ""))
+            if node is not None and p.get("node") == UNKNOWN_NODE:
+                namespace, _, name = node.rpartition("/")
+                p = {**p, "node": name, "namespace": namespace or "/"}
+            out.append(p)
+        return out
 
     def report(self) -> list[str]:
         """Return what was met, one line each, in the order met."""

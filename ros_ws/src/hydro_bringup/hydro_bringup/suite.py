@@ -18,27 +18,21 @@ from pathlib import Path
 import numpy as np
 
 from hydro_controller.closed_loop import RunResult, metrics
+from hydro_plant.publisher_guard import qualified
+from hydro_plant.roster import NAMES, OBSERVER_NODES, compose_aliases  # noqa: F401
 from hydro_plant.scenario import Scenario
 
-from hydro_plant.publisher_guard import qualified
-
 from .bag.series import DIGEST_KEY, DURATION_KEY, SWAPS_KEY, scenario_digest
-from .changes import attribute
 from .bag.writer import recorded_counts
+from .changes import attribute
 from .launcher import ContainerProcess, LaunchError, NodeProcess, compose, stop_all
 from .steplog import StepLog, loop_steps
 
-OBSERVER_NODES = {"nec": "nec_observer", "bilinear": "bilinear_observer"}
 MONITOR = "hydro_launch_monitor"          # the launcher's own node
 
 # --compose: names for nodes of the suite (besides the node names themselves)
-COMPOSE_ALIASES = {"plant": ["plant"], "trajectory": ["trajectory_node"],
-                   "controller": ["nec_controller"], "nec": ["nec_observer"],
-                   "bilinear": ["bilinear_observer"],
-                   "observers": ["nec_observer", "bilinear_observer"],
-                   "faults": ["fault_injector"]}
-COMPOSABLE = ("plant", "trajectory_node", "nec_observer", "bilinear_observer", "nec_controller",
-              "fault_injector")
+COMPOSE_ALIASES = compose_aliases()
+COMPOSABLE = NAMES
 # what shares a process by default: every node (the recorder always runs alone), on one
 # executor: the best measured in lockstep and in realtime (docs/benchmarks.md, docs/nodes.md)
 DEFAULT_COMPOSE = "all"
@@ -398,6 +392,8 @@ class SuiteResult:
     cpu_per_step_s: dict = field(default_factory=dict)
     # foreign nodes and publishers the launcher met on the domain during the run
     foreign: list = field(default_factory=list)
+    # the launcher's watch of the graph (ForeignWatch: names a publisher by its GID)
+    watch: object = None
     # steps whose truth the launcher never got (their figures are NaN)
     truth_steps_unseen: int = 0
     # what was changed while the run went (hydro_bringup.changes.Change, in step order)
@@ -518,7 +514,7 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
                        observer_exits=observer_exits,
                        command_sources=monitor.steps.command_sources,
                        processes=[node_names([p]) for p in processes],
-                       cpu_per_step_s=cpu, foreign=watch.report(),
+                       cpu_per_step_s=cpu, foreign=watch.report(), watch=watch,
                        truth_steps_unseen=monitor.unseen_truth(final_step), changes=changes)
 
 

@@ -103,3 +103,27 @@ def test_param_sets_a_node_parameter_in_the_arguments_it_starts_with_and_refuses
     with pytest.raises(LaunchError, match="--param names nec_controlr: not a node of this run"):
         node_processes(SuiteConfig(scenario=resolve("nominal"), compose=[],
                                    node_params={"nec_controlr": {"x": 1}}), "nominal", tmp_path)
+
+
+def test_a_foreign_publisher_met_before_its_name_is_named_by_its_gid():
+    from hydro_bringup.domain import ForeignWatch
+    from hydro_plant.publisher_guard import UNKNOWN_NODE, Publisher
+
+    class Graph:                              # the graph as the watch sees it: the name known
+        def get_node_names_and_namespaces(self):
+            return [("intruder", "/")]
+
+        def get_publishers_info_by_topic(self, topic):
+            class Info:
+                node_name, node_namespace, endpoint_gid = "intruder", "/", bytes([1, 2])
+            return [Info()] if topic == "/valve_command" else []
+
+    watch = ForeignWatch(Graph(), ["/plant"], {"/valve_command": {"/nec_controller"}})
+    watch.poll()
+    # the plant's guard met it a moment earlier, before the graph knew its name
+    seen = [Publisher("/valve_command", "/" + UNKNOWN_NODE, "0102").as_dict(),
+            Publisher("/valve_command", "/other", "ffff").as_dict()]
+    assert watch.named(seen) == [
+        {"node": "intruder", "namespace": "/", "gid": "0102", "topic": "/valve_command"},
+        {"node": "other", "namespace": "/", "gid": "ffff", "topic": "/valve_command"}]
+    assert watch.report() == ["/intruder on /valve_command (endpoint gid 0102)"]

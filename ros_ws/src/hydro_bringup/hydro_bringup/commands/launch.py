@@ -407,6 +407,9 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     def count(key: str) -> int | None:
         return int(diag[key]) if key in diag else None
 
+    def named(seen: list) -> list:                  # unknown names resolved by endpoint GID
+        return result.watch.named(seen) if result.watch is not None else seen
+
     report = {"scenario": scenario.name, "duration_s": duration,
               "control_period_s": scenario.control_period, "observer": args.observer,
               "mode": args.mode, "wall_time_s": result.wall_time_s,
@@ -431,8 +434,8 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "foxglove": (f"ws://{cfg.foxglove[0]}:{cfg.foxglove[1]}" if cfg.foxglove
                            else None),
               # every publisher the plant met on its command topic besides command_source
-              "foreign_command_publishers": parse_seen(
-                  diag.get("foreign_command_publishers_seen", "")),
+              "foreign_command_publishers": named(parse_seen(
+                  diag.get("foreign_command_publishers_seen", ""))),
               "guarded_steps": count("guarded_steps"),
               # steps the launcher never got the truth of, even after waiting for their
               # repair (their figures are NaN)
