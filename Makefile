@@ -3,9 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-PACKAGES := hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
+PACKAGES := hydro_common hydro_ros hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
 PKG_SOURCES := $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
-TESTS := $(wildcard hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
+TESTS := $(wildcard hydro_common/test hydro_ros/test hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
 
 .PHONY: venv demo experiments test test-fast lint build bench soak clean
 
@@ -52,8 +52,9 @@ test: venv
 test-fast: venv
 	$(PY) -m pytest -q -n $(JOBS) -m "not dds and not slow" $(TESTS)
 
-# Just flake8 and pep257 over each package (marked linter, as in ros2/examples), as colcon test
-# runs them (each in its package's directory).
+# flake8 and pep257 over each package (marked linter, as in ros2/examples), as colcon test runs
+# them (each in its package's directory); then mypy over the numeric packages (mypy.ini) and ruff
+# over the whole tree, the tests included (ruff.toml): tests/test_typing.py, marked linter too.
 lint: venv
 	$(PY) -m pytest -q -m linter $(TESTS)
 
@@ -63,10 +64,10 @@ build: venv
 # Every benchmark (docs/benchmarks.md), then the 10-minute realtime soak (docs/soak.md).
 bench: venv
 	$(PY) -m hydro_bringup.bench
-	$(PY) -m hydro_bringup.soak
+	$(PY) -m hydro_bringup.bench.soak
 
 soak: venv
-	$(PY) -m hydro_bringup.soak
+	$(PY) -m hydro_bringup.bench.soak
 
 clean:
 	rm -rf $(VENV) ros_ws/build ros_ws/install ros_ws/log

@@ -3,7 +3,7 @@ A recorded suite run's bag, written offline: `hydro sim`'s closed loop through t
 
 A lockstep run over DDS equals `hydro sim` bit for bit (README), so the loop messages the
 suite's nodes publish at step k can be built from `closed_loop.run` with the nodes' own
-message builders (`hydro_plant.ros_interface`) and written with the recorder's writer, QoS
+message builders (`hydro_ros.ros_interface`) and written with the recorder's writer, QoS
 text, type hashes and custom data: the bag `hydro launch --record` writes, without DDS, each
 loop message the recorded one to the byte (CDR as Fast DDS sends it, see `cdr`). It holds
 each loop topic once per step, 0 to the final step (a recording also holds the
@@ -108,7 +108,7 @@ def _step_messages(scenario, log: dict, measured: list, k: int, observer_node: s
     from rosgraph_msgs.msg import Clock
 
     from hydro_controller.trajectory import joint_references
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     names = scenario.joint_names
     n = len(names)
@@ -154,8 +154,9 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
     of those steps (`closed_loop.run`'s, what `hydro launch --log` saves).
     """
     from hydro_bringup.bag.series import DIGEST_KEY, DURATION_KEY, SWAPS_KEY, scenario_digest
-    from hydro_bringup.bag.writer import BagWriter, Topic
-    from hydro_bringup.suite import OBSERVER_NODES
+    from hydro_bringup.bag.metadata import Topic
+    from hydro_bringup.bag.writer import BagWriter
+    from hydro_bringup.launch.run import OBSERVER_NODES
     from hydro_controller.closed_loop import run
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve

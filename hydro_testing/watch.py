@@ -18,7 +18,7 @@ def main() -> int:
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     node = rclpy.create_node("hydro_test_watch")

@@ -50,7 +50,7 @@ def publish_series(ros_node, recorder_bag: Path, topic: str, n: int, period: flo
     """Publish n JointState messages (position = index) every `period` s once the recorder receives."""
     from sensor_msgs.msg import JointState
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     pub = ros_node.create_publisher(JointState, topic, ri.LOOP_QOS)
     spin_until(ros_node, lambda: pub.get_subscription_count() > 0, 30.0, f"the recorder subscribing to {topic}")
@@ -235,7 +235,7 @@ def test_recorded_counts_equal_what_was_published(ros_node, tmp_path):
 def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     from sensor_msgs.msg import JointState
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     bag = tmp_path / "timed"
     rec = start_recorder(bag, "/hydro_timed")
@@ -540,7 +540,7 @@ def _writable_copy(src: Path, dst: Path) -> Path:
 
 def _strip_embedded(info: dict) -> None:
     """Make a bag's metadata as before bags carried their scenario text (issue 21)."""
-    from hydro_bringup.bag.writer import EMBEDDED_PREFIX
+    from hydro_bringup.bag.metadata import EMBEDDED_PREFIX
 
     for key in [k for k in info["custom_data"] if k.startswith(EMBEDDED_PREFIX)]:
         info["custom_data"].pop(key)
@@ -680,8 +680,9 @@ def test_replay_waits_for_subscribers_that_already_exist(ros_node, tmp_path):
     from std_msgs.msg import String
 
     from hydro_bringup.bag.definitions import qos_profiles_yaml
-    from hydro_bringup.bag.writer import BagWriter, Topic
-    from hydro_plant import ros_interface as ri
+    from hydro_bringup.bag.metadata import Topic
+    from hydro_bringup.bag.writer import BagWriter
+    from hydro_ros import ros_interface as ri
 
     bag = tmp_path / "talker"
     writer = BagWriter(bag)
@@ -711,7 +712,8 @@ def _copy_without(src: Path, dst: Path, drop: str, scenario: bool = True) -> Pat
     Without `scenario`, as `hydro record` would have written it: no scenario, no custom data.
     """
     from hydro_bringup.bag.reader import open_bag
-    from hydro_bringup.bag.writer import EMBEDDED_PREFIX, BagWriter
+    from hydro_bringup.bag.metadata import EMBEDDED_PREFIX
+    from hydro_bringup.bag.writer import BagWriter
 
     bag = open_bag(src)
     custom = {k: v for k, v in bag.custom_data.items() if not k.startswith(EMBEDDED_PREFIX)}

@@ -61,7 +61,8 @@ def resolve_like_ros2_run(env: dict, package: str, executable: str) -> Path:
 
 def test_every_package_is_in_the_ament_index(workspace_env):
     install, env = workspace_env
-    for package in ("hydro_plant", "hydro_observer", "hydro_controller", "hydro_bringup"):
+    for package in ("hydro_common", "hydro_ros", "hydro_plant", "hydro_observer", "hydro_controller",
+                    "hydro_bringup"):
         marker = install / package / "share" / "ament_index" / "resource_index" / "packages" / package
         assert marker.is_file(), marker
         assert (install / package / "share" / package / "package.xml").is_file()

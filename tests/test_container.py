@@ -14,7 +14,7 @@ pytestmark = pytest.mark.dds      # every test here starts ROS 2 nodes
 
 
 def container(*args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.container", *args],
+    return subprocess.Popen([sys.executable, "-m", "hydro_bringup.launch.container", *args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from hydro_testing import spin_until
+from hydro_testing import messages, spin_until
 
 pytestmark = pytest.mark.dds      # every test here starts ROS 2 node processes
 
@@ -46,7 +46,7 @@ class Probe:
         from sensor_msgs.msg import Imu, JointState
         from trajectory_msgs.msg import JointTrajectory
 
-        from hydro_plant import ros_interface as ri
+        from hydro_ros import ros_interface as ri
 
         self.node, self.ri = node, ri
         q = ri.LOOP_QOS
@@ -83,10 +83,10 @@ class Probe:
                                                           m.motor_torque))
 
     def reference(self, k: int, r) -> None:
-        self.pubs[self.ri.REFERENCE].publish(self.ri.reference(self.ri.stamp_of_step(k, 1e-3), *r))
+        self.pubs[self.ri.REFERENCE].publish(messages.reference(self.ri.stamp_of_step(k, 1e-3), *r))
 
     def command(self, k: int, volts: float) -> None:
-        self.pubs[self.ri.VALVE_COMMAND].publish(self.ri.command(self.ri.stamp_of_step(k, 1e-3), volts))
+        self.pubs[self.ri.VALVE_COMMAND].publish(messages.command(self.ri.stamp_of_step(k, 1e-3), volts))
 
     def close(self) -> None:
         for s in self.subs:
@@ -123,7 +123,7 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
     from hydro_observer.factory import make_observers, observe
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     sc = resolve("nominal")
     ns = "/fault_obs"
@@ -156,7 +156,7 @@ def test_observer_coasts_over_a_nan_measurement_and_goes_on_publishing(ros_node)
 
 def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
     from hydro_controller.laws import ControlLaw
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
@@ -181,8 +181,8 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
             expected[k] = 0.0 if k in bad else law.commands([reading], None, np.array([r]))[0].volts
             answered(ros_node, lambda: (probe.reference(k, r), probe.measure(k, m)),
                      lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")
-            plant.step(ri.command_volts(probe.got[ri.VALVE_COMMAND][k]))
-        got = {k: ri.command_volts(msg) for k, msg in probe.got[ri.VALVE_COMMAND].items()}
+            plant.step(messages.command_volts(probe.got[ri.VALVE_COMMAND][k]))
+        got = {k: messages.command_volts(msg) for k, msg in probe.got[ri.VALVE_COMMAND].items()}
         assert got == expected
         assert expected[0] != 0.0 and expected[4] != 0.0             # the good steps really command
         spin_until(ros_node, lambda: any(d.get("rejected_inputs") == "3" for d in probe.diagnostics), 10.0,
@@ -193,7 +193,7 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
 
 
 def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros_node):
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 
@@ -210,11 +210,11 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
             answered(ros_node, lambda: (probe.reference(k, (0.6, 0.0, 0.0)), probe.measure(k, m)),
                      lambda: k in probe.got[ri.VALVE_COMMAND], f"the command of step {k}")
             plant.step(0.0)
-        assert ri.command_volts(probe.got[ri.VALVE_COMMAND][4]) != 0.0
+        assert messages.command_volts(probe.got[ri.VALVE_COMMAND][4]) != 0.0
         # the measurements stop: null commands for later steps, and the safe state on /diagnostics
         spin_until(ros_node, lambda: len([k for k in probe.got[ri.VALVE_COMMAND] if k > 4]) >= 3, 20.0,
                    "commands after the measurements stopped")
-        later = {k: ri.command_volts(m) for k, m in probe.got[ri.VALVE_COMMAND].items() if k > 4}
+        later = {k: messages.command_volts(m) for k, m in probe.got[ri.VALVE_COMMAND].items() if k > 4}
         assert set(later.values()) == {0.0}
         spin_until(ros_node, lambda: any(d.get("measurements_stale") == "True" and d.get("safe_state") == "True"
                                          for d in probe.diagnostics), 10.0, "the safe state on /diagnostics")
@@ -224,7 +224,7 @@ def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros
         probe.reference(5000, (0.6, 0.0, 0.0))
         probe.measure(5000, plant.measure()[0])
         spin_until(ros_node, lambda: 5000 in probe.got[ri.VALVE_COMMAND], 20.0, "a command after recovery")
-        assert ri.command_volts(probe.got[ri.VALVE_COMMAND][5000]) != 0.0
+        assert messages.command_volts(probe.got[ri.VALVE_COMMAND][5000]) != 0.0
         step = [5000]
 
         def fresh_measurements_and_recovered():         # keep them coming until diagnostics say so

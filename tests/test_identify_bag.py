@@ -30,7 +30,7 @@ def bags(tmp_path_factory):
 def test_identified_from_recorded_bags_within_the_issues_margins(bags, tmp_path):
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import parse, resolve
-    from hydro_plant.safe_yaml import load_yaml
+    from hydro_common.safe_yaml import load_yaml
     from hydro_plant.scenario import SCENARIO_DIR
 
     params, report = tmp_path / "identified.yaml", tmp_path / "identified.json"

@@ -69,7 +69,7 @@ def _raw_client(port: int, channel_ids: list[int], receive_buffer: int = 4096) -
 
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
-    from hydro_bringup.foxglove_client import FoxgloveClient
+    from hydro_bringup.live.foxglove_client import FoxgloveClient
 
     tmp = tmp_path_factory.mktemp("live")
     port = _free_port()
@@ -252,7 +252,7 @@ def test_slow_and_vanished_clients_never_block_the_loop(live_run):
 
 
 def test_replay_serves_the_bag_to_foxglove_byte_for_byte(live_run):
-    from hydro_bringup.foxglove_client import FoxgloveClient
+    from hydro_bringup.live.foxglove_client import FoxgloveClient
 
     port = _free_port()
     topics = ["/joint_states", "/estimate"]
@@ -283,7 +283,7 @@ def test_the_crane_is_served_the_same_way(tmp_path):
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import FluidPressure, JointState
 
-    from hydro_bringup.foxglove_client import FoxgloveClient
+    from hydro_bringup.live.foxglove_client import FoxgloveClient
 
     port = _free_port()
     # a long run, stopped with Ctrl-C once the client has what it checks: the live view

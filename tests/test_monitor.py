@@ -19,8 +19,8 @@ pytest.importorskip("rclpy")
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-from hydro_bringup.suite import RawMonitor, spin_to_end  # noqa: E402
-from hydro_plant import ros_interface as ri  # noqa: E402
+from hydro_bringup.launch.run import RawMonitor, spin_to_end  # noqa: E402
+from hydro_ros import ros_interface as ri  # noqa: E402
 
 PERIOD = 1e-3
 

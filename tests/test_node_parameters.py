@@ -116,7 +116,7 @@ def _params_file(tmp_path: Path, text: str | None) -> Path:
 ])
 def test_a_parameter_file_of_the_wrong_shape_is_refused_in_one_line(text, message, tmp_path):
     """What every node's start (node_runner.run_node) checks before rclpy reads the file."""
-    from hydro_plant.node_runner import check_params_files, start_error
+    from hydro_ros.node_runner import check_params_files, start_error
 
     path = _params_file(tmp_path, text)
     with pytest.raises(ValueError) as refused:

@@ -180,7 +180,7 @@ def test_every_node_reports_on_diagnostics_and_ctrl_c_leaves_no_process_behind(r
 def test_a_node_killed_mid_run_makes_the_launcher_fail_naming_it(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     steps = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: steps.append(m.clock.nanosec), ri.LOOP_QOS)

@@ -72,7 +72,7 @@ def test_swapping_bilinear_to_nec_and_back_mid_tack_is_bumpless(tmp_path):
 def test_sigkill_of_the_active_observer_fails_over_and_the_run_finishes(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     clock = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
@@ -106,7 +106,7 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
     from diagnostic_msgs.msg import DiagnosticArray
     from rosgraph_msgs.msg import Clock
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     clock, diag = [], {}
     subs = [ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),
@@ -158,7 +158,7 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
 def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     clock = []
     sub = ros_node.create_subscription(Clock, ri.CLOCK, lambda m: clock.append(ri.step_of_stamp(m.clock, 1e-3)),

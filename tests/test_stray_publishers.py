@@ -28,7 +28,7 @@ def test_an_intruder_commanding_10_V_never_moves_the_spool_and_the_run_resumes(r
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
     from hydro_plant.scenario import resolve
 
     sc = resolve("nominal")

@@ -25,7 +25,7 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from numba import njit
@@ -206,7 +206,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
     resolution = np.array([s.resolution for s in plant.sensors])
     law = ControlLaw(controller, scenario)
     observers = make_observers("nec", scenario)
-    cores = [o.core for o in observers]
+    nec: list[Any] = list(observers)              # NEC observers: their core, b and config
+    cores = [o.core for o in nec]
     bulb_arm = scenario.truth.drives[0].bulb_arm
     return Prepared(args=(plant.state.copy(), plant.kind, plant.mech, plant.constants, plant.zeros,
                           plant.heel, plant.impacts, plant.sea,
@@ -217,8 +218,8 @@ def prepare(scenario: Scenario, controller: str, reference: np.ndarray | None = 
                           law.design, law.state,
                           np.array([c.Phi for c in cores]), np.array([c.Gamma for c in cores]),
                           np.array([c.M for c in cores]), np.array([c.C for c in cores]),
-                          np.array([o.b for o in observers]),
-                          bool(observers[0].config.measure_speed),
+                          np.array([o.b for o in nec]),
+                          bool(nec[0].config.measure_speed),
                           controller == "nec" and takes_known_bias("nec", scenario),
                           np.asarray(law.m0, dtype=float), bulb_arm,
                           window_steps(scenario.control_period, steps)),
@@ -244,7 +245,8 @@ def figures(prepared: Prepared) -> dict:
         per_axis[name] = {**{f: value(v) for f, v in zip(AXIS_FIGURES, row)},
                           "limit_cycle_amplitude_rad": amplitude,
                           "limit_cycle_frequency_Hz": frequency}
-    out = {"rms_position_error_m": float(point[0]), "max_position_error_m": float(point[1])}
+    out: dict[str, Any] = {"rms_position_error_m": float(point[0]),
+                           "max_position_error_m": float(point[1])}
     if len(prepared.joints) == 1:
         out.update(next(iter(per_axis.values())))
     else:

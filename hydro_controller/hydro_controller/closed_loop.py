@@ -1,7 +1,7 @@
 """
 Offline closed loop for N joints: truth plant, observers, control law and references.
 
-One step k, at sim time t_k (the order the ROS lockstep reproduces, DESIGN.md §6):
+One step k, at sim time t_k (the order the ROS lockstep reproduces, docs/DESIGN.md §6):
 measure y_k; references r_k; each axis's observer updates with y_k and the valve command
 of t_{k-1}; the control law gives the valve commands u_k; the plant integrates
 [t_k, t_{k+1}] with u_k held. The keel is the one-joint case of the same loop as the crane.
@@ -9,7 +9,7 @@ of t_{k-1}; the control law gives the valve commands u_k; the plant integrates
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -59,7 +59,7 @@ def joint_columns(log: dict[str, np.ndarray], j: int = 0) -> dict[str, np.ndarra
 
 def empty_log(steps: int, joints: int) -> dict[str, np.ndarray]:
     """Return a log of `steps` steps, NaN where nothing is written (a DDS run may miss some)."""
-    log = {name: np.full((steps, joints), np.nan) for name in AXIS_FIELDS}
+    log: dict[str, np.ndarray] = {name: np.full((steps, joints), np.nan) for name in AXIS_FIELDS}
     log["time"] = np.full(steps, np.nan)
     log["heel"] = np.full(steps, np.nan)
     log["heel_measured"] = np.full(steps, np.nan)
@@ -109,7 +109,7 @@ def run(scenario: Scenario, controller: str = "nec", observer: str = "nec",
             observers.step(q, w, torque, heel, volts)
             estimates = observers.estimates
         volts = law.step(q, w, torque, heel, reference, estimates).copy()
-        if law.name == "adrc":
+        if law.name == "adrc" and law.internal_estimates is not None:
             estimates = np.array([[e.angle, e.speed, e.disturbance]
                                   for e in law.internal_estimates])
         if on_step is not None:
@@ -190,7 +190,8 @@ def metrics(log: dict[str, np.ndarray], scenario: Scenario) -> dict:
     p_err = np.linalg.norm(d, axis=1)                              # eq. 59
     axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit, scenario.control_period)
             for i, j in enumerate(scenario.nominal.joints)}
-    out = {"rms_position_error_m": _rms(p_err), "max_position_error_m": float(np.nanmax(p_err))}
+    out: dict[str, Any] = {"rms_position_error_m": _rms(p_err),
+                           "max_position_error_m": float(np.nanmax(p_err))}
     if scenario.axes == 1:
         out.update(next(iter(axes.values())))
     else:

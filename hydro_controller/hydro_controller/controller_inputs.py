@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from hydro_plant import ros_interface as ri
+from hydro_ros import ros_interface as ri
 
 from .supervision import Switch
 
@@ -107,6 +107,7 @@ class ControllerInputs:
         get = msgs.get if self.mode == "lockstep" else (lambda t: msgs.get(t, self.latest.get(t)))
         topics = (ri.JOINT_STATES, ri.REFERENCE, ri.ESTIMATE, ri.HEEL)
         js, ref, est, heel = (get(t) for t in topics)
+        assert js is not None               # a step is complete only with its joint_states
         decision = self.core.step(
             js.position, js.velocity, js.effort,
             None if ref is None else ri.joints_reference_values(ref, self.n),

@@ -28,9 +28,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve
-from hydro_plant.suite_node import SuiteNode, choice, main_of, run_as_script
+from hydro_ros import ros_interface as ri
+from hydro_plant.scenario import parameter_schema, resolve
+from hydro_ros.suite_node import SuiteNode, choice, main_of, run_as_script
 
 from .controller_core import TUNABLE, ControllerCore
 from .controller_inputs import ControllerInputs
@@ -54,7 +54,8 @@ class ControllerNode(SuiteNode, Node):
         except ValueError as exc:
             raise ValueError(f"parameter 'law': {exc}") from None
         c = self.scenario.controller
-        tuning = {k: ri.declare_from_schema(self, "controller", k, c[k]) for k in TUNABLE}
+        tuning = {k: ri.declare_from_schema(self, k, c[k], *parameter_schema("controller", k))
+                  for k in TUNABLE}
         active = ri.declare(self, "active_observer", "nec_observer",
                             "node whose estimates are used; set it to swap observers")
         ri.declare(self, "swap_at", -1.0,

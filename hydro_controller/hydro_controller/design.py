@@ -276,7 +276,7 @@ def compare(tuned: dict[str, Scenario], first: str) -> dict:
     rows = []
     for i, factors in enumerate(points):
         others = {law: rms[law][i] for law in tuned if law != first}
-        best = min(others, key=others.get)
+        best = min(others, key=lambda name: others[name])
         rows.append({"factors": factors, "model": factors is model,
                      "rms": {law: rms[law][i] for law in tuned}, "best_other": best,
                      "ratio": rms[first][i] / others[best] if others[best] > 0 else math.inf})

@@ -117,8 +117,9 @@ class ControlLaw:
         self.needs_observer = name == "nec"
         self.bls = (BLSQuadraticFeedback(bilinear.analytic(self.drives[0]), self.drives[0])
                     if name == "bls_quadratic" else None)
-        self.design = None if self.bls else _design(self, c, scenario)
-        self.state = None if self.bls else ControlState.initial(self.design)
+        self.design: ControlDesign | None = None if self.bls else _design(self, c, scenario)
+        self.state: ControlState | None = (None if self.design is None
+                                           else ControlState.initial(self.design))
         n = scenario.axes
         self._tau, self._volts = np.empty(n), np.empty(n)
         self._applied, self._saturated = np.empty(n), np.empty(n)
@@ -144,6 +145,7 @@ class ControlLaw:
         """
         tau = np.empty(len(angles))
         est = self._estimate if estimates is None else _estimate_array(estimates)
+        assert self.design is not None and self.state is not None   # not bls_quadratic's
         law_torques(self.design, self.state, np.asarray(angles, dtype=float),
                     np.asarray(speeds, dtype=float), float(heel),
                     np.asarray(references, dtype=float), est, tau)

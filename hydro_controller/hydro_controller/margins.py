@@ -1,5 +1,5 @@
 """
-Margins of the sampled loop (DESIGN.md §9): linearised, broken at the valve input.
+Margins of the sampled loop (docs/DESIGN.md §9): linearised, broken at the valve input.
 
 At an operating point along the move (the noise-free closed loop run to time t), the loop
 is linearised as two discrete maps, both by central differences of the very code that runs:
@@ -26,6 +26,8 @@ noise to the valve command; its step-to-step RMS for the sensors' white noise fo
 a discrete Lyapunov equation.
 """
 from __future__ import annotations
+
+from typing import Any
 
 import dataclasses
 import math
@@ -308,7 +310,7 @@ def operating_points(scenario: Scenario, law: str, times: list[float]) -> list[O
         t = k * dt
         cmap.reference = references_at(cmap.references, t)
         cmap.heel = dyn.heel_angle(t, pmap.plant.heel)
-        before = None if c is None else c.copy()
+        before: Any = None if c is None else c.copy()
         c, u = cmap.step(c, pmap.C @ x)
         if k in wanted:
             out.append(OperatingPoint(time=wanted[k], x=x.copy(),
@@ -513,8 +515,8 @@ def _analyse(scenario: Scenario, law: str, times: list[float] | None,
         per_joint[name] = {"points": [m.as_dict() for m in rows], "worst": worst.as_dict(),
                            "short_of_required": meets(worst)}
     middle = points[len(points) // 2]
-    out = {"law": law, "times_s": times, "joints": per_joint,
-           "noise_to_valve_V": {}, "boundaries": {}}
+    out: dict[str, Any] = {"law": law, "times_s": times, "joints": per_joint,
+                           "noise_to_valve_V": {}, "boundaries": {}}
     lin = lins[len(lins) // 2]
     std = sensor_noise(scenario)
     for k, channel in enumerate(MEASURED):

@@ -205,7 +205,9 @@ class ObserverSupervisor:
         standby = sorted(observers - {self.active})
         if standby:
             reason = f"failover: no estimate from '{self.active}'"
-            return self._switch(standby[0], step, reason, now, observers)
+            switch = self._switch(standby[0], step, reason, now, observers)
+            assert switch is not None        # the standby is never the active one
+            return switch
         entered, self.safe_state = not self.safe_state, True
         return SafeState(step, entered)
 

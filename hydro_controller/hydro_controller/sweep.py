@@ -139,9 +139,10 @@ def run_local(scenario: Scenario, names: list[str], factors: np.ndarray, todo: T
               on_result: OnResult, threads: int | None = None) -> None:
     """Run the samples of `todo` in this process's threads, each result to `on_result`."""
     for law, indices in todo.items():
+        def each(k: int, fig: dict, law: str = law, indices: list[int] = indices) -> None:
+            on_result(law, indices[k], fig)
         batch.run_many(variants(scenario, names, factors[indices]), law, threads=threads,
-                       on_result=lambda k, fig, law=law, indices=indices:
-                       on_result(law, indices[k], fig))
+                       on_result=each)
 
 
 def assemble(scenario: Scenario, names: list[str], factors: np.ndarray,

@@ -1,5 +1,5 @@
 """
-Inner loop: a motor-torque demand [N*m] to a valve voltage [V] (DESIGN.md §4).
+Inner loop: a motor-torque demand [N*m] to a valve voltage [V] (docs/DESIGN.md §4).
 
 The load pressure wanted is ``p_L,des = tau_des / D_m``. A first-order load-pressure
 loop with the motor flow fed forward asks for the load flow

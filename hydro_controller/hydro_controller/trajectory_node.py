@@ -24,7 +24,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
-from hydro_plant import ros_interface as ri
+from hydro_ros import ros_interface as ri
 from hydro_plant.scenario import resolve, trajectory_specs
 
 from .capacity import shortfalls
@@ -101,7 +101,7 @@ class TrajectoryNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``ros2 run hydro_controller trajectory_node``."""
-    from hydro_plant.node_runner import run_node
+    from hydro_ros.node_runner import run_node
 
     return run_node(TrajectoryNode, args)
 

@@ -16,11 +16,11 @@ import pytest
 import yaml
 
 from hydro_controller.closed_loop import run
-from hydro_plant import identification as ident
-from hydro_plant.arm_identification import arm_document, check_arm_document, identify_arm
-from hydro_plant.identified_params import parameter_document, parameter_yaml
+from hydro_plant.identification import joint as ident
+from hydro_plant.identification.arm import arm_document, check_arm_document, identify_arm
+from hydro_plant.identification.identified_params import parameter_document, parameter_yaml
 from hydro_plant.parameters import PARAMS_DIR, parse as parse_params
-from hydro_plant.safe_yaml import load_yaml
+from hydro_common.safe_yaml import load_yaml
 from hydro_plant.scenario import SCENARIO_DIR, parse, resolve
 from hydro_plant.system import ARMS_DIR
 

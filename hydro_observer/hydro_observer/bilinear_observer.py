@@ -1,5 +1,5 @@
 """
-Bilinear observer in output-injection form (paper §3.4, eq. 20-21; DESIGN.md §3).
+Bilinear observer in output-injection form (paper §3.4, eq. 20-21; docs/DESIGN.md §3).
 
 For ``x_dot = A x + (N_s x + b) u, y = C x`` with ``N x = N_y y`` (observer normal form
 after Keller/Schwarz), the observer

@@ -6,6 +6,8 @@ The offline closed loop and the observer nodes both use these, so a DDS run and
 """
 from __future__ import annotations
 
+from typing import Callable
+
 import math
 from dataclasses import dataclass
 
@@ -33,7 +35,7 @@ def _bilinear(p: PlantParameters, common: dict, torque_noise: float,
         pressure_noise=math.sqrt(2.0) * max(p.pressure_noise, 1.0), **common))
 
 
-BUILDERS = {"nec": _nec, "bilinear": _bilinear}
+BUILDERS: dict[str, Callable[..., Observer]] = {"nec": _nec, "bilinear": _bilinear}
 OBSERVERS = tuple(BUILDERS)
 
 

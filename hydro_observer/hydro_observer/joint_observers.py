@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from hydro_plant.scenario import Scenario
+from hydro_plant.system import Values
 
 from .estimate import Estimate
 from .factory import make_observers, takes_known_bias
@@ -42,8 +43,8 @@ class JointObservers:
         values = (*angles[:n], *speeds[:n], *torques[:n], heel if self.known_bias else 0.0)
         return len(values) == 3 * n + 1 and all(map(math.isfinite, values))
 
-    def step(self, angles: Sequence[float], speeds: Sequence[float], torques: Sequence[float],
-             heel: float, volts: Sequence[float]) -> bool:
+    def step(self, angles: Values, speeds: Values, torques: Values, heel: float,
+             volts: Values) -> bool:
         """
         One control period with this step's measurements; False if they were not finite.
 

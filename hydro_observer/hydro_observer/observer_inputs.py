@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 
-from hydro_plant import ros_interface as ri
+from hydro_ros import ros_interface as ri
 
 
 class ObserverInputs:
@@ -22,7 +22,7 @@ class ObserverInputs:
         self.period, self.n = scenario.control_period, scenario.axes
         self.pub = None
         self.subs: list = []
-        self.sync = None
+        self.sync: ri.StampSync | None = None
         self.commands: dict[int, list[float]] = {}
         self.waiting: dict[int, tuple] = {}
         self.newest_command = [0.0] * self.n
@@ -96,6 +96,7 @@ class ObserverInputs:
 
     # --- inputs
     def _on_input(self, topic: str, msg) -> None:
+        assert self.sync is not None           # subscribed only once it is made
         self.sync.add(topic, ri.step_of_stamp(msg.header.stamp, self.period), msg)
 
     def _on_heel(self, msg) -> None:

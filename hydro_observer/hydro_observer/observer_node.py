@@ -28,9 +28,9 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import Node as LifecycleNode
 from rclpy.lifecycle import State, TransitionCallbackReturn
 
-from hydro_plant import ros_interface as ri
-from hydro_plant.scenario import resolve
-from hydro_plant.suite_node import SuiteNode, choice, main_of, run_as_script
+from hydro_ros import ros_interface as ri
+from hydro_plant.scenario import parameter_schema, resolve
+from hydro_ros.suite_node import SuiteNode, choice, main_of, run_as_script
 
 from .joint_observers import JointObservers
 from .nec_observer import DESIGNS
@@ -55,7 +55,8 @@ class ObserverNode(SuiteNode, LifecycleNode):
                                 "tuning: to apply ('' none)", read_only=True)
         self.scenario = resolve(scenario_ref).for_law(tuning_law)
         o = self.scenario.observer
-        tuning = {k: ri.declare_from_schema(self, "observer", k, o[k]) for k in TUNABLE}
+        tuning = {k: ri.declare_from_schema(self, k, o[k], *parameter_schema("observer", k))
+                  for k in TUNABLE}
         ri.declare(self, "handover", False,
                    "on activation, start from the previously active observer's estimate")
         self.observers = self._build(tuning)

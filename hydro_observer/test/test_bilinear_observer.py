@@ -10,7 +10,7 @@ from scipy.linalg import expm
 from hydro_observer.bilinear_observer import BilinearObserver, BilinearObserverConfig
 from hydro_observer.protocol import ObserverState
 from hydro_plant import bilinear, parameters
-from hydro_plant.excitation import valve_doublets
+from hydro_plant.identification.excitation import valve_doublets
 from hydro_plant.plant import keel_plant
 
 KEEL = parameters.load("keel_vo70")

@@ -1,5 +1,5 @@
 """
-The bilinear model of the drive (paper §3.2, eq. 11; DESIGN.md §2).
+The bilinear model of the drive (paper §3.2, eq. 11; docs/DESIGN.md §2).
 
 ``x_dot = A x + (N_s x + b) u``, ``y = C x`` with ``x = [q, omega, p_L]`` (rad, rad/s, Pa)
 and ``u`` the valve voltage [V]. The orifice flow is bilinearised about a working load
@@ -102,7 +102,7 @@ def valve_coefficients(params: PlantParameters,
     (k_q [m^3/(s*V)], k_qp [m^3/(s*V*Pa)]): Q_L ~ (k_q - k_qp sign(u) p_L) u.
 
     From Q_L = K s sqrt((p_S - p_T - sign(s) p_L)/2) linearised in p_L at the working
-    load pressure (DESIGN.md §2), with s = k_u u (spool dynamics neglected: 30 Hz
+    load pressure (docs/DESIGN.md §2), with s = k_u u (spool dynamics neglected: 30 Hz
     against the 2 Hz hydraulic mode).
     """
     p = params

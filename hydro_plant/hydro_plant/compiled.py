@@ -47,8 +47,8 @@ def sources_digest() -> str:
         spec = importlib.util.find_spec(package)
         folders = list(spec.submodule_search_locations or []) if spec else []
         for folder in folders:
-            for path in sorted(Path(folder).glob("*.py")):
-                digest.update(str(path.relative_to(path.parent.parent)).encode())
+            for path in sorted(Path(folder).rglob("*.py")):
+                digest.update(str(path.relative_to(folder)).encode())
                 digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
@@ -68,5 +68,5 @@ def keep_cache_with_sources() -> None:
         return
     base = Path(os.environ.get("NUMBA_CACHE_DIR") or Path.home() / ".cache" / "hydro" / "numba")
     os.environ["NUMBA_CACHE_DIR"] = str(base)          # child processes key it the same way
-    numba_config.CACHE_DIR = str(base / f"hydro-{sources_digest()}")
-    numba_config._hydro_keyed = True
+    setattr(numba_config, "CACHE_DIR", str(base / f"hydro-{sources_digest()}"))
+    setattr(numba_config, "_hydro_keyed", True)

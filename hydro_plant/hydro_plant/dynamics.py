@@ -1,5 +1,5 @@
 """
-Right-hand side of the truth plant (DESIGN.md §1, paper eq. 55-58), compiled with numba.
+Right-hand side of the truth plant (docs/DESIGN.md §1, paper eq. 55-58), compiled with numba.
 
 State ``x = [q, omega, p_A, p_B, s, s_dot]`` (rad, rad/s, Pa gauge, Pa gauge, spool travel
 -1..1, 1/s); input ``u`` the valve voltage [V]. The environment is the heel angle
@@ -331,7 +331,7 @@ def keel_acceleration(q: float, w: float, t: float, torque: float, friction: flo
 @njit(cache=True)
 def rhs(x: np.ndarray, u: float, t: float, c: PlantConstants, heel: np.ndarray,
         impacts: np.ndarray, sea: np.ndarray, dx: np.ndarray) -> None:
-    """dx/dt of the one-joint keel plant, written into dx (eq. 55-58 in DESIGN.md §1's reading)."""
+    """dx/dt of the one-joint keel plant into dx (eq. 55-58, as docs/DESIGN.md §1 reads them)."""
     torque, friction, stop = drive_rhs(x, u, c, dx)
     dx[W] = keel_acceleration(x[Q], x[W], t, torque, friction, stop, c, heel, impacts, sea)
 

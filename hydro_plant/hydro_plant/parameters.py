@@ -17,11 +17,10 @@ from typing import Any, Mapping
 
 import yaml
 
+from hydro_common.errors import ParameterError
+from hydro_common.safe_yaml import load_yaml
+
 PARAMS_DIR = Path(__file__).resolve().parent / "params"
-
-
-class ParameterError(ValueError):
-    """A parameter file or value that cannot be used; the message names the key."""
 
 
 @dataclass(frozen=True)
@@ -318,7 +317,6 @@ def load(name_or_path: str | Path) -> PlantParameters:
         if not path.exists():
             raise ParameterError(f"no parameter set named {str(name_or_path)!r}; shipped: "
                                  f"{', '.join(available())}")
-    from .safe_yaml import load_yaml
 
     try:
         document = load_yaml(path, "parameter file")

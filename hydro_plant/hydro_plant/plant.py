@@ -209,12 +209,13 @@ class HydrostaticPlant:
         angles = np.asarray(angles, dtype=float)
         gravity = self.system.mechanics.bias_torques(angles, np.zeros(n),
                                                      dyn.heel_angle(0.0, self.heel))
-        guess, scale = [], []
+        guess: list[float] = []
+        scale_rows: list[list[float]] = []
         for j, c in enumerate(self.constants):
             mid = 0.5 * (c.p_supply + c.p_tank)
             guess += [0.0, mid + 0.5 * gravity[j] / c.disp, mid - 0.5 * gravity[j] / c.disp]
-            scale.append([c.disp * c.p_supply, c.p_supply, c.p_supply])
-        scale = np.array(scale)
+            scale_rows.append([c.disp * c.p_supply, c.p_supply, c.p_supply])
+        scale = np.array(scale_rows)
         inertia = self.system.mechanics.min_inertias(self.system.joints)
 
         def full(z: np.ndarray) -> np.ndarray:
@@ -232,7 +233,7 @@ class HydrostaticPlant:
         return full(z if ok == 1 else np.array(guess))
 
     # --- stepping
-    def step(self, volts: Sequence[float] | float) -> None:
+    def step(self, volts: Sequence[float] | np.ndarray | float) -> None:
         """Apply one valve voltage per joint [V] (zero-order hold) for one control period."""
         u = np.atleast_1d(np.asarray(volts, dtype=float))
         if u.shape != (self.axes,) or not np.all(np.isfinite(u)):
@@ -325,7 +326,7 @@ class HydrostaticPlant:
         """Return true joint accelerations now [rad/s^2]."""
         return self.rhs(self.state, np.zeros(self.axes), self.time)[1::6].copy()
 
-    def disturbance_torques(self, nominal_inertias: Sequence[float]) -> np.ndarray:
+    def disturbance_torques(self, nominal_inertias: Sequence[float] | np.ndarray) -> np.ndarray:
         """
         Return true lumped nonlinearity per joint n_j = tau_j - M0_j q_ddot_j (eq. 23-24) [N*m].
 

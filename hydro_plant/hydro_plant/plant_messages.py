@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from rosgraph_msgs.msg import Clock
 
-from . import ros_interface as ri
+from hydro_ros import ros_interface as ri
 from .plant import HydrostaticPlant
 
 
@@ -31,7 +31,9 @@ class PlantMessages:
         zeros = [0.0] * n
         self.joints = ri.joints_message(self.stamp, self.names, zeros, zeros, zeros)
         truth_names = self.names + chambers + [ri.TRUTH_HEEL]
-        self.truth = ri.joints_message(self.stamp, truth_names, *[[0.0] * len(truth_names)] * 3)
+        truth_zeros = [0.0] * len(truth_names)
+        self.truth = ri.joints_message(self.stamp, truth_names, truth_zeros, truth_zeros,
+                                       truth_zeros)
         self.per_joint = [(ri.fluid_pressure(self.stamp, 0.0, d.pressure_noise ** 2, name),
                            ri.fluid_pressure(self.stamp, 0.0, d.pressure_noise ** 2, name),
                            ri.valve_flow(self.stamp, 0.0, 0.0, 0.0, name))

@@ -19,7 +19,7 @@ Fail-safe: a command that is NaN, inf or beyond its valve's input limit is rejec
 was rejected) runs on the newest valid command while that is younger than `command_timeout`
 (lockstep: sim time; realtime: wall time), else with every valve at null: a command timeout,
 on /diagnostics. Commands are accepted only while `command_source` (nec_controller) is the
-only publisher on the command topic (hydro_plant.publisher_guard, checked on the graph every
+only publisher on the command topic (hydro_ros.publisher_guard, checked on the graph every
 0.1 s and on every command whose topic's publisher count changed); while another is there every
 step runs with the valves at null and /diagnostics names it. Relief valves and end stops are
 physics and always act. The loop latency (a step's measurement out to its command in, p50/p99
@@ -36,12 +36,12 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from . import ros_interface as ri
-from .lockstep import LockstepStepping
+from hydro_ros import ros_interface as ri
+from hydro_ros.lockstep import LockstepStepping
 from .plant import HydrostaticPlant, is_finite_command
 from .plant_messages import PlantMessages
 from .scenario import resolve
-from .suite_node import SuiteNode, main_of, run_as_script
+from hydro_ros.suite_node import SuiteNode, main_of, run_as_script
 
 
 class PlantNode(SuiteNode, Node):
@@ -171,7 +171,7 @@ class PlantNode(SuiteNode, Node):
             "command_timeouts": st.timeouts,
             "command_timeouts_after_startup": st.timeouts_after_startup,
             "rejected_commands": self.rejections.total, "steps_without_command": st.missing,
-            "command_source": next(iter(guard.rules[self.command_topic])),
+            "command_source": next(iter(guard.rules[self.command_topic] or ["any node"])),
             "foreign_command_publishers": guard.summary(guard.now_foreign()) or "none",
             "foreign_command_publishers_seen": guard.seen_json(),
             "guarded_steps": st.guarded_steps, "command_stale": stale,

@@ -76,7 +76,7 @@ from . import system
 from .durations import check_duration
 from .mechanics import KEEL
 from .parameters import ParameterError
-from .safe_yaml import load_yaml
+from hydro_common.safe_yaml import load_yaml
 from .sea import KNOT
 from .sensors import HEEL_NOISE_DEG
 from .system import DriveSystem
@@ -118,6 +118,13 @@ DESCRIPTIONS = {
                                                    "[rad/s]; 0: none",
     ("controller", "adrc_observer_bandwidth"): "law adrc: the LESO's poles at -omega_o [rad/s]",
 }
+
+
+def parameter_schema(section: str, key: str) -> tuple[tuple[type, Any, float, float], str]:
+    """Return a section key's schema entry (type, default, low, high) and its description."""
+    return SECTIONS[section][key], DESCRIPTIONS[(section, key)]
+
+
 CHOICES = {("observer", "design"): ("lqe", "bandwidth"),
            ("controller", "reference"): ("generator", "observer")}
 IMPACT_KEYS = {"time": (0.0, 1e6), "torque": (-1e7, 1e7), "duration": (1e-4, 1e6),
@@ -260,9 +267,9 @@ class Scenario:
         entry = self.tuning.get(law)
         if not entry:
             return self
-        parts = {name: {**getattr(self, name),
-                        **{k: v for k, v in entry.items() if TUNABLE[k] == name}}
-                 for name in ("controller", "observer")}
+        parts: dict[str, Any] = {
+            name: {**getattr(self, name), **{k: v for k, v in entry.items() if TUNABLE[k] == name}}
+            for name in ("controller", "observer")}
         return dataclasses.replace(self, **parts, tuning={})
 
     def corners(self) -> list[tuple[dict, DriveSystem]]:
@@ -275,7 +282,7 @@ class Scenario:
         names = list(self.uncertainty)
         out = []
         for ends in itertools.product(*(self.uncertainty[n] for n in names)):
-            factors = dict(zip(names, map(float, ends)))
+            factors: dict[str, Any] = dict(zip(names, map(float, ends)))
             out.append((factors, self.nominal.scaled(**factors)))
         return out
 
@@ -509,7 +516,7 @@ def _tuning(raw: Any) -> dict:
     if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
         raise ScenarioError("'tuning' must map law names to mappings of "
                             f"{', '.join(TUNABLE)}")
-    out = {}
+    out: dict[str, dict[str, float]] = {}
     for law, entry in raw.items():
         unknown = sorted(set(entry) - set(TUNABLE))
         if unknown:

@@ -20,7 +20,7 @@ from pathlib import Path
 import yaml
 
 from . import parameters, system
-from .safe_yaml import load_yaml, loads
+from hydro_common.safe_yaml import load_yaml, loads
 from .scenario import Scenario, ScenarioError, parse
 
 SYSTEM_ROLES = ("params", "design_params")

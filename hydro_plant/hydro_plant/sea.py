@@ -10,6 +10,8 @@ row 0 the scalars, then one row per wave component. The waves are a seeded sum o
 """
 from __future__ import annotations
 
+from typing import Any
+
 import math
 
 import numpy as np
@@ -77,7 +79,7 @@ def pack(sea: dict | None, drive: PlantParameters) -> np.ndarray:
     if not drive.has_hydrodynamics:
         raise ValueError(f"parameter set {drive.name!r} has no keel hydrodynamics (fin_area, "
                          "...): the sea needs them")
-    p = drive
+    p: Any = drive                      # every HYDRODYNAMICS value is set (has_hydrodynamics)
     waves = sea["waves"]
     rows = 1 + (waves["components"] if waves["significant_height"] > 0.0 else 0)
     out = np.zeros((rows, dyn.SEA_COLUMNS))

@@ -7,6 +7,8 @@ from dataclasses import astuple, dataclass, fields
 import numpy as np
 from numba import njit
 
+from hydro_common.heel_frame import heel_of_orientation, heel_orientation
+
 from .parameters import PlantParameters
 
 HEEL_NOISE_DEG = 0.1          # deg: the heel IMU's default noise (std), a MEMS IMU's roll
@@ -103,16 +105,6 @@ def sensed(value: float, noise_std: float, resolution: float, draw: float) -> fl
     """Return one sensor's reading: value + std * draw, quantised to `resolution` (0: none)."""
     noisy = value + noise_std * draw
     return np.round(noisy / resolution) * resolution if resolution > 0.0 else noisy
-
-
-def heel_orientation(heel: float) -> tuple[float, float]:
-    """Return the IMU orientation quaternion (x, w) of a roll `heel` about x [rad]."""
-    return math.sin(0.5 * heel), math.cos(0.5 * heel)
-
-
-def heel_of_orientation(x: float, w: float) -> float:
-    """Return the roll about x [rad] of an IMU orientation quaternion (x, w)."""
-    return 2.0 * math.atan2(x, w)
 
 
 class HeelSensor:

@@ -25,11 +25,15 @@ from typing import Any, Sequence
 import numpy as np
 import yaml
 
+from hydro_common.safe_yaml import load_yaml
+
 from . import parameters
 from .crane import GEOMETRY_RANGES, GEOMETRY_UNITS, JOINTS, CraneGeometry
 from .mechanics import CraneMechanics, KeelMechanics
 from .parameters import ParameterError, PlantParameters
-from .safe_yaml import load_yaml
+
+# per-joint values: a list or an array (angles, speeds, torques, volts)
+Values = Sequence[float] | np.ndarray
 
 ARMS_DIR = Path(__file__).resolve().parent / "arms"
 
@@ -106,15 +110,15 @@ class DriveSystem:
         """
         return self.mechanics.truth_factors
 
-    def readings(self, angles: Sequence[float], speeds: Sequence[float],
-                 torques: Sequence[float], heel: float | None = None) -> list[JointReading]:
+    def readings(self, angles: Values, speeds: Values, torques: Values,
+                 heel: float | None = None) -> list[JointReading]:
         """
         Per-joint readings from measured angles, speeds and motor torques.
 
         With the measured `heel` [rad], each carries the nominal model's bias torque
         h_j(q, q_dot, heel) (gravity about the heeled vertical, damping, Coriolis) as known_torque.
         """
-        known = [0.0] * len(self.joints)
+        known: Values = [0.0] * len(self.joints)
         if heel is not None:            # NaN in, NaN out: such a reading is not `finite`
             known = self.mechanics.bias_torques(np.asarray(angles, dtype=float),
                                                 np.asarray(speeds, dtype=float), float(heel))

@@ -4,7 +4,7 @@ import pytest
 
 from hydro_plant import bilinear as B
 from hydro_plant import parameters as P
-from hydro_plant.excitation import run_open_loop, step_experiments, valve_doublets
+from hydro_plant.identification.excitation import run_open_loop, step_experiments, valve_doublets
 
 KEEL = P.load("keel_vo70")
 DT = 1e-3

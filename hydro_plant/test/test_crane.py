@@ -217,7 +217,7 @@ def test_a_load_snatch_and_the_ship_roll_move_the_crane_as_their_physics_says():
     is the force times the horizontal reach); a 5 deg roll across the slew axis makes the slew
     drive carry gravity, which it holds against its friction.
     """
-    from hydro_plant.safe_yaml import load_yaml
+    from hydro_common.safe_yaml import load_yaml
     from hydro_plant.scenario import SCENARIO_DIR, parse
 
     doc = load_yaml(SCENARIO_DIR / "multi_axis_nominal.yaml", "scenario file")

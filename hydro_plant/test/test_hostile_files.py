@@ -9,7 +9,9 @@ import time
 import pytest
 import yaml
 
-from hydro_plant import durations, node_runner, parameters, safe_yaml, system
+from hydro_common import safe_yaml
+from hydro_plant import durations, parameters, system
+from hydro_ros import node_runner
 from hydro_plant import scenario as S
 from hydro_plant.parameters import ParameterError
 

@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from hydro_testing import spin_until
+from hydro_testing import messages, spin_until
 
 pytest.importorskip("rclpy")
 
@@ -27,9 +27,9 @@ def start_plant(ns: str, *params: str) -> subprocess.Popen:
 
 
 def send_command(pub, step: int, volts: float) -> None:
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
-    pub.publish(ri.command(ri.stamp_of_step(step, 1e-3), volts))
+    pub.publish(messages.command(ri.stamp_of_step(step, 1e-3), volts))
 
 
 def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
@@ -84,7 +84,7 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
 

@@ -3,12 +3,12 @@ description: >
   Canting keel of a 70-ft offshore racing yacht (Volvo Ocean 70 class scale) swung by a
   valve-controlled hydraulic rotary drive. SI units throughout; pressures are gauge.
 parameters:
-  keel_mass: {value: 7000.0, unit: kg, source: "VO70 class: ~7.4 t keel, fin ~2 t + bulb ~5 t (DESIGN.md §1: about 7 t)"}
-  cg_distance: {value: 3.5, unit: m, source: "bulb 5 t at 4.2 m, fin 2 t at 1.75 m -> combined CoM 3.5 m below the pivot (DESIGN.md §1)"}
+  keel_mass: {value: 7000.0, unit: kg, source: "VO70 class: ~7.4 t keel, fin ~2 t + bulb ~5 t (docs/DESIGN.md §1: about 7 t)"}
+  cg_distance: {value: 3.5, unit: m, source: "bulb 5 t at 4.2 m, fin 2 t at 1.75 m -> combined CoM 3.5 m below the pivot (docs/DESIGN.md §1)"}
   bulb_arm: {value: 4.2, unit: m, source: "VO70 draft 4.5 m, pivot near the hull bottom: bulb centre ~4.2 m below the pivot"}
   inertia: {value: 1.05e5, unit: kg*m^2, source: "5000*4.2^2 + 2000*3.5^2/3 = 9.6e4 kg m^2, plus ~10 % added water mass of the fin"}
   gravity: {value: 9.81, unit: m/s^2, source: "standard gravity"}
-  cant_limit: {value: 0.6981317, unit: rad, source: "+/-40 deg cant, VO70 class rule (DESIGN.md §1)"}
+  cant_limit: {value: 0.6981317, unit: rad, source: "+/-40 deg cant, VO70 class rule (docs/DESIGN.md §1)"}
   end_stop_stiffness: {value: 5.0e8, unit: N*m/rad, source: "steel stop with elastomer pad: 0.03 deg penetration at the 280 kN m relief torque"}
   end_stop_damping: {value: 3.0e6, unit: N*m*s/rad, source: "about 0.4 critical damping of the stop contact (2*0.4*sqrt(k*J))"}
   coulomb_friction_positive: {value: 2000.0, unit: N*m, source: "paper eq. 56 / appendix: f2 = 2000 N m"}
@@ -18,17 +18,17 @@ parameters:
   viscous_friction: {value: 4000.0, unit: N*m*s/rad, source: "bearing and motor viscous drag: ~30 % of Coulomb level at 0.15 rad/s"}
   friction_smoothing_velocity: {value: 5.0e-4, unit: rad/s, source: "numerical smoothing of sign(omega); well below encoder-resolvable speeds"}
   hydro_damping: {value: 6.5e4, unit: N*m*s^2/rad^2, source: "fin 2.5 m^2 broadside Cd 1.2 + bulb 1 m^2 Cd 1.0 at 4.2 m in sea water"}
-  displacement: {value: 0.01, unit: m^3/rad, source: "DESIGN.md §1: ~0.01 m^3/rad; 250 kN m at 250 bar against 154 kN m gravity at 40 deg"}
+  displacement: {value: 0.01, unit: m^3/rad, source: "docs/DESIGN.md §1: ~0.01 m^3/rad; 250 kN m at 250 bar against 154 kN m gravity at 40 deg"}
   chamber_volume_a: {value: 0.016, unit: m^3, source: "half the swept volume (7 L) plus manifold and hoses; gives the ~2 Hz hydraulic mode"}
   chamber_volume_b: {value: 0.016, unit: m^3, source: "symmetric motor"}
-  oil_bulk_modulus: {value: 1.4e9, unit: Pa, source: "mineral oil 1.6 GPa reduced by hose compliance (DESIGN.md §1: 1-1.6 GPa)"}
+  oil_bulk_modulus: {value: 1.4e9, unit: Pa, source: "mineral oil 1.6 GPa reduced by hose compliance (docs/DESIGN.md §1: 1-1.6 GPa)"}
   air_fraction: {value: 0.005, unit: "1", source: "0.5 % entrained free air at atmospheric pressure, typical of mobile circuits"}
   polytropic_index: {value: 1.4, unit: "1", source: "adiabatic air compression at hydraulic-mode frequencies"}
   atmospheric_pressure: {value: 101325.0, unit: Pa, source: "standard atmosphere"}
   oil_density: {value: 860.0, unit: kg/m^3, source: "ISO VG 32 mineral oil at 40 C"}
   internal_leakage: {value: 2.0e-13, unit: m^3/(s*Pa), source: "vane motor cross-port leakage ~0.2 L/min at 150 bar"}
   external_leakage: {value: 5.0e-14, unit: m^3/(s*Pa), source: "case drain leakage ~0.05 L/min at 150 bar"}
-  supply_pressure: {value: 2.5e7, unit: Pa, source: "250 bar supply (DESIGN.md §1: 200-280 bar)"}
+  supply_pressure: {value: 2.5e7, unit: Pa, source: "250 bar supply (docs/DESIGN.md §1: 200-280 bar)"}
   tank_pressure: {value: 2.0e5, unit: Pa, source: "2 bar return line back-pressure"}
   relief_pressure: {value: 2.8e7, unit: Pa, source: "port relief set 30 bar over supply, protects against wave-slam pressure peaks"}
   relief_override: {value: 1.0e6, unit: Pa, source: "10 bar pressure override of a direct-acting relief valve"}
@@ -38,10 +38,10 @@ parameters:
   valve_rated_pressure_drop: {value: 7.0e6, unit: Pa, source: "catalogue rating 70 bar total (35 bar per land)"}
   valve_underlap: {value: 0.005, unit: "1", source: "0.5 % land underlap: the null leakage of a servo-quality valve"}
   valve_laminar_pressure: {value: 1.0e5, unit: Pa, source: "orifice flow regularised below 1 bar (turbulent-laminar transition)"}
-  spool_natural_frequency: {value: 188.5, unit: rad/s, source: "30 Hz valve bandwidth (DESIGN.md §1: 20-60 Hz)"}
+  spool_natural_frequency: {value: 188.5, unit: rad/s, source: "30 Hz valve bandwidth (docs/DESIGN.md §1: 20-60 Hz)"}
   spool_damping_ratio: {value: 0.7, unit: "1", source: "typical servo valve frequency response (-90 deg at 30 Hz)"}
   spool_gain: {value: 0.1, unit: 1/V, source: "+/-10 V for full spool travel"}
-  input_voltage_limit: {value: 10.0, unit: V, source: "+/-10 V valve amplifier input (DESIGN.md §1)"}
+  input_voltage_limit: {value: 10.0, unit: V, source: "+/-10 V valve amplifier input (docs/DESIGN.md §1)"}
   angle_noise: {value: 2.0e-5, unit: rad, source: "absolute encoder noise"}
   angle_resolution: {value: 4.7937e-5, unit: rad, source: "17-bit absolute encoder: 2 pi / 2^17"}
   speed_noise: {value: 5.0e-4, unit: rad/s, source: "tachometer / differentiated encoder noise"}

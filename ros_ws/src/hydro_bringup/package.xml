@@ -7,6 +7,8 @@
   <maintainer email="dev@hydro.local">hydro developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>hydro_common</exec_depend>
+  <exec_depend>hydro_ros</exec_depend>
   <exec_depend>hydro_plant</exec_depend>
   <exec_depend>hydro_observer</exec_depend>
   <exec_depend>hydro_controller</exec_depend>

@@ -23,8 +23,8 @@ setup(
     description="Launcher, recorder, replay and the hydro command line of the hydro suite.",
     license="Apache-2.0",
     entry_points={"console_scripts": ["hydro = hydro_bringup.cli:entry",
-                                      "recorder = hydro_bringup.recorder:main",
-                                      "fault_injector = hydro_bringup.fault_injector:main",
-                                      "container = hydro_bringup.container:main",
-                                      "live_view = hydro_bringup.live_view:main"]},
+                                      "recorder = hydro_bringup.bag.recorder:main",
+                                      "fault_injector = hydro_bringup.launch.fault_injector:main",
+                                      "container = hydro_bringup.launch.container:main",
+                                      "live_view = hydro_bringup.live.live_view:main"]},
 )

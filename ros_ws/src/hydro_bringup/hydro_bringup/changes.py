@@ -13,15 +13,19 @@ came at, the node, the parameter, the old and the new value and who asked:
 The step of a parameter change is the first loop step after the node announced it (on
 /parameter_events): the step after the newest one the launcher (or, in a bag, the recorder) had
 when the event came; the node uses the new value from about that step on.
-Imports no ROS.
+Imports no ROS (a ParameterEvent is read by its fields).
 """
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from hydro_ros.parameter_values import native_value
+
 CONTROLLER = "/nec_controller"
 SWAP_PARAMETER = "active_observer"
 SCHEDULED, SERVICE, LIVE_VIEW = "scheduled", "service", "live view"
+# the live view's record of the writes it made (JSON: node, name, old, new, wall_ns)
+LIVE_CHANGES = "/live_view/parameter_changes"
 # the parameters the suite's nodes set themselves, never asked for
 IGNORED = {"use_sim_time"}
 
@@ -117,3 +121,9 @@ def relabel_swap(event: str, changes: list[Change]) -> str:
     if not asked or asked[-1].by == SCHEDULED:
         return event
     return event[: -len("(scheduled swap)")] + f"(swap asked by {asked[-1].by})"
+
+
+def parameter_changes(event, step: int) -> list[dict]:
+    """Return {step, node, name, new} of each parameter a ParameterEvent says was changed."""
+    return [{"step": step, "node": event.node, "name": p.name, "new": native_value(p.value)}
+            for p in event.changed_parameters]

@@ -77,7 +77,7 @@ def entry() -> None:
     interpreter's finalisation, can crash the launcher.
     """
     code = main()
-    suite = sys.modules.get("hydro_bringup.suite")
+    suite = sys.modules.get("hydro_bringup.launch.run")
     if suite is not None and suite.ABANDONED:
         sys.stdout.flush()
         sys.stderr.flush()

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from hydro_controller.closed_loop import empty_log, finish_log
-from hydro_plant import ros_interface as ri
+from hydro_ros import ros_interface as ri
 from hydro_plant.scenario import Scenario
 
 LOGGED_TOPICS = (ri.TRUTH, ri.REFERENCE, ri.ESTIMATE, ri.VALVE_COMMAND, ri.HEEL, ri.JOINT_STATES)

@@ -3,7 +3,7 @@ Every benchmark of `make bench` runs, for a moment (tiny durations and counts).
 
 So that none rots unseen between two `make bench` runs: the offline ones here in the fast
 tier, the Dask one marked slow (a LocalCluster), those that start ROS 2 processes marked dds,
-in one process run of `hydro_bringup.bench` (rclpy is initialised there, not in pytest's
+in one process run of `hydro_bringup.bench.benchmarks` (rclpy is initialised there, not in pytest's
 process). What a benchmark measures is not checked here: speed belongs in `make bench`.
 """
 from __future__ import annotations
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from hydro_bringup import bench
+from hydro_bringup.bench import benchmarks as bench
 
 # name -> keyword arguments for a run of a moment
 OFFLINE = {"plant": {"sim_seconds": 0.05, "reference_seconds": 0.01},
@@ -58,7 +58,7 @@ def _check(rows: list[dict]) -> None:
 def test_every_benchmark_is_run_by_one_of_these_tests():
     assert sorted([*OFFLINE, *SLOW, *DDS]) == sorted(bench.BENCHMARKS)
     # the arrangements the DDS benchmarks leave out here are valid --compose values
-    from hydro_bringup.suite import parse_compose
+    from hydro_bringup.launch.run import parse_compose
 
     assert [len(parse_compose(compose)) for _, compose in bench._arrangements()] == [0, 1, 1]
 
@@ -90,7 +90,7 @@ def test_the_dask_benchmark_runs(tmp_path, monkeypatch):
 def test_the_dds_benchmarks_run(tmp_path):
     output = tmp_path / "benchmarks.md"
     code = "\n".join(
-        ["import functools, sys", "from hydro_bringup import bench"]
+        ["import functools, sys", "from hydro_bringup.bench import benchmarks as bench"]
         + [f"bench.BENCHMARKS[{name!r}] = functools.partial(bench.BENCHMARKS[{name!r}], "
            f"{kwargs})" for name, kwargs in DDS.items()]
         + [f"sys.exit(bench.main({[*DDS, '--output', str(output)]!r}))"])

@@ -61,11 +61,12 @@ def test_every_option_says_its_default_and_unit():
 
 
 def test_the_foxglove_client_is_a_command_with_help():
-    out = subprocess.run([sys.executable, "-m", "hydro_bringup.foxglove_client", "--help"],
+    out = subprocess.run([sys.executable, "-m", "hydro_bringup.live.foxglove_client", "--help"],
                          capture_output=True, text=True, timeout=60)
-    assert out.returncode == 0 and "usage: python -m hydro_bringup.foxglove_client" in out.stdout
+    assert out.returncode == 0
+    assert "usage: python -m hydro_bringup.live.foxglove_client" in out.stdout
     assert "--set" in out.stdout and "default ws://127.0.0.1:8765" in out.stdout
-    down = subprocess.run([sys.executable, "-m", "hydro_bringup.foxglove_client", "--url",
+    down = subprocess.run([sys.executable, "-m", "hydro_bringup.live.foxglove_client", "--url",
                            "ws://127.0.0.1:9", "--timeout", "0.2"],
                           capture_output=True, text=True, timeout=60)
     assert down.returncode == 2

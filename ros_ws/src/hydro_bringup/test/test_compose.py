@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from hydro_bringup.container import ContainerArgumentError, NODES, split_arguments
-from hydro_bringup.launcher import ContainerProcess, NodeProcess, compose
-from hydro_bringup.suite import parse_compose
+from hydro_bringup.launch.container import ContainerArgumentError, NODES, split_arguments
+from hydro_bringup.launch.processes import ContainerProcess, NodeProcess, compose
+from hydro_bringup.launch.run import parse_compose
 from hydro_testing import hydro
 
 SUITE = [("plant", "hydro_plant", "plant_node"), ("trajectory_node", "hydro_controller",
@@ -80,8 +80,8 @@ def test_param_sets_a_node_parameter_in_the_arguments_it_starts_with_and_refuses
         tmp_path):
     from hydro_bringup.commands.launch import parse_node_parameters
     from hydro_bringup.errors import UserError
-    from hydro_bringup.launcher import LaunchError
-    from hydro_bringup.suite import SuiteConfig, node_processes
+    from hydro_bringup.launch.processes import LaunchError
+    from hydro_bringup.launch.run import SuiteConfig, node_processes
     from hydro_plant.scenario import resolve
 
     params = parse_node_parameters(["nec_controller:estimate_timeout_periods:=5000",
@@ -106,8 +106,8 @@ def test_param_sets_a_node_parameter_in_the_arguments_it_starts_with_and_refuses
 
 
 def test_a_foreign_publisher_met_before_its_name_is_named_by_its_gid():
-    from hydro_bringup.domain import ForeignWatch
-    from hydro_plant.publisher_guard import UNKNOWN_NODE, Publisher
+    from hydro_bringup.launch.domain_check import ForeignWatch
+    from hydro_ros.publisher_guard import UNKNOWN_NODE, Publisher
 
     class Graph:                              # the graph as the watch sees it: the name known
         def get_node_names_and_namespaces(self):

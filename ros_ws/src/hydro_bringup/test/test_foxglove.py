@@ -27,7 +27,7 @@ SHARED = Path(os.environ.get("HYDRO_SHARED", Path(__file__).resolve().parents[5]
      ("/plant", "qos_overrides./clock.publisher.depth")),
 ])
 def test_a_foxglove_parameter_name_is_the_node_then_the_parameter(name, split):
-    from hydro_bringup.foxglove_parameters import split_name
+    from hydro_bringup.live.foxglove_parameters import split_name
 
     assert split_name(name) == split
 
@@ -35,16 +35,16 @@ def test_a_foxglove_parameter_name_is_the_node_then_the_parameter(name, split):
 @pytest.mark.parametrize("name", ["controller_bandwidth", "/nec_controller", "nec.x", "/.x",
                                   "/nec_controller."])
 def test_a_name_without_node_and_parameter_is_refused_naming_it(name):
-    from hydro_bringup.foxglove_parameters import split_name
+    from hydro_bringup.live.foxglove_parameters import split_name
 
     with pytest.raises(ValueError, match=re.escape(repr(name))):
         split_name(name)
 
 
 def test_values_take_the_declared_type_where_json_cannot_tell():
-    from hydro_bringup.foxglove_parameters import (BOOL, DOUBLE, DOUBLE_ARRAY, INTEGER,
-                                                   INTEGER_ARRAY, STRING, native_value,
-                                                   ros_value)
+    from hydro_bringup.live.foxglove_parameters import ros_value
+    from hydro_ros.parameter_values import (BOOL, DOUBLE, DOUBLE_ARRAY, INTEGER, INTEGER_ARRAY,
+                                            STRING, native_value)
 
     # 8 from JSON for a double parameter is 8.0; for an integer one it stays 8
     assert (ros_value(8, DOUBLE).type, ros_value(8, DOUBLE).double_value) == (DOUBLE, 8.0)
@@ -64,7 +64,7 @@ def test_values_take_the_declared_type_where_json_cannot_tell():
 def test_a_double_goes_to_foxglove_as_a_double():
     from foxglove import ParameterType
 
-    from hydro_bringup.foxglove_parameters import DOUBLE, foxglove_parameter, ros_value
+    from hydro_bringup.live.foxglove_parameters import DOUBLE, foxglove_parameter, ros_value
 
     p = foxglove_parameter("/nec_controller.controller_bandwidth", ros_value(6, DOUBLE))
     assert p.get_value() == 6.0 and isinstance(p.get_value(), float)
@@ -107,7 +107,7 @@ def _field_type(type_name: str, fields: str) -> str:
 
 
 def test_every_plot_of_the_layout_reads_a_field_the_suite_publishes():
-    from hydro_bringup.suite import RECORDED_TOPICS
+    from hydro_bringup.launch.run import RECORDED_TOPICS
 
     types = {"/joint_states": "sensor_msgs/msg/JointState", "/truth": "sensor_msgs/msg/JointState",
              "/estimate": "sensor_msgs/msg/JointState",
@@ -194,7 +194,7 @@ def test_a_topic_off_the_graph_for_a_moment_keeps_its_channel():
     # the client's subscription went with it and no estimate reached it
     import foxglove
 
-    from hydro_bringup import live_view
+    from hydro_bringup.live import live_view
 
     graph = {"/estimate": ["sensor_msgs/msg/JointState"]}
     view = live_view.LiveViewNode.__new__(live_view.LiveViewNode)

@@ -23,10 +23,11 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
-from hydro_plant.safe_yaml import YamlLimitError, load_yaml
+from hydro_common.safe_yaml import YamlLimitError, load_yaml
 
-from .writer import (EMBEDDED_PREFIX, EMBEDDED_RECORD, BagError, FileStats, Topic, bag_metadata,
-                     write_metadata)
+from .errors import BagError
+from .metadata import (EMBEDDED_PREFIX, EMBEDDED_RECORD, FileStats, Topic, bag_metadata,
+                       write_metadata)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 

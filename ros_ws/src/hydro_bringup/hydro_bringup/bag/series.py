@@ -10,10 +10,10 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from ..steplog import LOGGED_TOPICS, StepLog
+from hydro_bringup.steplog import LOGGED_TOPICS, StepLog
 from .definitions import message_class
 from .reader import Bag
-from .writer import BagError
+from .errors import BagError
 
 
 DIGEST_KEY = "hydro_scenario_digest"
@@ -192,7 +192,7 @@ SIGNAL_TOPICS = ("joint_states", "pressure_a", "pressure_b", "valve_flow", "valv
 
 def _control_period(bag: Bag) -> float:
     """Return the control period [s] from the joint_states stamps (a bag without a scenario)."""
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
     stamps = [m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
               for topic, m in _decoded(bag, (ri.JOINT_STATES,))]
@@ -212,8 +212,8 @@ def joint_recordings(bag: Bag, joint_names: list[str], atmospheric_pressures: li
     every step that has them all (the heel 0 in a bag without a heel topic); a step a topic
     lost is left out (identification cuts the series there). BagError when a topic is missing.
     """
-    from hydro_plant import ros_interface as ri
-    from hydro_plant.identification import JointRecording
+    from hydro_ros import ros_interface as ri
+    from hydro_plant.identification.joint import JointRecording
 
     period = control_period or _control_period(bag)
     n = len(joint_names)
@@ -275,11 +275,11 @@ def recorded_changes(bag: Bag, scenario) -> list:
     from rclpy.serialization import deserialize_message
     from std_msgs.msg import String
 
-    from hydro_plant import ros_interface as ri
+    from hydro_ros import ros_interface as ri
 
-    from ..changes import attribute
-    from ..live_view import LIVE_CHANGES
-    from ..suite import OBSERVER_NODES, parameter_changes, stamp_step_of_cdr
+    from hydro_bringup.changes import LIVE_CHANGES, attribute, parameter_changes
+    from hydro_ros.raw_messages import stamp_step_of_cdr
+    from hydro_ros.roster import OBSERVER_NODES
 
     period = scenario.control_period
     topics = {t.name for t in bag.topics.values()
@@ -310,8 +310,8 @@ def recording_notes(bag: Bag, scenario, log: StepLog) -> tuple[dict, list[str]]:
     Its steps (`loop_steps`) against those of the run it was launched for (a recording that ends
     early says so), and what was changed while the run went (`recorded_changes`).
     """
-    from ..changes import SCHEDULED, headline, lines
-    from ..steplog import loop_steps
+    from hydro_bringup.changes import SCHEDULED, headline, lines
+    from hydro_bringup.steplog import loop_steps
 
     period = scenario.control_period
     duration = recorded_duration(bag, scenario)

@@ -30,7 +30,7 @@ def _size(n: int) -> str:
 
 
 def info_text(bag) -> str:
-    from ..bag.writer import iso
+    from hydro_bringup.bag.metadata import iso
 
     duration = (bag.end_ns - bag.start_ns) / 1e9 if bag.message_count else 0.0
     meta = (bag.metadata or {}).get("rosbag2_bagfile_information", {})
@@ -54,7 +54,7 @@ def info_text(bag) -> str:
         lines.append("Topic information: (none)")
     custom = meta.get("custom_data")
     if custom:
-        from ..bag.writer import EMBEDDED_PREFIX
+        from hydro_bringup.bag.metadata import EMBEDDED_PREFIX
 
         shown = [f"{k}={v}" if not str(k).startswith(EMBEDDED_PREFIX)
                  else f"{k}=({len(str(v).splitlines())} lines of YAML)" for k, v in custom.items()]
@@ -66,9 +66,9 @@ def info_text(bag) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..bag.reader import open_bag, recover
-    from ..bag.writer import BagError
-    from ..errors import UserError
+    from hydro_bringup.bag.reader import open_bag, recover
+    from hydro_bringup.bag.errors import BagError
+    from hydro_bringup.errors import UserError
 
     try:
         if args.bag_command == "info":

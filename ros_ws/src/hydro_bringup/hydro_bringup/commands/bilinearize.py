@@ -1,7 +1,7 @@
 """
 Print the bilinear model x_dot = A x + (sign(u) N x + b) u of a parameter set and its fit.
 
-Both ways of DESIGN.md §2 are shown: the analytic model from the physical parameters and
+Both ways of docs/DESIGN.md §2 are shown: the analytic model from the physical parameters and
 a least-squares identification from an open-loop run of the truth plant (valve doublets,
 sensor noise on). Each is validated on valve step responses that were not used for
 fitting (steps of +/-0.5..2 V from holds at -15, 0 and 15 deg); the figures are the
@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .. import arguments
+from hydro_bringup import arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -30,12 +30,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hydro_plant import bilinear, parameters
-    from hydro_plant.excitation import run_open_loop, step_experiments, valve_doublets
+    from hydro_plant.identification.excitation import (run_open_loop, step_experiments,
+                                                       valve_doublets)
 
     from hydro_plant.durations import check_duration
 
-    from ..errors import UserError
-    from ..outputs import check_outputs
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.outputs import check_outputs
 
     check_outputs({"--json": args.json})
     if not args.identification_duration >= 1.0:

@@ -124,8 +124,8 @@ def run(args: argparse.Namespace) -> int:
     from hydro_controller.design import compare, design, inner_design, with_tuning
     from hydro_plant.scenario import resolve
 
-    from ..laws import scenario_laws
-    from ..outputs import check_outputs
+    from hydro_bringup.laws import scenario_laws
+    from hydro_bringup.outputs import check_outputs
 
     check_outputs({"--json": args.json})
     scenario = resolve(args.scenario)

@@ -63,10 +63,10 @@ def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import metrics
     from hydro_observer.factory import make_observers, observe
 
-    from ..bag.series import load_run, recording_notes
-    from ..bag.writer import BagError
-    from ..errors import UserError
-    from ..outputs import check_outputs
+    from hydro_bringup.bag.series import load_run, recording_notes
+    from hydro_bringup.bag.errors import BagError
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.outputs import check_outputs
 
     check_outputs({"--json": args.json})
     try:

@@ -6,10 +6,10 @@ From each bag's measured angle, speed, both chamber pressures, spool, valve comm
 and viscous friction, the valve's land coefficient (its flow gain k_q and pressure coefficient
 k_qp follow at the working load pressure), both leakages and the bulk modulus, each with a 95 %
 confidence interval and the excitation that informed it (`hydro_plant.identification`; the
-crane's masses per joint, `hydro_plant.arm_identification`). A parameter a run did not excite
+crane's masses per joint, `hydro_plant.identification.arm`). A parameter a run did not excite
 keeps the nominal value, with a warning; runs that excite too little (a hold) are refused.
 `--out` writes the identified set in the parameter-file schema (value, unit, source "identified
-from BAG, +/-CI"; `hydro_plant.identified_params`), for `--params` or a scenario's
+from BAG, +/-CI"; `hydro_plant.identification.identified_params`), for `--params` or a scenario's
 `design_params:`. Geometry (displacement, volumes, supply pressure, underlap, the distance of the
 centre of gravity) is the nominal set's: the one the bag was designed from, or `--nominal`.
 """
@@ -49,7 +49,7 @@ ROWS = (("gravity_moment", 1e-3, "kN*m"), ("inertia", 1.0, "kg*m^2"),
 def _valve_figures(ident, drive) -> dict:
     """Add the bilinear valve coefficients k_q, k_qp of the identified land coefficient."""
     from hydro_plant.bilinear import valve_coefficients
-    from hydro_plant.identification import Estimate
+    from hydro_plant.identification.joint import Estimate
 
     e = ident.estimates["valve_flow_coefficient"]
     relative = e.ci95 / e.value if e.excited else math.nan
@@ -66,7 +66,7 @@ def _valve_figures(ident, drive) -> dict:
 
 def _nominal_values(drive, ident) -> dict:
     """Return the nominal set's value of every printed quantity."""
-    from hydro_plant.identification import effective_bulk_modulus, land_coefficient
+    from hydro_plant.identification.joint import effective_bulk_modulus, land_coefficient
 
     return {"gravity_moment": drive.gravity_moment,
             "valve_flow_coefficient": land_coefficient(drive),
@@ -91,10 +91,10 @@ def _read_bags(args: argparse.Namespace) -> tuple[list, object, str | None]:
     """Return (recordings per bag, the nominal system, its file's text) of the bags."""
     from hydro_plant import system
 
-    from ..bag.reader import open_bag, require_intact
-    from ..bag.series import joint_recordings, scenario_of
-    from ..bag.writer import BagError
-    from ..errors import UserError
+    from hydro_bringup.bag.reader import open_bag, require_intact
+    from hydro_bringup.bag.series import joint_recordings, scenario_of
+    from hydro_bringup.bag.errors import BagError
+    from hydro_bringup.errors import UserError
 
     runs: list[list] = []
     nominal, nominal_text = None, None
@@ -134,13 +134,14 @@ def _read_bags(args: argparse.Namespace) -> tuple[list, object, str | None]:
 def run(args: argparse.Namespace) -> int:
     import yaml
 
-    from hydro_plant.arm_identification import arm_document, check_arm_document, identify_arm
-    from hydro_plant.identification import ExcitationError, identify_joint
-    from hydro_plant.identified_params import check_document, parameter_document, parameter_yaml
-    from hydro_plant.safe_yaml import loads
+    from hydro_plant.identification.arm import arm_document, check_arm_document, identify_arm
+    from hydro_plant.identification.joint import ExcitationError, identify_joint
+    from hydro_plant.identification.identified_params import (check_document, parameter_document,
+                                                              parameter_yaml)
+    from hydro_common.safe_yaml import loads
 
-    from ..errors import UserError
-    from ..outputs import check_outputs
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.outputs import check_outputs
 
     check_outputs({"--out": args.out, "--json": args.json})
     runs, nominal, nominal_text = _read_bags(args)

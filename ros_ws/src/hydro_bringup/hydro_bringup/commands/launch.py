@@ -23,14 +23,14 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import arguments
+from hydro_bringup import arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.laws import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
-    from ..laws import add_controller_argument
+    from hydro_bringup.laws import add_controller_argument
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
                    help="shipped scenario name or YAML file")
@@ -111,7 +111,7 @@ def parse_node_parameters(items: list[str]) -> dict[str, dict]:
     """Return {node: {name: value}} of --param NODE:NAME:=VALUE items (the value as YAML)."""
     import yaml
 
-    from ..errors import UserError
+    from hydro_bringup.errors import UserError
 
     params: dict[str, dict] = {}
     for item in items:
@@ -215,10 +215,10 @@ def run(args: argparse.Namespace) -> int:
     from hydro_plant.durations import check_duration
     from hydro_plant.scenario import resolve
 
-    from ..errors import UserError
-    from ..laws import scenario_laws
-    from ..outputs import check_outputs
-    from ..plots import format_table, plot_runs
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.laws import scenario_laws
+    from hydro_bringup.outputs import check_outputs
+    from hydro_bringup.plots import format_table, plot_runs
 
     check_outputs({"--json": args.json, "--plot": args.plot, "--log": args.log,
                    "--node-logs": args.node_logs})
@@ -230,7 +230,7 @@ def run(args: argparse.Namespace) -> int:
         netns[node] = space
     args.netns_of = netns
     args.params_of = parse_node_parameters(args.param)
-    from ..suite import COMPOSABLE
+    from hydro_bringup.launch.run import COMPOSABLE
 
     unknown = sorted(set(args.params_of) - set(COMPOSABLE) - {"recorder", "live_view"})
     if unknown:
@@ -246,7 +246,8 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--log and --record keep one run: give one law, not {' '.join(laws)} "
                         f"(several laws run the suite once each)")
     if args.record:
-        from ..bag.writer import BagError, prepare_directory
+        from hydro_bringup.bag.errors import BagError
+        from hydro_bringup.bag.writer import prepare_directory
 
         try:   # fail now, not after the suite started
             prepare_directory(Path(args.record))
@@ -275,8 +276,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _launcher(scenario, args: argparse.Namespace):
     """Check the options; returns the function that runs the suite for one law."""
-    from ..errors import UserError
-    from ..faults import parse_fault
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.launch.faults import parse_fault
     from .swap_observer import observer_node
 
     swaps = []
@@ -291,7 +292,7 @@ def _launcher(scenario, args: argparse.Namespace):
         faults = [parse_fault(item) for item in args.inject]
     except ValueError as exc:
         raise UserError(f"--inject: {exc}") from None
-    from ..suite import parse_compose
+    from hydro_bringup.launch.run import parse_compose
 
     try:
         groups = parse_compose(args.compose) if args.compose is not None else None
@@ -312,13 +313,13 @@ def _launcher(scenario, args: argparse.Namespace):
 def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
             faults: list, command_wait: float | None, groups: list | None) -> Outcome | None:
     """Return the suite for law `law`; None if it failed (said on stderr)."""
-    from hydro_plant.publisher_guard import parse_seen
+    from hydro_ros.publisher_guard import parse_seen
 
-    from ..domain import DomainBusy, domain_id
-    from ..errors import UserError
-    from ..launcher import LaunchError
-    from ..plots import format_table
-    from ..suite import OBSERVER_NODES, SuiteConfig, run_suite
+    from hydro_bringup.launch.domain_check import DomainBusy, domain_id
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.launch.processes import LaunchError
+    from hydro_bringup.plots import format_table
+    from hydro_bringup.launch.run import OBSERVER_NODES, SuiteConfig, run_suite
 
     cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
                       netns=args.netns_of, busy_wait=args.busy_wait, node_params=args.params_of,
@@ -350,7 +351,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
         return None
     if sys.stderr.isatty():
         print(file=sys.stderr)
-    from ..changes import SCHEDULED, headline, lines, relabel_swap
+    from hydro_bringup.changes import SCHEDULED, headline, lines, relabel_swap
 
     run, diag = result.run, result.plant_diagnostics
     duration = args.duration or scenario.duration
@@ -416,7 +417,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
               "joints": scenario.joint_names, "loop_time_s": result.loop_time_s,
               "late_commands": int(late) if str(late).isdigit() else None,
               "command_timeouts": count("command_timeouts"),
-              # after the first second of sim time (hydro_plant.lockstep.STARTUP_S)
+              # after the first second of sim time (hydro_ros.lockstep.STARTUP_S)
               "command_timeouts_after_startup": count("command_timeouts_after_startup"),
               "processes": result.processes,
               "cpu_ms_per_step": {k: 1e3 * v for k, v in result.cpu_per_step_s.items()},

@@ -1,5 +1,5 @@
 """
-Margins of the sampled closed loop, broken at the valve input (DESIGN.md §9).
+Margins of the sampled closed loop, broken at the valve input (docs/DESIGN.md §9).
 
 At operating points along the move (25, 50 and 75 % of the window where the reference is
 moving, or --times), the noise-free closed loop is linearised: the truth plant over one
@@ -21,13 +21,13 @@ import argparse
 import json
 import math
 
-from .. import arguments
+from hydro_bringup import arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.laws import CONTROLLERS
 
-    from ..laws import add_controller_argument
+    from hydro_bringup.laws import add_controller_argument
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
                    help="shipped scenario name or YAML file")
@@ -69,9 +69,9 @@ def run(args: argparse.Namespace) -> int:
     from hydro_controller import margins
     from hydro_plant.scenario import resolve
 
-    from ..errors import UserError
-    from ..laws import scenario_laws
-    from ..outputs import check_outputs
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.laws import scenario_laws
+    from hydro_bringup.outputs import check_outputs
 
     check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
             json.dump({"scenario": scenario.name, "control_period_s": scenario.control_period,
                        "required": margins.REQUIRED, "laws": results}, fh, indent=2)
     if args.plot:
-        from ..plots import plot_loop_gains
+        from hydro_bringup.plots import plot_loop_gains
 
         plot_loop_gains(scenario, laws, args.plot)
     return 0

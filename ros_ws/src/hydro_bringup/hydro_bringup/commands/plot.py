@@ -22,14 +22,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from ..bag.reader import open_bag, require_intact
+    from hydro_bringup.bag.reader import open_bag, require_intact
     from hydro_controller.closed_loop import RunResult, joint_columns, metrics
 
-    from ..bag.series import recording_notes, scenario_of, step_log
-    from ..bag.writer import BagError
-    from ..errors import UserError
-    from ..outputs import check_outputs
-    from ..plots import pyplot, plot_arm_runs
+    from hydro_bringup.bag.series import recording_notes, scenario_of, step_log
+    from hydro_bringup.bag.errors import BagError
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.outputs import check_outputs
+    from hydro_bringup.plots import pyplot, plot_arm_runs
 
     check_outputs({"--output": args.output})
     try:

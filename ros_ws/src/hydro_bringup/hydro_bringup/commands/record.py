@@ -12,12 +12,12 @@ import argparse
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from ..recorder import add_arguments as recorder_arguments
+    from hydro_bringup.bag.recorder import add_arguments as recorder_arguments
 
     recorder_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..recorder import record
+    from hydro_bringup.bag.recorder import record
 
     return record(args)

@@ -11,7 +11,7 @@ import argparse
 import signal
 import time
 
-from .. import arguments
+from hydro_bringup import arguments
 
 FOXGLOVE_LINGER = 1.0     # s the Foxglove server stays up after the last message
 
@@ -39,10 +39,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import rclpy
 
-    from ..bag.reader import open_bag, require_intact
-    from ..bag.writer import BagError
-    from ..errors import UserError
-    from ..player import check_selection, parse_remaps, play
+    from hydro_bringup.bag.reader import open_bag, require_intact
+    from hydro_bringup.bag.errors import BagError
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.bag.player import check_selection, parse_remaps, play
 
     if args.clock is not None and not args.clock > 0:
         raise UserError("--clock HZ must be > 0")
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     server = None
     if endpoint is not None:
-        from ..live_view import BagServer
+        from hydro_bringup.live.live_view import BagServer
 
         names = {t.name for t in bag.topics.values()
                  if (not args.topics or t.name in args.topics) and t.name not in args.exclude}

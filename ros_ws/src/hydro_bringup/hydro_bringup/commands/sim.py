@@ -19,14 +19,14 @@ from __future__ import annotations
 import argparse
 import json
 
-from .. import arguments
+from hydro_bringup import arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.laws import CONTROLLERS
     from hydro_observer.factory import OBSERVERS
 
-    from ..laws import add_controller_argument
+    from hydro_bringup.laws import add_controller_argument
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
                    help="shipped scenario name or YAML file")
@@ -51,7 +51,7 @@ def _compiled_runs(scenario, names: list[str], args: argparse.Namespace) -> list
     from hydro_controller import batch
     from hydro_controller.closed_loop import RunResult
 
-    from ..errors import UserError
+    from hydro_bringup.errors import UserError
 
     if args.plot:
         raise UserError("--engine compiled keeps no per-step log: no --plot (use the python "
@@ -83,10 +83,10 @@ def run(args: argparse.Namespace) -> int:
 
     from hydro_plant.durations import check_duration
 
-    from ..errors import UserError
-    from ..laws import scenario_laws
-    from ..outputs import check_outputs
-    from ..plots import format_table, plot_runs
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.laws import scenario_laws
+    from hydro_bringup.outputs import check_outputs
+    from hydro_bringup.plots import format_table, plot_runs
 
     check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)

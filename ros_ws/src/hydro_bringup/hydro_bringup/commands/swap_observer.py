@@ -35,7 +35,7 @@ def observer_node(target: str) -> str:
 
     Nec and bilinear are the suite's observer nodes; a name is itself.
     """
-    from ..suite import OBSERVER_NODES
+    from hydro_bringup.launch.run import OBSERVER_NODES
 
     return OBSERVER_NODES.get(target, target)
 
@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     from rcl_interfaces.srv import SetParameters
     from rclpy.parameter import Parameter
 
-    from ..errors import UserError
+    from hydro_bringup.errors import UserError
 
     rclpy.init(args=["hydro_swap_observer"])
     node = rclpy.create_node("hydro_swap_observer")

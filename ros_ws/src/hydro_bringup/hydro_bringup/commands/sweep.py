@@ -18,13 +18,13 @@ import json
 import sys
 import time
 
-from .. import arguments
+from hydro_bringup import arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from hydro_controller.batch import LAWS
 
-    from ..laws import add_controller_argument
+    from hydro_bringup.laws import add_controller_argument
 
     p.add_argument("--scenario", required=True, metavar="NAME_OR_PATH",
                    help="shipped scenario name or YAML file")
@@ -83,9 +83,9 @@ def run(args: argparse.Namespace) -> int:
     from hydro_plant.durations import check_duration
     from hydro_plant.scenario import SECTIONS, resolve
 
-    from ..errors import UserError
-    from ..laws import scenario_laws
-    from ..outputs import check_outputs
+    from hydro_bringup.errors import UserError
+    from hydro_bringup.laws import scenario_laws
+    from hydro_bringup.outputs import check_outputs
 
     check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
         with open(args.json, "w") as fh:
             json.dump(report, fh, indent=2)
     if args.plot:
-        from ..plots import plot_sweep
+        from hydro_bringup.plots import plot_sweep
 
         plot_sweep(result, args.plot)
     return 0
@@ -184,9 +184,9 @@ def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws:
 
     from hydro_controller import sweep, sweep_results
 
-    from ..errors import UserError
+    from hydro_bringup.errors import UserError
 
-    from ..bag.series import scenario_digest
+    from hydro_bringup.bag.series import scenario_digest
 
     grid = args.grid is not None
     if args.resume and not args.out:

@@ -1,0 +1,10 @@
+"""pep257 (pydocstyle) over this package with ament's convention, as in ros2/examples."""
+from ament_pep257.main import main
+import pytest
+
+
+@pytest.mark.linter
+@pytest.mark.pep257
+def test_pep257():
+    rc = main(argv=[".", "test"])
+    assert rc == 0, "Found code style errors / warnings"
