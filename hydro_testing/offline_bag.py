@@ -161,7 +161,7 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
     from hydro_plant.scenario_files import collect
-    from hydro_plant.sensors import heel_orientation
+    from hydro_common.heel_frame import heel_orientation
 
     scenario = resolve(scenario_name)
     measured: list = []

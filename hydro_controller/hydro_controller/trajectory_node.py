@@ -16,7 +16,6 @@ authority gives (`capacity.shortfalls`: gravity, heel envelope, declared uncerta
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
 
 import yaml
@@ -24,14 +23,17 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
-from hydro_ros import ros_interface as ri
 from hydro_plant.scenario import resolve, trajectory_specs
+from hydro_ros import ros_interface as ri
+from hydro_ros.suite_node import SuiteNode, main_of, run_as_script
 
 from .capacity import shortfalls
 from .trajectory import joint_references
 
 
-class TrajectoryNode(Node):
+class TrajectoryNode(SuiteNode, Node):
+    """Answers /clock with the reference of its step (built once, refilled in place)."""
+
     def __init__(self, **node_options) -> None:
         super().__init__("trajectory_node", **node_options)
         scenario_ref = ri.declare(self, "scenario", "nominal",
@@ -64,13 +66,12 @@ class TrajectoryNode(Node):
         self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
                                        [(0.0, 0.0, 0.0)] * len(self.names))
         ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
-        self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.last_step = -1
         self.published = 0
         self.last_wall: float | None = None
         # the stray-publisher guard on /clock: reported (the controller and plant act on theirs)
         self.input_guard = ri.GraphGuard.of_suite(self, [ri.CLOCK])
-        self.create_timer(1.0, self._publish_diagnostics)
+        self.start_diagnostics("hydro_controller: trajectory_node")
 
     def _on_clock(self, msg: Clock) -> None:
         step = ri.step_of_stamp(msg.clock, self.period)    # resends are answered too: a lost
@@ -85,26 +86,20 @@ class TrajectoryNode(Node):
         self.pub.publish(msg)
         self.published += 1
 
-    def _publish_diagnostics(self) -> None:
+    def diagnostic_status(self) -> tuple[int, str, dict]:
         stale = self.last_wall is None or time.monotonic() - self.last_wall > 1.0
         guard = self.input_guard
         level, message = ri.WARN if stale else ri.OK, self.kind + (", no /clock" if stale else "")
         if not guard.clear:
             level, message = ri.ERROR, f"{message}; {guard.message()}"
-        self.pub_diag.publish(ri.diagnostics(
-            self, "hydro_controller: trajectory_node", level, message, {
-                **guard.diagnostic_values(),
-                "kind": self.kind, "joints": ",".join(self.names), "published": self.published,
-                "last_step": self.last_step, "clock_stale": stale,
-                "adjusted": "; ".join(a for r in self.references for a in r.adjusted) or "no"}))
+        return level, message, {
+            **guard.diagnostic_values(),
+            "kind": self.kind, "joints": ",".join(self.names), "published": self.published,
+            "last_step": self.last_step, "clock_stale": stale,
+            "adjusted": "; ".join(a for r in self.references for a in r.adjusted) or "no"}
 
 
-def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run hydro_controller trajectory_node``."""
-    from hydro_ros.node_runner import run_node
-
-    return run_node(TrajectoryNode, args)
-
+main = main_of(TrajectoryNode)
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_as_script(main)

@@ -16,12 +16,13 @@ import numpy as np
 from numba import njit
 from scipy.optimize import fsolve
 
+from hydro_common.heel_frame import heel_of_orientation, heel_orientation
+
 from . import dynamics as dyn
 from .mechanics import KEEL, joint_accelerations
 from .sea import pack
 from .compiled import bound
-from .sensors import (HEEL_NOISE_STD, HeelSensor, Measurement, SensorModel, heel_orientation,
-                      sensed)
+from .sensors import HEEL_NOISE_STD, HeelSensor, Measurement, SensorModel, sensed
 from .system import DriveSystem
 
 DEFAULT_CONTROL_PERIOD = 1e-3  # s
@@ -291,6 +292,11 @@ class HydrostaticPlant:
     def measured_heel_orientation(self) -> tuple[float, float]:
         """Return the IMU orientation quaternion (x, w) of `measured_heel`."""
         return heel_orientation(self._heel_raw())
+
+    def measured_heel_imu(self) -> tuple[float, tuple[float, float]]:
+        """Return `measured_heel` [rad] and its quaternion (x, w), the sensor read once."""
+        orientation = heel_orientation(self._heel_raw())
+        return heel_of_orientation(*orientation), orientation
 
     def measured_heel_series(self, steps: int) -> np.ndarray:
         """

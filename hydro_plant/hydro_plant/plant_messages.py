@@ -65,7 +65,7 @@ class PlantMessages:
             pub_a.publish(msg_a)
             pub_b.publish(msg_b)
             pub_flow.publish(flow)
-        ri.set_heel(self.heel, p.measured_heel(), p.measured_heel_orientation())
+        ri.set_heel(self.heel, *p.measured_heel_imu())
         self.pubs[ri.HEEL].publish(self.heel)
         x = p.state.reshape(p.axes, 6)
         truth = self.truth

@@ -315,7 +315,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     """Return the suite for law `law`; None if it failed (said on stderr)."""
     from hydro_ros.publisher_guard import parse_seen
 
-    from hydro_bringup.launch.domain_check import DomainBusy, domain_id
+    from hydro_bringup.launch.domain_check import DomainBusy, domain_id, named_by_gid
     from hydro_bringup.errors import UserError
     from hydro_bringup.launch.processes import LaunchError
     from hydro_bringup.plots import format_table
@@ -409,7 +409,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
         return int(diag[key]) if key in diag else None
 
     def named(seen: list) -> list:                  # unknown names resolved by endpoint GID
-        return result.watch.named(seen) if result.watch is not None else seen
+        return named_by_gid(seen, result.endpoint_names)
 
     report = {"scenario": scenario.name, "duration_s": duration,
               "control_period_s": scenario.control_period, "observer": args.observer,

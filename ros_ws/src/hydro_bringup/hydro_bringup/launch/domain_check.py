@@ -148,21 +148,27 @@ class ForeignWatch:
                     self.met.setdefault(str(p), None)
 
     def named(self, seen: list[dict[str, str]]) -> list[dict[str, str]]:
-        """
-        Return publishers as `PublisherGuard.seen_json` gives them, each named by its GID.
-
-        A node's endpoints reach the graph a moment before its name: a guard that met one then
-        reports it unknown; the watch, which looked at the graph until the run's end, knows it.
-        """
-        out = []
-        for p in seen:
-            node = self.names.get(p.get("gid", ""))
-            if node is not None and p.get("node") == UNKNOWN_NODE:
-                namespace, _, name = node.rpartition("/")
-                p = {**p, "node": name, "namespace": namespace or "/"}
-            out.append(p)
-        return out
+        """Return publishers as `PublisherGuard.seen_json` gives them, each named by its GID."""
+        return named_by_gid(seen, self.names)
 
     def report(self) -> list[str]:
         """Return what was met, one line each, in the order met."""
         return list(self.met)
+
+
+def named_by_gid(seen: list[dict[str, str]], names: dict[str, str]) -> list[dict[str, str]]:
+    """
+    Return publishers as `PublisherGuard.seen_json` gives them, named by `names` (GID -> node).
+
+    A node's endpoints reach the graph a moment before its name: a guard that met one then
+    reports it unknown; the launcher's watch, which looked at the graph until the run's end,
+    knows it.
+    """
+    out = []
+    for p in seen:
+        node = names.get(p.get("gid", ""))
+        if node is not None and p.get("node") == UNKNOWN_NODE:
+            namespace, _, name = node.rpartition("/")
+            p = {**p, "node": name, "namespace": namespace or "/"}
+        out.append(p)
+    return out

@@ -336,15 +336,20 @@ def node_processes(cfg: SuiteConfig, scenario_path: str, log_dir: Path) -> list[
 
 def _with_node_classes(nodes: list[NodeProcess], groups: list,
                        classes: dict) -> list[NodeProcess]:
-    """Return the nodes with `classes` in their place, in the same processes (containers)."""
+    """
+    Return the nodes with `classes` in their place, in the same processes.
+
+    A node class runs only in a container: each replaced node in its group's, or alone in one;
+    the nodes not replaced (the recorder, the live view) run as they would.
+    """
     unknown = sorted(set(classes) - {p.executable for p in nodes})
     if unknown:
         raise LaunchError(f"node classes for {', '.join(unknown)}: not a node of this run")
     for p in nodes:
         p.plugin = classes.get(p.executable)
     grouped = {n for g in groups for n in g}
-    return compose(nodes, list(groups) + [[p.name] for p in nodes if p.name not in grouped],
-                   smallest=1)
+    alone = [[p.name] for p in nodes if p.plugin and p.name not in grouped]
+    return compose(nodes, list(groups) + alone, smallest=1)
 
 
 def node_names(processes: list[NodeProcess]) -> list[str]:
@@ -374,8 +379,8 @@ class SuiteResult:
     cpu_per_step_s: dict = field(default_factory=dict)
     # foreign nodes and publishers the launcher met on the domain during the run
     foreign: list = field(default_factory=list)
-    # the launcher's watch of the graph (ForeignWatch: names a publisher by its GID)
-    watch: object = None
+    # endpoint GID -> node of every publisher the launcher's watch met on the graph
+    endpoint_names: dict = field(default_factory=dict)
     # steps whose truth the launcher never got (their figures are NaN)
     truth_steps_unseen: int = 0
     # what was changed while the run went (hydro_bringup.changes.Change, in step order)
@@ -496,7 +501,8 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
                        observer_exits=observer_exits,
                        command_sources=monitor.steps.command_sources,
                        processes=[node_names([p]) for p in processes],
-                       cpu_per_step_s=cpu, foreign=watch.report(), watch=watch,
+                       cpu_per_step_s=cpu, foreign=watch.report(),
+                       endpoint_names=dict(watch.names),
                        truth_steps_unseen=monitor.unseen_truth(final_step), changes=changes)
 
 
