@@ -172,6 +172,7 @@ class PlantNode(SuiteNode, Node):
             "command_timeouts_after_startup": st.timeouts_after_startup,
             "rejected_commands": self.rejections.total, "steps_without_command": st.missing,
             "command_source": next(iter(guard.rules[self.command_topic] or ["any node"])),
+            "command_publishers": self.command_guard.counts.get(self.command_topic, 0),
             "foreign_command_publishers": guard.summary(guard.now_foreign()) or "none",
             "foreign_command_publishers_seen": guard.seen_json(),
             "guarded_steps": st.guarded_steps, "command_stale": stale,

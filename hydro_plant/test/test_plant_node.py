@@ -26,6 +26,40 @@ def start_plant(ns: str, *params: str) -> subprocess.Popen:
     return subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def watch_diagnostics(ros_node) -> tuple[list[dict], object]:
+    """Subscribe to the plant's /diagnostics values (a list, newest last) and return both."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diag: list[dict] = []
+    sub = ros_node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diag.extend({kv.key: kv.value for kv in s.values} for s in m.status
+                              if s.name == "hydro_plant: plant"), 10)
+    return diag, sub
+
+
+def wait_until_trusted(ros_node, diag: list[dict]) -> None:
+    """
+    Wait until the plant's guard has looked at its command topic and trusts the probe there.
+
+    The plant refuses every command while a publisher on it is foreign or not yet named (its
+    endpoint can reach the graph before its node's name does): commands sent before this would
+    step with the valve at null.
+    """
+    spin_until(ros_node, lambda: diag and diag[-1].get("command_publishers") == "1"
+               and diag[-1].get("foreign_command_publishers") == "none", 20.0,
+               "the plant's guard trusting the probe's command publisher")
+
+
+def destroy(ros_node, entities: list) -> None:
+    """Take the test's subscriptions and publishers off the shared probe node."""
+    for entity in entities:
+        if hasattr(entity, "publish"):
+            ros_node.destroy_publisher(entity)
+        else:
+            ros_node.destroy_subscription(entity)
+
+
 def send_command(pub, step: int, volts: float) -> None:
     from hydro_ros import ros_interface as ri
 
@@ -41,6 +75,8 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
 
     ns = "/plant_node_test"
     proc = start_plant(ns)
+    diag, diag_sub = watch_diagnostics(ros_node)
+    entities = [diag_sub]
     try:
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
         received = {}
@@ -49,8 +85,10 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
             lambda m: received.setdefault(round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9,
                                                 6), m), qos)
         pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", qos)
+        entities = [sub, pub, diag_sub]
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0.0 in received, 60.0,
                    "the plant node's first measurement and command subscription")
+        wait_until_trusted(ros_node, diag)
         offline = HydrostaticPlant.for_scenario(resolve("impact"))
         first = offline.measure()[0]
         assert received[0.0].position[0] == first.angle
@@ -65,9 +103,8 @@ def test_lockstep_plant_node_steps_exactly_like_the_offline_plant(ros_node):
             got = received[t_next]
             assert (got.position[0], got.velocity[0],
                     got.effort[0]) == (m.angle, m.speed, m.motor_torque)
-        ros_node.destroy_subscription(sub)
-        ros_node.destroy_publisher(pub)
     finally:
+        destroy(ros_node, entities)
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=20)
     assert proc.returncode == 0, out
@@ -81,28 +118,27 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
     command_timeout, then the valve goes to null. The applied voltages are checked against the
     offline plant.
     """
-    from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
 
-    from hydro_ros import ros_interface as ri
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
+    from hydro_ros import ros_interface as ri
 
     ns = "/plant_fault_test"
     proc = start_plant(ns, "command_wait:=0.05", "command_timeout:=0.0025")
+    diag, diag_sub = watch_diagnostics(ros_node)
+    entities = [diag_sub]
     try:
-        received, diag = {}, []
-        subs = [ros_node.create_subscription(
-                    JointState, f"{ns}/joint_states",
-                    lambda m: received.setdefault(ri.step_of_stamp(m.header.stamp, 1e-3), m),
-                    ri.LOOP_QOS),
-                ros_node.create_subscription(
-                    DiagnosticArray, "/diagnostics",
-                    lambda m: diag.extend({kv.key: kv.value for kv in s.values} for s in m.status
-                                          if s.name == "hydro_plant: plant"), 10)]
+        received: dict = {}
+        entities.append(ros_node.create_subscription(
+            JointState, f"{ns}/joint_states",
+            lambda m: received.setdefault(ri.step_of_stamp(m.header.stamp, 1e-3), m),
+            ri.LOOP_QOS))
         pub = ros_node.create_publisher(JointState, f"{ns}/valve_command", ri.LOOP_QOS)
+        entities.append(pub)
         spin_until(ros_node, lambda: pub.get_subscription_count() > 0 and 0 in received, 60.0,
                    "the plant node's first measurement and command subscription")
+        wait_until_trusted(ros_node, diag)
 
         send_command(pub, 0, 2.0)                          # valid
         spin_until(ros_node, lambda: 1 in received, 20.0, "step 1")
@@ -131,14 +167,12 @@ def test_bad_commands_are_rejected_and_a_missing_one_fails_safe_to_null(ros_node
         assert d["rejected_commands"] == 3
         assert (d["steps_without_command"] == d["steps"] - 1
                 and d["command_timeouts"] == d["steps"] - 3)
-        for s in subs:
-            ros_node.destroy_subscription(s)
-        ros_node.destroy_publisher(pub)
     except AssertionError as exc:                # say what the plant said (it exited? stuck?)
         proc.send_signal(signal.SIGINT)
         out, _ = proc.communicate(timeout=20)
         raise AssertionError(f"{exc}\nplant (exit {proc.returncode}) said:\n{out}") from None
     finally:
+        destroy(ros_node, entities)             # a failed test leaves nothing on the probe
         if proc.returncode is None:              # not collected above
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=20)
