@@ -30,6 +30,7 @@ DDS = {"dds_loop": f"duration=0.2, arrangements={DEFAULT_ONLY}",
        "executors": "duration=0.2", "ring": "trips=50",
        "recorder": "messages=200, rates=(1000,)",
        "realtime": f"duration=0.5, arrangements={DEFAULT_ONLY}",
+       "realtime_floor": "duration=0.5",
        "foxglove": "duration=0.2, rounds=1",
        "publish_cost": "count=100, history_count=500, runs=1"}
 
@@ -103,4 +104,8 @@ def test_the_dds_benchmarks_run(tmp_path):
         _check([r for r in rows[name] if "p99" not in r["figure"]])
     assert rows["recorder"][0]["note"] == "1000/s: 200/200"
     assert len(rows["dds_loop"]) == 1 and len(rows["realtime"]) == 4
+    # the floor beside the suite, with and without recording: late % and p99 of each, the CPU
+    floor = rows["realtime_floor"]
+    assert len(floor) == 10 and sum("the floor" in r["figure"] for r in floor) == 4
+    assert all(r["value"] > 0 for r in floor if "CPU" in r["figure"])
     assert len(rows["foxglove"]) == 3 and len(rows["publish_cost"]) == 3

@@ -640,6 +640,72 @@ def realtime(duration: float = 60.0, others: float = 20.0,
     return rows
 
 
+def realtime_floor(duration: float = 20.0) -> list[dict]:
+    """
+    Measure the realtime floor: the suite's skeleton at 1 kHz beside the suite, bag or none.
+
+    Both in the default arrangement (one process), on nominal, `duration` s each, run one after
+    the other in this order: suite, skeleton, suite recording, skeleton recording. The skeleton
+    (hydro_bringup.bench.skeleton) steps as the plant does on the plant's 1 kHz timer and sends
+    the same messages to the same readers on the same executor, doing no work: what this host
+    gives the loop at best. For each: late commands against the 1 % target, command timeouts
+    after the first second, the loop latency's p50 and p99 against 1 ms, the CPU time per step
+    of every process; and the suite's CPU per step against the floor's.
+    """
+    import shutil
+    import tempfile
+
+    from hydro_plant.scenario import resolve
+
+    from hydro_bringup.launch.run import DEFAULT_COMPOSE, SuiteConfig, parse_compose, run_suite
+
+    from .skeleton import NODE_CLASSES
+
+    scenario = resolve("nominal")
+    rows = []
+    for recording in (False, True):
+        cpu: dict[str, float] = {}
+        for who, classes in (("suite", {}), ("floor", NODE_CLASSES)):
+            bag = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / "bag"
+            load = os.getloadavg()[0]
+            try:
+                result = run_suite(SuiteConfig(
+                    scenario=scenario, mode="realtime", duration=duration,
+                    compose=parse_compose(DEFAULT_COMPOSE), record=bag if recording else None,
+                    node_classes=classes))
+            finally:
+                shutil.rmtree(bag.parent, ignore_errors=True)
+            d = result.plant_diagnostics
+            steps = int(d.get("steps", 0)) or 1
+            cpu[who] = sum(result.cpu_per_step_s.values())
+            name = "the suite" if who == "suite" else "the floor (the suite's skeleton)"
+            what = (f"realtime 1 kHz, {duration:g} s, nominal, default arrangement, "
+                    f"{'recording' if recording else 'no recording'}, {name}")
+            note = (f"{steps} steps in {result.loop_time_s:.1f} s; command timeouts after the "
+                    f"first second {d.get('command_timeouts_after_startup')} (of "
+                    f"{d.get('command_timeouts')}); latency p50 "
+                    f"{d.get('command_latency_p50_ms')} ms, p99 "
+                    f"{d.get('command_latency_p99_ms')} ms; CPU per step [us]: "
+                    f"{_cpu_note(result)}; load {load:.2f} -> {os.getloadavg()[0]:.2f}")
+            late = 100 * int(d.get("late_commands", 0)) / steps
+            p99 = float(d.get("command_latency_p99_ms", "nan"))
+            rows += [{"figure": f"{what}: late commands", "value": late, "unit": "%",
+                      "reference": 1.0, "reference_name": "the target, 1 % of steps",
+                      "ratio": late, "note": note},
+                     {"figure": f"{what}: p99 loop latency (measurement out, command in)",
+                      "value": p99, "unit": "ms", "reference": 1.0,
+                      "reference_name": "the target, 1 ms", "ratio": p99, "note": note}]
+        rows.append({"figure": f"realtime 1 kHz, {duration:g} s, nominal, default arrangement, "
+                               f"{'recording' if recording else 'no recording'}: CPU time per "
+                               "step of every process, the suite",
+                     "value": 1e6 * cpu["suite"], "unit": "us",
+                     "reference": 1e6 * cpu["floor"],
+                     "reference_name": "the floor's (the skeleton's), in the same run",
+                     "ratio": cpu["suite"] / cpu["floor"],
+                     "note": "notes of the rows above: each process's share"})
+    return rows
+
+
 def publish_cost(count: int = 3000, history_count: int = 20000, runs: int = 10) -> list[dict]:
     """One publish to a reader in another process, paced and back to back; CPU steadiness."""
     from .publish_cost import publish_cost as measure
@@ -650,7 +716,8 @@ def publish_cost(count: int = 3000, history_count: int = 20000, runs: int = 10) 
 BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
     "dds_loop": dds_loop, "executors": executors, "ring": ring_loop,
     "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
-    "realtime": realtime, "plant": plant_speed, "dask_sweep": dask_sweep,
+    "realtime": realtime, "realtime_floor": realtime_floor, "plant": plant_speed,
+    "dask_sweep": dask_sweep,
     "foxglove": foxglove_live, "publish_cost": publish_cost}
 
 

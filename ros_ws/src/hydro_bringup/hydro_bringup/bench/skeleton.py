@@ -13,9 +13,18 @@ HEEL_LAWS). Each message is built once and restamped, no numerics, and the subsc
 decode the serialized bytes as the suite's do (ros_interface.subscribe). The launcher runs
 them exactly as the suite (`SuiteConfig(node_classes=NODE_CLASSES)`: same processes, same
 --compose, the same monitor and start handshake), each through `hydro_bringup container`.
+
+In both modes (`mode`): the skeleton plant steps as the plant does, through the plant's own
+stepping (hydro_ros.lockstep.LockstepStepping: lockstep on the command of its step, realtime on
+a timer of the control period), and reports what the plant reports on /diagnostics (steps,
+late commands, command timeouts after the first second, the loop latency's p50 and p99); in
+realtime the subscriptions keep the newest sample only and the observers and the controller
+answer each measurement with the newest of their other inputs, as the suite's do. The realtime
+floor (`make bench`, `realtime_floor`) is this skeleton at 1 kHz.
 """
 from __future__ import annotations
 
+import collections
 import time
 
 from geometry_msgs.msg import Vector3Stamped
@@ -26,6 +35,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from hydro_ros import ros_interface as ri
+from hydro_ros.lockstep import LockstepStepping
 from hydro_plant.scenario import resolve
 
 # the suite's nodes (executables) -> their skeletons (node classes the container loads):
@@ -44,6 +54,8 @@ class _Skeleton(Node):
                          automatically_declare_parameters_from_overrides=True, **node_options)
         self.scenario = resolve(self.get_parameter_or("scenario").value or "nominal")
         self.period = self.scenario.control_period
+        self.mode = self.get_parameter_or("mode").value or "lockstep"
+        self.qos = ri.subscription_qos(self.mode)
         self.names = self.scenario.joint_names
         self.pub_diag = self.create_publisher(ri.DiagnosticArray, ri.DIAGNOSTICS, 10)
         self.create_timer(1.0, self._publish_diagnostics)
@@ -63,15 +75,13 @@ class _Skeleton(Node):
 
 
 class SkeletonPlant(_Skeleton):
-    """Publishes the plant's messages of step k when the command of step k comes in."""
+    """Publishes the plant's messages of a step, stepping as the plant does (both modes)."""
 
     def __init__(self, **node_options) -> None:
         super().__init__("plant", **node_options)
         self.diagnostics_name = "hydro_plant: plant"
         duration = self.get_parameter_or("duration").value or self.scenario.duration
-        self.final_step = int(round(duration / self.period))
-        self.holding = bool(self.get_parameter_or("hold").value)
-        self.step = 0
+        self.steps = 0
         self.stamp = ri.stamp_of_step(0, self.period)
         self.msg_clock = Clock(clock=self.stamp)
         self.msg_joints = self.joints(self.names)
@@ -94,32 +104,44 @@ class SkeletonPlant(_Skeleton):
         self.pub_flow = self.create_publisher(Vector3Stamped, ri.VALVE_FLOW, q)
         self.pub_heel = self.create_publisher(Imu, ri.HEEL, q)
         self.pub_truth = self.create_publisher(JointState, ri.TRUTH, q)
-        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, q)
+        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, self.qos)
         self.create_service(Trigger, "~/start", self._on_start)
+        command_wait = self.get_parameter_or("command_wait").value or 1.0
+        self.stepping = LockstepStepping(
+            self, self._advance, final_step=int(round(duration / self.period)),
+            period=self.period, null_command=0.0, command_wait=command_wait,
+            command_timeout=self.get_parameter_or("command_timeout").value or 0.05,
+            holding=bool(self.get_parameter_or("hold").value), mode=self.mode,
+            timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valves at null)"))
+        self.step_walls: dict[int, float] = {}
+        self.latencies: collections.deque = collections.deque(maxlen=20000)
+        if self.mode == "realtime":
+            self.create_timer(self.period, self.stepping.tick)
+        else:
+            self.create_timer(min(max(command_wait / 4, 0.002), 0.05), self.stepping.watch)
         self.create_timer(self.get_parameter_or("resend_period").value or 0.5, self._publish)
-        self.command_step = -1
-        self.started_wall = None
         self._publish()
 
     def _on_start(self, request, response):
-        self.holding, self.started_wall = False, time.monotonic()
-        if self.command_step == self.step:
-            self._advance()
-        response.success, response.message = True, "started"
+        response.success, response.message = True, self.stepping.start()
         return response
 
     def _on_command(self, msg: JointState) -> None:
-        self.command_step = ri.step_of_stamp(msg.header.stamp, self.period)
-        if self.command_step == self.step and not self.holding:
-            self._advance()
+        step = ri.step_of_stamp(msg.header.stamp, self.period)
+        sent = self.step_walls.pop(step, None)
+        if sent is not None:
+            self.latencies.append(time.monotonic() - sent)
+        self.stepping.accept(step, 0.0)
 
-    def _advance(self) -> None:
-        if self.step < self.final_step:
-            self.step += 1
-            self._publish()
+    def _advance(self, command: float) -> None:
+        self.steps += 1
+        self.step_walls[self.steps] = time.monotonic()
+        if len(self.step_walls) > 5000:
+            del self.step_walls[next(iter(self.step_walls))]
+        self._publish()
 
     def _publish(self) -> None:
-        ri.set_stamp(self.stamp, self.step, self.period)
+        ri.set_stamp(self.stamp, self.steps, self.period)
         self.pub_clock.publish(self.msg_clock)
         self.pub_joints.publish(self.msg_joints)
         for msg_a, msg_b, flow in self.per_joint:
@@ -130,9 +152,13 @@ class SkeletonPlant(_Skeleton):
         self.pub_truth.publish(self.msg_truth)
 
     def values(self) -> dict:
-        return {"steps": self.step, "late_commands": 0, "command_timeouts": 0,
-                "command_timeouts_after_startup": 0, "rejected_commands": 0,
-                "steps_without_command": 0}
+        st, lat = self.stepping, sorted(self.latencies)
+        p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
+        p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
+        return {"steps": self.steps, "late_commands": st.late, "command_timeouts": st.timeouts,
+                "command_timeouts_after_startup": st.timeouts_after_startup,
+                "rejected_commands": 0, "steps_without_command": st.missing,
+                "command_latency_p50_ms": p50, "command_latency_p99_ms": p99}
 
 
 class SkeletonTrajectory(_Skeleton):
@@ -143,7 +169,7 @@ class SkeletonTrajectory(_Skeleton):
         self.msg = ri.joints_reference(ri.stamp_of_step(0, self.period), self.names,
                                        [(0.0, 0.0, 0.0)] * len(self.names))
         self.pub = self.create_publisher(JointTrajectory, ri.REFERENCE, ri.LOOP_PUBLISHER_QOS)
-        ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, ri.LOOP_QOS)
+        ri.subscribe(self, Clock, ri.CLOCK, self._on_clock, self.qos)
 
     def _on_clock(self, msg: Clock) -> None:
         ri.set_stamp(self.msg.header.stamp, ri.step_of_stamp(msg.clock, self.period), self.period)
@@ -154,7 +180,8 @@ class SkeletonObserver(_Skeleton):
     """
     The active one answers measurement k and command k-1 with estimate k.
 
-    NEC's observer with known_bias waits for the heel of step k too, as the suite's does.
+    NEC's observer with known_bias waits for the heel of step k too, as the suite's does
+    (lockstep); realtime answers each measurement at once, as the suite's does.
     """
 
     kind = "nec"
@@ -166,17 +193,18 @@ class SkeletonObserver(_Skeleton):
         self.active = (self.get_parameter_or("autostart").value or "active") == "active"
         self.msg = self.joints(self.names, source=self.get_name())
         self.pub = self.create_publisher(JointState, ri.ESTIMATE, ri.LOOP_PUBLISHER_QOS)
+        lockstep = self.mode == "lockstep"
         topics = [ri.JOINT_STATES]
         ri.subscribe(self, JointState, ri.JOINT_STATES,
-                     lambda m: self.sync.add(ri.JOINT_STATES, self.step_of(m), m), ri.LOOP_QOS)
+                     lambda m: self.sync.add(ri.JOINT_STATES, self.step_of(m), m), self.qos)
         if takes_known_bias(self.kind, self.scenario):
-            topics.append(ri.HEEL)
-            ri.subscribe(self, Imu, ri.HEEL, lambda m: self.sync.add(ri.HEEL, self.step_of(m), m),
-                         ri.LOOP_QOS)
+            topics += [ri.HEEL] if lockstep else []
+            ri.subscribe(self, Imu, ri.HEEL, lambda m: self.sync.add(ri.HEEL, self.step_of(m), m)
+                         if lockstep else None, self.qos)
         self.sync = ri.StampSync(topics, self._on_measurement, self._on_resend)
-        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, ri.LOOP_QOS)
+        ri.subscribe(self, JointState, ri.VALVE_COMMAND, self._on_command, self.qos)
         if not self.active:
-            ri.subscribe(self, JointState, ri.ESTIMATE, lambda m: None, ri.LOOP_QOS)
+            ri.subscribe(self, JointState, ri.ESTIMATE, lambda m: None, self.qos)
         self.measured = self.commanded = self.answered = -1
 
     def step_of(self, msg) -> int:
@@ -195,9 +223,10 @@ class SkeletonObserver(_Skeleton):
         self._answer()
 
     def _answer(self) -> None:
-        """Estimate k once measurement k and command k-1 are in."""
+        """Estimate k once measurement k and command k-1 are in (realtime: measurement k)."""
         step = self.measured
-        if self.active and step > self.answered and (self.commanded >= step - 1 or step == 0):
+        commanded = self.commanded >= step - 1 or step == 0 or self.mode != "lockstep"
+        if self.active and step > self.answered and commanded:
             self.answered = step
             ri.set_stamp(self.msg.header.stamp, step, self.period)
             self.pub.publish(self.msg)
@@ -212,7 +241,11 @@ class SkeletonBilinearObserver(SkeletonObserver):
 
 
 class SkeletonController(_Skeleton):
-    """Answers joint_states, reference, estimate (and heel, for a law that reads it) of step k."""
+    """
+    Answers joint_states, reference, estimate (and heel, for a law that reads it) of step k.
+
+    Realtime: answers each joint_states at once (the others as they are), as the suite's does.
+    """
 
     def __init__(self, **node_options) -> None:
         from hydro_controller.laws import HEEL_LAWS
@@ -226,10 +259,12 @@ class SkeletonController(_Skeleton):
                   (ri.ESTIMATE, JointState)]
         if (self.get_parameter_or("law").value or "nec") in HEEL_LAWS:
             topics.append((ri.HEEL, Imu))
-        self.sync = ri.StampSync([t for t, _ in topics], self._on_inputs, self._on_inputs)
+        synced = [t for t, _ in topics] if self.mode == "lockstep" else [ri.JOINT_STATES]
+        self.sync = ri.StampSync(synced, self._on_inputs, self._on_inputs)
         for topic, kind in topics:
             ri.subscribe(self, kind, topic, lambda m, t=topic: self.sync.add(
-                t, ri.step_of_stamp(m.header.stamp, self.period), m), ri.LOOP_QOS)
+                t, ri.step_of_stamp(m.header.stamp, self.period), m) if t in synced else None,
+                self.qos)
 
     def _on_inputs(self, step: int, msgs: dict | None = None) -> None:
         ri.set_stamp(self.msg.header.stamp, step, self.period)
