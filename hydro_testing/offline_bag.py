@@ -161,7 +161,6 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
     from hydro_plant.plant import HydrostaticPlant
     from hydro_plant.scenario import resolve
     from hydro_plant.scenario_files import collect
-    from hydro_common.heel_frame import heel_orientation
 
     scenario = resolve(scenario_name)
     measured: list = []
@@ -170,7 +169,7 @@ def write_run_bag(directory: Path, scenario_name: str, duration: float,
     log = dict(result.log)
     # the IMU's quaternion as the plant sends it: a fresh plant's heel sensor, step by step
     sensor = HydrostaticPlant.for_scenario(scenario).heel_sensor
-    log["heel_orientation"] = [heel_orientation(sensor.raw(float(h), sensor.noise_at(k)))
+    log["heel_orientation"] = [sensor.imu(float(h), sensor.noise_at(k))[1]
                                for k, h in enumerate(log["heel"])]
     writer = BagWriter(directory, custom_data={
         "hydro_scenario": scenario.source, DIGEST_KEY: scenario_digest(scenario),

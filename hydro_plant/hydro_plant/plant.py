@@ -16,8 +16,6 @@ import numpy as np
 from numba import njit
 from scipy.optimize import fsolve
 
-from hydro_common.heel_frame import heel_of_orientation, heel_orientation
-
 from . import dynamics as dyn
 from .mechanics import KEEL, joint_accelerations
 from .sea import pack
@@ -277,9 +275,6 @@ class HydrostaticPlant:
         """Every sensor of every joint, in joint order (`sense` as `Measurement`s)."""
         return measurements(self.sense())
 
-    def _heel_raw(self) -> float:
-        return self.heel_sensor.raw(self.heel_angle(), self.heel_sensor.noise_at(self.steps))
-
     def measured_heel(self) -> float:
         """
         Return the heel (the crane: the roll) as the IMU gives it at this step [rad].
@@ -289,14 +284,9 @@ class HydrostaticPlant:
         """
         return self.heel_sensor.reading(self.heel_angle(), self.heel_sensor.noise_at(self.steps))
 
-    def measured_heel_orientation(self) -> tuple[float, float]:
-        """Return the IMU orientation quaternion (x, w) of `measured_heel`."""
-        return heel_orientation(self._heel_raw())
-
     def measured_heel_imu(self) -> tuple[float, tuple[float, float]]:
-        """Return `measured_heel` [rad] and its quaternion (x, w), the sensor read once."""
-        orientation = heel_orientation(self._heel_raw())
-        return heel_of_orientation(*orientation), orientation
+        """Return `measured_heel` [rad] and its IMU quaternion (x, w), the sensor read once."""
+        return self.heel_sensor.imu(self.heel_angle(), self.heel_sensor.noise_at(self.steps))
 
     def measured_heel_series(self, steps: int) -> np.ndarray:
         """

@@ -28,7 +28,6 @@ over the last 20000) is on /diagnostics.
 
 from __future__ import annotations
 
-import collections
 import time
 
 from rcl_interfaces.msg import SetParametersResult
@@ -37,7 +36,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
 from hydro_ros import ros_interface as ri
-from hydro_ros.lockstep import LockstepStepping
+from hydro_ros.lockstep import LockstepStepping, LoopLatency
 from .plant import HydrostaticPlant, is_finite_command
 from .plant_messages import PlantMessages
 from .scenario import resolve
@@ -87,9 +86,7 @@ class PlantNode(SuiteNode, Node):
         self.command_topic = self.resolve_topic_name(ri.VALVE_COMMAND)
         self.command_guard = ri.GraphGuard(self, {ri.VALVE_COMMAND: command_source},
                                            on_change=lambda clear: self.stepping.guard(not clear))
-        # loop latency: wall time from a step's measurement going out to its command coming in
-        self.step_walls: dict[int, float] = {}
-        self.latencies: collections.deque = collections.deque(maxlen=20000)
+        self.latency = LoopLatency()
         self._diag_steps, self._diag_wall = 0, time.monotonic()
         self.sensed = self.plant.sense().copy()    # sampled once per step, republished as is
         if self.mode == "realtime":
@@ -129,17 +126,13 @@ class PlantNode(SuiteNode, Node):
             self.stepping.reject(step)
             return
         self.rejections.accept()
-        sent = self.step_walls.pop(step, None)
-        if sent is not None:
-            self.latencies.append(time.monotonic() - sent)
+        self.latency.command_in(step)
         self.stepping.accept(step, volts)
 
     def _step(self, volts) -> None:
         self.plant.step(volts)
         self.sensed = self.plant.sense().copy()
-        self.step_walls[self.plant.steps] = time.monotonic()
-        if len(self.step_walls) > 5000:              # a command that never came: forget the oldest
-            del self.step_walls[next(iter(self.step_walls))]      # (steps are inserted in order)
+        self.latency.measurement_out(self.plant.steps)
         self._publish()
 
     def _publish(self) -> None:
@@ -161,12 +154,8 @@ class PlantNode(SuiteNode, Node):
             level = ri.ERROR
             message = (f"FOREIGN PUBLISHER on {self.command_topic}: valve at null while "
                        f"{guard.summary(guard.now_foreign())} is there")
-        lat = sorted(self.latencies)
-        p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
-        p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
         return level, message, {
-            "command_latency_p50_ms": p50, "command_latency_p99_ms": p99,
-            "latency_samples": len(lat), "sim_time_s": f"{self.plant.time:.6f}",
+            **self.latency.diagnostic_values(), "sim_time_s": f"{self.plant.time:.6f}",
             "steps": self.plant.steps, "step_rate_hz": f"{rate:.1f}", "late_commands": st.late,
             "command_timeouts": st.timeouts,
             "command_timeouts_after_startup": st.timeouts_after_startup,

@@ -148,6 +148,11 @@ class HeelSensor:
         """Return the IMU's heel before its quaternion: truth + bias + noise [rad]."""
         return true_heel + self.bias + self.noise_std * draw
 
+    def imu(self, true_heel: float, draw: float) -> tuple[float, tuple[float, float]]:
+        """Return the heel the IMU's orientation carries [rad] and that quaternion (x, w)."""
+        orientation = heel_orientation(self.raw(true_heel, draw))
+        return heel_of_orientation(*orientation), orientation
+
     def reading(self, true_heel: float, draw: float) -> float:
         """Return the heel the IMU's orientation carries [rad]."""
-        return heel_of_orientation(*heel_orientation(self.raw(true_heel, draw)))
+        return self.imu(true_heel, draw)[0]

@@ -4,11 +4,13 @@ The lockstep bookkeeping of the nodes, without ROS: testable with a fake clock a
 `StampSync` collects a step's inputs from several topics (each message given with its
 control step k, i.e. the sim time t_k = k T of its stamp), `BurstLog` logs rejected
 inputs once per burst, and `LockstepStepping` decides when a plant node steps (held for
-~/start, on the command of the current step, or without it after a wall-time wait).
+~/start, on the command of the current step, or without it after a wall-time wait);
+`LoopLatency` times each step from its measurement going out to its command coming in.
 The nodes only convert messages and stamps; `ros_interface` re-exports these.
 """
 from __future__ import annotations
 
+import collections
 import time
 from typing import Callable, Generic, Protocol, TypeVar
 
@@ -297,3 +299,38 @@ class LockstepStepping(Generic[Command]):
     def _advance(self, command: Command) -> None:
         self.advance(command)
         self.published_wall = self.clock()
+
+
+class LoopLatency:
+    """
+    The loop latency of a plant node: wall time from a step's measurement out to its command in.
+
+    The newest `samples` latencies are kept; a measurement whose command never came is
+    forgotten once `pending` newer ones are waiting.
+    """
+
+    def __init__(self, samples: int = 20000, pending: int = 5000,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.clock, self.pending = clock, pending
+        self.sent: dict[int, float] = {}
+        self.samples: collections.deque = collections.deque(maxlen=samples)
+
+    def measurement_out(self, step: int) -> None:
+        """Note that the measurement of `step` went out now."""
+        self.sent[step] = self.clock()
+        if len(self.sent) > self.pending:       # a command that never came: forget the oldest
+            del self.sent[next(iter(self.sent))]      # (steps are inserted in order)
+
+    def command_in(self, step: int) -> None:
+        """Note that the command of `step` came in now."""
+        sent = self.sent.pop(step, None)
+        if sent is not None:
+            self.samples.append(self.clock() - sent)
+
+    def diagnostic_values(self) -> dict:
+        """Return p50 and p99 [ms] ("nan" before any) and the number of samples."""
+        lat = sorted(self.samples)
+        p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
+        p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
+        return {"command_latency_p50_ms": p50, "command_latency_p99_ms": p99,
+                "latency_samples": len(lat)}

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from hydro_ros.lockstep import BurstLog, LockstepStepping, StampSync
+from hydro_ros.lockstep import BurstLog, LockstepStepping, LoopLatency, StampSync
 
 TOPICS = ["joint_states", "reference", "estimate"]
 
@@ -297,3 +297,20 @@ def test_lockstep_steps_on_a_guarded_command_with_the_valve_at_null():
     st.guard(False)
     st.accept(3, 1.5)
     assert plant.applied[-1] == 1.5
+
+
+def test_loop_latency_times_each_step_from_measurement_out_to_command_in():
+    now = [0.0]
+    latency = LoopLatency(pending=3, clock=lambda: now[0])
+    assert latency.diagnostic_values() == {"command_latency_p50_ms": "nan",
+                                           "command_latency_p99_ms": "nan", "latency_samples": 0}
+    for step, wait in enumerate([0.001, 0.002, 0.004]):
+        latency.measurement_out(step)
+        now[0] += wait
+        latency.command_in(step)
+    latency.command_in(7)                      # a command whose measurement never went out
+    assert latency.diagnostic_values() == {"command_latency_p50_ms": "2.000",
+                                           "command_latency_p99_ms": "4.000", "latency_samples": 3}
+    for step in range(10, 15):                 # five measurements, no command for any of them
+        latency.measurement_out(step)
+    assert sorted(latency.sent) == [12, 13, 14]     # the oldest two forgotten

@@ -106,7 +106,7 @@ def test_param_sets_a_node_parameter_in_the_arguments_it_starts_with_and_refuses
 
 
 def test_a_foreign_publisher_met_before_its_name_is_named_by_its_gid():
-    from hydro_bringup.launch.domain_check import ForeignWatch
+    from hydro_bringup.launch.domain_check import ForeignWatch, named_by_gid
     from hydro_ros.publisher_guard import UNKNOWN_NODE, Publisher
 
     class Graph:                              # the graph as the watch sees it: the name known
@@ -123,7 +123,7 @@ def test_a_foreign_publisher_met_before_its_name_is_named_by_its_gid():
     # the plant's guard met it a moment earlier, before the graph knew its name
     seen = [Publisher("/valve_command", "/" + UNKNOWN_NODE, "0102").as_dict(),
             Publisher("/valve_command", "/other", "ffff").as_dict()]
-    assert watch.named(seen) == [
+    assert named_by_gid(seen, watch.names) == [
         {"node": "intruder", "namespace": "/", "gid": "0102", "topic": "/valve_command"},
         {"node": "other", "namespace": "/", "gid": "ffff", "topic": "/valve_command"}]
     assert watch.report() == ["/intruder on /valve_command (endpoint gid 0102)"]

@@ -580,6 +580,39 @@ def dask_sweep(samples: int = 32, duration: float = 3.0) -> list[dict]:
              "note": f"Dask's overhead {overhead_ms:.1f} ms per sample"}]
 
 
+def _realtime_run(scenario, seconds: float, compose: str, recording: bool,
+                  node_classes: dict | None = None):
+    """Return (the suite's result, the load before) of one realtime run, its bag removed."""
+    import shutil
+    import tempfile
+
+    from hydro_bringup.launch.run import SuiteConfig, parse_compose, run_suite
+
+    bag = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / "bag"
+    load = os.getloadavg()[0]
+    try:
+        result = run_suite(SuiteConfig(scenario=scenario, mode="realtime", duration=seconds,
+                                       compose=parse_compose(compose),
+                                       record=bag if recording else None,
+                                       node_classes=node_classes or {}))
+    finally:
+        shutil.rmtree(bag.parent, ignore_errors=True)
+    return result, load
+
+
+def _realtime_target_rows(what: str, diagnostics: dict, note: str) -> list[dict]:
+    """Return the rows of late commands (against 1 %) and p99 latency (against 1 ms) of a run."""
+    steps = int(diagnostics.get("steps", 0)) or 1
+    late = 100 * int(diagnostics.get("late_commands", 0)) / steps
+    p99 = float(diagnostics.get("command_latency_p99_ms", "nan"))
+    return [{"figure": f"{what}: late commands", "value": late, "unit": "%",
+             "reference": 1.0, "reference_name": "the target, 1 % of steps",
+             "ratio": late, "note": note},
+            {"figure": f"{what}: p99 loop latency (measurement out, command in)",
+             "value": p99, "unit": "ms", "reference": 1.0,
+             "reference_name": "the target, 1 ms", "ratio": p99, "note": note}]
+
+
 def realtime(duration: float = 60.0, others: float = 20.0,
              arrangements: list[tuple[str, str]] | None = None) -> list[dict]:
     """
@@ -591,30 +624,19 @@ def realtime(duration: float = 60.0, others: float = 20.0,
     the CPU time per step of every process (the recorder's included) against what two cores
     give a 1 kHz loop (2 x 1 ms per step).
     """
-    import shutil
-    import tempfile
-
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import resolve
 
-    from hydro_bringup.launch.run import DEFAULT_COMPOSE, SuiteConfig, parse_compose, run_suite
+    from hydro_bringup.launch.run import DEFAULT_COMPOSE
 
     scenario = resolve("nominal")
     rows = []
     for label, arrangement in arrangements or _arrangements():
         seconds = duration if arrangement == DEFAULT_COMPOSE else others
         lockstep_rms = run(scenario, "nec", duration=seconds).metrics["rms_error_rad"]
-        bag = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / "bag"
-        load = os.getloadavg()[0]
-        try:
-            result = run_suite(SuiteConfig(scenario=scenario, mode="realtime", duration=seconds,
-                                           compose=parse_compose(arrangement), record=bag))
-        finally:
-            shutil.rmtree(bag.parent, ignore_errors=True)
+        result, load = _realtime_run(scenario, seconds, arrangement, recording=True)
         d = result.plant_diagnostics
         steps = int(d.get("steps", 0)) or 1
-        late = int(d.get("late_commands", 0)) / steps
-        p99 = float(d.get("command_latency_p99_ms", "nan"))
         rms = result.run.metrics["rms_error_rad"]
         cpu = sum(result.cpu_per_step_s.values())
         what = f"realtime 1 kHz, {seconds:g} s, nominal, recording, {label}"
@@ -624,12 +646,7 @@ def realtime(duration: float = 60.0, others: float = 20.0,
                 f"{d.get('command_timeouts_after_startup')}; p50 "
                 f"{d.get('command_latency_p50_ms')} ms; load {load:.2f} -> "
                 f"{os.getloadavg()[0]:.2f}")
-        rows += [{"figure": f"{what}: late commands", "value": 100 * late, "unit": "%",
-                  "reference": 1.0, "reference_name": "the target, 1 % of steps",
-                  "ratio": 100 * late, "note": note},
-                 {"figure": f"{what}: p99 loop latency (measurement out, command in)",
-                  "value": p99, "unit": "ms", "reference": 1.0,
-                  "reference_name": "the target, 1 ms", "ratio": p99, "note": note},
+        rows += [*_realtime_target_rows(what, d, note),
                  {"figure": f"{what}: RMS tracking error", "value": 1e3 * rms, "unit": "mrad",
                   "reference": 1e3 * lockstep_rms, "reference_name": "the lockstep run's "
                   "(target: within 1.5x)", "ratio": rms / lockstep_rms, "note": note},
@@ -652,12 +669,9 @@ def realtime_floor(duration: float = 20.0) -> list[dict]:
     after the first second, the loop latency's p50 and p99 against 1 ms, the CPU time per step
     of every process; and the suite's CPU per step against the floor's.
     """
-    import shutil
-    import tempfile
-
     from hydro_plant.scenario import resolve
 
-    from hydro_bringup.launch.run import DEFAULT_COMPOSE, SuiteConfig, parse_compose, run_suite
+    from hydro_bringup.launch.run import DEFAULT_COMPOSE
 
     from .skeleton import NODE_CLASSES
 
@@ -666,15 +680,8 @@ def realtime_floor(duration: float = 20.0) -> list[dict]:
     for recording in (False, True):
         cpu: dict[str, float] = {}
         for who, classes in (("suite", {}), ("floor", NODE_CLASSES)):
-            bag = Path(tempfile.mkdtemp(prefix="hydro_bench_")) / "bag"
-            load = os.getloadavg()[0]
-            try:
-                result = run_suite(SuiteConfig(
-                    scenario=scenario, mode="realtime", duration=duration,
-                    compose=parse_compose(DEFAULT_COMPOSE), record=bag if recording else None,
-                    node_classes=classes))
-            finally:
-                shutil.rmtree(bag.parent, ignore_errors=True)
+            result, load = _realtime_run(scenario, duration, DEFAULT_COMPOSE, recording,
+                                         classes)
             d = result.plant_diagnostics
             steps = int(d.get("steps", 0)) or 1
             cpu[who] = sum(result.cpu_per_step_s.values())
@@ -687,14 +694,7 @@ def realtime_floor(duration: float = 20.0) -> list[dict]:
                     f"{d.get('command_latency_p50_ms')} ms, p99 "
                     f"{d.get('command_latency_p99_ms')} ms; CPU per step [us]: "
                     f"{_cpu_note(result)}; load {load:.2f} -> {os.getloadavg()[0]:.2f}")
-            late = 100 * int(d.get("late_commands", 0)) / steps
-            p99 = float(d.get("command_latency_p99_ms", "nan"))
-            rows += [{"figure": f"{what}: late commands", "value": late, "unit": "%",
-                      "reference": 1.0, "reference_name": "the target, 1 % of steps",
-                      "ratio": late, "note": note},
-                     {"figure": f"{what}: p99 loop latency (measurement out, command in)",
-                      "value": p99, "unit": "ms", "reference": 1.0,
-                      "reference_name": "the target, 1 ms", "ratio": p99, "note": note}]
+            rows += _realtime_target_rows(what, d, note)
         rows.append({"figure": f"realtime 1 kHz, {duration:g} s, nominal, default arrangement, "
                                f"{'recording' if recording else 'no recording'}: CPU time per "
                                "step of every process, the suite",

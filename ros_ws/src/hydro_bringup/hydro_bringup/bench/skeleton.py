@@ -24,9 +24,6 @@ floor (`make bench`, `realtime_floor`) is this skeleton at 1 kHz.
 """
 from __future__ import annotations
 
-import collections
-import time
-
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -35,7 +32,7 @@ from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
 
 from hydro_ros import ros_interface as ri
-from hydro_ros.lockstep import LockstepStepping
+from hydro_ros.lockstep import LockstepStepping, LoopLatency
 from hydro_plant.scenario import resolve
 
 # the suite's nodes (executables) -> their skeletons (node classes the container loads):
@@ -113,8 +110,7 @@ class SkeletonPlant(_Skeleton):
             command_timeout=self.get_parameter_or("command_timeout").value or 0.05,
             holding=bool(self.get_parameter_or("hold").value), mode=self.mode,
             timeout_log=ri.BurstLog(self.get_logger(), "command timeouts (valves at null)"))
-        self.step_walls: dict[int, float] = {}
-        self.latencies: collections.deque = collections.deque(maxlen=20000)
+        self.latency = LoopLatency()
         if self.mode == "realtime":
             self.create_timer(self.period, self.stepping.tick)
         else:
@@ -128,16 +124,12 @@ class SkeletonPlant(_Skeleton):
 
     def _on_command(self, msg: JointState) -> None:
         step = ri.step_of_stamp(msg.header.stamp, self.period)
-        sent = self.step_walls.pop(step, None)
-        if sent is not None:
-            self.latencies.append(time.monotonic() - sent)
+        self.latency.command_in(step)
         self.stepping.accept(step, 0.0)
 
     def _advance(self, command: float) -> None:
         self.steps += 1
-        self.step_walls[self.steps] = time.monotonic()
-        if len(self.step_walls) > 5000:
-            del self.step_walls[next(iter(self.step_walls))]
+        self.latency.measurement_out(self.steps)
         self._publish()
 
     def _publish(self) -> None:
@@ -152,13 +144,11 @@ class SkeletonPlant(_Skeleton):
         self.pub_truth.publish(self.msg_truth)
 
     def values(self) -> dict:
-        st, lat = self.stepping, sorted(self.latencies)
-        p50 = f"{1e3 * lat[len(lat) // 2]:.3f}" if lat else "nan"
-        p99 = f"{1e3 * lat[min(len(lat) - 1, int(0.99 * len(lat)))]:.3f}" if lat else "nan"
+        st = self.stepping
         return {"steps": self.steps, "late_commands": st.late, "command_timeouts": st.timeouts,
                 "command_timeouts_after_startup": st.timeouts_after_startup,
                 "rejected_commands": 0, "steps_without_command": st.missing,
-                "command_latency_p50_ms": p50, "command_latency_p99_ms": p99}
+                **self.latency.diagnostic_values()}
 
 
 class SkeletonTrajectory(_Skeleton):

@@ -147,10 +147,6 @@ class ForeignWatch:
                 if not is_unknown(p):
                     self.met.setdefault(str(p), None)
 
-    def named(self, seen: list[dict[str, str]]) -> list[dict[str, str]]:
-        """Return publishers as `PublisherGuard.seen_json` gives them, each named by its GID."""
-        return named_by_gid(seen, self.names)
-
     def report(self) -> list[str]:
         """Return what was met, one line each, in the order met."""
         return list(self.met)
