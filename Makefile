@@ -37,14 +37,16 @@ experiments: venv
 		$(VENV)/bin/hydro sim --scenario $$s --json results/$$s.json --plot results/$$s.png || exit 1; done
 
 # Every test, the ament linter tests (test_flake8.py, test_pep257.py in each package) included:
-# what CI's .ci/run calls. Two passes: the tests that start no ROS 2 node on JOBS workers
-# (pytest-xdist), then the DDS tests one at a time (several suites at once on two cores would
-# measure the machine, not the suite); both always run, and it fails if either does.
+# what CI's .ci/run calls. Two passes: every test but the realtime ones on JOBS workers
+# (pytest-xdist; the DDS tests first, each worker on a ROS domain of its own, the tests of one
+# module-scoped launch on one worker), then the realtime tests (a loop at 1 kHz on the wall
+# clock) one at a time beside nothing else; both always run, and it fails if either does.
 JOBS ?= 2
 test: venv
 	@status=0; \
-	$(PY) -m pytest -q -n $(JOBS) -m "not dds" --durations=10 $(TESTS) || status=1; \
-	$(PY) -m pytest -q -m dds --durations=15 $(TESTS) || status=1; \
+	$(PY) -m pytest -q -n $(JOBS) --dist loadgroup -m "not realtime" --durations=15 $(TESTS) \
+		|| status=1; \
+	$(PY) -m pytest -q -m realtime --durations=6 $(TESTS) || status=1; \
 	exit $$status
 
 # The fast tier, in under 2 minutes: no test that starts ROS 2 nodes or DDS (marked dds), nor the

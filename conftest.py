@@ -28,6 +28,9 @@ def _test_domain() -> int:
 # Every test run gets its own domain (unless one is given) and stays on this host.
 os.environ["ROS_DOMAIN_ID"] = str(_test_domain())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+# Each launch looks at its domain 1 s, not 4, before its nodes join: no earlier run left a node
+# on this one (every test stops what it starts); the tests of that look pass --discovery-wait 4
+os.environ.setdefault("HYDRO_DISCOVERY_WAIT", "1")
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
 
 
@@ -43,12 +46,29 @@ def pytest_collect_file(file_path, parent):
 
 
 def pytest_collection_modifyitems(config, items):
-    """Refuse a test that takes ros_node (DDS) unmarked dds: it would slip into make test-fast."""
+    """
+    Refuse a test that takes ros_node (DDS) unmarked dds, or marked realtime but not dds: it
+    would slip into make test-fast. Then order the run for make test's workers: the DDS tests
+    first, then the slow ones, the rest last (a long test left for the end holds the run up);
+    the tests that share a module-scoped fixture (one suite launch, one recorded bag) on one
+    worker (an xdist_group of their module, for --dist loadgroup), so it is made once.
+    """
     unmarked = [item.nodeid for item in items if "ros_node" in getattr(item, "fixturenames", ())
                 and item.get_closest_marker("dds") is None]
+    unmarked += [item.nodeid for item in items if item.get_closest_marker("realtime") is not None
+                 and item.get_closest_marker("dds") is None]
     if unmarked:
-        raise pytest.UsageError("tests that take ros_node must be marked dds: "
-                                + ", ".join(unmarked))
+        raise pytest.UsageError("tests that take ros_node or are marked realtime must be marked "
+                                "dds: " + ", ".join(unmarked))
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        shared = info is not None and any(
+            d.scope == "module" for defs in info.name2fixturedefs.values() for d in defs
+            if d.baseid and item.nodeid.startswith(d.baseid) and "::" not in d.baseid)
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
+    items.sort(key=lambda item: 0 if item.get_closest_marker("dds") is not None
+               else 1 if item.get_closest_marker("slow") is not None else 2)
 
 
 @pytest.fixture(scope="session")

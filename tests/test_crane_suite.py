@@ -149,6 +149,7 @@ def test_swap_faults_and_failover_on_the_crane(crane_run, tmp_path):
 
 
 @pytest.mark.dds
+@pytest.mark.realtime               # 1 kHz on the wall clock: make test runs it alone, last
 def test_the_crane_runs_in_realtime(tmp_path):
     """Realtime at 1 kHz on the wall clock: the run completes and every joint stays in its range
     (timing, not tracking, is load-dependent here)."""

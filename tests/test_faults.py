@@ -192,6 +192,7 @@ def test_controller_answers_non_finite_inputs_with_the_valve_at_null(ros_node):
         stop_node(proc)
 
 
+@pytest.mark.realtime               # 1 kHz on the wall clock: make test runs it alone, last
 def test_realtime_controller_goes_to_a_safe_state_when_measurements_go_stale(ros_node):
     from hydro_ros import ros_interface as ri
     from hydro_plant.plant import HydrostaticPlant

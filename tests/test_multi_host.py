@@ -259,6 +259,7 @@ def said_about_the_break(node_log: str, down: float) -> list[str]:
     return out
 
 
+@pytest.mark.realtime               # 1 kHz on the wall clock: make test runs it alone, last
 def test_a_300_ms_link_break_in_realtime_goes_safe_and_recovers_by_itself(hosts, tmp_path):
     from rosbags.typesys import Stores, get_typestore
 

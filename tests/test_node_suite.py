@@ -103,6 +103,7 @@ def test_offshore_over_dds_feeds_exact_linearization_the_imu_heel_bit_for_bit(tm
     assert 0.0 < np.std(dds["heel_measured"] - dds["heel"]) < np.radians(0.2)
 
 
+@pytest.mark.realtime               # 1 kHz on the wall clock: make test runs it alone, last
 def test_realtime_run_at_1khz_completes_and_reports_late_commands(tmp_path):
     temp = tmp_path / "tmp"
     temp.mkdir()

@@ -188,13 +188,14 @@ class LockstepStepping(Generic[Command]):
 
     def start(self) -> str:
         """~/start: release a held plant (and step if the held step's command is already in)."""
-        was = self.holding
+        if not self.holding:
+            return "already running"          # a request sent again: its answer was lost
         self.holding = False
         self.published_wall = self.clock()
         in_already = self.command_step == self.plant.steps
-        if was and self.mode == "lockstep" and in_already and not self.finished:
+        if self.mode == "lockstep" and in_already and not self.finished:
             self._advance(self.command)
-        return "started" if was else "already running"
+        return "started"
 
     def accept(self, step: int, command: Command) -> None:
         """Take a valid command for `step`; lockstep steps on it if it is the current one's."""

@@ -204,7 +204,10 @@ def test_a_held_plant_steps_only_after_start_even_if_the_command_is_in():
     assert plant.applied == [] and st.holding
     assert st.start() == "started"
     assert plant.applied == [1.5]               # the command of the held step was already in
+    # a request sent again (its answer lost) changes nothing: not the step, not the timing
+    published, clock.t = st.published_wall, clock.t + 1.0
     assert st.start() == "already running" and plant.steps == 1
+    assert st.published_wall == published
 
 
 def test_stepping_stops_at_the_final_step():

@@ -6,7 +6,7 @@ import os
 import sys
 from typing import Callable
 
-from hydro_plant.parameters import ParameterError
+from hydro_common.errors import ParameterError
 
 from .errors import UserError
 
@@ -33,7 +33,14 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """
+    Return hydro's parser: every subcommand with its options, or only `only`'s.
+
+    `only` (a subcommand, or "" for none): the others are listed by name and help line but
+    their modules are not imported, so a command starts without the imports of every other
+    (`hydro bag info` needs no scipy.signal).
+    """
     import importlib
 
     from .arguments import OneLineParser
@@ -43,6 +50,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate, control, record and replay the hydrostatic keel drive.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, helptext) in SUBCOMMANDS.items():
+        if only is not None and name != only:
+            sub.add_parser(name, help=helptext)
+            continue
         mod = importlib.import_module(f"hydro_bringup.commands.{module}")
         p = sub.add_parser(name, help=helptext, description=mod.__doc__,
                            formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -52,7 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    # the subcommand is the first word that is no option (hydro itself takes none with a value)
+    chosen = next((word for word in argv if not word.startswith("-")), "")
+    parser = build_parser(chosen if chosen in SUBCOMMANDS else "")
     args = parser.parse_args(argv)
     run: Callable[[argparse.Namespace], int] | None = getattr(args, "run", None)
     if run is None:

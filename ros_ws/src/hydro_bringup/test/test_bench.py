@@ -33,6 +33,8 @@ DDS = {"dds_loop": f"duration=0.2, arrangements={DEFAULT_ONLY}",
        "realtime_floor": "duration=0.5",
        "foxglove": "duration=0.2, rounds=1",
        "publish_cost": "count=100, history_count=500, runs=1"}
+# those that run the loop at 1 kHz on the wall clock
+REALTIME = ("realtime", "realtime_floor")
 
 
 def _rows_of(output: Path, names) -> dict[str, list[dict]]:
@@ -87,25 +89,38 @@ def test_the_dask_benchmark_runs(tmp_path, monkeypatch):
     assert len(rows) == 2 and "2 samples" in rows[0]["figure"]
 
 
-@pytest.mark.dds
-def test_the_dds_benchmarks_run(tmp_path):
+def _run_in_a_process(names: dict, tmp_path: Path) -> dict[str, list[dict]]:
+    """Run `names` (name -> keyword arguments as code) in one process; their stored rows."""
     output = tmp_path / "benchmarks.md"
     code = "\n".join(
         ["import functools, sys", "from hydro_bringup.bench import benchmarks as bench"]
         + [f"bench.BENCHMARKS[{name!r}] = functools.partial(bench.BENCHMARKS[{name!r}], "
-           f"{kwargs})" for name, kwargs in DDS.items()]
-        + [f"sys.exit(bench.main({[*DDS, '--output', str(output)]!r}))"])
+           f"{kwargs})" for name, kwargs in names.items()]
+        + [f"sys.exit(bench.main({[*names, '--output', str(output)]!r}))"])
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
-    rows = _rows_of(output, DDS)
-    for name in DDS:
+    rows = _rows_of(output, names)
+    for name in names:
         # a late-command share of 0 % is a real figure; p99 latency may be unknown on 0.5 s
         _check([r for r in rows[name] if "p99" not in r["figure"]])
+    return rows
+
+
+@pytest.mark.dds
+def test_the_lockstep_dds_benchmarks_run(tmp_path):
+    rows = _run_in_a_process({name: DDS[name] for name in DDS if name not in REALTIME}, tmp_path)
     assert rows["recorder"][0]["note"] == "1000/s: 200/200"
-    assert len(rows["dds_loop"]) == 1 and len(rows["realtime"]) == 4
+    assert len(rows["dds_loop"]) == 1
+    assert len(rows["foxglove"]) == 3 and len(rows["publish_cost"]) == 3
+
+
+@pytest.mark.dds
+@pytest.mark.realtime               # 1 kHz on the wall clock: run alone (make test's last pass)
+def test_the_realtime_benchmarks_run(tmp_path):
+    rows = _run_in_a_process({name: DDS[name] for name in REALTIME}, tmp_path)
+    assert len(rows["realtime"]) == 4
     # the floor beside the suite, with and without recording: late % and p99 of each, the CPU
     floor = rows["realtime_floor"]
     assert len(floor) == 10 and sum("the floor" in r["figure"] for r in floor) == 4
     assert all(r["value"] > 0 for r in floor if "CPU" in r["figure"])
-    assert len(rows["foxglove"]) == 3 and len(rows["publish_cost"]) == 3

@@ -127,3 +127,22 @@ def test_a_foreign_publisher_met_before_its_name_is_named_by_its_gid():
         {"node": "intruder", "namespace": "/", "gid": "0102", "topic": "/valve_command"},
         {"node": "other", "namespace": "/", "gid": "ffff", "topic": "/valve_command"}]
     assert watch.report() == ["/intruder on /valve_command (endpoint gid 0102)"]
+
+
+def test_the_look_at_the_domain_is_four_seconds_unless_told_and_refuses_a_bad_value(
+        monkeypatch):
+    from hydro_bringup.launch.domain_check import (DISCOVERY_WAIT, DISCOVERY_WAIT_VARIABLE,
+                                                   discovery_wait)
+    from hydro_bringup.launch.processes import LaunchError
+
+    monkeypatch.delenv(DISCOVERY_WAIT_VARIABLE, raising=False)
+    assert discovery_wait() == DISCOVERY_WAIT == 4.0
+    monkeypatch.setenv(DISCOVERY_WAIT_VARIABLE, "0.5")
+    assert discovery_wait() == 0.5
+    for bad in ("soon", "-1", "nan", "61"):
+        monkeypatch.setenv(DISCOVERY_WAIT_VARIABLE, bad)
+        with pytest.raises(LaunchError, match=f"HYDRO_DISCOVERY_WAIT='{bad}': must be a time"):
+            discovery_wait()
+    out = hydro("launch", "--scenario", "nominal", "--discovery-wait", "90")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert "--discovery-wait must be in [0, 60] s, got 90" in out.stderr

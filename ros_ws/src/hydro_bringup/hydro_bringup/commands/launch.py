@@ -81,6 +81,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="when suite nodes are on the domain at start, wait this long [s] for them "
                         "to leave before refusing (default 25: a process killed a moment ago "
                         "stays on the graph until its 20 s DDS lease ends)")
+    p.add_argument("--discovery-wait", type=float, metavar="S",
+                   help="look at the domain this long [s] before the nodes join it (default "
+                        "HYDRO_DISCOVERY_WAIT if set, else 4: an idle participant is seen only "
+                        "when it next announces itself, every 3 s in Fast DDS)")
     p.add_argument("--discovery", choices=DISCOVERY_RANGES, metavar="RANGE",
                    help="how far DDS discovery reaches: LOCALHOST (this host only), SUBNET, OFF "
                         "or SYSTEM_DEFAULT (default ROS_AUTOMATIC_DISCOVERY_RANGE if set, else "
@@ -238,6 +242,8 @@ def run(args: argparse.Namespace) -> int:
                         f"({', '.join((*COMPOSABLE, 'recorder', 'live_view'))})")
     if not 0.0 <= args.busy_wait <= 600.0:
         raise UserError(f"--busy-wait must be in [0, 600] s, got {args.busy_wait:g}")
+    if args.discovery_wait is not None and not 0.0 <= args.discovery_wait <= 60.0:
+        raise UserError(f"--discovery-wait must be in [0, 60] s, got {args.discovery_wait:g}")
     scenario = resolve(args.scenario)
     if args.duration is not None:
         check_duration("--duration", args.duration, scenario.control_period)
@@ -322,7 +328,8 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     from hydro_bringup.launch.run import OBSERVER_NODES, SuiteConfig, run_suite
 
     cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
-                      netns=args.netns_of, busy_wait=args.busy_wait, node_params=args.params_of,
+                      netns=args.netns_of, busy_wait=args.busy_wait,
+                      discovery_wait=args.discovery_wait, node_params=args.params_of,
                       observer=args.observer, controller=law, mode=args.mode, swaps=swaps,
                       duration=args.duration, standby=not args.no_standby, log_dir=log_dir,
                       record=Path(args.record).resolve() if args.record else None,

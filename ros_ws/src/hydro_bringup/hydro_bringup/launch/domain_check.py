@@ -15,6 +15,7 @@ ends with an error naming it (its figures are not the scenario's).
 """
 from __future__ import annotations
 
+import math
 import os
 import time
 
@@ -34,6 +35,9 @@ SUITE_NODES = (*NAMES, "hydro_launch_monitor")
 # after it started here (10 trials, 2026-12-19), so a 3 s look missed a held plant once in a
 # full test run (the run then met it mid-way and failed, as it should, but did not refuse)
 DISCOVERY_WAIT = 4.0
+# the variable that sets another look [s] (hydro launch --discovery-wait S says it once): the
+# tests, each run on a domain of its own that no earlier run left a node on, look for 1 s
+DISCOVERY_WAIT_VARIABLE = "HYDRO_DISCOVERY_WAIT"
 # s it then waits for suite nodes it saw to leave before it refuses: a process killed a moment
 # ago stays on the graph until its DDS lease (Fast DDS: 20 s) runs out
 BUSY_WAIT = 25.0
@@ -50,6 +54,20 @@ def domain_id() -> int:
         return int(os.environ.get("ROS_DOMAIN_ID", "0") or 0)
     except ValueError:
         return 0
+
+
+def discovery_wait() -> float:
+    """Return the look at the domain [s]: HYDRO_DISCOVERY_WAIT if set, else DISCOVERY_WAIT."""
+    given = os.environ.get(DISCOVERY_WAIT_VARIABLE, "").strip()
+    if not given:
+        return DISCOVERY_WAIT
+    try:
+        wait = float(given)
+    except ValueError:
+        wait = math.nan
+    if not 0.0 <= wait <= 60.0:
+        raise LaunchError(f"{DISCOVERY_WAIT_VARIABLE}={given!r}: must be a time in [0, 60] s")
+    return wait
 
 
 def is_suite_node(name: str) -> bool:

@@ -36,6 +36,7 @@ COMPOSABLE = NAMES
 # what shares a process by default: every node (the recorder always runs alone), on one
 # executor: the best measured in lockstep and in realtime (docs/benchmarks.md, docs/nodes.md)
 DEFAULT_COMPOSE = "all"
+START_RESEND = 2.0         # s of wall time before the plant's ~/start is asked again
 
 
 def parse_compose(text: str) -> list[list[str]]:
@@ -97,6 +98,8 @@ class SuiteConfig:
     foxglove: tuple | None = None
     # s to wait for suite nodes already on the domain to leave before refusing to start
     busy_wait: float = 25.0
+    # s to look at the domain before the nodes join it; None: HYDRO_DISCOVERY_WAIT, else 4
+    discovery_wait: float | None = None
     # node name -> network namespace (ip netns) its process runs in (a container: its first node)
     netns: dict = field(default_factory=dict)
     # node name -> {parameter: value} set at its start over the suite's own (hydro launch --param)
@@ -420,10 +423,12 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
     """Run the suite with the node logs in `log_dir` (run_suite)."""
     from hydro_ros.node_runner import START_GATE
 
-    from .domain_check import DomainBusy, ForeignWatch, loop_rules, refuse_if_busy
+    from .domain_check import (DomainBusy, ForeignWatch, discovery_wait, loop_rules,
+                               refuse_if_busy)
     from .fault_injector import INJECTED
 
     scenario = cfg.scenario
+    look = discovery_wait() if cfg.discovery_wait is None else cfg.discovery_wait
     final_step = loop_steps(cfg.duration or scenario.duration, scenario.control_period)
     processes = node_processes(cfg, str(Path(scenario.source).resolve()), log_dir)
     kills = sorted((int(round(f.start / scenario.control_period)), f.node) for f in cfg.faults
@@ -446,7 +451,7 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
         for p in processes:
             p.start({**os.environ, START_GATE: str(gate)})
         try:
-            refuse_if_busy(node, executor, qualified(MONITOR), busy_wait=cfg.busy_wait,
+            refuse_if_busy(node, executor, qualified(MONITOR), wait=look, busy_wait=cfg.busy_wait,
                            say=lambda line: print(f"hydro launch: {line}", file=sys.stderr))
         except DomainBusy:
             stop_all(processes)
@@ -691,11 +696,17 @@ def _start_when_ready(node, executor, processes: list[NodeProcess], monitor: Mon
         if time.monotonic() > deadline:
             raise LaunchError("the plant's ~/start service did not come up")
         executor.spin_once(timeout_sec=0.1)
-    future = client.call_async(Trigger.Request())
-    while not future.done():
+    # sent again each START_RESEND s unanswered: a server whose writer has not yet matched the
+    # client's reader drops its response (rmw_fastrtps: "failed to send response (timeout)");
+    # the plant answers a second request "already running"
+    futures, sent = [client.call_async(Trigger.Request())], time.monotonic()
+    while not any(f.done() for f in futures):
         _check_alive(processes)
         if time.monotonic() > deadline:
             raise LaunchError("the plant did not answer ~/start")
+        if time.monotonic() - sent > START_RESEND:
+            futures.append(client.call_async(Trigger.Request()))
+            sent = time.monotonic()
         executor.spin_once(timeout_sec=0.1)
 
 
