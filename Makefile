@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# numba's on-disk cache for every target (the demo, the tests as conftest.py sets it, the bench)
+export NUMBA_CACHE_DIR ?= $(CURDIR)/$(VENV)/numba_cache
 PACKAGES := hydro_common hydro_ros hydro_plant hydro_observer hydro_controller ros_ws/src/hydro_bringup
 PKG_SOURCES := $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
 TESTS := $(wildcard hydro_common/test hydro_ros/test hydro_plant/test hydro_observer/test hydro_controller/test ros_ws/src/hydro_bringup/test tests)
@@ -19,6 +21,15 @@ $(STAMP): requirements.txt $(PKG_SOURCES)
 		$(foreach p,$(PACKAGES),-e $(p))
 	@# setup.cfg puts ROS executables in $(VENV)/lib/<pkg>/ (as ros2 run expects); put hydro on PATH
 	ln -sf ../lib/hydro_bringup/hydro $(VENV)/bin/hydro
+	@# compile the numba kernels into their on-disk cache (cache=True) once, as a build would,
+	@# where the tests and the nodes load them (about 70 s of CPU; a source changed since
+	@# compiles again on first use)
+	@echo "compiling the numba kernels (about a minute)..."
+	@for s in nominal offshore multi_axis; do \
+		$(VENV)/bin/hydro sim --scenario $$s --controller all --duration 0.01 >/dev/null || exit 1; done
+	@$(VENV)/bin/hydro sim --scenario nominal --observer bilinear --duration 0.01 >/dev/null
+	@for s in mismatch multi_axis_robust; do $(VENV)/bin/hydro sweep --scenario $$s --duration 0.01 \
+		--samples 2 --vary payload_factor=0.9:1.1 --controller all >/dev/null 2>&1 || exit 1; done
 	@touch $(STAMP)
 
 # The main job: the node suite over DDS on the demo scenario (mismatch + wave slams), lockstep,

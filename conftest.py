@@ -5,6 +5,7 @@ Helpers that tests import (spin_until, the hydro command, process trees) are in 
 """
 from __future__ import annotations
 
+import itertools
 import os
 import sys
 import zlib
@@ -49,8 +50,8 @@ def pytest_collection_modifyitems(config, items):
     """
     Refuse a test that takes ros_node (DDS) unmarked dds, or marked realtime but not dds: it
     would slip into make test-fast. Then order the run for make test's workers: the DDS tests
-    first, then the slow ones, the rest last (a long test left for the end holds the run up);
-    the tests that share a module-scoped fixture (one suite launch, one recorded bag) on one
+    and the slow ones first, taken in turn, the rest last (a long test left for the end holds
+    the run up); the tests that share a module-scoped fixture (one suite launch, one recorded bag) on one
     worker (an xdist_group of their module, for --dist loadgroup), so it is made once.
     """
     unmarked = [item.nodeid for item in items if "ros_node" in getattr(item, "fixturenames", ())
@@ -67,8 +68,15 @@ def pytest_collection_modifyitems(config, items):
             if d.baseid and item.nodeid.startswith(d.baseid) and "::" not in d.baseid)
         if shared:
             item.add_marker(pytest.mark.xdist_group(item.nodeid.split("::")[0]))
-    items.sort(key=lambda item: 0 if item.get_closest_marker("dds") is not None
-               else 1 if item.get_closest_marker("slow") is not None else 2)
+    dds = [item for item in items if item.get_closest_marker("dds") is not None]
+    slow = [item for item in items if item.get_closest_marker("slow") is not None
+            and item.get_closest_marker("dds") is None]
+    rest = [item for item in items if item.get_closest_marker("slow") is None
+            and item.get_closest_marker("dds") is None]
+    # a DDS test, then a slow one: a launch (which waits on discovery as much as it computes)
+    # beside a simulation keeps both cores busy
+    paired = [item for pair in itertools.zip_longest(dds, slow) for item in pair if item is not None]
+    items[:] = paired + rest
 
 
 @pytest.fixture(scope="session")

@@ -74,22 +74,36 @@ def _typestore():
 
 def _type_name(msg) -> str:
     """Return `pkg/msg/Type` of an rclpy message."""
-    return f"{type(msg).__module__.split('.')[0]}/msg/{type(msg).__name__}"
+    return _plan(type(msg))[0]
+
+
+@lru_cache(maxsize=None)
+def _plan(kind: type) -> tuple[str, type, tuple[tuple[str, str], ...]]:
+    """(`pkg/msg/Type`, its rosbags class, (field, how) for each field) of an rclpy message type."""
+    name = f"{kind.__module__.split('.')[0]}/msg/{kind.__name__}"
+    fields = []
+    for field, spec in kind.get_fields_and_field_types().items():
+        how = ("array" if spec.startswith(("sequence<double", "double[")) else
+               "messages" if "/" in spec and (spec.startswith("sequence<") or spec.endswith("]"))
+               else "message" if "/" in spec else "plain")
+        fields.append((field, how))
+    return name, _typestore().types[name], tuple(fields)
 
 
 def _as_rosbags(msg):
     """Return an rclpy message as the rosbags message of the same type and values."""
+    _, rosbags_type, fields = _plan(type(msg))
     values = {}
-    for field, kind in msg.get_fields_and_field_types().items():
+    for field, how in fields:
         v = getattr(msg, field)
-        if hasattr(v, "get_fields_and_field_types"):
+        if how == "message":
             v = _as_rosbags(v)
-        elif isinstance(v, list) and v and hasattr(v[0], "get_fields_and_field_types"):
+        elif how == "messages":
             v = [_as_rosbags(x) for x in v]
-        elif kind.startswith(("sequence<double", "double[")):
+        elif how == "array":
             v = np.asarray(v, dtype=np.float64)
         values[field] = v
-    return _typestore().types[_type_name(msg)](**values)
+    return rosbags_type(**values)
 
 
 def cdr(msg) -> bytes:

@@ -1,10 +1,13 @@
 """
-Issue 21 end to end: record the mismatched keel over DDS, identify it from the bags, design from it.
+Issue 21 end to end: the mismatched keel's recorded runs, identified from the bags, designed from.
 
 Two lockstep runs of `identification.yaml` (payload x1.3, inertia x1.2, friction x3, noise on),
-one tack each way, recorded by `hydro launch --record`; `hydro identify` reads their
-measurements only (it never opens `truth`), writes the set, and a scenario with
-`design_params:` that set runs on the same keel.
+one tack each way, as `hydro launch --record` writes them: written offline by the recorder's
+own writer from `hydro sim`'s loop (hydro_testing.offline_bag; that a recording over DDS holds
+the same, to the byte, is `test_bags.py::test_a_recorded_suite_run_is_the_offline_bag...`, and
+for the crane's three joints `test_crane_suite.py::test_the_crane_bag_holds_every_joint...`).
+`hydro identify` reads their measurements only (it never opens `truth`), writes the set, and a
+scenario with `design_params:` that set runs on the same keel.
 """
 from __future__ import annotations
 
@@ -13,20 +16,26 @@ import json
 import pytest
 
 from hydro_testing import hydro
+from hydro_testing.offline_bag import write_run_bag
+
+pytestmark = pytest.mark.slow       # 12 s runs written to bags, then identified: 10-40 s each
+
+
+def recorded(directory, scenario: str):
+    """The bag of `hydro launch --scenario SCENARIO --record DIRECTORY` (the whole run)."""
+    from hydro_plant.scenario import resolve
+
+    write_run_bag(directory, scenario, resolve(scenario).duration)
+    return directory
+
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp("identify")
-    out = []
-    for name, scenario in (("there", "identification"), ("back", "identification_back")):
-        res = hydro("launch", "--scenario", scenario, "--record", str(root / name))
-        assert res.returncode == 0, res.stderr
-        out.append(root / name)
-    return out
+    return [recorded(root / name, scenario)
+            for name, scenario in (("there", "identification"), ("back", "identification_back"))]
 
 
-@pytest.mark.dds
-@pytest.mark.slow
 def test_identified_from_recorded_bags_within_the_issues_margins(bags, tmp_path):
     from hydro_controller.closed_loop import run
     from hydro_plant.scenario import parse, resolve
@@ -59,16 +68,13 @@ def test_identified_from_recorded_bags_within_the_issues_margins(bags, tmp_path)
                  "2").returncode == 0
 
 
-@pytest.mark.dds
-@pytest.mark.slow
 def test_the_crane_identified_per_joint_from_its_bag(tmp_path):
-    """`multi_axis` recorded over DDS: its masses and each joint's drive, read from the bag."""
+    """`multi_axis`'s recorded run: its masses and each joint's drive, read from the bag."""
     from hydro_plant.scenario import resolve
     from hydro_plant.system import load
 
     bag, params, report = tmp_path / "crane", tmp_path / "arm.yaml", tmp_path / "arm.json"
-    res = hydro("launch", "--scenario", "multi_axis", "--record", str(bag))
-    assert res.returncode == 0, res.stderr
+    recorded(bag, "multi_axis")
     res = hydro("identify", str(bag), "--out", str(params), "--json", str(report))
     assert res.returncode == 0, res.stderr
     found = json.loads(report.read_text())

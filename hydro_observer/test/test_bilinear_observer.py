@@ -22,7 +22,7 @@ def make(design="lqe", measure_speed=True, model=None):
         measure_speed=measure_speed))
 
 
-# 20 000 RK4 steps with a matrix exponential each: 2-20 s per case
+# 20 000 RK4 steps of plant and observer: 1-4 s per case
 @pytest.mark.slow
 @pytest.mark.parametrize("design, measure_speed", [("lqe", True), ("bandwidth", False)])
 def test_estimation_error_follows_linear_dynamics_whatever_the_input(design, measure_speed):
@@ -43,6 +43,8 @@ def test_estimation_error_follows_linear_dynamics_whatever_the_input(design, mea
     h, T = 1e-5, 0.2
     worst = 0.0
     u = 0.0
+    # the error's prediction e^{F t} eps0, step by step: e^{F (k+1) h} = e^{F h} e^{F k h}
+    step, predicted = expm(F * h), eps0
     for k in range(int(T / h)):
         if k % 500 == 0:                               # a new random valve voltage every 5 ms
             u = rng.uniform(-8.0, 8.0)
@@ -59,7 +61,7 @@ def test_estimation_error_follows_linear_dynamics_whatever_the_input(design, mea
         k4 = joint(z + h * k3)
         z = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         x, x_hat = z[:3], z[3:]
-        predicted = expm(F * (k + 1) * h) @ eps0
+        predicted = step @ predicted
         actual = np.append(x, d_true) - x_hat
         scale = np.array([1e-3, 1e-2, 1e5, 1e3])
         worst = max(worst, float(np.abs((actual - predicted) / scale).max()))

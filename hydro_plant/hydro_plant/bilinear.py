@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from .parameters import PlantParameters
 
@@ -176,6 +175,8 @@ def identify(u: np.ndarray, states: np.ndarray, dt: float,
     if len(u) < 50:
         raise ValueError(f"identify needs at least 50 samples, got {len(u)}")
     window = max(5, int(round(smoothing_window / dt)) | 1)
+    from scipy.signal import savgol_filter      # (1 s to import: only where a fit is made)
+
     xs = savgol_filter(x, window, 3, axis=0)
     xd = savgol_filter(x, window, 3, deriv=1, delta=dt, axis=0)
     # shift by half a sample: the derivative at t_k + dt/2 is driven by u_k

@@ -73,7 +73,9 @@ def test_an_interrupted_sweep_says_how_to_go_on(tmp_path):
     from hydro_testing import interrupt, start_hydro
 
     out = tmp_path / "r.jsonl"
-    args = [*SWEEP[:SWEEP.index("--samples")], "--samples", "400", "--seed", "3", "--controller",
+    # 4000 runs: 30 s or so, so the interrupt sent after the 10 % line always finds it running (of
+    # 400, all were done, 3 s in, before a loaded test process had sent it)
+    args = [*SWEEP[:SWEEP.index("--samples")], "--samples", "4000", "--seed", "3", "--controller",
             "nec", "--threads", "1", "--out", str(out)]
     proc = start_hydro(*args)
     # the progress line at 10 %: the sweep is running, some results are in the file
@@ -84,7 +86,7 @@ def test_an_interrupted_sweep_says_how_to_go_on(tmp_path):
     assert line.startswith("hydro sweep: interrupted after ") and line.endswith(
         f"go on with the same command and --resume --out {out}"), line
     ran = int(line.split("after ")[1].split(" runs run")[0])
-    assert 40 <= ran < 400 and len(out.read_text().splitlines()) - 1 >= 40
+    assert 400 <= ran < 4000 and len(out.read_text().splitlines()) - 1 >= 400
 
 
 def mismatch_digest(duration: float = 0.1) -> str:
