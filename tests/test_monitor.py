@@ -126,3 +126,34 @@ def test_the_monitor_waits_for_a_topic_whose_tail_is_still_held_back():
     wall = time.monotonic() - started
     assert monitor.behind(steps) == [] and monitor.newest[ri.VALVE_COMMAND] == steps - 1
     assert 1.5 + 0.5 < wall < 1.5 + 2.5 + 2.0, wall
+
+
+def diagnostics(*names: str):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+    return DiagnosticArray(status=[DiagnosticStatus(name=n) for n in names])
+
+
+@pytest.mark.parametrize("reporting, settle", [
+    (("hydro_plant: plant", "hydro_controller: nec_controller"), (0.2, 1.0)),
+    (("hydro_plant: plant",), (1.5, 2.5)),          # the controller died: no more reports
+])
+def test_the_end_waits_for_a_diagnostics_round_from_every_node_and_no_longer(reporting, settle):
+    """The figures read the nodes' last diagnostics (1 Hz): a round after the end, at most 1.5 s."""
+    steps = 30
+    node = FakeNode()
+    monitor = RawMonitor(node, PERIOD, {ri.TRUTH: JointState})
+    node.callbacks[ri.DIAGNOSTICS](diagnostics("hydro_plant: plant",
+                                               "hydro_controller: nec_controller"))
+
+    class Reporting(Wire):
+        def spin_once(self, timeout_sec: float) -> None:
+            super().spin_once(timeout_sec)
+            if self.spins == steps + 1 + 8:             # ~0.4 s after the last truth
+                node.callbacks[ri.DIAGNOSTICS](diagnostics(*reporting))
+
+    wire = Reporting(node, list(range(steps + 1)))
+    started = time.monotonic()
+    loop = spin_to_end(wire, monitor, steps, stall_timeout=60.0, each_spin=lambda: None,
+                       stalled=str)
+    after = time.monotonic() - started - loop          # the wall time from the last truth
+    assert settle[0] <= after < settle[1], after

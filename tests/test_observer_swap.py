@@ -136,25 +136,15 @@ def test_without_a_standby_the_controller_holds_the_keel_and_says_so(ros_node, t
     assert abs(q[-1] - q[-500]) < 1e-3                      # the keel holds (leakage drift only)
 
 
-# Flaky since 2026-12-15 (1 of 3 runs then ended on nec_observer after the swap). Found and fixed
-# 2026-12-20: the late observer, shadowing in its own process, lags the loop by 150-340 steps and,
-# swapped in, answers that backlog first, while the lockstep failover counted 0.5 s from the step's
-# wait and not from the observer's silence (now both: supervision.py); and a lag of more than 1000
-# steps on one of its topics killed it (KeyError in StampSync, now dropped and counted). Made to lag
-# on purpose (nice 19 beside a busy loop) it failed over at the swap in 2 of 2 runs before the
-# fixes (one with the KeyError); after them the first such run swapped and five later ones failed
-# over, starved 1900-2440 steps behind (below): the crash is gone, the swap under load is not shown.
-# Still open: 2 of 40 runs after the fixes failed; the one captured failed over at the swap step,
-# 0.6 s after the late observer logged its activation. What a probe showed (the late observer at
-# nice 19 beside a busy loop, its state logged at activation): the lockstep loop does not wait for
-# a shadow, so one in its own process that cannot keep up falls behind (1900-2440 steps at the
-# swap) and its inputs of different topics no longer line up (StampSync dropped 470-2360 steps,
-# measurements waited for commands it did not have); activated (confirmed in 0.1 s), it could not
-# answer the swap step, and the failover was right. Not done: a lockstep swap that waits until
-# the target has caught up.
-@pytest.mark.xfail(strict=False, reason="2 of 40 runs failed (2026-12-20): a late shadow in its "
-                   "own process falls behind the lockstep loop and cannot answer the swap step "
-                   "within the failover time; a swap that waits for it is not done")
+# Flaky since 2026-12-15 (1 of 3 runs then ended on nec_observer after the swap). Fixed
+# 2026-12-20: the lockstep failover counts 0.5 s from the observer's silence as well as from the
+# step's wait (a late shadow swapped in answers its backlog first), and a lag of more than 1000
+# steps on one topic no longer kills it (KeyError in StampSync). Still 2 of 40 runs then failed
+# over at the swap step, 0.6 s after the late observer's activation: it republishes its last
+# estimate (an older step) on activation, which armed the 0.5 s failover at once, and a loaded
+# 2-core machine stalled it for longer. Since 2026-12-22 a lockstep swap waits for its target to
+# catch up (silent up to supervision.CATCH_UP_WALL = 2 s until it has answered the swap step;
+# hydro_controller/test/test_supervision.py), and one that does not is failed over with how far behind it was.
 def test_an_observer_started_while_the_loop_runs_joins_and_is_swapped_in(ros_node, tmp_path):
     from rosgraph_msgs.msg import Clock
 

@@ -15,9 +15,12 @@ answers its backlog first). Realtime: the newest measurement is more than
 K steps ahead of the newest estimate (sim time) and the observer has been silent for
 max(K T, 0.5 s) of wall time, so a merely late observer on a loaded machine is not
 failed. Failover is armed only once the active observer delivered, or `ACTIVATION_GRACE`
-after a switch (or after the observer confirmed its activation, if that came later). With
-no standby the controller holds the valve at null (safe state) until an observer delivers
-or appears.
+after a switch (or after the observer confirmed its activation, if that came later). A
+lockstep swap waits for its target to catch up: until the new observer has answered the
+switch step, it may be silent for `CATCH_UP_WALL` (not `failover_wall`) while the loop
+holds; one that does not catch up is failed over with how far behind it was. With no
+standby the controller holds the valve at null (safe state) until an observer delivers or
+appears.
 """
 from __future__ import annotations
 
@@ -29,6 +32,11 @@ from dataclasses import dataclass
 # can stall for a quarter second)
 MIN_FAILOVER_WALL = 0.5
 ACTIVATION_GRACE = 2.0        # s: a just-activated observer gets this long before another failover
+# s of silence a lockstep swap's target may keep before it has answered the switch step: a shadow
+# that lagged republishes its last estimate on activation (an old step), then works through its
+# backlog; a 2-core machine under load can stall it for longer than failover_wall (seen
+# 2026-12-20: failed over 0.6 s after its activation, 2 of 40 runs)
+CATCH_UP_WALL = 2.0
 
 
 def parse_schedule(text: str) -> list[tuple[float, str]]:
@@ -95,11 +103,30 @@ class ObserverSupervisor:
         self._waiting_since: float | None = None
         self._last_estimate_wall: float | None = None
         self._latest_estimate_step = -1
+        self._switch_step = 0
+        self._newest_since_switch = -1
+        self._caught_up = True                # the active observer answered the switch step
 
     @property
     def failover_wall(self) -> float:
         """Return the wall time [s] an estimate may be missing before failover: max(K T, 0.5 s)."""
         return max(self.timeout_periods * self.period, MIN_FAILOVER_WALL)
+
+    @property
+    def caught_up(self) -> bool:
+        """Return whether the active observer has answered the step it was switched in at."""
+        return self._caught_up
+
+    def behind(self) -> str:
+        """Return how far the active observer is behind its switch step, in words."""
+        if self._caught_up:
+            return "caught up"
+        newest = self._newest_since_switch
+        if newest < 0:
+            return f"no estimate since the switch at step {self._switch_step}"
+        lag = self._switch_step - newest
+        return (f"its newest estimate is of step {newest}, {lag} steps "
+                f"({lag * self.period:.3f} s) behind the switch at step {self._switch_step}")
 
     # --- swaps
     def plan(self, target: str, swap_at: float, observers: set[str], last_step: int) -> int | None:
@@ -157,6 +184,8 @@ class ObserverSupervisor:
         self._active_seen = True
         self._last_estimate_wall = now
         self._latest_estimate_step = max(self._latest_estimate_step, step)
+        self._newest_since_switch = max(self._newest_since_switch, step)
+        self._caught_up = self._caught_up or step >= self._switch_step
         self.safe_state = False
         return True
 
@@ -184,9 +213,12 @@ class ObserverSupervisor:
                 return None
             if now - self._waiting_since < self.failover_wall:
                 return None
-            # still delivering (older steps: a shadow's backlog after a swap) is late, not failed
+            # still delivering (older steps: a shadow's backlog after a swap) is late, not failed;
+            # a swap's target that has not caught up yet may be silent for longer
             heard = max(self._switch_wall, self._last_estimate_wall or self._switch_wall)
-            return min(waiting) if now - heard >= self.failover_wall else None
+            silence = (self.failover_wall if self._caught_up
+                       else max(self.failover_wall, CATCH_UP_WALL))
+            return min(waiting) if now - heard >= silence else None
         if measured_step is None:
             return None
         if measured_step - self._latest_estimate_step <= self.timeout_periods:
@@ -205,6 +237,8 @@ class ObserverSupervisor:
         standby = sorted(observers - {self.active})
         if standby:
             reason = f"failover: no estimate from '{self.active}'"
+            if not self._caught_up:
+                reason += f", which did not catch up ({self.behind()})"
             switch = self._switch(standby[0], step, reason, now, observers)
             assert switch is not None        # the standby is never the active one
             return switch
@@ -229,6 +263,9 @@ class ObserverSupervisor:
         self._waiting_since = None
         self._active_seen = False
         self._switch_wall = now
+        self._switch_step = step
+        self._newest_since_switch = -1
+        self._caught_up = False
         self._switches += 1
         failover = reason.startswith("failover")
         event = (f"step {step} (t = {step * self.period:.3f} s): {old or 'none'} -> {name} "

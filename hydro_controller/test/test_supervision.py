@@ -3,8 +3,8 @@ from __future__ import annotations
 
 import pytest
 
-from hydro_controller.supervision import (ACTIVATION_GRACE, ObserverSupervisor, SafeState, Switch,
-                                          parse_schedule)
+from hydro_controller.supervision import (ACTIVATION_GRACE, CATCH_UP_WALL, ObserverSupervisor,
+                                          SafeState, Switch, parse_schedule)
 
 T = 1e-3          # control period [s]
 BOTH = {"nec_observer", "bilinear_observer"}
@@ -226,3 +226,40 @@ def test_realtime_ignores_the_lockstep_waiting_list_and_vice_versa():
     assert ls.failover_step(200.0, measured_step=10 ** 6) is None
     with pytest.raises(ValueError, match="mode must be lockstep or realtime"):
         supervisor(mode="fast")
+
+
+def test_a_lockstep_swap_waits_for_its_target_to_catch_up_and_says_how_far_behind_it_was():
+    # a late shadow swapped in republishes its last estimate (an old step) on activation and
+    # then works through its backlog; on a loaded machine it may stall for longer than the
+    # 0.5 s of an observer that was answering the loop (seen 2026-12-20: failed over at 0.6 s)
+    sv = lockstep_armed()
+    sv.plan("nec_fast", 10.0, BOTH | {"nec_fast"}, last_step=9000)
+    (switch,) = sv.scheduled(10000, 101.0, BOTH | {"nec_fast"})
+    assert switch.activate == "nec_fast" and not sv.caught_up
+    assert sv.delivered("nec_fast", 8100, 101.1)               # its latest, republished
+    assert sv.behind() == ("its newest estimate is of step 8100, 1900 steps (1.900 s) behind "
+                           "the switch at step 10000")
+    sv.failover_step(101.1, waiting=[10000])
+    assert sv.failover_step(101.1 + 0.5, waiting=[10000]) is None          # silent 0.5 s
+    assert sv.failover_step(101.1 + CATCH_UP_WALL - 0.01, waiting=[10000]) is None
+    assert sv.delivered("nec_fast", 8101, 103.0)                # the backlog, step by step
+    assert sv.delivered("nec_fast", 10000, 103.5) and sv.caught_up
+    assert sv.behind() == "caught up"
+    sv.step_complete()
+    # caught up, it is an observer like any other: 0.5 s of silence fails it over
+    sv.failover_step(104.0, waiting=[10001])
+    assert sv.failover_step(104.5, waiting=[10001]) == 10001
+    # one that never catches up is failed over after CATCH_UP_WALL of silence, saying why
+    sv = lockstep_armed()
+    sv.plan("nec_fast", 10.0, BOTH | {"nec_fast"}, last_step=9000)
+    sv.scheduled(10000, 101.0, BOTH | {"nec_fast"})
+    sv.delivered("nec_fast", 8100, 101.0)
+    sv.failover_step(101.0, waiting=[10000])
+    assert sv.failover_step(101.0 + CATCH_UP_WALL - 0.01, waiting=[10000]) is None
+    assert sv.failover_step(101.0 + CATCH_UP_WALL, waiting=[10000]) == 10000
+    back = sv.fail_over(10000, 103.0, BOTH | {"nec_fast"})
+    assert back.activate == "bilinear_observer"
+    assert sv.failovers == ["step 10000 (t = 10.000 s): nec_fast -> bilinear_observer (failover: "
+                            "no estimate from 'nec_fast', which did not catch up (its newest "
+                            "estimate is of step 8100, 1900 steps (1.900 s) behind the switch "
+                            "at step 10000))"]

@@ -127,6 +127,7 @@ class RawMonitor:
         self.newest: dict[str, int] = {}             # topic -> the newest step it brought
         self.progress_topic = ri.TRUTH
         self.diagnostics: dict[str, dict[str, str]] = {}
+        self.diagnostics_wall: dict[str, float] = {}     # status name -> when it last came [s]
         self.last_progress = time.monotonic()
         # KEEP_ALL, as the recorder: a reliable reader hands samples over in order, so behind
         # one lost on the wire (a link break) the later ones wait in its history until the
@@ -168,8 +169,14 @@ class RawMonitor:
         return steps - len(self.truth_steps.intersection(range(steps)))
 
     def _on_diagnostics(self, msg) -> None:
+        now = time.monotonic()
         for status in msg.status:
             self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+            self.diagnostics_wall[status.name] = now
+
+    def diagnostics_since(self, wall: float) -> bool:
+        """Return whether every node heard from so far has reported again after `wall` [s]."""
+        return all(t > wall for t in self.diagnostics_wall.values())
 
     @property
     def plant_diagnostics(self) -> dict[str, str]:
@@ -536,14 +543,20 @@ class ParameterSnapshot:
         self.bridge.close()
 
 
+# s after the last step's truth: the last command lands; then until every node's diagnostics
+# (1 Hz) came once more, at most SETTLE_MAX
+SETTLE_MIN, SETTLE_MAX = 0.2, 1.5
+
+
 def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: float, each_spin,
                 stalled, progress=None, repair_timeout: float = 10.0) -> float:
     """
     Spin until the monitor saw the truth of `final_step`.
 
     Calls `each_spin()` (liveness checks, kills) each round; LaunchError(`stalled(step)`) after
-    `stall_timeout` s without progress. Then 1.5 s more, so the last command and a diagnostics
-    round land, and on up to `repair_timeout` s while a step's truth is still missing or a
+    `stall_timeout` s without progress. Then until the last command and a diagnostics round
+    from every node land (SETTLE_MIN to SETTLE_MAX s: a node that died reports no more), and
+    on up to `repair_timeout` s while a step's truth is still missing or a
     topic's newest message is still far behind the last step (a sample lost on the wire
     comes back when its writer's next heartbeat, every 3 s in Fast DDS, is answered, and a
     loop that no longer needs it can end first; the samples after it wait behind it); what
@@ -558,10 +571,16 @@ def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: f
             raise LaunchError(stalled(monitor.last_step))
         if progress is not None:
             progress(monitor.last_step, final_step)
-    loop_time = time.monotonic() - started
-    settle = time.monotonic() + 1.5
-    repaired_by = settle + repair_timeout
-    while time.monotonic() < settle or (time.monotonic() < repaired_by and (
+    end = time.monotonic()
+    loop_time = end - started
+    repaired_by = end + SETTLE_MAX + repair_timeout
+
+    def settling(now: float) -> bool:
+        if now < end + SETTLE_MIN:
+            return True
+        return now < end + SETTLE_MAX and not monitor.diagnostics_since(end)
+
+    while settling(time.monotonic()) or (time.monotonic() < repaired_by and (
             monitor.unseen_truth(final_step) or monitor.behind(final_step))):
         executor.spin_once(timeout_sec=0.05)
     return loop_time
