@@ -345,17 +345,18 @@ def test_margins_prints_and_writes_each_law_s_margins(tmp_path):
     assert bad.returncode == 2 and "--times must be inside" in bad.stderr
 
 
-@pytest.mark.slow                  # about 30 s of linearisations and corner runs
+@pytest.mark.slow                  # linearisations and corner runs: 53 s of CPU (a 12 s tack 123)
 def test_design_names_the_corner_that_fails(tmp_path):
     """
     A range no M0 holds: inertia 0.2..3 x nominal (J/M0 spans 15x).
 
-    Measured: M0 at the light end holds it (6.4 dB), the heavy end's hydraulic mode is then
-    left undamped (spectral radius 1.0004); a larger M0 puts the light end out.
+    Measured (2026-12-22, a 3 s tack; the 8 s one gives the same verdict): no M0 holds both
+    ends; the chosen one leaves the light end at 26.8 deg of phase margin and the heavy end's
+    hydraulic mode undamped (spectral radius 1.0008, 0 dB).
     """
     path = tmp_path / "wide.yaml"
-    path.write_text("params: keel_vo70\nduration: 12\ntrajectory: {kind: tack, start_deg: 30, "
-                    "end_deg: -30, start_time: 0.5, move_time: 8.0}\n"
+    path.write_text("params: keel_vo70\nduration: 5\ntrajectory: {kind: tack, start_deg: 30, "
+                    "end_deg: -30, start_time: 0.5, move_time: 3.0}\n"
                     "uncertainty: {inertia_factor: [0.2, 3.0]}\n")
     res = hydro("design", "--scenario", str(path), "--json", str(tmp_path / "d.json"))
     report = json.loads((tmp_path / "d.json").read_text())
