@@ -21,6 +21,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PR_SET_PDEATHSIG = 1
+# the suite's Fast DDS profile: reliable writers' heartbeat every 0.1 s (the file says why)
+DDS_PROFILE = Path(__file__).resolve().parent.parent / "config" / "fastdds_writers.xml"
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+
+
+def dds_profile_env(environ: dict) -> dict:
+    """Return the variable giving the suite's processes its Fast DDS profile; {} if one is set."""
+    if any(environ.get(v) for v in PROFILE_VARIABLES):
+        return {}
+    return {PROFILE_VARIABLES[0]: str(DDS_PROFILE)}
 
 
 class LaunchError(RuntimeError):

@@ -25,7 +25,8 @@ from hydro_plant.scenario import Scenario
 from hydro_bringup.bag.series import DIGEST_KEY, DURATION_KEY, SWAPS_KEY, scenario_digest
 from hydro_bringup.bag.metadata import recorded_counts
 from hydro_bringup.changes import LIVE_CHANGES, attribute, parameter_changes
-from .processes import ContainerProcess, LaunchError, NodeProcess, compose, stop_all
+from .processes import (ContainerProcess, LaunchError, NodeProcess, compose, dds_profile_env,
+                        stop_all)
 from hydro_bringup.steplog import StepLog, loop_steps
 
 MONITOR = "hydro_launch_monitor"          # the launcher's own node
@@ -455,8 +456,9 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
     gate = log_dir / "start_gate"
     gate.unlink(missing_ok=True)
     try:
+        env = {**os.environ, **dds_profile_env(os.environ), START_GATE: str(gate)}
         for p in processes:
-            p.start({**os.environ, START_GATE: str(gate)})
+            p.start(env)
         try:
             refuse_if_busy(node, executor, qualified(MONITOR), wait=look, busy_wait=cfg.busy_wait,
                            say=lambda line: print(f"hydro launch: {line}", file=sys.stderr))
@@ -558,7 +560,8 @@ def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: f
     from every node land (SETTLE_MIN to SETTLE_MAX s: a node that died reports no more), and
     on up to `repair_timeout` s while a step's truth is still missing or a
     topic's newest message is still far behind the last step (a sample lost on the wire
-    comes back when its writer's next heartbeat, every 3 s in Fast DDS, is answered, and a
+    comes back when its writer's next heartbeat is answered (Fast DDS: every 3 s; 0.1 s in
+    the suite's processes, config/fastdds_writers.xml), and a
     loop that no longer needs it can end first; the samples after it wait behind it); what
     is still missing then is counted (`unseen_truth`) and said, not left as silent NaN.
     Returns the loop's wall time [s] (start to last step).
