@@ -32,10 +32,6 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 # Each launch looks at its domain 1 s, not 4, before its nodes join: no earlier run left a node
 # on this one (every test stops what it starts); the tests of that look pass --discovery-wait 4
 os.environ.setdefault("HYDRO_DISCOVERY_WAIT", "1")
-# the Fast DDS profile hydro launch gives its processes, for the nodes the tests start themselves
-os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", os.path.join(
-    os.path.dirname(__file__), "ros_ws", "src", "hydro_bringup", "hydro_bringup", "config",
-    "fastdds_writers.xml"))
 os.environ.setdefault("NUMBA_CACHE_DIR", os.path.join(os.path.dirname(__file__), ".venv", "numba_cache"))
 
 

@@ -13,10 +13,13 @@ from hydro_bringup.launch.processes import DDS_PROFILE, dds_profile_env
 NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
 
 
-def test_the_suite_profile_is_given_unless_the_user_set_one():
-    assert dds_profile_env({}) == {"FASTRTPS_DEFAULT_PROFILES_FILE": str(DDS_PROFILE)}
-    assert dds_profile_env({"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}) == {}
-    assert dds_profile_env({"FASTDDS_DEFAULT_PROFILES_FILE": "/mine.xml"}) == {}
+def test_the_suite_profile_is_given_in_lockstep_unless_the_user_set_one():
+    assert dds_profile_env({}, "lockstep") == {"FASTRTPS_DEFAULT_PROFILES_FILE": str(DDS_PROFILE)}
+    assert dds_profile_env({"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}, "lockstep") == {}
+    assert dds_profile_env({"FASTDDS_DEFAULT_PROFILES_FILE": "/mine.xml"}, "lockstep") == {}
+    # realtime keeps Fast DDS's 3 s: a stale sample repaired sooner after a link break would be
+    # acted on (tests/test_multi_host.py's realtime break failed with 0.1 s)
+    assert dds_profile_env({}, "realtime") == {}
 
 
 def test_the_profile_is_the_default_writer_with_a_heartbeat_of_a_tenth_of_a_second():

@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  Fast DDS profile of the processes hydro launch starts (FASTRTPS_DEFAULT_PROFILES_FILE, unless
-  the user set one): reliable writers send their heartbeat every 0.1 s, not every 3 s.
+  Fast DDS profile of the processes a lockstep hydro launch starts
+  (FASTRTPS_DEFAULT_PROFILES_FILE, unless the user set one): reliable writers send their
+  heartbeat every 0.1 s, not every 3 s. Not in realtime: there a sample repaired sooner after
+  a link break is a stale measurement acted on.
 
   A reliable reader acknowledges, and asks for a lost sample again, when its writer's heartbeat
   comes. With 3 s, a stopping node waited 0.8-1.7 s per launch for the acknowledgement of its

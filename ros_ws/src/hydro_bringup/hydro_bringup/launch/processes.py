@@ -21,14 +21,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 PR_SET_PDEATHSIG = 1
-# the suite's Fast DDS profile: reliable writers' heartbeat every 0.1 s (the file says why)
+# the suite's Fast DDS profile in lockstep: reliable writers' heartbeat every 0.1 s (the file
+# says why)
 DDS_PROFILE = Path(__file__).resolve().parent.parent / "config" / "fastdds_writers.xml"
 PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 
-def dds_profile_env(environ: dict) -> dict:
-    """Return the variable giving the suite's processes its Fast DDS profile; {} if one is set."""
-    if any(environ.get(v) for v in PROFILE_VARIABLES):
+def dds_profile_env(environ: dict, mode: str) -> dict:
+    """
+    Return the variable giving a lockstep run's processes the suite's Fast DDS profile.
+
+    {} if the user set a profile, and in realtime: there a sample repaired sooner after a link
+    break is a stale measurement acted on (measured 2026-12-22: in a 300 ms break, the longest
+    span without a live command 180 steps, where the controller must hold the valve at null).
+    """
+    if mode != "lockstep" or any(environ.get(v) for v in PROFILE_VARIABLES):
         return {}
     return {PROFILE_VARIABLES[0]: str(DDS_PROFILE)}
 

@@ -456,7 +456,7 @@ def _run_suite(cfg: SuiteConfig, progress, log_dir: Path) -> SuiteResult:
     gate = log_dir / "start_gate"
     gate.unlink(missing_ok=True)
     try:
-        env = {**os.environ, **dds_profile_env(os.environ), START_GATE: str(gate)}
+        env = {**os.environ, **dds_profile_env(os.environ, cfg.mode), START_GATE: str(gate)}
         for p in processes:
             p.start(env)
         try:
@@ -561,7 +561,7 @@ def spin_to_end(executor, monitor: RawMonitor, final_step: int, stall_timeout: f
     on up to `repair_timeout` s while a step's truth is still missing or a
     topic's newest message is still far behind the last step (a sample lost on the wire
     comes back when its writer's next heartbeat is answered (Fast DDS: every 3 s; 0.1 s in
-    the suite's processes, config/fastdds_writers.xml), and a
+    a lockstep run's processes, config/fastdds_writers.xml), and a
     loop that no longer needs it can end first; the samples after it wait behind it); what
     is still missing then is counted (`unseen_truth`) and said, not left as silent NaN.
     Returns the loop's wall time [s] (start to last step).
