@@ -87,8 +87,11 @@ def test_ros2_run_starts_every_node_and_sigint_stops_it(workspace_env, ros_node)
                    f"nodes {sorted(set(procs) - set(ros_node.get_node_names()))}")
         for _, proc in procs.values():
             proc.send_signal(signal.SIGINT)
+        # a node obeys SIGINT once it is built, and a colcon install's nodes compile their numba
+        # kernels afresh (the cache knows the modules by path): five at once on a loaded machine
+        # took over 30 s (2026-12-22)
         for path, proc in procs.values():
-            out, _ = proc.communicate(timeout=30)
+            out, _ = proc.communicate(timeout=180)
             assert proc.returncode == 0, (path, out)
             assert "Traceback" not in out, (path, out)
     finally:

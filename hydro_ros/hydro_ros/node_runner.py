@@ -120,38 +120,6 @@ def install_stop_handlers() -> None:
     signal.signal(signal.SIGTERM, _request_stop)
 
 
-def _interrupt_start(signum, frame) -> None:
-    _STOP["requested"] = True
-    raise KeyboardInterrupt
-
-
-def _quiet_ignored_interrupt(unraisable) -> None:
-    """
-    Drop the KeyboardInterrupt a C callback could not raise (numba's LLVM calls back into Python).
-
-    The stop stays requested: the node ends when its build returns, before it spins.
-    """
-    if not issubclass(unraisable.exc_type, KeyboardInterrupt):
-        sys.__unraisablehook__(unraisable)
-
-
-def install_start_handlers() -> bool:
-    """
-    While the nodes are built, SIGINT and SIGTERM end the process at once (KeyboardInterrupt).
-
-    Building can take tens of seconds (numba compiling its kernels afresh, e.g. in a colcon
-    install, whose module paths its cache does not know): a flag would be read only once the
-    spin loop starts. Nothing is published yet, so nothing is lost. Where the interrupt cannot
-    be raised (inside a C callback) the stop stays requested, and the spin loop ends before its
-    first round. Returns False if a stop was requested already (the process ends, exit 0).
-    Then `install_stop_handlers`.
-    """
-    sys.unraisablehook = _quiet_ignored_interrupt
-    signal.signal(signal.SIGINT, _interrupt_start)
-    signal.signal(signal.SIGTERM, _interrupt_start)
-    return not _STOP["requested"]
-
-
 # hydro launch starts a node's process while it looks at the domain, with this variable naming a
 # file it creates after the look: the process loads its modules meanwhile and joins the domain
 # only then (so a refused launch put nothing on the domain)
@@ -237,15 +205,13 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None) -> int:
     except (ValueError, RuntimeError) as exc:
         print(f"{name}: refusing to start: {start_error(exc)}", file=sys.stderr)
         return 2
+    install_stop_handlers()
     node = None
     try:
-        if not install_start_handlers():
-            return 0
         node = factory()
         refuse_unknown_parameters(node)
         executor = make_executor()
         executor.add_node(node)
-        install_stop_handlers()
         spin_until_stopped(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

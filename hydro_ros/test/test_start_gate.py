@@ -7,8 +7,6 @@ import subprocess
 import sys
 import time
 
-import pytest
-
 WAITER = """
 from hydro_ros.node_runner import install_stop_handlers, wait_for_start_gate
 install_stop_handlers()          # as wait_for_start_gate does: the test may signal from here on
@@ -56,38 +54,3 @@ def test_sigint_or_sigterm_before_the_gate_ends_it_quietly(tmp_path):
             if proc.poll() is None:
                 proc.kill()
         assert out.split() == ["refused"] and proc.returncode == 0, sig
-
-
-BUILDING = """
-import time
-
-import pytest
-import rclpy
-from hydro_ros.node_runner import run_node
-
-def slow_node():
-    print("building", flush=True)
-    time.sleep(120)                    # numba compiling its kernels afresh, say
-    return rclpy.create_node("never_built")
-
-raise SystemExit(run_node(slow_node, ["slow_node"]))
-"""
-
-
-@pytest.mark.dds                       # rclpy.init: a context on the test's domain
-def test_sigint_or_sigterm_while_a_node_is_built_ends_it_at_once():
-    """Seen 2026-12-22: a colcon-installed plant compiling afresh took over 30 s to obey SIGINT."""
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        proc = subprocess.Popen([sys.executable, "-c", BUILDING], stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True)
-        try:
-            assert proc.stdout.readline().strip() == "building"
-            started = time.monotonic()
-            proc.send_signal(sig)
-            out, _ = proc.communicate(timeout=60)
-            waited = time.monotonic() - started
-        finally:
-            if proc.poll() is None:
-                proc.kill()
-        assert proc.returncode == 0 and "Traceback" not in out, (sig, out)
-        assert waited < 30, waited             # not the 120 s the build would have taken

@@ -223,12 +223,10 @@ def main(args: list[str] | None = None) -> int:
     except (ValueError, RuntimeError) as exc:
         print(f"{name}: refusing to start: {node_runner.start_error(exc)}", file=sys.stderr)
         return 2
+    node_runner.install_stop_handlers()
     container = None
     try:
-        if not node_runner.install_start_handlers():
-            return 0
         container = Container(nodes)
-        node_runner.install_stop_handlers()
         profile = os.environ.get("HYDRO_PROFILE")
         if profile:                    # where the time goes: cProfile statistics at the end
             import cProfile
@@ -239,8 +237,6 @@ def main(args: list[str] | None = None) -> int:
         if profile:
             profiler.disable()
             profiler.dump_stats(f"{profile}.{container.node.get_name()}.prof")
-    except KeyboardInterrupt:          # SIGINT or SIGTERM while the nodes were built
-        pass
     except Exception as exc:       # parameter and file errors: one clear line, no traceback
         text = node_runner.start_error(exc) if not isinstance(exc, RuntimeError) else None
         if text is None:
