@@ -104,8 +104,7 @@ class ObserverSupervisor:
         self._last_estimate_wall: float | None = None
         self._latest_estimate_step = -1
         self._switch_step = 0
-        self._newest_since_switch = -1
-        self._caught_up = True                # the active observer answered the switch step
+        self._newest_since_switch = -1        # the newest step the active one delivered since
 
     @property
     def failover_wall(self) -> float:
@@ -115,11 +114,11 @@ class ObserverSupervisor:
     @property
     def caught_up(self) -> bool:
         """Return whether the active observer has answered the step it was switched in at."""
-        return self._caught_up
+        return not self._switches or self._newest_since_switch >= self._switch_step
 
     def behind(self) -> str:
         """Return how far the active observer is behind its switch step, in words."""
-        if self._caught_up:
+        if self.caught_up:
             return "caught up"
         newest = self._newest_since_switch
         if newest < 0:
@@ -185,7 +184,6 @@ class ObserverSupervisor:
         self._last_estimate_wall = now
         self._latest_estimate_step = max(self._latest_estimate_step, step)
         self._newest_since_switch = max(self._newest_since_switch, step)
-        self._caught_up = self._caught_up or step >= self._switch_step
         self.safe_state = False
         return True
 
@@ -216,7 +214,7 @@ class ObserverSupervisor:
             # still delivering (older steps: a shadow's backlog after a swap) is late, not failed;
             # a swap's target that has not caught up yet may be silent for longer
             heard = max(self._switch_wall, self._last_estimate_wall or self._switch_wall)
-            silence = (self.failover_wall if self._caught_up
+            silence = (self.failover_wall if self.caught_up
                        else max(self.failover_wall, CATCH_UP_WALL))
             return min(waiting) if now - heard >= silence else None
         if measured_step is None:
@@ -237,7 +235,7 @@ class ObserverSupervisor:
         standby = sorted(observers - {self.active})
         if standby:
             reason = f"failover: no estimate from '{self.active}'"
-            if not self._caught_up:
+            if not self.caught_up:
                 reason += f", which did not catch up ({self.behind()})"
             switch = self._switch(standby[0], step, reason, now, observers)
             assert switch is not None        # the standby is never the active one
@@ -265,7 +263,6 @@ class ObserverSupervisor:
         self._switch_wall = now
         self._switch_step = step
         self._newest_since_switch = -1
-        self._caught_up = False
         self._switches += 1
         failover = reason.startswith("failover")
         event = (f"step {step} (t = {step * self.period:.3f} s): {old or 'none'} -> {name} "
