@@ -89,6 +89,7 @@ class BilinearObserver:
         self.initialised = False
         self._last_y: np.ndarray | None = None
         self._last_load_pressure = 0.0
+        self._row = np.empty(3)
 
     def _design(self) -> None:
         """Continuous gain L (the design of eq. 21) and its discrete current-estimator form."""
@@ -155,6 +156,18 @@ class BilinearObserver:
 
         The bilinear term over the last period uses the mean of its two end measurements.
         """
+        self._step_into(float(angle), float(speed), float(load_pressure), float(valve_volts),
+                        self._row)
+        return Estimate(*self._row.tolist())
+
+    def update_into(self, angle: float, speed: float, motor_torque: float,
+                    load_pressure: float, known_torque: float, previous_volts: float,
+                    row: np.ndarray) -> None:
+        """`update` on a finite reading's floats, (q_hat, omega_hat, n_hat) into `row` (3,)."""
+        self._step_into(angle, speed, load_pressure, previous_volts, row)
+
+    def _step_into(self, angle: float, speed: float, load_pressure: float, valve_volts: float,
+                   row: np.ndarray) -> None:
         y = self.outputs(angle, speed, load_pressure)
         self._last_load_pressure = load_pressure
         if not self.initialised:
@@ -166,10 +179,12 @@ class BilinearObserver:
             core = self.core
             x = core.x.copy()
             bilinear_observer_step(core.Phi, core.Gamma, core.M, core.C, self.N_y, self.b,
-                                   self.model.sign_switched, x, self._last_y, y,
-                                   float(valve_volts))
+                                   self.model.sign_switched, x, self._last_y, y, valve_volts)
             core.x = x
-        return self.estimate()
+        x, c = self.core.x, self.config
+        row[0], row[1] = x[0], x[1]
+        row[2] = bilinear_disturbance(x, self.speed_row, c.displacement, c.inertia,
+                                      load_pressure, c.estimate_disturbance)
 
     def coast(self, valve_volts: float) -> Estimate:
         """

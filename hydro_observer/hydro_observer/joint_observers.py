@@ -30,14 +30,17 @@ class JointObservers:
         self.observers = make_observers(kind, scenario, **tuning)
         # (N, 3): q_hat [rad], omega_hat [rad/s], n_hat [N*m] of the last step
         self.estimates = np.full((scenario.axes, 3), math.nan)
+        nominal = scenario.nominal
+        self._bias_torques = nominal.mechanics.bias_torques     # h(q, q_dot, heel) [N*m]
+        self._no_bias = [0.0] * scenario.axes
+        self._displacements = [j.drive.displacement for j in nominal.joints]   # [m^3/rad]
 
     @property
     def initialised(self) -> bool:
         """Return whether every observer has taken a first measurement (or a state)."""
         return all(o.initialised for o in self.observers)
 
-    def finite(self, angles: Sequence[float], speeds: Sequence[float], torques: Sequence[float],
-               heel: float) -> bool:
+    def finite(self, angles: Values, speeds: Values, torques: Values, heel: float) -> bool:
         """Return whether a step's measurements (and the heel, with a known bias) are finite."""
         n = len(self.observers)
         values = (*angles[:n], *speeds[:n], *torques[:n], heel if self.known_bias else 0.0)
@@ -51,11 +54,23 @@ class JointObservers:
         `angles` [rad], `speeds` [rad/s], `torques` [N*m] per joint, the IMU's `heel` [rad]
         (used with a known bias only), `volts` [V] applied over the last period.
         """
-        readings = self.scenario.nominal.readings(angles, speeds, torques,
-                                                  heel if self.known_bias else None)
-        for j, (o, r, v) in enumerate(zip(self.observers, readings, volts)):
-            self._keep(j, o.update(r, float(v)))
-        return all(r.finite for r in readings)
+        if not self.finite(angles, speeds, torques, heel):
+            readings = self.scenario.nominal.readings(angles, speeds, torques,
+                                                      heel if self.known_bias else None)
+            for j, (o, r, v) in enumerate(zip(self.observers, readings, volts)):
+                self._keep(j, o.update(r, float(v)))       # a reading not finite: it coasts
+            return all(r.finite for r in readings)
+        # every reading finite: each observer's step on floats, its estimate into its row
+        known = (self._bias_torques(np.array(angles[:len(self.observers)], dtype=float),
+                                    np.array(speeds[:len(self.observers)], dtype=float),
+                                    float(heel)).tolist()
+                 if self.known_bias else self._no_bias)
+        rows = self.estimates
+        for j, (o, v) in enumerate(zip(self.observers, volts)):
+            torque = float(torques[j])
+            o.update_into(float(angles[j]), float(speeds[j]), torque,
+                          torque / self._displacements[j], float(known[j]), float(v), rows[j])
+        return True
 
     def coast(self, volts: Sequence[float]) -> None:
         """One control period on the models alone (no measurement)."""

@@ -104,6 +104,7 @@ class NECObserver:
         self.b = np.ascontiguousarray(self.B[:, 0])
         # the last measured torque less the known bias, the last known bias torque h_k [N*m]
         self.held = np.zeros(2)
+        self._row = np.empty(3)
 
     @property
     def poles(self) -> np.ndarray:
@@ -146,14 +147,27 @@ class NECObserver:
         The torque over the last period (less the known bias h_k [N*m]) is taken as the mean of
         its two end samples.
         """
+        self._step_into(float(angle), float(speed), float(motor_torque), float(known_torque),
+                        self._row)
+        return Estimate(*self._row.tolist())
+
+    def update_into(self, angle: float, speed: float, motor_torque: float,
+                    load_pressure: float, known_torque: float, previous_volts: float,
+                    row: np.ndarray) -> None:
+        """`update` on a finite reading's floats, (q_hat, omega_hat, n_hat) into `row` (3,)."""
+        self._step_into(angle, speed, motor_torque,
+                        known_torque if self.config.known_bias else 0.0, row)
+
+    def _step_into(self, angle: float, speed: float, motor_torque: float, known_torque: float,
+                   row: np.ndarray) -> None:
         core = self.core
         x = core.x.copy()
         nec_observer_step(core.Phi, core.Gamma, core.M, core.C, self.b, x, self.held,
-                          self.initialised, float(angle), float(speed), float(motor_torque),
-                          float(known_torque), self.config.measure_speed)
+                          self.initialised, angle, speed, motor_torque, known_torque,
+                          self.config.measure_speed)
         core.x = x
         self.initialised = True
-        return self.estimate()
+        row[0], row[1], row[2] = x[0], x[1], x[2] + self.held[1]
 
     def coast(self, valve_volts: float = 0.0) -> Estimate:
         """

@@ -81,6 +81,17 @@ class Observer(Protocol):
         finite is not used (the observer coasts).
         """
 
+    def update_into(self, angle: float, speed: float, motor_torque: float,
+                    load_pressure: float, known_torque: float, previous_volts: float,
+                    row: np.ndarray) -> None:
+        """
+        `update` with a finite reading's fields as floats, the estimate written into `row`.
+
+        (q_hat, omega_hat, n_hat) into `row` (3,): the nodes' step, without a `Reading` or an
+        `Estimate` built per period. Each kind reads the fields it needs; `known_torque` is
+        h(q, q_dot, heel) [N*m] (0 without a heel).
+        """
+
     def coast(self, previous_volts: float) -> Estimate:
         """One control period on the model alone (no measurement)."""
 

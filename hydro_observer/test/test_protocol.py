@@ -93,3 +93,17 @@ def test_a_state_of_another_kind_is_refused():
         bil.set_state(nec.get_state())
     with pytest.raises(ValueError, match="observer must be one of nec, bilinear"):
         make_observer("psychic", AXIS)
+
+
+@pytest.mark.parametrize("kind", OBSERVERS)
+def test_update_into_is_update_to_the_last_bit(kind):
+    """The nodes' step on floats (no Reading, no Estimate) gives what `update` gives."""
+    ms = readings(300)
+    a, b = make_observer(kind, AXIS), make_observer(kind, AXIS)
+    row = np.empty(3)
+    for k, m in enumerate(ms):
+        volts = 1.5 * math.sin(0.01 * k)
+        est = a.update(m, volts)
+        b.update_into(m.angle, m.speed, m.motor_torque, m.load_pressure, 0.0, volts, row)
+        assert row.tolist() == [est.angle, est.speed, est.disturbance], k
+    assert a.get_state().x.tolist() == b.get_state().x.tolist()

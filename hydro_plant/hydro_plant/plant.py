@@ -114,6 +114,24 @@ def measure_joints(x: np.ndarray, zeros: np.ndarray, cs, noise_std: np.ndarray,
         out[j, 7] = cs[j].disp * (out[j, 2] - out[j, 3])
 
 
+@njit(cache=True)
+def lumped_nonlinearity(x: np.ndarray, t: float, kind: int, mech: np.ndarray, cs,
+                        zeros: np.ndarray, heel: np.ndarray, impacts: np.ndarray,
+                        sea: np.ndarray, nominal_inertias: np.ndarray, dx: np.ndarray,
+                        out: np.ndarray) -> None:
+    """
+    Write the true n_j = D_m (p_A - p_B) - M0_j q_ddot_j of every joint at x into `out` [N*m].
+
+    Eq. 23-24: gravity, friction, damping, impacts, end stops, coupling and the inertia
+    mismatch, with the accelerations of the valves at null (`system_rhs`; the torque does not
+    depend on the valve). `dx` is scratch of x's size.
+    """
+    n = zeros.shape[0]
+    system_rhs(x, np.zeros(n), t, kind, mech, cs, zeros, heel, impacts, sea, dx)
+    for j in range(n):
+        out[j] = cs[j].disp * (x[6 * j + 2] - x[6 * j + 3]) - nominal_inertias[j] * dx[6 * j + 1]
+
+
 class HydrostaticPlant:
     """
     The truth plant of a system (the keel, the crane) with its environment and sensors.
@@ -171,6 +189,9 @@ class HydrostaticPlant:
         self._system_rhs = bound(system_rhs, self._dx, self._u0, 0.0, *env, self._dx)
         self._measure = bound(measure_joints, self._dx, self.zeros, self.constants,
                               self._noise_std, self._resolution, self._sensed, self._sensed)
+        self._lumped = bound(lumped_nonlinearity, self._dx, 0.0, *env, self._u0, self._dx,
+                             self._u0)
+        self._n_true = np.empty(self.axes)
         start = self.zeros if initial_angles is None else np.asarray(initial_angles, dtype=float)
         self.state = self.hold_state(start)
 
@@ -234,10 +255,10 @@ class HydrostaticPlant:
     # --- stepping
     def step(self, volts: Sequence[float] | np.ndarray | float) -> None:
         """Apply one valve voltage per joint [V] (zero-order hold) for one control period."""
-        u = np.atleast_1d(np.asarray(volts, dtype=float))
-        if u.shape != (self.axes,) or not np.all(np.isfinite(u)):
+        u = np.array(volts, dtype=float, ndmin=1)
+        if u.shape != (self.axes,) or not all(map(math.isfinite, u.tolist())):
             raise ValueError(f"need {self.axes} finite valve command(s), got {volts!r}")
-        self.state = self._advance(self.state, np.ascontiguousarray(u), float(self.time),
+        self.state = self._advance(self.state, u, float(self.time),
                                    self.control_period, self.substeps, self.kind, self.mech,
                                    self.constants, self.zeros, self.heel, self.impacts, self.sea)
         self.steps += 1
@@ -266,7 +287,8 @@ class HydrostaticPlant:
         Takes each joint's next noise draws (`measure_joints`); the array is reused by the next
         call.
         """
-        draws = np.array([s.draw() for s in self.sensors])
+        draws = np.array([s.draw() for s in self.sensors]) if self.axes > 1 else (
+            self.sensors[0].draw().reshape(1, -1))
         self._measure(self.state, self.zeros, self.constants, self._noise_std, self._resolution,
                       draws, self._sensed)
         return self._sensed
@@ -326,10 +348,15 @@ class HydrostaticPlant:
         """
         Return true lumped nonlinearity per joint n_j = tau_j - M0_j q_ddot_j (eq. 23-24) [N*m].
 
-        gravity, friction, damping, impacts, end stops, coupling and the inertia mismatch.
+        gravity, friction, damping, impacts, end stops, coupling and the inertia mismatch
+        (`lumped_nonlinearity`); the array is reused by the next call.
         """
-        return self.motor_torques() - np.asarray(nominal_inertias,
-                                                 dtype=float) * self.accelerations()
+        m0 = np.ascontiguousarray(nominal_inertias, dtype=float)
+        if m0.shape != (self.axes,):
+            raise ValueError(f"need {self.axes} nominal inertia(s), got {nominal_inertias!r}")
+        self._lumped(self.state, float(self.time), self.kind, self.mech, self.constants,
+                     self.zeros, self.heel, self.impacts, self.sea, m0, self._dx, self._n_true)
+        return self._n_true
 
 
 def measurements(sensed: np.ndarray) -> list[Measurement]:

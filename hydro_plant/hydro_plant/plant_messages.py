@@ -7,6 +7,7 @@ docs/nodes.md (`plant_node`).
 """
 from __future__ import annotations
 
+import numpy as np
 from rosgraph_msgs.msg import Clock
 
 from hydro_ros import ros_interface as ri
@@ -23,7 +24,7 @@ class PlantMessages:
         n = len(self.names)
         drives = scenario.truth.drives
         self.p_atm = [d.atmospheric_pressure for d in drives]
-        self.nominal_inertias = scenario.nominal_inertias
+        self.nominal_inertias = np.array(scenario.nominal_inertias, dtype=float)
         chambers = [f"{j}_chamber_{c}" for j in self.names for c in "ab"]
         self.nan = [float("nan")] * (len(chambers) + 1)       # velocity, effort of the rest
         self.stamp = ri.stamp_of_step(0, self.period)
@@ -46,6 +47,8 @@ class PlantMessages:
                  (ri.VALVE_FLOW, ri.Vector3Stamped), (ri.HEEL, ri.Imu))
         self.pubs = {topic: node.create_publisher(kind, topic, qos) for topic, kind in kinds}
         self.pub_clock = node.create_publisher(Clock, ri.CLOCK, qos)
+        self.pub_joints, self.pub_truth, self.pub_a, self.pub_b, self.pub_flow, self.pub_heel = (
+            self.pubs[t] for t, _ in kinds)
 
     def publish(self, sensed) -> None:
         """Publish the plant's step: `sensed` its sensors' (N, 8) sample (`plant.sense`)."""
@@ -53,23 +56,27 @@ class PlantMessages:
         ri.set_stamp(self.stamp, p.steps, self.period)
         # what the loop waits for first (clock drives the trajectory node), the rest after
         self.pub_clock.publish(self.clock)
+        rows = sensed.tolist()
         js = self.joints
-        js.position, js.velocity = sensed[:, 0].tolist(), sensed[:, 1].tolist()
-        js.effort = sensed[:, 7].tolist()
-        self.pubs[ri.JOINT_STATES].publish(js)
-        pub_a, pub_b = self.pubs[ri.PRESSURE_A], self.pubs[ri.PRESSURE_B]
-        pub_flow = self.pubs[ri.VALVE_FLOW]
-        for (msg_a, msg_b, flow), row, atm in zip(self.per_joint, sensed.tolist(), self.p_atm):
+        js.position = [r[0] for r in rows]
+        js.velocity = [r[1] for r in rows]
+        js.effort = [r[7] for r in rows]
+        self.pub_joints.publish(js)
+        for (msg_a, msg_b, flow), row, atm in zip(self.per_joint, rows, self.p_atm):
             msg_a.fluid_pressure, msg_b.fluid_pressure = row[2] + atm, row[3] + atm
-            flow.vector.x, flow.vector.y, flow.vector.z = row[4], row[5], row[6]
-            pub_a.publish(msg_a)
-            pub_b.publish(msg_b)
-            pub_flow.publish(flow)
-        ri.set_heel(self.heel, *p.measured_heel_imu())
-        self.pubs[ri.HEEL].publish(self.heel)
-        x = p.state.reshape(p.axes, 6)
+            v = flow.vector
+            v.x, v.y, v.z = row[4], row[5], row[6]
+            self.pub_a.publish(msg_a)
+            self.pub_b.publish(msg_b)
+            self.pub_flow.publish(flow)
+        heel, (qx, qw) = p.measured_heel_imu()
+        o = self.heel.orientation
+        o.x, o.w = qx, qw
+        self.pub_heel.publish(self.heel)
+        x = p.state.tolist()
         truth = self.truth
-        truth.position = x[:, 0].tolist() + x[:, 2:4].ravel().tolist() + [p.heel_angle()]
-        truth.velocity = x[:, 1].tolist() + self.nan
+        truth.position = (x[0::6] + [v for j in range(0, len(x), 6) for v in x[j + 2: j + 4]]
+                          + [p.heel_angle()])
+        truth.velocity = x[1::6] + self.nan
         truth.effort = p.disturbance_torques(self.nominal_inertias).tolist() + self.nan
-        self.pubs[ri.TRUTH].publish(truth)
+        self.pub_truth.publish(truth)

@@ -51,6 +51,9 @@ class Measurement:
         return tuple(f.name for f in fields(Measurement))
 
 
+DRAW_BLOCK = 256     # reads drawn at once by SensorModel.draw
+
+
 class SensorModel:
     """
     Turns true signals into readings: additive Gaussian noise, then quantisation.
@@ -68,6 +71,9 @@ class SensorModel:
                                p.pressure_resolution, p.flow_resolution, p.flow_resolution,
                                p.spool_resolution])
         self._displacement = p.displacement
+        self._ahead = np.empty((0, self._noise.size))     # draws made ahead, from row _next on
+        self._next = 0
+        self._zeros = np.zeros(self._noise.size)
 
     @property
     def noise_std(self) -> np.ndarray:
@@ -87,13 +93,27 @@ class SensorModel:
         """
         if not self.enabled:
             return np.zeros((steps, self._noise.size))
-        return self._rng.standard_normal((steps, self._noise.size))
+        ahead = self._ahead[self._next:self._next + steps]       # drawn for `draw`, not read
+        self._next += len(ahead)
+        if len(ahead) == steps:
+            return ahead.copy()
+        return np.concatenate([ahead, self._rng.standard_normal((steps - len(ahead),
+                                                                 self._noise.size))])
 
     def draw(self) -> np.ndarray:
-        """Return the standard-normal draws of the next read (7,); zeros when disabled."""
+        """
+        Return the standard-normal draws of the next read (7,); zeros when disabled.
+
+        Drawn DRAW_BLOCK reads at a time: one generator call per block, the same stream as one
+        per read (numpy's Generator fills an array one variate after the other).
+        """
         if not self.enabled:
-            return np.zeros(self._noise.size)
-        return self._rng.standard_normal(self._noise.size)
+            return self._zeros
+        if self._next >= len(self._ahead):
+            self._ahead = self._rng.standard_normal((DRAW_BLOCK, self._noise.size))
+            self._next = 0
+        self._next += 1
+        return self._ahead[self._next - 1]
 
 
 SENSED = ("angle", "speed", "pressure_a", "pressure_b", "flow_a", "flow_b", "spool",
@@ -126,19 +146,31 @@ class HeelSensor:
         self._rng = np.random.default_rng(seed)
         self._drawn = 0                 # draws taken so far; the last is self._draw
         self._draw = 0.0
+        self._ahead: list[float] = []   # draws made ahead of steps (DRAW_BLOCK at a time)
+        self._next = 0                  # the first of them not taken
 
     def draw_noise(self, steps: int) -> np.ndarray:
         """Return the standard-normal draws of the next `steps` steps (zeros when disabled)."""
         if not self.enabled:
             return np.zeros(steps)
         self._drawn += steps
-        return self._rng.standard_normal(steps)
+        ahead = self._ahead[self._next:self._next + steps]
+        self._next += len(ahead)
+        if len(ahead) == steps:
+            return np.array(ahead)
+        return np.concatenate([ahead, self._rng.standard_normal(steps - len(ahead))])
 
     def noise_at(self, step: int) -> float:
         """Return the draw of control step `step` (>= every step asked before)."""
         if not self.enabled:
             return 0.0
-        if step >= self._drawn:
+        if step == self._drawn:                     # the next step: from the draws made ahead
+            if self._next >= len(self._ahead):
+                self._ahead, self._next = self._rng.standard_normal(DRAW_BLOCK).tolist(), 0
+            self._draw = self._ahead[self._next]
+            self._next += 1
+            self._drawn += 1
+        elif step > self._drawn:
             self._draw = float(self.draw_noise(step + 1 - self._drawn)[-1])
         elif step != self._drawn - 1:
             raise ValueError(f"heel reading of step {step} asked after step {self._drawn - 1}")

@@ -270,7 +270,7 @@ class GraphGuard:
     every input's publisher count every `period` s and who they are when it changed (and
     every FULL_LOOK_EVERY-th time; `get_publishers_info_by_topic`, ~25 us);
     `topic_clear(topic)` is the cheap per-message check: it looks again at once when the
-    topic's publisher count changed since the last look (`count_publishers`, ~4 us).
+    topic's publisher count changed since the last look (`publisher_count`, ~4 us).
     Appearing and leaving foreign publishers are logged (error, warning), and
     `on_change(clear)` is called (clear: no input has a foreign publisher now).
     `unknown_grace` [s]: see hydro_ros.publisher_guard (0: strict, the plant's).
@@ -311,8 +311,20 @@ class GraphGuard:
 
     def refresh(self, resolved: str) -> bool:
         """Look at one topic's publishers now; return whether it has a foreign one."""
-        self.counts[resolved] = self.node.count_publishers(resolved)
+        self.counts[resolved] = self.publisher_count(resolved)
         return self.guard.check(resolved, graph_publishers(self.node, resolved))
+
+    def publisher_count(self, resolved: str) -> int:
+        """
+        Return how many publishers a resolved topic has on the graph now.
+
+        rcl's count straight from the node's handle: `Node.count_publishers` expands and
+        validates the name first (~10 us of the ~14 per call here), which a resolved name
+        does not need.
+        """
+        handle = self.node.handle
+        with handle:
+            return handle.get_count_publishers(resolved)
 
     def poll(self) -> None:
         """
@@ -325,12 +337,12 @@ class GraphGuard:
         full = self.polls % FULL_LOOK_EVERY == 0
         for resolved in self.counts:
             if (full or self.guard.foreign[resolved] or resolved in self.guard.pending_topics()
-                    or self.node.count_publishers(resolved) != self.counts[resolved]):
+                    or self.publisher_count(resolved) != self.counts[resolved]):
                 self.refresh(resolved)
 
     def topic_clear(self, resolved: str) -> bool:
         """Return whether a topic has no foreign publisher, looking again if its count changed."""
-        if self.node.count_publishers(resolved) != self.counts[resolved]:
+        if self.publisher_count(resolved) != self.counts[resolved]:
             self.refresh(resolved)
         return not self.guard.foreign[resolved]
 

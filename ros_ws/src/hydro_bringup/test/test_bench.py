@@ -32,7 +32,8 @@ DDS = {"dds_loop": f"duration=0.2, arrangements={DEFAULT_ONLY}",
        "realtime": f"duration=0.5, arrangements={DEFAULT_ONLY}",
        "realtime_floor": "duration=0.5",
        "foxglove": "duration=0.2, rounds=1",
-       "publish_cost": "count=100, history_count=500, runs=1"}
+       "publish_cost": "count=100, history_count=500, runs=1",
+       "node_work": "steps=50, rounds=1"}
 # those that run the loop at 1 kHz on the wall clock
 REALTIME = ("realtime", "realtime_floor")
 
@@ -113,6 +114,8 @@ def test_the_lockstep_dds_benchmarks_run(tmp_path):
     assert rows["recorder"][0]["note"] == "1000/s: 200/200"
     assert len(rows["dds_loop"]) == 1
     assert len(rows["foxglove"]) == 3 and len(rows["publish_cost"]) == 3
+    # the bus ran the five nodes: the process's row, then one row per node
+    assert len(rows["node_work"]) == 6 and "50 lockstep steps" in rows["node_work"][0]["note"]
 
 
 @pytest.mark.dds

@@ -706,6 +706,13 @@ def realtime_floor(duration: float = 20.0) -> list[dict]:
     return rows
 
 
+def node_work(steps: int = 3000, rounds: int = 3) -> list[dict]:
+    """The nodes' own CPU per step on an in-process bus (no DDS), suite against skeleton."""
+    from .node_work import node_work as measure
+
+    return measure(steps, rounds)
+
+
 def publish_cost(count: int = 3000, history_count: int = 20000, runs: int = 10) -> list[dict]:
     """One publish to a reader in another process, paced and back to back; CPU steadiness."""
     from .publish_cost import publish_cost as measure
@@ -718,7 +725,7 @@ BENCHMARKS: dict[str, Callable[[], dict | list[dict]]] = {
     "offline_sim": offline_sim, "sweep": sweep_rate, "recorder": recorder_rate,
     "realtime": realtime, "realtime_floor": realtime_floor, "plant": plant_speed,
     "dask_sweep": dask_sweep,
-    "foxglove": foxglove_live, "publish_cost": publish_cost}
+    "foxglove": foxglove_live, "publish_cost": publish_cost, "node_work": node_work}
 
 
 def machine() -> str:
