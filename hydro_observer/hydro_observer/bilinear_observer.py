@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hydro_plant.bilinear import BilinearModel
+from hydro_plant.compiled import bound
 
 from .estimate import DiscreteObserver, Estimate
 from .linear_design import lqe, observer_gain
@@ -90,6 +91,12 @@ class BilinearObserver:
         self._last_y: np.ndarray | None = None
         self._last_load_pressure = 0.0
         self._row = np.empty(3)
+        core, c, y = self.core, config, np.zeros(len(rows))    # typed once (compiled.bound)
+        self._step = bound(bilinear_observer_step, core.Phi, core.Gamma, core.M, core.C,
+                           self.N_y, self.b, bool(model.sign_switched), core.x, y, y, 0.0)
+        self._disturbance = bound(bilinear_disturbance, core.x, self.speed_row,
+                                  float(c.displacement), float(c.inertia), 0.0,
+                                  bool(c.estimate_disturbance))
 
     def _design(self) -> None:
         """Continuous gain L (the design of eq. 21) and its discrete current-estimator form."""
@@ -178,13 +185,13 @@ class BilinearObserver:
                 self._last_y = y.copy()
             core = self.core
             x = core.x.copy()
-            bilinear_observer_step(core.Phi, core.Gamma, core.M, core.C, self.N_y, self.b,
-                                   self.model.sign_switched, x, self._last_y, y, valve_volts)
+            self._step(core.Phi, core.Gamma, core.M, core.C, self.N_y, self.b,
+                       bool(self.model.sign_switched), x, self._last_y, y, valve_volts)
             core.x = x
         x, c = self.core.x, self.config
         row[0], row[1] = x[0], x[1]
-        row[2] = bilinear_disturbance(x, self.speed_row, c.displacement, c.inertia,
-                                      load_pressure, c.estimate_disturbance)
+        row[2] = self._disturbance(x, self.speed_row, float(c.displacement), float(c.inertia),
+                                   load_pressure, bool(c.estimate_disturbance))
 
     def coast(self, valve_volts: float) -> Estimate:
         """

@@ -60,17 +60,20 @@ class JointObservers:
             for j, (o, r, v) in enumerate(zip(self.observers, readings, volts)):
                 self._keep(j, o.update(r, float(v)))       # a reading not finite: it coasts
             return all(r.finite for r in readings)
-        # every reading finite: each observer's step on floats, its estimate into its row
-        known = (self._bias_torques(np.array(angles[:len(self.observers)], dtype=float),
-                                    np.array(speeds[:len(self.observers)], dtype=float),
-                                    float(heel)).tolist()
+        self.step_finite(angles, speeds, torques, heel, volts)
+        return True
+
+    def step_finite(self, angles: Values, speeds: Values, torques: Values, heel: float,
+                    volts: Values) -> None:
+        """`step` for measurements known to be `finite`: each observer's step on floats."""
+        n = len(self.observers)
+        known = (self._bias_torques(angles[:n], speeds[:n], float(heel)).tolist()
                  if self.known_bias else self._no_bias)
         rows = self.estimates
         for j, (o, v) in enumerate(zip(self.observers, volts)):
             torque = float(torques[j])
             o.update_into(float(angles[j]), float(speeds[j]), torque,
                           torque / self._displacements[j], float(known[j]), float(v), rows[j])
-        return True
 
     def coast(self, volts: Sequence[float]) -> None:
         """One control period on the models alone (no measurement)."""

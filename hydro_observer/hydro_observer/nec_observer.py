@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hydro_plant.compiled import bound
+
 from .estimate import DiscreteObserver, Estimate
 from .linear_design import lqe, observer_gain
 from .observer_step import nec_observer_step
@@ -105,6 +107,10 @@ class NECObserver:
         # the last measured torque less the known bias, the last known bias torque h_k [N*m]
         self.held = np.zeros(2)
         self._row = np.empty(3)
+        core = self.core                    # the step, typed once (compiled.bound)
+        self._step = bound(nec_observer_step, core.Phi, core.Gamma, core.M, core.C, self.b,
+                           core.x, self.held, False, 0.0, 0.0, 0.0, 0.0,
+                           bool(self.config.measure_speed))
 
     @property
     def poles(self) -> np.ndarray:
@@ -162,9 +168,9 @@ class NECObserver:
                    row: np.ndarray) -> None:
         core = self.core
         x = core.x.copy()
-        nec_observer_step(core.Phi, core.Gamma, core.M, core.C, self.b, x, self.held,
-                          self.initialised, angle, speed, motor_torque, known_torque,
-                          self.config.measure_speed)
+        self._step(core.Phi, core.Gamma, core.M, core.C, self.b, x, self.held,
+                   bool(self.initialised), angle, speed, motor_torque, known_torque,
+                   bool(self.config.measure_speed))
         core.x = x
         self.initialised = True
         row[0], row[1], row[2] = x[0], x[1], x[2] + self.held[1]

@@ -37,7 +37,7 @@ class ObserverInputs:
                                               scenario.joint_names, nothing, nothing, nothing,
                                               source=node.get_name())
         self.estimate_sub = None
-        self.foreign_estimates: dict[int, tuple] = {}
+        self.foreign_estimates: dict[int, object] = {}    # step -> the active one's estimate
         self.last_input_wall: float | None = None
         self._diag_updates, self._diag_wall = 0, time.monotonic()
         # the stray-publisher guard on the inputs: reported (the controller and plant act on it)
@@ -78,7 +78,7 @@ class ObserverInputs:
         handed = ""
         foreign = self.foreign_estimates.get(self.last_step)
         if handover and foreign is not None and self.last_message is not None:
-            self.node.observers.handover(list(zip(*foreign)))
+            self.node.observers.handover(list(zip(*ri.joints_values(foreign, self.n))))
             self.last_message = self._message(self.last_step)
             handed = f", state handed over at step {self.last_step}"
         if self.last_message is not None and self.pub is not None:
@@ -108,12 +108,13 @@ class ObserverInputs:
         """Remember the other observers' estimates (for a state handover on activation)."""
         if msg.header.frame_id != self.node.get_name():
             step = ri.step_of_stamp(msg.header.stamp, self.period)
-            self.foreign_estimates[step] = ri.joints_values(msg, self.n)
-            for old in [s for s in self.foreign_estimates if s < step - 10]:
-                del self.foreign_estimates[old]
+            self.foreign_estimates[step] = msg          # decoded at a handover only
+            if len(self.foreign_estimates) > 20:        # keep the last ten or so steps
+                for old in [s for s in self.foreign_estimates if s < step - 10]:
+                    del self.foreign_estimates[old]
 
     def _on_command(self, msg) -> None:
-        _, _, volts = ri.joints_values(msg, self.n)
+        volts = ri.padded(msg.effort, self.n)
         step = ri.step_of_stamp(msg.header.stamp, self.period)
         if not all(map(math.isfinite, volts)):
             self.command_rejections.reject(f"{volts!r} V at step {step}")
@@ -134,32 +135,37 @@ class ObserverInputs:
         measured = (js.position, js.velocity, js.effort, heel)
         self.last_input_wall = time.monotonic()
         observers = self.node.observers
-        if not observers.finite(*measured):
+        finite = observers.finite(*measured)
+        if not finite:
             self.rejections.reject(f"non-finite value at step {step}; coasting on the model")
             if not observers.initialised:
                 return                              # nothing to coast from yet
-        else:
+        elif self.rejections.in_burst:
             self.rejections.accept()
         if (self.mode == "lockstep" and step > 0 and step - 1 not in self.commands
                 and observers.initialised):
-            self.waiting[step] = measured           # the command of t_{k-1} is on its way
+            self.waiting[step] = (*measured, finite)   # the command of t_{k-1} is on its way
             return
-        self._update(step, *measured)
+        self._update(step, *measured, finite)
 
-    def _update(self, step: int, angles, speeds, torques, heel: float) -> None:
+    def _update(self, step: int, angles, speeds, torques, heel: float, finite: bool) -> None:
         observers = self.node.observers
         if self.mode == "lockstep":
-            volts = self.commands.pop(step - 1, [0.0] * self.n)
-            for old in [s for s in self.commands if s < step - 1]:
-                del self.commands[old]
+            volts = self.commands.pop(step - 1, None) or [0.0] * self.n
+            if self.commands:
+                for old in [s for s in self.commands if s < step - 1]:
+                    del self.commands[old]
         else:
             volts = self.newest_command
             # the newest measurement only: coast over the periods skipped (bounded)
             skipped = step - self.last_step - 1 if self.last_step >= 0 else 0
             for _ in range(min(max(skipped, 0), 1000)):
                 observers.coast(volts)
-        observers.step(ri.padded(angles, self.n), ri.padded(speeds, self.n),
-                       ri.padded(torques, self.n), heel, volts)
+        if finite:
+            observers.step_finite(angles, speeds, torques, heel, volts)
+        else:                                       # the observers coast over what is not
+            observers.step(ri.padded(angles, self.n), ri.padded(speeds, self.n),
+                           ri.padded(torques, self.n), heel, volts)
         self.updates += 1
         self.last_step = step
         self.last_message = self._message(step)

@@ -21,7 +21,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, Sequence
 
 import numpy as np
 from numba import njit
@@ -56,8 +56,8 @@ class KeelMechanics:
         """M = [[J]] [kg*m^2]."""
         return np.array([[self.drive.inertia]])
 
-    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray,
-                     heel: float = 0.0) -> np.ndarray:
+    def bias_torques(self, angles: np.ndarray | Sequence[float],
+                     speeds: np.ndarray | Sequence[float], heel: float = 0.0) -> np.ndarray:
         """Return h without external torques [N*m]: gravity about the heeled vertical, damping."""
         return self._bias_torques(KEEL, self._packed, self._constants,
                                   np.array([float(angles[0])]), np.array([float(speeds[0])]),
@@ -123,8 +123,8 @@ class CraneMechanics:
     def mass_matrix(self, angles: np.ndarray) -> np.ndarray:
         return crane.mass_matrix(np.asarray(angles, dtype=float), self.packed())
 
-    def bias_torques(self, angles: np.ndarray, speeds: np.ndarray,
-                     heel: float = 0.0) -> np.ndarray:
+    def bias_torques(self, angles: np.ndarray | Sequence[float],
+                     speeds: np.ndarray | Sequence[float], heel: float = 0.0) -> np.ndarray:
         """Coriolis, centrifugal and gravity torques with the deck rolled by `heel` [N*m]."""
         return crane.bias_torques(np.asarray(angles, dtype=float), np.asarray(speeds, dtype=float),
                                   self.packed(), heel)

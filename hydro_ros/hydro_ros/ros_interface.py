@@ -188,6 +188,8 @@ def joints_message(stamp: Time, names: list[str], position, velocity, effort,
 
 def padded(values, count: int) -> list[float]:
     """Return the first `count` values, NaN where the field is short."""
+    if len(values) == count:
+        return list(values)
     values = list(values)[:count]
     return values + [float("nan")] * (count - len(values))
 
@@ -220,6 +222,9 @@ def joints_reference_values(msg: JointTrajectory, count: int) -> list[tuple[floa
     if not msg.points:
         return [(nan, nan, nan)] * count
     p = msg.points[0]
+    if min(len(p.positions), len(p.velocities), len(p.accelerations)) >= count:
+        return list(zip(map(float, p.positions[:count]), map(float, p.velocities[:count]),
+                        map(float, p.accelerations[:count])))
     get = lambda values, i: float(values[i]) if i < len(values) else nan   # noqa: E731
     return [(get(p.positions, i), get(p.velocities, i), get(p.accelerations, i))
             for i in range(count)]

@@ -707,7 +707,7 @@ def realtime_floor(duration: float = 20.0) -> list[dict]:
 
 
 def node_work(steps: int = 3000, rounds: int = 3) -> list[dict]:
-    """The nodes' own CPU per step on an in-process bus (no DDS), suite against skeleton."""
+    """Measure the nodes' own CPU per step on an in-process bus (no DDS), against the skeleton."""
     from .node_work import node_work as measure
 
     return measure(steps, rounds)
