@@ -277,8 +277,11 @@ def test_replay_reproduces_counts_and_timing(ros_node, tmp_path, rate):
     intervals = np.diff([t for t, _ in got])
     error = np.abs(intervals - np.diff(log_times) * 1e-9 / rate)
     assert np.median(error) < 3e-3 and np.percentile(error, 95) < 8e-3
-    # and the recording kept the publisher's 20 ms spacing (its take time, see docs/bags.md)
-    assert np.median(np.abs(np.diff(log_times) * 1e-9 - 0.02)) < 3e-3
+    # the recording's log times are the recorder's take times (docs/bags.md), in the order it
+    # took them: a recorder starved of CPU takes a backlog at once (in a full make test of
+    # 2026-12-22 seven of the 60 came within 0.1 ms), so the publisher's 20 ms spacing is not a
+    # promise of the bag; the order, and replay keeping what the bag holds, are
+    assert np.all(np.diff(log_times) >= 0)
 
 
 @pytest.mark.dds
