@@ -91,12 +91,15 @@ class BilinearObserver:
         self._last_y: np.ndarray | None = None
         self._last_load_pressure = 0.0
         self._row = np.empty(3)
-        core, c, y = self.core, config, np.zeros(len(rows))    # typed once (compiled.bound)
+        # the compiled steps, typed once (compiled.bound), and their constant arguments so typed
+        self._sign_switched = bool(model.sign_switched)
+        self._model_constants = (float(config.displacement), float(config.inertia))
+        self._with_disturbance = bool(config.estimate_disturbance)
+        core, y = self.core, np.zeros(len(rows))
         self._step = bound(bilinear_observer_step, core.Phi, core.Gamma, core.M, core.C,
-                           self.N_y, self.b, bool(model.sign_switched), core.x, y, y, 0.0)
+                           self.N_y, self.b, self._sign_switched, core.x, y, y, 0.0)
         self._disturbance = bound(bilinear_disturbance, core.x, self.speed_row,
-                                  float(c.displacement), float(c.inertia), 0.0,
-                                  bool(c.estimate_disturbance))
+                                  *self._model_constants, 0.0, self._with_disturbance)
 
     def _design(self) -> None:
         """Continuous gain L (the design of eq. 21) and its discrete current-estimator form."""
@@ -186,12 +189,16 @@ class BilinearObserver:
             core = self.core
             x = core.x.copy()
             self._step(core.Phi, core.Gamma, core.M, core.C, self.N_y, self.b,
-                       bool(self.model.sign_switched), x, self._last_y, y, valve_volts)
+                       self._sign_switched, x, self._last_y, y, valve_volts)
             core.x = x
-        x, c = self.core.x, self.config
+        self._estimate_into(row)
+
+    def _estimate_into(self, row: np.ndarray) -> None:
+        """Write (q_hat, omega_hat, n_hat) into `row` (3,), n_hat as `estimate` defines it."""
+        x = self.core.x
         row[0], row[1] = x[0], x[1]
-        row[2] = self._disturbance(x, self.speed_row, float(c.displacement), float(c.inertia),
-                                   load_pressure, bool(c.estimate_disturbance))
+        row[2] = self._disturbance(x, self.speed_row, *self._model_constants,
+                                   float(self._last_load_pressure), self._with_disturbance)
 
     def coast(self, valve_volts: float) -> Estimate:
         """
@@ -209,10 +216,8 @@ class BilinearObserver:
 
         That is the NEC definition.
         """
-        x, c = self.core.x, self.config
-        n_hat = bilinear_disturbance(x, self.speed_row, c.displacement, c.inertia,
-                                     float(self._last_load_pressure), c.estimate_disturbance)
-        return Estimate(angle=float(x[0]), speed=float(x[1]), disturbance=float(n_hat))
+        self._estimate_into(self._row)
+        return Estimate(*self._row.tolist())
 
     @property
     def latest(self) -> Estimate:

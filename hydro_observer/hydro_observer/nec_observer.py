@@ -108,9 +108,9 @@ class NECObserver:
         self.held = np.zeros(2)
         self._row = np.empty(3)
         core = self.core                    # the step, typed once (compiled.bound)
+        self._measure_speed = bool(self.config.measure_speed)
         self._step = bound(nec_observer_step, core.Phi, core.Gamma, core.M, core.C, self.b,
-                           core.x, self.held, False, 0.0, 0.0, 0.0, 0.0,
-                           bool(self.config.measure_speed))
+                           core.x, self.held, False, 0.0, 0.0, 0.0, 0.0, self._measure_speed)
 
     @property
     def poles(self) -> np.ndarray:
@@ -170,9 +170,14 @@ class NECObserver:
         x = core.x.copy()
         self._step(core.Phi, core.Gamma, core.M, core.C, self.b, x, self.held,
                    bool(self.initialised), angle, speed, motor_torque, known_torque,
-                   bool(self.config.measure_speed))
+                   self._measure_speed)
         core.x = x
         self.initialised = True
+        self._estimate_into(row)
+
+    def _estimate_into(self, row: np.ndarray) -> None:
+        """Write (q_hat, omega_hat, n_hat = n_r + h_k) into `row` (3,)."""
+        x = self.core.x
         row[0], row[1], row[2] = x[0], x[1], x[2] + self.held[1]
 
     def coast(self, valve_volts: float = 0.0) -> Estimate:
@@ -186,8 +191,8 @@ class NECObserver:
         return self.estimate()
 
     def estimate(self) -> Estimate:
-        q, w, n = self.core.x
-        return Estimate(angle=float(q), speed=float(w), disturbance=float(n + self.held[1]))
+        self._estimate_into(self._row)
+        return Estimate(*self._row.tolist())
 
     @property
     def latest(self) -> Estimate:
