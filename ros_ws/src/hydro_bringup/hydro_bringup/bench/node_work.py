@@ -100,7 +100,9 @@ def measure(skeleton: bool, steps: int = 3000, warmup: int = 300,
     {"cpu": the process's CPU per step, "serialize": rclpy's serialization's, "nodes":
     {node: its own work per step}, "steps": steps run}. rclpy must be initialised.
     """
-    period = 1e-3
+    from hydro_plant.scenario import resolve
+
+    period = resolve(scenario).control_period
     nodes = _build(skeleton, scenario, duration=(steps + warmup + 100) * period)
     try:
         bus = InProcessBus(nodes)
@@ -152,7 +154,7 @@ def node_work(steps: int = 3000, rounds: int = 3) -> list[dict]:
              "value": 1e6 * suite["cpu"], "unit": "us", "reference": 1e6 * floor["cpu"],
              "reference_name": "its skeleton on the same bus",
              "ratio": suite["cpu"] / floor["cpu"], "note": note}]
-    floor_nodes = {_suite_name(k): v for k, v in floor["nodes"].items()}
+    floor_nodes = floor["nodes"]             # a skeleton node runs under its suite node's name
     for name, own in sorted(suite["nodes"].items()):
         rows.append({"figure": f"in-process bus: {name}'s own work per step (serialization "
                                "apart)", "value": 1e6 * own, "unit": "us",
@@ -160,8 +162,3 @@ def node_work(steps: int = 3000, rounds: int = 3) -> list[dict]:
                      "reference_name": "its skeleton's",
                      "ratio": own / floor_nodes.get(name, float("nan")), "note": note})
     return rows
-
-
-def _suite_name(skeleton_name: str) -> str:
-    """Return the suite node a skeleton node stands for (skeleton_nec_observer: nec_observer)."""
-    return skeleton_name.removeprefix("skeleton_")
