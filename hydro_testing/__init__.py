@@ -7,6 +7,7 @@ sys.path. Fixtures and the environment stay in conftest.py.
 """
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -28,10 +29,16 @@ def spin_until(node, predicate, timeout: float, what: str):
     raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
 
 
-def hydro(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run `hydro ARGS...` (this interpreter's hydro_bringup.cli) to its end, output as text."""
+def hydro(*args: str, timeout: float = 300,
+          env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """
+    Run `hydro ARGS...` (this interpreter's hydro_bringup.cli) to its end, output as text.
+
+    `env`: variables set for it on top of this process's environment.
+    """
     return subprocess.run([sys.executable, "-m", "hydro_bringup.cli", *args],
-                          capture_output=True, text=True, timeout=timeout)
+                          capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, **env} if env else None)
 
 
 def start_hydro(*args: str, **kw) -> subprocess.Popen:

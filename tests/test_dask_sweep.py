@@ -18,6 +18,8 @@ import pytest
 from hydro_testing import hydro, start_hydro
 
 BIN = Path(sys.executable).parent                 # dask, dask-worker: the pinned set's
+# the progress display writes its lines where stderr is not a terminal (hydro_bringup.progress)
+PROGRESS_LINES = {"HYDRO_PROGRESS": "1"}
 SWEEP = ["sweep", "--scenario", "mismatch", "--vary", "payload_factor=0.6:1.6",
          "--vary", "friction_factor=0.5:3", "--seed", "5", "--controller", "nec", "exact_linearization"]
 
@@ -76,7 +78,7 @@ def test_the_same_figures_in_threads_on_a_local_cluster_and_on_remote_workers(tm
         for name, extra in [("threads", []), ("local", ["--scheduler", "local:2"]),
                             ("remote", ["--scheduler", address])]:
             out = tmp_path / f"{name}.jsonl"
-            res = hydro(*args, "--out", str(out), *extra)
+            res = hydro(*args, "--out", str(out), *extra, env=PROGRESS_LINES)
             assert res.returncode == 0, res.stderr
             assert "32/32 runs" in res.stderr
             runs[name] = (records(out), res.stdout.splitlines()[1:])
@@ -91,7 +93,7 @@ def test_a_worker_killed_mid_run_loses_no_sample(tmp_path):
     total = 2 * 24
     with cluster(tmp_path) as (address, workers):
         sweep = start_hydro(*SWEEP, "--duration", "3", "--samples", "24", "--out", str(out),
-                            "--scheduler", address)
+                            "--scheduler", address, env={**os.environ, **PROGRESS_LINES})
         try:
             deadline = time.monotonic() + 240
             while not out.exists() or len(out.read_text().splitlines()) < 1 + 4:

@@ -39,13 +39,15 @@ from hydro_plant.scenario import Scenario
 
 from .control_step import ADRC, LAWS, NEC, control_step, nominal_bias
 from .laws import ControlLaw, check_law
+from .pressure_limits import FIGURES as PRESSURE_LIMITS, LOAD_LIMIT_SHARE
 from .trajectory import joint_references
 from .valve_figures import limit_cycle, window_steps
 
 # the figures the kernel returns per joint, in this order
 AXIS_FIGURES = ("rms_error_rad", "max_error_rad", "rms_disturbance_error_Nm",
                 "valve_saturation_fraction",
-                "max_pressure_Pa", "min_angle_rad", "max_angle_rad", "valve_chatter_V")
+                "max_pressure_Pa", "min_angle_rad", "max_angle_rad", "valve_chatter_V",
+                *PRESSURE_LIMITS)
 
 
 @njit(cache=True)
@@ -68,7 +70,7 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
 
     The observers are `observer_step.nec_observer_step` per joint, the law and its torque
     loops `control_step.control_step` (`design`, `state`: a `ControlDesign` and its
-    `ControlState`): the steps `closed_loop.run` and the nodes run. Returns (axes (N, 8) of
+    `ControlState`): the steps `closed_loop.run` and the nodes run. Returns (axes (N, 11) of
     AXIS_FIGURES, end point (8,): rms and max |error|, rms x y z, max |x| |y| |z| [m], tail
     (N, tail_steps): the tracking error of the last steps [rad], for the limit-cycle detector).
     `known_bias`: NEC's observers take the nominal h as known; `heel_measured` (steps,) the
@@ -89,8 +91,10 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
     sensed = np.empty((n, 8))
     tau, volts, applied, saturated = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     q_true = np.empty(n)
-    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q, sum (u_k - u_k-1)^2
-    sums = np.zeros((n, 8))
+    # sum e^2, max |e|, sum dn^2, saturated steps, max p, min q, max q, sum (u_k - u_k-1)^2,
+    # steps (PRESSURE_LIMITS): |p_L| at the torque ceiling, a chamber at or above the
+    # relief pressure, at or below the tank pressure
+    sums = np.zeros((n, 11))
     last_volts = np.zeros(n)
     tail = np.empty((n, tail_steps))
     tail_start = steps - tail_steps
@@ -134,6 +138,12 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
             if abs(volts[j]) >= design.loops[j, 7]:
                 sums[j, 3] += 1.0
             sums[j, 4] = max(sums[j, 4], x[b + 2], x[b + 3])
+            if abs(x[b + 2] - x[b + 3]) >= LOAD_LIMIT_SHARE * (cs[j].p_supply - cs[j].p_tank):
+                sums[j, 8] += 1.0
+            if max(x[b + 2], x[b + 3]) >= cs[j].p_relief:
+                sums[j, 9] += 1.0
+            if min(x[b + 2], x[b + 3]) <= cs[j].p_tank:
+                sums[j, 10] += 1.0
             sums[j, 5] = min(sums[j, 5], x[b])
             sums[j, 6] = max(sums[j, 6], x[b])
             if k > 0:
@@ -151,8 +161,10 @@ def _closed_loop(x0, kind, mech, cs, zeros, heel, impacts, sea, heel_measured, s
             point[5 + i] = max(point[5 + i], abs(d[i]))
         # --- the truth plant over one period
         x = advance(x, volts, t, dt, substeps, kind, mech, cs, zeros, heel, impacts, sea)
-    axes = np.empty((n, 8))
+    axes = np.empty((n, 11))
     for j in range(n):
+        for f in range(8, 11):
+            axes[j, f] = sums[j, f] / steps
         axes[j, 7] = math.sqrt(sums[j, 7] / (steps - 1)) if steps > 1 else np.nan
         axes[j, 0] = math.sqrt(sums[j, 0] / steps)
         axes[j, 1] = sums[j, 1]

@@ -4,12 +4,16 @@ Near the drive's capacity: a move that needs more torque than the nominal drive 
 Along each joint's reference, the nominal model's torque ``M(q_d) q_ddot_d + h(q_d,
 q_dot_d, phi) + F(q_dot_d)`` (exact linearisation's feed-forward with no error, so gravity,
 heel, friction, fin damping and coupling) is compared with what valve authority gives at
-that speed (`TorqueLoop.torque_cap`), over the whole heel envelope the scenario declares
-(mean - amplitude and mean + amplitude: a wave may come at any phase) and, with an
-`uncertainty:` section, at every corner of the declared range too (the nominal model
-scaled: a bulb 1.4x heavier needs 1.4x the gravity torque). A move whose need
-exceeds the cap somewhere cannot be tracked there by any law on this drive; the trajectory
-node warns at start and `hydro sim` says so (and its JSON lists it).
+that speed (`TorqueLoop.torque_cap`), at the heel the scenario declares for that time (its
+`heel:` section through the tack, and a `sea:` section's roll on it: `dynamics.heel_angle`,
+what the plant integrates) and, with an `uncertainty:` section, at every corner of the
+declared range too (the nominal model scaled: a bulb 1.4x heavier needs 1.4x the gravity
+torque). With a `sea:` section the sea's load that the scenario declares ahead is added
+(`sea_load`: the fin's and bulb's lift at the declared boat speed and leeway, the leeway
+following the tack's heel as the plant has it, the hull's roll; not the waves, whose phase
+no one knows ahead). A move whose need exceeds the cap somewhere cannot be tracked there by
+any law on this drive; the trajectory node warns at start and `hydro sim` says so (and its
+JSON lists it).
 """
 from __future__ import annotations
 
@@ -19,7 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hydro_plant import dynamics as dyn
 from hydro_plant.scenario import Scenario
+from hydro_plant.sea import pack
 
 from .laws import ControlLaw
 from .trajectory import joint_references, references_at
@@ -58,27 +64,54 @@ class Shortfall:
                 "available_Nm": self.available, "factors": dict(self.factors)}
 
 
+def declared_heel(scenario: Scenario) -> np.ndarray:
+    """Return the packed heel the truth plant integrates (`dynamics.environment`)."""
+    mean, amplitude, period, *phase = scenario.heel
+    roll = scenario.sea["roll"] if scenario.sea is not None else {"amplitude": 0.0,
+                                                                  "period": 8.0}
+    heel, _ = dyn.environment(mean, amplitude, period, heel_phase=phase[0] if phase else 0.0,
+                              roll_amplitude=roll["amplitude"], roll_period=roll["period"])
+    return heel
+
+
+def sea_load(scenario: Scenario, system, times, refs) -> np.ndarray:
+    """
+    Return the sea's declared torque on the keel along the reference [N*m] (0 without sea).
+
+    `dynamics.sea_torque` (what the truth plant integrates) at (q_d, q_dot_d, t) of each
+    time, with `system`'s keel hydrodynamics and inertia and the waves left out; the torque
+    acts with the motor (the plant's load is less it), so the motor needs tau - this.
+    """
+    out = np.zeros((len(times), 1))
+    sea = scenario.sea
+    if sea is None:
+        return out
+    calm = pack({**sea, "waves": {**sea["waves"], "significant_height": 0.0}}, system.drives[0])
+    heel, inertia = declared_heel(scenario), system.drives[0].inertia
+    for i, (t, r) in enumerate(zip(times, refs)):
+        out[i, 0] = dyn.sea_torque(float(r[0, 0]), float(r[0, 1]), float(t), inertia, heel, calm)
+    return out
+
+
 def shortfalls(scenario: Scenario, samples: int = 801) -> list[Shortfall]:
     """Return, per joint whose move needs more than its drive's cap somewhere, the worst point."""
     refs = joint_references(scenario)
-    mean, amplitude = scenario.heel[0], scenario.heel[1]     # the sailing heel [rad]
-    if scenario.sea is not None:
-        amplitude += scenario.sea["roll"]["amplitude"]          # and the wave roll on it
-    heels = sorted({mean - amplitude, mean + amplitude})
+    heel_of = declared_heel(scenario)
     samples_r = [(float(t), references_at(refs, float(t)))
                  for t in np.linspace(0.0, scenario.duration, samples)]
     worst: dict[int, tuple[float, Shortfall]] = {}
     for factors, system in [({}, scenario.nominal), *scenario.corners()]:
         law = ControlLaw("exact_linearization", dataclasses.replace(scenario, nominal=system))
-        for t, r in samples_r:
-            for heel in heels:
-                tau = law.torques(r[:, 0], r[:, 1], None, r, heel)
-                for j, (loop, name) in enumerate(zip(law.torque_loops, scenario.joint_names)):
-                    cap = loop.torque_cap(float(tau[j]), float(r[j, 1]))
-                    ratio = abs(tau[j]) / cap if cap > 0 else math.inf
-                    if ratio > 1.0 and ratio > worst.get(j, (1.0, None))[0]:
-                        worst[j] = (ratio, Shortfall(
-                            joint=name, time=t, angle=float(r[j, 0]), speed=float(r[j, 1]),
-                            heel=float(heel), needed=float(abs(tau[j])), available=cap,
-                            factors=factors))
+        sea = sea_load(scenario, system, [t for t, _ in samples_r], [r for _, r in samples_r])
+        for (t, r), sea_torque in zip(samples_r, sea):
+            heel = dyn.heel_angle(t, heel_of)
+            tau = law.torques(r[:, 0], r[:, 1], None, r, heel) - sea_torque
+            for j, (loop, name) in enumerate(zip(law.torque_loops, scenario.joint_names)):
+                cap = loop.torque_cap(float(tau[j]), float(r[j, 1]))
+                ratio = abs(tau[j]) / cap if cap > 0 else math.inf
+                if ratio > 1.0 and ratio > worst.get(j, (1.0, None))[0]:
+                    worst[j] = (ratio, Shortfall(
+                        joint=name, time=t, angle=float(r[j, 0]), speed=float(r[j, 1]),
+                        heel=float(heel), needed=float(abs(tau[j])), available=cap,
+                        factors=factors))
     return [worst[j][1] for j in sorted(worst)]

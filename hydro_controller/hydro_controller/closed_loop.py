@@ -19,6 +19,7 @@ from hydro_plant.plant import HydrostaticPlant, measurements
 from hydro_plant.scenario import Scenario
 
 from .laws import CONTROLLERS, ControlLaw  # noqa: F401  (re-exported: the laws' names)
+from .pressure_limits import shares as pressure_limit_shares
 from .trajectory import joint_references, references_at
 from .valve_figures import limit_cycle, valve_chatter, window_steps
 
@@ -157,8 +158,14 @@ def _rms(v) -> float:
 
 
 def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float,
-                 control_period: float) -> dict:
-    """Return the figures of joint j (valve figures and limit cycle: `valve_figures`)."""
+                 control_period: float, supply_pressure: float = np.inf,
+                 relief_pressure: float = np.inf, tank_pressure: float = -np.inf) -> dict:
+    """
+    Return the figures of joint j (valve figures and limit cycle: `valve_figures`).
+
+    `supply_pressure`, `relief_pressure`, `tank_pressure` [Pa] (gauge): its truth drive's, for
+    the shares of the steps at a pressure limit (`pressure_limits`).
+    """
     e = log["angle_ref"][:, j] - log["angle"][:, j]
     amplitude, frequency = limit_cycle(e[-window_steps(control_period, e.size):], control_period)
     n_err = log["disturbance_hat"][:, j] - log["disturbance_true"][:, j]
@@ -174,6 +181,8 @@ def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float,
         "limit_cycle_amplitude_rad": amplitude, "limit_cycle_frequency_Hz": frequency,
         "max_pressure_Pa": float(max(np.nanmax(log["pressure_a"][:, j]),
                                      np.nanmax(log["pressure_b"][:, j]))),
+        **pressure_limit_shares(log["pressure_a"][:, j], log["pressure_b"][:, j],
+                                supply_pressure, relief_pressure, tank_pressure),
         "min_angle_rad": float(np.nanmin(log["angle"][:, j])),
         "max_angle_rad": float(np.nanmax(log["angle"][:, j])),
     }
@@ -188,7 +197,10 @@ def metrics(log: dict[str, np.ndarray], scenario: Scenario) -> dict:
     """
     d = log["end_point_ref"] - log["end_point"]
     p_err = np.linalg.norm(d, axis=1)                              # eq. 59
-    axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit, scenario.control_period)
+    truth = scenario.truth.drives
+    axes = {j.name: axis_metrics(log, i, j.drive.input_voltage_limit, scenario.control_period,
+                                 truth[i].supply_pressure, truth[i].relief_pressure,
+                                 truth[i].tank_pressure)
             for i, j in enumerate(scenario.nominal.joints)}
     out: dict[str, Any] = {"rms_position_error_m": _rms(p_err),
                            "max_position_error_m": float(np.nanmax(p_err))}

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -64,6 +65,13 @@ def corners_of(scenario: Scenario) -> list[dict]:
 
 
 score = margins.margin_score           # the smallest of GM / 6 dB, PM / 30 deg, DM / 2 periods
+
+# how far the design is: (done, total, what is being done); `hydro design` shows it
+Report = Callable[[int, int, str], None]
+
+
+def _quiet(done: int, total: int, what: str) -> None:
+    """Report nothing (the default)."""
 
 
 def corner_margins(scenario: Scenario, law: str = "nec", middle_only: bool = False,
@@ -155,19 +163,25 @@ def simulate_corners(scenario: Scenario, law: str, entry: dict) -> dict:
             "valve_faults": sorted({f for r in runs for f in valve_faults(r)})}
 
 
-def tune(scenario: Scenario, law: str, entries: list[dict] | None = None) -> dict:
+def tune(scenario: Scenario, law: str, entries: list[dict] | None = None,
+         progress: Report = _quiet) -> dict:
     """
     Choose `law`'s omega_c and observer by the rule (module docstring); every candidate's figures.
 
     {"tuning", "tried", "holds", "corners"}: "tried" lists each candidate's worst-corner RMS,
     valve faults and (where checked) worst margin score; "holds" False when no candidate
     keeps the valve and the margins at every corner (then the first entry, the scenario's
-    own, is kept). `entries`: the candidates (default `candidates`).
+    own, is kept). `entries`: the candidates (default `candidates`); `progress` is told of each
+    candidate run and each one whose margins are checked.
     """
     entries = candidates(scenario, law) if entries is None else entries
-    tried = [simulate_corners(scenario, law, entry) for entry in entries]
+    tried = []
+    for i, entry in enumerate(entries):
+        progress(i, len(entries), f"{law}: candidates run at every corner")
+        tried.append(simulate_corners(scenario, law, entry))
     ranked = sorted((t for t in tried if not t["valve_faults"]), key=lambda t: t["worst_rms"])
-    for t in ranked:
+    for i, t in enumerate(ranked):
+        progress(i, len(ranked), f"{law}: margins of the candidates, best RMS first")
         tuned = with_tuning(scenario, law, t["tuning"])
         rows = corner_margins(tuned, law, middle_only=True, stop_below=1.0)
         t["worst_score"] = min(r["score"] for r in rows)
@@ -182,7 +196,8 @@ def tune(scenario: Scenario, law: str, entries: list[dict] | None = None) -> dic
             "corners": corner_margins(with_tuning(scenario, law, own), law)}
 
 
-def inner_design(scenario: Scenario, law: str = "nec") -> tuple[Scenario, list[dict]]:
+def inner_design(scenario: Scenario, law: str = "nec",
+                 progress: Report = _quiet) -> tuple[Scenario, list[dict]]:
     """
     Return the scenario with the chosen inner loop and M0 ratio, and every pair's score.
 
@@ -196,7 +211,8 @@ def inner_design(scenario: Scenario, law: str = "nec") -> tuple[Scenario, list[d
                      for k in (INERTIA_RATIOS if scenario.uncertainty else (own[1],))
                      if (w, k) != own]
     tried = []
-    for w, k in pairs:
+    for i, (w, k) in enumerate(pairs):
+        progress(i, len(pairs), "inner loop: margins of each omega_p and M0 ratio")
         rows = corner_margins(with_design(base, w, k), law, middle_only=True)
         tried.append({"pressure_bandwidth_rad_s": w, "nominal_inertia_ratio": k,
                       "worst_score": min(r["score"] for r in rows)})
@@ -206,22 +222,24 @@ def inner_design(scenario: Scenario, law: str = "nec") -> tuple[Scenario, list[d
 
 
 def design(scenario: Scenario, law: str = "nec", outer: bool = True,
-           inner: tuple[Scenario, list[dict]] | None = None) -> dict:
+           inner: tuple[Scenario, list[dict]] | None = None,
+           progress: Report = _quiet) -> dict:
     """
     Apply the rule and return what it chose and the margins at every corner.
 
     {"m0_kg_m2", "lightest_corner", "pressure_bandwidth_rad_s", "nominal_inertia_ratio",
     "tuning", "corners", "worst_corner", "holds", "tried", "tuning_tried", ...}; `outer`
     False: M0 and the inner loop only, the law's bandwidths as the scenario has them;
-    `inner`: `inner_design`'s result to reuse (the baselines get NEC's drive design).
+    `inner`: `inner_design`'s result to reuse (the baselines get NEC's drive design);
+    `progress`: told how far (`Report`).
     """
-    chosen, tried = inner if inner is not None else inner_design(scenario, law)
+    chosen, tried = inner if inner is not None else inner_design(scenario, law, progress)
     own = (float(scenario.controller["pressure_bandwidth"]),
            float(scenario.controller["nominal_inertia_ratio"]))
     best = {"pressure_bandwidth_rad_s": float(chosen.controller["pressure_bandwidth"]),
             "nominal_inertia_ratio": float(chosen.controller["nominal_inertia_ratio"])}
     if outer:
-        outcome = tune(chosen, law)
+        outcome = tune(chosen, law, progress=progress)
         corners, tuning, tuning_tried = outcome["corners"], outcome["tuning"], outcome["tried"]
         chosen = with_tuning(chosen, law, tuning)
     else:
@@ -258,21 +276,25 @@ def model_point(scenario: Scenario) -> dict | None:
     return None
 
 
-def compare(tuned: dict[str, Scenario], first: str) -> dict:
+def compare(tuned: dict[str, Scenario], first: str, progress: Report = _quiet) -> dict:
     """
     Compare `first` with the best other law, each as designed, at every corner and the model.
 
     `tuned`: law -> the scenario with its chosen tuning. Where the model is nearly the truth a
     law built on it is nearly exact, so the corners alone would miss where `first` gains
     least. {"figure", "points": [{"factors", "model", "rms": {law: RMS}, "best_other",
-    "ratio"}]}, RMS in the scenario's figure (rad, or m at the end point).
+    "ratio"}]}, RMS in the scenario's figure (rad, or m at the end point); `progress`: told
+    of each law.
     """
     scenario = tuned[first]
     model = model_point(scenario)
     points = corners_of(scenario) + ([model] if model else [])
     figure = batch.rms_figure(scenario)
-    rms = {law: [float(r[figure]) for r in batch.run_many(
-        [sc.with_truth(**f) if f else sc for f in points], law)] for law, sc in tuned.items()}
+    rms = {}
+    for i, (law, sc) in enumerate(tuned.items()):
+        progress(i, len(tuned), "comparison: each law at every corner and the model")
+        rms[law] = [float(r[figure]) for r in batch.run_many(
+            [sc.with_truth(**f) if f else sc for f in points], law)]
     rows = []
     for i, factors in enumerate(points):
         others = {law: rms[law][i] for law in tuned if law != first}

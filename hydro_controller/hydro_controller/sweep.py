@@ -17,6 +17,7 @@ import numpy as np
 from hydro_plant.scenario import SECTIONS, Scenario
 
 from . import batch
+from .pressure_limits import FIGURES as PRESSURE_LIMITS
 
 
 def parse_range(text: str, table: dict = SECTIONS["truth"]) -> tuple[str, float, float]:
@@ -87,7 +88,9 @@ class SweepResult:
         Per controller: median, 95th percentile and worst of the RMS and max tracking error.
 
         And of the valve (the worst joint of each sample): saturation fraction, chatter [V], and
-        how many samples end in a limit cycle (`valve_figures`).
+        how many samples end in a limit cycle (`valve_figures`); of the pressure limits
+        (`pressure_limits`, the worst joint): the spread of each share of the steps and in how
+        many samples it is not zero.
         """
         spread = lambda v: {"median": float(np.median(v)),  # noqa: E731
                             "p95": float(np.percentile(v, 95)), "worst": float(np.max(v))}
@@ -101,7 +104,9 @@ class SweepResult:
                       "valve_saturation_fraction": spread(
                           self.axis_column(c, "valve_saturation_fraction")),
                       "valve_chatter_V": spread(self.axis_column(c, "valve_chatter_V")),
-                      "limit_cycle_samples": int(cycles.sum())}
+                      "limit_cycle_samples": int(cycles.sum()),
+                      **{f: {**spread(v), "samples": int(np.sum(v > 0))} for f, v in (
+                          (f, self.axis_column(c, f)) for f in PRESSURE_LIMITS)}}
         return out
 
 

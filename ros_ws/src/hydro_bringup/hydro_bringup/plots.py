@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from hydro_controller.pressure_limits import FIGURES as PRESSURE_LIMITS
+
 
 def pyplot():
     import matplotlib
@@ -114,9 +116,10 @@ def format_arm_table(runs: list) -> str:
                     f"{1e3 * m['max_position_error_m']:10.2f} {x:8.2f} {y:8.2f} {z:8.2f}")
     rows += ["",
              f"{'controller':{W}s} {'axis':6s} {'rms err':>9s} {'max err':>9s} {'rms n err':>10s} "
-             f"{'sat':>6s} {'chatter':>8s} {'limit cycle':>17s} {'max p':>7s} {'range':>16s}",
+             f"{'sat':>6s} {'chatter':>8s} {'limit cycle':>17s} {'max p':>7s} {LIMITS_HEAD} "
+             f"{'range':>16s}",
              f"{'':{W}s} {'':6s} {'[mrad]':>9s} {'[mrad]':>9s} {'[kN m]':>10s} {'[%]':>6s} "
-             f"{'[V]':>8s} {'[mrad @ Hz]':>17s} {'[bar]':>7s} {'[deg]':>16s}"]
+             f"{'[V]':>8s} {'[mrad @ Hz]':>17s} {'[bar]':>7s} {LIMITS_UNITS} {'[deg]':>16s}"]
     for r in runs:
         for name, a in r.metrics["axes"].items():
             n_err = ("-" if a["rms_disturbance_error_Nm"] is None
@@ -126,8 +129,21 @@ def format_arm_table(runs: list) -> str:
             rows.append(f"{r.controller:{W}s} {name:6s} {1e3 * a['rms_error_rad']:9.3f} "
                         f"{1e3 * a['max_error_rad']:9.3f} {n_err:>10s} "
                         f"{100 * a['valve_saturation_fraction']:6.2f} {_valve(a)} "
-                        f"{a['max_pressure_Pa'] / 1e5:7.1f} {q_range:>16s}")
+                        f"{a['max_pressure_Pa'] / 1e5:7.1f} {_limits(a)} {q_range:>16s}")
     return "\n".join(rows)
+
+
+# the shares of the steps at a pressure limit (hydro_controller.pressure_limits): the load
+# pressure at the torque ceiling, a chamber at its relief pressure, at the tank pressure
+LIMITS_HEAD = f"{'at p_L max':>10s} {'relief':>6s} {'tank':>6s}"
+LIMITS_UNITS = f"{'[%]':>10s} {'[%]':>6s} {'[%]':>6s}"
+
+
+def _limits(figures: dict) -> str:
+    """Return the three pressure-limit columns [%] of a joint's figures ('-' unknown)."""
+    cells = ["-" if figures.get(f) is None else f"{100 * figures[f]:.2f}"
+             for f in PRESSURE_LIMITS]
+    return f"{cells[0]:>10s} {cells[1]:>6s} {cells[2]:>6s}"
 
 
 def _valve(figures: dict) -> str:
@@ -149,10 +165,10 @@ def format_table(runs: list) -> str:
         return format_arm_table(runs)
     head = (f"{'controller':{W}s} {'rms err':>9s} {'max err':>9s} {'rms P_err':>10s} "
             f"{'max P_err':>10s} {'rms n err':>10s} {'settle':>7s} {'sat':>6s} {'chatter':>8s} "
-            f"{'limit cycle':>17s} {'max p':>7s} {'q range':>15s}")
+            f"{'limit cycle':>17s} {'max p':>7s} {LIMITS_HEAD} {'q range':>15s}")
     units = (f"{'':{W}s} {'[mrad]':>9s} {'[mrad]':>9s} {'[mm]':>10s} {'[mm]':>10s} "
              f"{'[kN m]':>10s} {'[s]':>7s} {'[%]':>6s} {'[V]':>8s} {'[mrad @ Hz]':>17s} "
-             f"{'[bar]':>7s} {'[deg]':>15s}")
+             f"{'[bar]':>7s} {LIMITS_UNITS} {'[deg]':>15s}")
     rows = [head, units]
     for r in runs:
         m = r.metrics
@@ -165,7 +181,7 @@ def format_table(runs: list) -> str:
                     f"{1e3 * m['max_error_rad']:9.3f} {1e3 * m['rms_position_error_m']:10.2f} "
                     f"{1e3 * m['max_position_error_m']:10.2f} {n_err:>10s} {settle:>7s} "
                     f"{100 * m['valve_saturation_fraction']:6.2f} {_valve(m)} "
-                    f"{m['max_pressure_Pa'] / 1e5:7.1f} {q_range:>15s}")
+                    f"{m['max_pressure_Pa'] / 1e5:7.1f} {_limits(m)} {q_range:>15s}")
     return "\n".join(rows)
 
 

@@ -191,11 +191,11 @@ def test_sweep_writes_every_sample_and_the_figure(tmp_path):
                 "payload_factor=0.6:1.6",
                 "--vary", "friction_factor=0.5:3", "--samples", "6", "--seed", "2", "--json",
                 str(out_json),
-                "--plot", str(out_png))
+                "--plot", str(out_png), env={"HYDRO_PROGRESS": "1"})
     assert res.returncode == 0, res.stderr
-    # the progress bar
+    # the progress display's lines (stderr is not a terminal: asked for with HYDRO_PROGRESS)
     # every law by default: 6 samples x 6 compiled laws
-    assert "36/36 runs" in res.stderr
+    assert "36/36 runs (100 %)" in res.stderr
     report = json.loads(out_json.read_text())
     assert report["samples"] == 6 and report["method"] == "monte-carlo" and report["seed"] == 2
     assert report["varied"] == {"payload_factor": [0.6, 1.6], "friction_factor": [0.5, 3.0]}

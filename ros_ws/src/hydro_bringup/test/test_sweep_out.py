@@ -1,5 +1,6 @@
 """hydro sweep --out and --resume (JSON lines), and --scheduler without starting Dask."""
 import json
+import os
 import subprocess
 import sys
 
@@ -8,6 +9,8 @@ import pytest
 from hydro_controller.distributed_sweep import chunk_size, parse_scheduler
 from hydro_testing import hydro
 
+# the progress display writes its lines where stderr is not a terminal (hydro_bringup.progress)
+PROGRESS_LINES = {"HYDRO_PROGRESS": "1"}
 SWEEP = ["sweep", "--scenario", "mismatch", "--duration", "0.1", "--vary",
          "payload_factor=0.6:1.6", "--samples", "4", "--seed", "3", "--controller", "nec",
          "exact_linearization"]
@@ -38,6 +41,7 @@ def test_out_writes_every_sample_and_resume_runs_only_the_rest(tmp_path):
     out, json_out = tmp_path / "r.jsonl", tmp_path / "r.json"
     first = hydro(*SWEEP, "--out", str(out))
     assert first.returncode == 0, first.stderr
+    assert first.stderr == ""             # no progress display where stderr is not a terminal
     head, full = records(out)
     assert head == {"hydro_sweep": 1, "scenario": "mismatch", "scenario_digest": mismatch_digest(),
                     "duration_s": 0.1, "method": "monte-carlo", "seed": 3, "count": 4,
@@ -49,7 +53,8 @@ def test_out_writes_every_sample_and_resume_runs_only_the_rest(tmp_path):
     # interrupted: three records gone and the one before cut in the middle of its line
     lines = out.read_text().splitlines(keepends=True)
     out.write_text("".join(lines[:-4]) + lines[-4][:40])
-    again = hydro(*SWEEP, "--out", str(out), "--resume", "--json", str(json_out))
+    again = hydro(*SWEEP, "--out", str(out), "--resume", "--json", str(json_out),
+                  env=PROGRESS_LINES)
     assert again.returncode == 0, again.stderr
     assert "5/8 runs" in again.stderr and "4/8 runs" not in again.stderr  # 4 held, 4 run
     # the rate counts the runs run, not those read back
@@ -77,7 +82,7 @@ def test_an_interrupted_sweep_says_how_to_go_on(tmp_path):
     # 400, all were done, 3 s in, before a loaded test process had sent it)
     args = [*SWEEP[:SWEEP.index("--samples")], "--samples", "4000", "--seed", "3", "--controller",
             "nec", "--threads", "1", "--out", str(out)]
-    proc = start_hydro(*args)
+    proc = start_hydro(*args, env={**os.environ, **PROGRESS_LINES})
     # the progress line at 10 %: the sweep is running, some results are in the file
     next(line for line in proc.stderr if "runs (10 %)" in line or proc.poll() is not None)
     _, err = interrupt(proc)

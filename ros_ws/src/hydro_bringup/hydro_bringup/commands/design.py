@@ -126,12 +126,21 @@ def run(args: argparse.Namespace) -> int:
 
     from hydro_bringup.laws import scenario_laws
     from hydro_bringup.outputs import check_outputs
+    from hydro_bringup.progress import Progress
 
     check_outputs({"--json": args.json})
     scenario = resolve(args.scenario)
     laws = scenario_laws(args.controller, scenario)
-    inner = inner_design(scenario, laws[0])
-    results = [design(scenario, law, inner=inner) for law in laws]
+    progress = Progress(f"design {scenario.name}", unit="")
+    try:
+        inner = inner_design(scenario, laws[0], progress)
+        results = [design(scenario, law, inner=inner, progress=progress) for law in laws]
+        comparison = None
+        if len(laws) > 1:
+            comparison = compare({r["law"]: with_tuning(inner[0], r["law"], r["tuning"])
+                                  for r in results}, laws[0], progress)
+    finally:
+        progress.close()
     first = results[0]
     declared = (", ".join(f"{k} {lo:g}..{hi:g}" for k, (lo, hi) in scenario.uncertainty.items())
                 or "none (checked at the scenario's truth)")
@@ -157,10 +166,7 @@ def run(args: argparse.Namespace) -> int:
               f"{own['pressure_bandwidth_rad_s']:g} and {own['nominal_inertia_ratio']:g})")
     for result in results:
         _print_law(result)
-    comparison = None
-    if len(laws) > 1:
-        comparison = compare({r["law"]: with_tuning(inner[0], r["law"], r["tuning"])
-                              for r in results}, laws[0])
+    if comparison is not None:
         _print_comparison(comparison, laws[0])
     if args.json:
         with open(args.json, "w") as fh:

@@ -61,6 +61,7 @@ def _valve_rows(valve: dict) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from hydro_controller.closed_loop import metrics
+    from hydro_controller.pressure_limits import FIGURES as PRESSURE_LIMITS, warnings
     from hydro_observer.factory import make_observers, observe
 
     from hydro_bringup.bag.series import load_run, recording_notes
@@ -116,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
     recorded_figures = metrics(log.log(steps, scenario), scenario)["axes"]
     result["valve"] = {name: {k: a[k] for k in VALVE_FIGURES}
                        for name, a in recorded_figures.items()}
+    result["pressure_limits"] = {name: {k: a[k] for k in PRESSURE_LIMITS}
+                                 for name, a in recorded_figures.items()}
     print(f"{args.bag}: {steps} steps of scenario {scenario.name} ({n} "
           f"joint{'s' if n > 1 else ''})")
     for line in note_lines:
@@ -138,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
                   f"{1e3 * r['rms_speed_error_rad_s']:19.4f} "
                   f"{r['rms_disturbance_error_Nm'] / 1e3:17.3f}")
     print("\n".join(_valve_rows(result["valve"])))
+    for line in warnings({"the recorded run": {"axes": result["pressure_limits"]}}):
+        print(line)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(result, fh, indent=2)

@@ -19,7 +19,6 @@ import argparse
 import json
 import signal
 import sys
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -324,7 +323,10 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     from hydro_bringup.launch.domain_check import DomainBusy, domain_id, named_by_gid
     from hydro_bringup.errors import UserError
     from hydro_bringup.launch.processes import LaunchError
+    from hydro_controller.pressure_limits import warnings as pressure_warnings
+
     from hydro_bringup.plots import format_table
+    from hydro_bringup.progress import Progress
     from hydro_bringup.launch.run import OBSERVER_NODES, SuiteConfig, run_suite
 
     cfg = SuiteConfig(scenario=scenario, faults=faults, command_wait=command_wait, compose=groups,
@@ -335,15 +337,7 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
                       record=Path(args.record).resolve() if args.record else None,
                       record_args=["--max-bag-size", str(args.max_bag_size)] if args.max_bag_size
                       else [], foxglove=args.foxglove_endpoint)
-    last_print = [0.0]
-
-    def progress(step: int, final: int) -> None:
-        now = time.monotonic()
-        if now - last_print[0] >= 2.0 and sys.stderr.isatty():
-            last_print[0] = now
-            print(f"\r  t = {step * scenario.control_period:7.3f} / "
-                  f"{final * scenario.control_period:g} s",
-                  end="", file=sys.stderr, flush=True)
+    progress = Progress(f"launch {scenario.name} ({law}, {args.mode})", unit="steps")
 
     if cfg.foxglove:
         print(f"live view: ws://{cfg.foxglove[0]}:{cfg.foxglove[1]} (Foxglove: open connection, "
@@ -354,10 +348,11 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
     except DomainBusy as exc:
         raise UserError(str(exc)) from None
     except LaunchError as exc:
+        progress.close()
         print(f"hydro launch: error: {exc}", file=sys.stderr)
         return None
-    if sys.stderr.isatty():
-        print(file=sys.stderr)
+    finally:
+        progress.close()
     from hydro_bringup.changes import SCHEDULED, headline, lines, relabel_swap
 
     run, diag = result.run, result.plant_diagnostics
@@ -379,6 +374,8 @@ def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
           f"(measurement out to command in) p50 {diag.get('command_latency_p50_ms', '?')} ms, p99 "
           f"{diag.get('command_latency_p99_ms', '?')} ms")
     print(format_table([run]))
+    for line in pressure_warnings({run.controller: run.metrics}):
+        print(line)
     asked = [c for c in changes if c.by != SCHEDULED]
     if asked:               # next to the figures: they are of the run as changed
         print(headline(asked))

@@ -87,6 +87,7 @@ def run(args: argparse.Namespace) -> int:
     from hydro_bringup.laws import scenario_laws
     from hydro_bringup.outputs import check_outputs
     from hydro_bringup.plots import format_table, plot_runs
+    from hydro_bringup.progress import Progress
 
     check_outputs({"--json": args.json, "--plot": args.plot})
     scenario = resolve(args.scenario)
@@ -103,8 +104,15 @@ def run(args: argparse.Namespace) -> int:
         runs = _compiled_runs(scenario, names, args)
     else:
         names = scenario_laws(args.controller, scenario)
-        runs = [run_loop(scenario, name, observer=args.observer, duration=args.duration)
-                for name in names]
+        progress = Progress(f"sim {scenario.name}", unit="laws")
+        runs = []
+        try:
+            for i, name in enumerate(names):
+                progress(i, len(names), name)
+                runs.append(run_loop(scenario, name, observer=args.observer,
+                                     duration=args.duration))
+        finally:
+            progress.close()
     duration = args.duration or scenario.duration
     n = scenario.axes
     print(f"scenario {scenario.name}: {n} joint{'s' if n > 1 else ''} "
@@ -133,6 +141,10 @@ def run(args: argparse.Namespace) -> int:
         report.update(nominal_inertias_kg_m2=[float(m) for m in m0],
                       decentralisation_margin=margin)
     print(format_table(runs))
+    from hydro_controller.pressure_limits import warnings
+
+    for line in warnings({r.controller: r.metrics for r in runs}):
+        print(line)
     if args.json:
         report["controllers"] = {r.controller: r.metrics for r in runs}
         with open(args.json, "w") as fh:

@@ -53,27 +53,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="plot RMS tracking error against each varied factor")
 
 
-class Progress:
-    """A progress bar on stderr (a line every 10 % when stderr is not a terminal)."""
-
-    def __init__(self, label: str) -> None:
-        self.label, self.start, self.last = label, time.monotonic(), -1
-
-    def __call__(self, done: int, total: int) -> None:
-        pct = int(100 * done / total)
-        elapsed = time.monotonic() - self.start
-        eta = elapsed / done * (total - done) if done else 0.0
-        if sys.stderr.isatty():
-            bar = "#" * (pct // 4) + "." * (25 - pct // 4)
-            print(f"\r{self.label} [{bar}] {done}/{total} runs, {elapsed:.0f} s, "
-                  f"~{eta:.0f} s left",
-                  end="" if done < total else "\n", file=sys.stderr, flush=True)
-        elif pct // 10 != self.last // 10 or done == total:
-            print(f"{self.label}: {done}/{total} runs ({pct} %), {elapsed:.0f} s", file=sys.stderr,
-                  flush=True)
-        self.last = pct
-
-
 def run(args: argparse.Namespace) -> int:
     import dataclasses
 
@@ -141,6 +120,10 @@ def run(args: argparse.Namespace) -> int:
               f"{1e3 * s[result.peak_figure]['worst']:>17.3f}{100 * sat['worst']:>10.2f}"
               f"{chatter['median']:>12.3f}{chatter['worst']:>8.3f}"
               f"{s['limit_cycle_samples']:>13d}")
+    from hydro_controller.pressure_limits import sweep_warnings
+
+    for line in sweep_warnings(summary, n):
+        print(line)
     ratios = {"exact_linearization": result.against_best("nec", ("exact_linearization",)),
               "best_strong_baseline": result.against_best("nec", STRONG_BASELINES)}
     for name, r in ratios.items():
@@ -210,6 +193,8 @@ def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws:
     todo = {law: [i for i in range(len(factors)) if i not in figures[law]] for law in laws}
     tally["read back"] = sum(map(len, figures.values()))
     total = len(factors) * len(laws)
+    from hydro_bringup.progress import Progress
+
     progress = Progress(f"sweep {scenario.name}")
     writer = sweep_results.Writer(args.out, head, append=resume) if args.out else None
 
@@ -233,6 +218,7 @@ def _execute(args: argparse.Namespace, scenario, ranges: list, count: int, laws:
         elif any(todo.values()):
             sweep.run_local(scenario, names, factors, todo, arrived, threads=args.threads)
     finally:
+        progress.close()
         if writer is not None:
             writer.close()
     if args.out:
