@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import astuple, dataclass, fields
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -51,7 +52,42 @@ class Measurement:
         return tuple(f.name for f in fields(Measurement))
 
 
-DRAW_BLOCK = 256     # reads drawn at once by SensorModel.draw
+DRAW_BLOCK = 256     # reads drawn at once by DrawsAhead.one
+
+
+class DrawsAhead:
+    """
+    A seeded standard-normal stream, drawn DRAW_BLOCK reads at a time, taken one or many.
+
+    numpy's Generator fills an array one variate after the other, so the draws are the same
+    stream as one generator call per read: `one` (the nodes' per-step read) costs a list or
+    row index, and `many` (a compiled loop's whole run) takes the draws not yet read first.
+    `width` None: one value per read (a float); else a row of `width` per read.
+    """
+
+    def __init__(self, rng: np.random.Generator, width: int | None = None) -> None:
+        self._rng, self._shape = rng, (() if width is None else (width,))
+        self._block: Any = []          # the draws made ahead; from index _next on not read
+        self._next = 0
+
+    def one(self) -> Any:
+        """Return the next read's draws: a float, or a row (width,)."""
+        if self._next >= len(self._block):
+            block = self._rng.standard_normal((DRAW_BLOCK, *self._shape))
+            self._block = block.tolist() if not self._shape else block
+            self._next = 0
+        self._next += 1
+        return self._block[self._next - 1]
+
+    def many(self, steps: int) -> np.ndarray:
+        """Return the draws of the next `steps` reads, (steps, *width)."""
+        ahead = np.asarray(self._block[self._next:self._next + steps],
+                           dtype=float).reshape(-1, *self._shape)
+        self._next += len(ahead)
+        if len(ahead) == steps:
+            return ahead.copy()
+        return np.concatenate([ahead, self._rng.standard_normal((steps - len(ahead),
+                                                                 *self._shape))])
 
 
 class SensorModel:
@@ -71,8 +107,7 @@ class SensorModel:
                                p.pressure_resolution, p.flow_resolution, p.flow_resolution,
                                p.spool_resolution])
         self._displacement = p.displacement
-        self._ahead = np.empty((0, self._noise.size))     # draws made ahead, from row _next on
-        self._next = 0
+        self._draws = DrawsAhead(self._rng, self._noise.size)
         self._zeros = np.zeros(self._noise.size)
 
     @property
@@ -93,27 +128,17 @@ class SensorModel:
         """
         if not self.enabled:
             return np.zeros((steps, self._noise.size))
-        ahead = self._ahead[self._next:self._next + steps]       # drawn for `draw`, not read
-        self._next += len(ahead)
-        if len(ahead) == steps:
-            return ahead.copy()
-        return np.concatenate([ahead, self._rng.standard_normal((steps - len(ahead),
-                                                                 self._noise.size))])
+        return self._draws.many(steps)
 
     def draw(self) -> np.ndarray:
         """
         Return the standard-normal draws of the next read (7,); zeros when disabled.
 
-        Drawn DRAW_BLOCK reads at a time: one generator call per block, the same stream as one
-        per read (numpy's Generator fills an array one variate after the other).
+        Drawn DRAW_BLOCK reads at a time (`DrawsAhead`), the same stream as one call per read.
         """
         if not self.enabled:
             return self._zeros
-        if self._next >= len(self._ahead):
-            self._ahead = self._rng.standard_normal((DRAW_BLOCK, self._noise.size))
-            self._next = 0
-        self._next += 1
-        return self._ahead[self._next - 1]
+        return self._draws.one()
 
 
 SENSED = ("angle", "speed", "pressure_a", "pressure_b", "flow_a", "flow_b", "spool",
@@ -146,29 +171,21 @@ class HeelSensor:
         self._rng = np.random.default_rng(seed)
         self._drawn = 0                 # draws taken so far; the last is self._draw
         self._draw = 0.0
-        self._ahead: list[float] = []   # draws made ahead of steps (DRAW_BLOCK at a time)
-        self._next = 0                  # the first of them not taken
+        self._draws = DrawsAhead(self._rng)
 
     def draw_noise(self, steps: int) -> np.ndarray:
         """Return the standard-normal draws of the next `steps` steps (zeros when disabled)."""
         if not self.enabled:
             return np.zeros(steps)
         self._drawn += steps
-        ahead = self._ahead[self._next:self._next + steps]
-        self._next += len(ahead)
-        if len(ahead) == steps:
-            return np.array(ahead)
-        return np.concatenate([ahead, self._rng.standard_normal(steps - len(ahead))])
+        return self._draws.many(steps)
 
     def noise_at(self, step: int) -> float:
         """Return the draw of control step `step` (>= every step asked before)."""
         if not self.enabled:
             return 0.0
         if step == self._drawn:                     # the next step: from the draws made ahead
-            if self._next >= len(self._ahead):
-                self._ahead, self._next = self._rng.standard_normal(DRAW_BLOCK).tolist(), 0
-            self._draw = self._ahead[self._next]
-            self._next += 1
+            self._draw = self._draws.one()
             self._drawn += 1
         elif step > self._drawn:
             self._draw = float(self.draw_noise(step + 1 - self._drawn)[-1])
