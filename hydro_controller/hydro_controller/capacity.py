@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hydro_plant import dynamics as dyn
+from hydro_plant.plant import HydrostaticPlant
 from hydro_plant.scenario import Scenario
 from hydro_plant.sea import pack
 
@@ -64,30 +65,21 @@ class Shortfall:
                 "available_Nm": self.available, "factors": dict(self.factors)}
 
 
-def declared_heel(scenario: Scenario) -> np.ndarray:
-    """Return the packed heel the truth plant integrates (`dynamics.environment`)."""
-    mean, amplitude, period, *phase = scenario.heel
-    roll = scenario.sea["roll"] if scenario.sea is not None else {"amplitude": 0.0,
-                                                                  "period": 8.0}
-    heel, _ = dyn.environment(mean, amplitude, period, heel_phase=phase[0] if phase else 0.0,
-                              roll_amplitude=roll["amplitude"], roll_period=roll["period"])
-    return heel
-
-
-def sea_load(scenario: Scenario, system, times, refs) -> np.ndarray:
+def sea_load(scenario: Scenario, system, heel: np.ndarray, times, refs) -> np.ndarray:
     """
     Return the sea's declared torque on the keel along the reference [N*m] (0 without sea).
 
     `dynamics.sea_torque` (what the truth plant integrates) at (q_d, q_dot_d, t) of each
-    time, with `system`'s keel hydrodynamics and inertia and the waves left out; the torque
-    acts with the motor (the plant's load is less it), so the motor needs tau - this.
+    time, with `system`'s keel hydrodynamics and inertia, the packed `heel` and the waves left
+    out; the torque acts with the motor (the plant's load is less it), so the motor needs
+    tau - this.
     """
     out = np.zeros((len(times), 1))
     sea = scenario.sea
     if sea is None:
         return out
     calm = pack({**sea, "waves": {**sea["waves"], "significant_height": 0.0}}, system.drives[0])
-    heel, inertia = declared_heel(scenario), system.drives[0].inertia
+    inertia = system.drives[0].inertia
     for i, (t, r) in enumerate(zip(times, refs)):
         out[i, 0] = dyn.sea_torque(float(r[0, 0]), float(r[0, 1]), float(t), inertia, heel, calm)
     return out
@@ -96,13 +88,14 @@ def sea_load(scenario: Scenario, system, times, refs) -> np.ndarray:
 def shortfalls(scenario: Scenario, samples: int = 801) -> list[Shortfall]:
     """Return, per joint whose move needs more than its drive's cap somewhere, the worst point."""
     refs = joint_references(scenario)
-    heel_of = declared_heel(scenario)
+    heel_of = HydrostaticPlant.for_scenario(scenario).heel    # the heel the plant integrates
     samples_r = [(float(t), references_at(refs, float(t)))
                  for t in np.linspace(0.0, scenario.duration, samples)]
     worst: dict[int, tuple[float, Shortfall]] = {}
     for factors, system in [({}, scenario.nominal), *scenario.corners()]:
         law = ControlLaw("exact_linearization", dataclasses.replace(scenario, nominal=system))
-        sea = sea_load(scenario, system, [t for t, _ in samples_r], [r for _, r in samples_r])
+        sea = sea_load(scenario, system, heel_of, [t for t, _ in samples_r],
+                       [r for _, r in samples_r])
         for (t, r), sea_torque in zip(samples_r, sea):
             heel = dyn.heel_angle(t, heel_of)
             tau = law.torques(r[:, 0], r[:, 1], None, r, heel) - sea_torque

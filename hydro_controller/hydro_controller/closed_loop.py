@@ -158,8 +158,8 @@ def _rms(v) -> float:
 
 
 def axis_metrics(log: dict[str, np.ndarray], j: int, volt_limit: float,
-                 control_period: float, supply_pressure: float = np.inf,
-                 relief_pressure: float = np.inf, tank_pressure: float = -np.inf) -> dict:
+                 control_period: float, supply_pressure: float, relief_pressure: float,
+                 tank_pressure: float) -> dict:
     """
     Return the figures of joint j (valve figures and limit cycle: `valve_figures`).
 

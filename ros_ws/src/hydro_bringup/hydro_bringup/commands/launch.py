@@ -318,13 +318,12 @@ def _launcher(scenario, args: argparse.Namespace):
 def _launch(scenario, args: argparse.Namespace, law: str, log_dir, swaps: list,
             faults: list, command_wait: float | None, groups: list | None) -> Outcome | None:
     """Return the suite for law `law`; None if it failed (said on stderr)."""
+    from hydro_controller.pressure_limits import warnings as pressure_warnings
     from hydro_ros.publisher_guard import parse_seen
 
     from hydro_bringup.launch.domain_check import DomainBusy, domain_id, named_by_gid
     from hydro_bringup.errors import UserError
     from hydro_bringup.launch.processes import LaunchError
-    from hydro_controller.pressure_limits import warnings as pressure_warnings
-
     from hydro_bringup.plots import format_table
     from hydro_bringup.progress import Progress
     from hydro_bringup.launch.run import OBSERVER_NODES, SuiteConfig, run_suite
