@@ -30,7 +30,7 @@ LAW_CODE = {name: i for i, name in enumerate(LAWS)}
 TORQUE_LOOP_COLUMNS = ("displacement", "k_h", "k_q", "k_qp", "leak", "pressure_bandwidth",
                        "torque_limit", "volt_limit", "filter_gain", "torque_margin",
                        "pressure_span", "authority", "leak_flow", "pressure_integral_bandwidth",
-                       "control_period")
+                       "control_period", "rate_feedforward")
 # the ARC design per joint (arc.ARCDesign): m0, k_s1, h, eps, gamma_1, gamma_2, lower_1,
 # upper_1, lower_2, upper_2, theta0_1, theta0_2, v_s, viscous
 ARC_COLUMNS = 14
@@ -40,7 +40,8 @@ class ControlDesign(NamedTuple):
     """
     Everything fixed of one law for N joints; SI units.
 
-    `gains` (N, 6): NEC's and ADRC's K_x (2), K_w1, K_w2 (3) of eq. 44; `loops` (N, 15) of
+    `gains` (N, 7): NEC's and ADRC's K_x (2), K_w1, K_w2 (3) of eq. 44 and NEC's K_i on
+    int(q_d - q) (`nec.NECGains`; 0: NEC as the paper has it, no integral); `loops` (N, 15) of
     TORQUE_LOOP_COLUMNS; `arc` (N, 14) of ARC_COLUMNS; `eso_*` ADRC's LESO in current-estimator
     form (Phi, Gamma (N, 3, 3), M (N, 3, 1), C (N, 1, 3), B (N, 3)); `nominal_*` the nominal
     mechanics and drive constants (`mechanics.packed`, `dynamics.constants`).
@@ -158,6 +159,7 @@ def torque_loop_step(c: np.ndarray, state: np.ndarray, torque_demand: float, spe
     place. Returns (volts, the demand after the filter and the limit [N*m], cut: the torque or
     the voltage limit acted).
     """
+    before = 2.0 * state[0] - state[1]           # the filtered demand a period ago (NaN at first)
     demand = demand_filter(state, c[8], torque_demand)
     cap = torque_cap(c, demand, speed)
     tau = min(max(demand, -cap), cap)
@@ -165,6 +167,8 @@ def torque_loop_step(c: np.ndarray, state: np.ndarray, torque_demand: float, spe
     p_des = tau / c[0]
     q_des = (c[0] * speed + c[4] * load_pressure
              + c[5] / c[1] * (p_des - load_pressure + c[13] * state[2]))
+    if c[15] > 0.0 and not cut and math.isfinite(before):   # p_L,des_dot / k_h (the lag's)
+        q_des += c[15] * (demand - before) / (c[14] * c[0] * c[1])
     sign = 1.0 if q_des >= 0.0 else -1.0
     gain = max(c[2] - c[3] * sign * load_pressure, 0.1 * c[2])   # never invert through zero
     volts = q_des / gain
@@ -264,12 +268,14 @@ def law_torques(d: ControlDesign, s: ControlState, q: np.ndarray, w: np.ndarray,
                      s.started[j] != 0.0, q[j], s.applied[j])
             s.started[j] = 1.0
             estimate[j, 0], estimate[j, 1], estimate[j, 2] = s.eso[j, 0], s.eso[j, 1], s.eso[j, 2]
-    if law == NEC or law == ADRC:    # eq. 44 (eq. 51) per joint
+    if law == NEC or law == ADRC:    # eq. 44 (eq. 51) per joint, NEC's integral if K_i != 0
+        if law == NEC and d.gains[0, 6] != 0.0:
+            clamped_integral(s.integral, s.blocked, reference[:, 0] - q, d.control_period)
         for j in range(n):
             g = d.gains[j]
             tau[j] = (-(g[0] * estimate[j, 0] + g[1] * estimate[j, 1]) - g[2] * estimate[j, 2]
                       - (g[3] * reference[j, 0] + g[4] * reference[j, 1]
-                         + g[5] * reference[j, 2]))
+                         + g[5] * reference[j, 2]) - g[6] * s.integral[j])
     elif law == EL or law == ELI:    # computed torque (eq. 6-9), with integral action (ELI)
         e = reference[:, 0] - q
         accel = np.empty(n)

@@ -21,7 +21,7 @@ from hydro_plant.scenario import Scenario
 from .laws import ControlLaw
 
 TUNABLE = ("controller_bandwidth", "pressure_bandwidth", "pressure_integral_bandwidth",
-           "adrc_observer_bandwidth")
+           "adrc_observer_bandwidth", "nec_integral_bandwidth", "torque_rate_feedforward")
 
 
 @dataclass

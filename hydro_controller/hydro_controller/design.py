@@ -21,7 +21,8 @@ the move, every corner, and keeps the pair with the best worst-corner score (the
 GM / 6 dB, PM / 30 deg, DM / 2 periods; >= 1: the margins hold); that pair is shared by
 every law (M0 and the inner loop are the drive's). Then, per law and by one rule for all,
 `tune` runs every candidate of `CONTROLLER_BANDWIDTHS` x `PRESSURE_INTEGRAL_BANDWIDTHS` x the
-law's observer knob (`OBSERVER_KNOBS`) at every corner on the compiled loop (`batch`), keeps
+law's observer knob (`OBSERVER_KNOBS`) x its forms (`LAW_FORMS`: NEC with and without integral
+action) at every corner on the compiled loop (`batch`), keeps
 the candidates whose valve holds at every corner (saturated in < 2 % of the steps,
 `valve_chatter_V` <= 0.1 V, no limit cycle) and whose margins hold at every corner (the
 middle of the move first), and picks the smallest worst-corner
@@ -54,6 +55,10 @@ PRESSURE_INTEGRAL_BANDWIDTHS = (0.0, 1.0, 2.0, 5.0)
 # bandwidth [rad/s]
 OBSERVER_KNOBS = {"nec": ("disturbance_intensity", (1e8, 1e9, 1e10)),
                   "adrc": ("adrc_observer_bandwidth", (50.0, 100.0, 150.0))}
+# per law, the forms it comes in (`tuning:` key and its values): NEC as the paper has it
+# (eq. 51, 0) and with integral action on its position error, its pole at 1 or 6 rad/s
+# (`nec`; 6: computed torque's (s + omega_c)^3 at omega_c 6); the rule picks
+LAW_FORMS = {"nec": ("nec_integral_bandwidth", (0.0, 1.0, 6.0))}
 # what the valve may do at any corner of the range (issue 16): saturated steps, step to step
 # RMS [V] (the suite's 0.1 V on `nominal`)
 VALVE_LIMITS = {"valve_saturation_fraction": 0.02, "valve_chatter_V": 0.1}
@@ -120,20 +125,24 @@ def own_tuning(scenario: Scenario, law: str) -> dict:
              "pressure_integral_bandwidth": float(tuned.controller["pressure_integral_bandwidth"])}
     if knob:
         entry[knob[0]] = float({**tuned.controller, **tuned.observer}[knob[0]])
+    form = LAW_FORMS.get(law)
+    if form:
+        entry[form[0]] = float(tuned.controller[form[0]])
     return entry
 
 
 def candidates(scenario: Scenario, law: str) -> list[dict]:
     """
-    Return the `tuning:` entries the rule tries for `law`: omega_c x its observer's knob.
+    Return the `tuning:` entries the rule tries for `law`.
 
-    The scenario's own entry first (what is kept when no candidate holds).
+    omega_c x the load-pressure integral x its observer's knob x its forms; the scenario's own
+    entry first (what is kept when no candidate holds).
     """
-    knob = OBSERVER_KNOBS.get(law)
+    knob, form = OBSERVER_KNOBS.get(law), LAW_FORMS.get(law)
     grid = [{"controller_bandwidth": w, "pressure_integral_bandwidth": i,
-             **({knob[0]: v} if knob else {})}
+             **({knob[0]: v} if knob else {}), **({form[0]: f} if form else {})}
             for w in CONTROLLER_BANDWIDTHS for i in PRESSURE_INTEGRAL_BANDWIDTHS
-            for v in (knob[1] if knob else (None,))]
+            for v in (knob[1] if knob else (None,)) for f in (form[1] if form else (None,))]
     own = own_tuning(scenario, law)
     return [own] + [g for g in grid if g != own]
 
@@ -262,6 +271,7 @@ def design(scenario: Scenario, law: str = "nec", outer: bool = True,
             "adrc_observer_bandwidth_rad_s": float(own_law.controller["adrc_observer_bandwidth"]),
             "pressure_integral_bandwidth_rad_s": float(
                 own_law.controller["pressure_integral_bandwidth"]),
+            "nec_integral_bandwidth_rad_s": float(own_law.controller["nec_integral_bandwidth"]),
             "tuning": tuning, "tuning_tried": tuning_tried,
             "own_tuning": tuning_tried[0]["tuning"] if tuning_tried else None,
             "scenario_tuning": dict(scenario.tuning.get(law, {})),

@@ -8,7 +8,10 @@ Every torque law is tuned by one rule, the position loop's poles at omega_c
 
 - ``nec``: decentralised NEC (eq. 44-51): each axis its own law with M0_j (the keel's J;
   for the crane the mean diagonal of the nominal M(q) along the move, eq. 22-24) and its
-  own observer's n_hat; gravity, friction, heel and coupling are all in n_j.
+  own observer's n_hat; gravity, friction, heel and coupling are all in n_j. With
+  ``controller.nec_integral_bandwidth`` omega_i > 0 integral action on q_d - q as well
+  (`nec`), poles (s + omega_c)^2 (s + omega_i) and the same anti-windup as computed torque's;
+  0: eq. 51 as the paper has it.
 - ``exact_linearization``: computed torque (eq. 6-9) with the full nominal model,
   ``tau = M(q) (q_ddot_d + 2 w_c e_dot + w_c^2 e) + h(q, q_dot, phi) + F(q_dot)``, measured
   q, q_dot and heel; centralised where the joints couple.
@@ -58,12 +61,17 @@ def paper_form(scenario: Scenario) -> Scenario:
     """
     Return the scenario with NEC and its inner loop as the paper prints them.
 
-    Everything in n (no known bias: n_hat converges from 0, Fig. 3) and a proportional
-    load-pressure loop; hydro's defaults add both (docs/laws.md).
+    Everything in n (no known bias: n_hat converges from 0, Fig. 3), eq. 51 without integral
+    action and a proportional load-pressure loop; hydro's defaults add all three
+    (docs/laws.md). A `tuning:` entry for nec loses the keys this sets.
     """
+    paper = {"pressure_integral_bandwidth": 0.0, "nec_integral_bandwidth": 0.0}
+    tuning = {**scenario.tuning}
+    if "nec" in tuning:
+        tuning["nec"] = {k: v for k, v in tuning["nec"].items() if k not in paper}
     return dataclasses.replace(
         scenario, observer={**scenario.observer, "known_bias": False},
-        controller={**scenario.controller, "pressure_integral_bandwidth": 0.0})
+        controller={**scenario.controller, **paper}, tuning=tuning)
 
 
 def laws_for(scenario: Scenario) -> tuple[str, ...]:
@@ -111,7 +119,8 @@ class ControlLaw:
                                         pressure_integral_bandwidth=c[
                                             "pressure_integral_bandwidth"],
                                         demand_filter_bandwidth=c["torque_filter_bandwidth"],
-                                        control_period=scenario.control_period)
+                                        control_period=scenario.control_period,
+                                        rate_feedforward=float(c["torque_rate_feedforward"]))
                              for d in self.drives]
         self.control_period = scenario.control_period
         self.needs_observer = name == "nec"
@@ -206,15 +215,26 @@ class ControlLaw:
             return {"torque_loops": np.array([t.get_state() for t in self.torque_loops])}
         s = self.state
         return {"torque_loops": s.loops.copy(),
-                **{key: getattr(s, field).copy() for key, field in _STATE_KEYS[self.name]}}
+                **{key: getattr(s, field).copy() for key, field in self._state_keys()}}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
-        """Continue from `get_state()` of the same law (a redesign keeps what was learnt)."""
+        """
+        Continue from `get_state()` of the same law (a redesign keeps what was learnt).
+
+        An entry the old design did not have (NEC's integral, switched on) starts at 0.
+        """
         if self.state is None:
             return
         self.state.loops[:] = np.asarray(state["torque_loops"], dtype=float)
-        for key, field in _STATE_KEYS[self.name]:
-            getattr(self.state, field)[:] = np.asarray(state[key], dtype=float)
+        for key, field in self._state_keys():
+            if key in state:
+                getattr(self.state, field)[:] = np.asarray(state[key], dtype=float)
+
+    def _state_keys(self) -> tuple:
+        """Return the entries of this law's state and their ControlState fields."""
+        if self.name == "nec" and self.design is not None and self.design.gains[0, 6] != 0.0:
+            return _STATE_KEYS["exact_linearization_integral"]     # NEC's integral
+        return _STATE_KEYS[self.name]
 
 
 # the entries of each law's state in `get_state`, and the ControlState field each is
@@ -234,13 +254,15 @@ def _estimate_array(estimates) -> np.ndarray:
 def _design(law: ControlLaw, c: dict, scenario: Scenario) -> ControlDesign:
     """Return the `ControlDesign` of a torque law: its gains and the torque loops' columns."""
     name, n, w = law.name, scenario.axes, law.omega_c
-    gains = np.zeros((n, 6))
+    gains = np.zeros((n, 7))
     eso = [np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 1)), np.zeros((n, 1, 3)),
            np.zeros((n, 3))]
     if name in ("nec", "adrc"):
         for j, m in enumerate(law.m0):
-            g = NECGains(NECDesign(nominal_inertia=float(m), controller_bandwidth=w))
-            gains[j] = [g.K_x[0, 0], g.K_x[0, 1], g.K_w1[0, 0], *g.K_w2[0]]
+            g = NECGains(NECDesign(nominal_inertia=float(m), controller_bandwidth=w,
+                                   integral_bandwidth=float(c["nec_integral_bandwidth"])
+                                   if name == "nec" else 0.0))
+            gains[j] = [g.K_x[0, 0], g.K_x[0, 1], g.K_w1[0, 0], *g.K_w2[0], g.K_i]
     if name == "adrc":
         esos = [LinearESO(float(m), float(c["adrc_observer_bandwidth"]), law.control_period)
                 for m in law.m0]

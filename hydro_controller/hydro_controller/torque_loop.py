@@ -17,6 +17,15 @@ drive delivers a torque a few hundred N*m off the demand at rest, which a law fe
 *measured* torque (NEC) never integrates out. It is not integrated while the command is
 cut (clamping anti-windup).
 
+`rate_feedforward` (a share r, 0 by default) adds ``r p_L,des_dot / k_h`` to the flow asked
+(the filtered demand's change over one period), so that ``p_L_dot = omega_p (p_L,des - p_L)
++ r p_L,des_dot``: at r = 1 the loop's first-order lag is taken out. Measured on `nominal`
+(`hydro sim`, omega_c 6 rad/s): NEC 0.0237 -> 0.0216 mrad, computed torque + integral
+0.0206 -> 0.0186, ARC 0.0198 -> 0.0188, but the valve's chatter doubles (0.046 -> 0.113 V
+for NEC, 0.11-0.13 V for the others, over the 0.1 V every law is held to): it differences
+the demand, and the demand carries the sensors' noise. At r = 0.5 chatter is 0.056-0.071 V
+for a 3-6 % smaller error. Every law may use it; `hydro design` does not search it.
+
 The torque demand is first filtered by the ramp-invariant second-order low-pass
 
     F(s) = (1 + 2 s / omega_f) / (1 + s / omega_f)^2,   omega_f = torque_filter_bandwidth
@@ -68,7 +77,8 @@ class TorqueLoop:
     def __init__(self, nominal: PlantParameters, pressure_bandwidth: float = 150.0,
                  working_load_pressure: float | None = None, torque_margin: float = 0.97,
                  demand_filter_bandwidth: float = 0.0, control_period: float = 1e-3,
-                 pressure_integral_bandwidth: float = 0.0) -> None:
+                 pressure_integral_bandwidth: float = 0.0,
+                 rate_feedforward: float = 0.0) -> None:
         if not pressure_bandwidth > 0:
             raise ValueError(f"pressure_bandwidth must be > 0 rad/s, got {pressure_bandwidth}")
         if not demand_filter_bandwidth >= 0:
@@ -97,6 +107,7 @@ class TorqueLoop:
             self.pressure_span - self.authority * self.leak_flow ** 2)
         self.volt_limit = p.input_voltage_limit
         self.pressure_integral_bandwidth = pressure_integral_bandwidth
+        self.rate_feedforward = rate_feedforward
         self.control_period = control_period
         # the demand filter's gain per step (1: no filter)
         self.filter_gain = (1.0 - math.exp(-demand_filter_bandwidth * control_period)

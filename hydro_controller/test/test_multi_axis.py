@@ -103,14 +103,19 @@ def test_decentralised_nec_needs_the_coupling_condition():
     valves (measured 51 % of the boom's steps saturated, a 21 Hz limit cycle, 158 mm RMS at the
     end point, worse than exact linearisation's 112 mm), as the small-gain condition warns. The
     demand filter (the default, 25 rad/s) takes the limit cycle out, but the valve still
-    saturates (measured 16 % of the boom's steps, 0.63 V chatter, 37 mm RMS).
+    saturates (measured 16 % of the boom's steps, 0.63 V chatter, 37 mm RMS). That is NEC as
+    the paper has it (eq. 51); hydro's default, with integral action on the position error,
+    tracks closer (13 mm) but is no safer past the condition: the boom's valve saturated in
+    31 % of its steps, a 14.5 Hz limit cycle.
     """
     scenario = resolve("multi_axis")
     assert laws.decentralisation_margin(scenario) < 2.0
     trajectory = dict(scenario.trajectory,
                       jib={**scenario.trajectory["jib"], "start_deg": -80, "end_deg": -40})
-    strong = dataclasses.replace(scenario, trajectory=trajectory)
-    assert laws.decentralisation_margin(strong) > 2.0
+    default = dataclasses.replace(scenario, trajectory=trajectory)
+    assert laws.decentralisation_margin(default) > 2.0
+    strong = dataclasses.replace(default, controller={**default.controller,
+                                                      "nec_integral_bandwidth": 0.0})
     unfiltered = dataclasses.replace(strong, controller={**strong.controller,
                                                          "torque_filter_bandwidth": 0.0})
     nec = closed_loop.run(unfiltered, "nec").metrics
@@ -120,3 +125,6 @@ def test_decentralised_nec_needs_the_coupling_condition():
     filtered = closed_loop.run(strong, "nec").metrics["axes"]["boom"]
     assert filtered["limit_cycle_amplitude_rad"] is None
     assert filtered["valve_saturation_fraction"] > 0.05
+    integral = closed_loop.run(default, "nec").metrics["axes"]["boom"]
+    assert integral["valve_saturation_fraction"] > 0.2
+    assert integral["limit_cycle_amplitude_rad"] is not None

@@ -54,11 +54,38 @@ HEAVY = {"payload_factor": 1.6, "inertia_factor": 1.5, "friction_factor": 0.5}
 def test_every_law_gets_the_same_candidates():
     sc = resolve("robust")
     nec, eli = design.candidates(sc, "nec"), design.candidates(sc, "exact_linearization_integral")
-    assert nec[0] == sc.tuning["nec"] | {"controller_bandwidth": 6.0}      # its own first
+    assert nec[0] == sc.tuning["nec"] | {"controller_bandwidth": 6.0,     # its own first
+                                         "nec_integral_bandwidth": 0.0}
     outer = lambda c: {(e["controller_bandwidth"], e["pressure_integral_bandwidth"])  # noqa
                        for e in c}
     assert outer(nec) == outer(eli) == outer(design.candidates(sc, "adrc"))
-    assert len(nec) == 3 * len(eli) == 36 and len({tuple(sorted(e.items())) for e in nec}) == 36
+    # NEC: x 3 observers x 3 forms (eq. 51, its integral's pole at 1 or 6 rad/s)
+    assert len(nec) == 9 * len(eli) == 108
+    assert len({tuple(sorted(e.items())) for e in nec}) == 108
+
+
+@pytest.mark.slow                  # margins at two corners, ~8 s
+def test_nec_with_its_integral_loses_the_heavy_corners_and_the_design_says_so():
+    """
+    Over `robust` the rule keeps NEC as the paper has it (eq. 51, in robust.yaml).
+
+    With the integral at (s + omega_c)^3 the heaviest keel's loop is unstable (measured:
+    spectral radius 1.0000,
+    gain margin 0 dB, a 4 Hz limit cycle in the run with the valve saturated in 3.9 % of the
+    steps); at every other corner its margins hold and it tracks about 2x better (0.09-0.17
+    against 0.17-0.33 mrad RMS).
+    """
+    sc = resolve("robust")
+    assert sc.for_law("nec").controller["nec_integral_bandwidth"] == 0.0
+    tuned = design.with_tuning(sc, "nec", {**sc.tuning["nec"], "nec_integral_bandwidth": 6.0})
+    light = {"payload_factor": 0.5, "inertia_factor": 0.6, "friction_factor": 3.0}
+    heavy = {"payload_factor": 1.6, "inertia_factor": 1.5, "friction_factor": 3.0}
+    short = {}
+    for name, factors in (("light", light), ("heavy", heavy)):
+        truth = tuned.with_truth(**factors)
+        result = margins.analyse(truth, "nec", [margins.move_times(truth)[1]], boundaries=False)
+        short[name] = result["joints"]["keel_cant"]["short_of_required"]
+    assert short["light"] == [] and any("unstable" in m for m in short["heavy"]), short
 
 
 @pytest.mark.slow                  # two candidates at every corner: runs and margins, ~40 s

@@ -2,11 +2,17 @@
 Torque and valve saturation: a wave slam the drive cannot hold, and what happens after it.
 
 A -150 kN m slam on top of gravity at 30 deg cant asks for ~270 kN m, more than the drive's
-0.9 D_m (p_S - p_T) = 223 kN m. Measured (keel_vo70, noise on): NEC saturated 98 % of the
-slam, the keel gave way 73 mrad; n_hat stayed within 3.4 kN m of the true n (1.3 %),
+0.9 D_m (p_S - p_T) = 223 kN m. Measured (keel_vo70, noise on): NEC saturated 96 % of the
+slam, the keel gave way 45 mrad; n_hat stayed within 4.5 kN m of the true n (3 % of the slam),
 because the observer takes the measured, not the demanded, torque: nothing winds up. After
-the release the error fell below 1 mrad 1.24 s later, overshooting by 0.11 mrad (0.15 %).
+the release NEC as the paper has it (eq. 51) is back within 1 mrad 1.11 s later, overshooting
+by 0.08 mrad (0.2 %); hydro's default NEC, with integral action on its position error, is
+back in 0.52 s but overshoots by 6.6 mrad of the 44.7 it gave way (14.7 %), as computed
+torque with an integrator does (6.9 of 51.4 mrad, 13.5 %): the error integrated on the way
+back, which clamping (no integration into a saturation) does not stop.
 """
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -56,17 +62,29 @@ def test_no_windup_the_estimate_follows_the_true_n_while_saturated(slam):
     t = log["time"]
     plateau = (t >= START + 0.05) & (t < END - 0.01)
     error = np.abs(log["disturbance_hat"] - log["disturbance_true"])[plateau]
-    assert error.max() < 0.05 * abs(SLAM)                  # measured 3.4 kN m = 2.3 % of the slam
+    assert error.max() < 0.05 * abs(SLAM)                  # measured 4.5 kN m = 3.0 % of the slam
 
 
-def test_after_the_slam_the_keel_returns_without_overshoot(slam):
-    _, log = slam
+def recovery(log) -> tuple[float, float, float]:
+    """Return how far the keel gave way, its overshoot after the release [rad], the time back."""
     t = log["time"]
     e = log["angle_ref"] - log["angle"]
     given_way = np.abs(e[(t >= START) & (t < END)]).max()
-    assert given_way > 0.02                                # it really was pushed off (73 mrad)
     after = t >= END
     overshoot = (-np.sign(e[t < END][-1]) * e[after]).max()
-    assert overshoot < 0.05 * given_way                    # measured 0.15 %
-    back = t[after][np.argmax(np.abs(e[after]) < 1e-3)]
-    assert np.abs(e[after]).min() < 1e-3 and back - END < 2.0   # measured 1.24 s
+    assert np.abs(e[after]).min() < 1e-3
+    return given_way, overshoot, t[after][np.argmax(np.abs(e[after]) < 1e-3)] - END
+
+
+def test_after_the_slam_the_keel_returns_as_its_law_promises(slam):
+    scenario, log = slam
+    given_way, overshoot, back = recovery(log)
+    assert given_way > 0.02                                # it really was pushed off (45 mrad)
+    paper = dataclasses.replace(scenario, controller={**scenario.controller,
+                                                      "nec_integral_bandwidth": 0.0})
+    p_given, p_over, p_back = recovery(run(paper, "nec").joint_log())
+    assert p_over < 0.05 * p_given and p_back < 2.0        # measured 0.2 %, 1.11 s
+    # with the integral: back sooner, and an overshoot of the integral laws' kind
+    _, eli_over, _ = recovery(run(scenario, "exact_linearization_integral").joint_log())
+    assert back < p_back and overshoot < 0.25 * given_way  # measured 0.52 s, 14.7 %
+    assert overshoot < 1.25 * eli_over                     # measured 6.6 against 6.9 mrad

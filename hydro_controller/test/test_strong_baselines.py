@@ -106,30 +106,36 @@ def table():
 
 @pytest.mark.slow
 def test_nec_beats_the_best_strong_baseline_where_the_model_is_wrong(table):
-    # measured: mismatch NEC 0.212 mrad vs best 0.586 (arc) -> 0.36; impact 0.201 vs 0.409 (adrc)
-    # -> 0.49
-    for scenario, bound in (("mismatch", 0.5), ("impact", 0.65)):
+    # measured (NEC with its integral, every law at omega_c 6 rad/s): mismatch NEC 0.061 mrad vs
+    # best 0.582 (arc) -> 0.10; impact 0.109 vs 0.457 (adrc) -> 0.24 (issue 32's aim: <= 0.5)
+    for scenario in ("mismatch", "impact"):
         best = min(table[scenario][law] for law in STRONG)
-        assert table[scenario]["nec"] < bound * best, scenario
+        assert table[scenario]["nec"] < 0.5 * best, scenario
 
 
 @pytest.mark.slow
-def test_with_the_exact_model_integral_action_beats_nec(table):
-    # the honest other side: on nominal (model exact) computed torque with an integrator and ARC
-    # track to ~0.02 mrad, NEC to 0.16: fed the measured torque, it does not integrate out the
-    # inner loop's static torque error
-    assert table["nominal"]["exact_linearization_integral"] < 0.2 * table["nominal"]["nec"]
+def test_with_the_exact_model_nec_comes_within_a_fifth_of_the_best(table):
+    # the honest other side: on nominal (model exact) ARC tracks to 0.0198 mrad, computed torque
+    # with an integrator to 0.0206, NEC with its integral to 0.0237 (1.20x; the speed sensor's
+    # noise through its observer: noise-free 0.0202 against 0.0199 and 0.0186); NEC as the
+    # paper has it, which does not integrate out the inner loop's torque error, 0.288
+    from hydro_controller.laws import paper_form
+
+    best = min(table["nominal"][law] for law in STRONG)
+    assert 1.0 < table["nominal"]["nec"] / best < 1.3
+    assert run(paper_form(resolve("nominal")), "nec").metrics["rms_error_rad"] > 5 * best
 
 
 @pytest.mark.slow
 def test_the_known_bias_makes_nec_better_than_the_papers_form(table):
-    # the nominal model's h(q, q_dot, heel) as a known input of the observer: measured 0.263 ->
-    # 0.161 (nominal), 0.324 -> 0.212 (mismatch), 0.250 -> 0.201 (impact)
-    from hydro_controller.laws import paper_form
+    # the nominal model's h(q, q_dot, heel) as a known input of the observer, the integral kept:
+    # measured 0.123 -> 0.024 (nominal), 0.165 -> 0.061 (mismatch), 0.162 -> 0.109 (impact)
+    import dataclasses
 
     for scenario in ("nominal", "mismatch", "impact"):
-        paper = run(paper_form(resolve(scenario)), "nec").metrics["rms_error_rad"]
-        assert table[scenario]["nec"] < 0.85 * paper, scenario
+        sc = resolve(scenario)
+        unknown = dataclasses.replace(sc, observer={**sc.observer, "known_bias": False})
+        assert table[scenario]["nec"] < 0.85 * run(unknown, "nec").metrics["rms_error_rad"]
 
 
 @pytest.mark.slow

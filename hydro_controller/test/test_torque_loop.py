@@ -69,3 +69,18 @@ def test_the_inner_loop_brings_the_noise_at_the_valve_down_at_the_same_tracking(
     assert before["valve_chatter_V"] > 0.25
     assert got["valve_chatter_V"] <= 0.1
     assert got["rms_error_rad"] <= 1.2 * before["rms_error_rad"]
+
+
+def test_the_rate_feed_forward_asks_for_the_flow_the_demands_rise_needs():
+    """p_L_dot = omega_p (p_des - p_L) + share x p_des_dot: the first-order lag taken out."""
+    T, share = 1e-3, 0.5
+    plain = TorqueLoop(KEEL, pressure_bandwidth=100.0, control_period=T)
+    fed = TorqueLoop(KEEL, pressure_bandwidth=100.0, control_period=T, rate_feedforward=share)
+    flows = []
+    for loop in (plain, fed):
+        for demand in (1e5, 1e5 + 40.0):                   # 40 kN*m/s over one period
+            cmd = loop.command(torque_demand=demand, speed=0.0, load_pressure=5e6)
+        u = cmd.volts
+        flows.append((loop.k_q - loop.k_qp * (1 if u >= 0 else -1) * 5e6) * u)
+    rate = 40.0 / T / KEEL.displacement                    # p_L,des_dot [Pa/s]
+    assert flows[1] - flows[0] == pytest.approx(share * rate / plain.k_h, rel=1e-9)

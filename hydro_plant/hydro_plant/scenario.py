@@ -40,6 +40,8 @@ uncertainty:               # the range the design must hold (optional; hydro des
 controller: {controller_bandwidth: 6.0, pressure_bandwidth: 130.0, torque_filter_bandwidth: 25.0,
              nominal_inertia_ratio: 1.5, reference: generator,
              pressure_integral_bandwidth: 0.0,   # rad/s; 0: a P load-pressure loop
+             nec_integral_bandwidth: 6.0,        # rad/s; law nec's integral; 0: eq. 51
+             torque_rate_feedforward: 0.0,       # share of the demand's rate fed forward
              adrc_observer_bandwidth: 100.0}     # rad/s; the LESO of law adrc
     # torque_filter_bandwidth rad/s: the inner loop's demand filter (torque_loop), 0: off;
     # nominal_inertia_ratio: with an uncertainty: section, M0 = this x J at its lightest corner
@@ -103,6 +105,8 @@ SECTIONS: dict[str, dict[str, tuple[type, Any, float, float]]] = {
                    "nominal_inertia_ratio": (float, 1.5, 0.1, 10.0),
                    "pressure_integral_bandwidth": (float, 0.0, 0.0, 200.0),
                    "adrc_observer_bandwidth": (float, 100.0, 1.0, 2000.0),
+                   "nec_integral_bandwidth": (float, 6.0, 0.0, 200.0),
+                   "torque_rate_feedforward": (float, 0.0, 0.0, 1.0),
                    "reference": (str, "generator", 0, 0)},
 }
 # what a key means, with its unit: the descriptions of the node parameters declared from it
@@ -117,6 +121,11 @@ DESCRIPTIONS = {
     ("controller", "pressure_integral_bandwidth"): "integral corner of the load-pressure loop "
                                                    "[rad/s]; 0: none",
     ("controller", "adrc_observer_bandwidth"): "law adrc: the LESO's poles at -omega_o [rad/s]",
+    ("controller", "nec_integral_bandwidth"): "law nec: the pole of its integral of q_d - q, "
+                                              "poles (s + omega_c)^2 (s + omega_i) [rad/s]; 0: "
+                                              "none, eq. 51 as the paper has it",
+    ("controller", "torque_rate_feedforward"): "share of the demand's rate fed forward in the "
+                                               "load-pressure loop (its lag); 0: none",
 }
 
 
@@ -143,7 +152,8 @@ TOP_LEVEL = {"params", "design_params", "duration", "control_period", "trajector
              *SECTIONS}
 # what a law's entry in `tuning:` may set, and the section it overrides for that law
 TUNABLE = {"controller_bandwidth": "controller", "adrc_observer_bandwidth": "controller",
-           "pressure_integral_bandwidth": "controller",
+           "pressure_integral_bandwidth": "controller", "nec_integral_bandwidth": "controller",
+           "torque_rate_feedforward": "controller",
            "observer_bandwidth": "observer", "disturbance_intensity": "observer"}
 
 

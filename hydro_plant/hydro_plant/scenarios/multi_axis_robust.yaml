@@ -8,6 +8,9 @@ description: >
   periods at every corner (hydro margins), the valves quiet there, the smallest
   worst-corner RMS end-point error. arc keeps its tuning: no candidate holds the margins
   (its linearised loop is unstable at every corner). hydro sweep over the same range.
+  NEC keeps eq. 51 as the paper has it (controller: nec_integral_bandwidth 0; the design
+  tried its integral's pole at 1 and 6 rad/s too): with the integral the heaviest corner's
+  loop loses its stability (docs/laws.md).
 params: crane_knuckle_boom
 duration: 10.0
 control_period: 0.001
@@ -20,7 +23,7 @@ noise: {enabled: true, seed: 1}
 observer: {design: lqe, observer_bandwidth: 25.0, disturbance_intensity: 1.0e9, measure_speed: true}
 uncertainty: {payload_factor: [0.6, 1.6], friction_factor: [0.5, 3.0]}
 controller: {controller_bandwidth: 6.0, pressure_bandwidth: 100.0, nominal_inertia_ratio: 1.0,
-             reference: generator}
+             reference: generator, nec_integral_bandwidth: 0.0}
 tuning:
   nec: {controller_bandwidth: 9.0, pressure_integral_bandwidth: 5.0, disturbance_intensity: 1.0e10}
   exact_linearization_integral: {controller_bandwidth: 9.0, pressure_integral_bandwidth: 2.0}

@@ -8,6 +8,9 @@ description: >
   periods at every corner of the range (hydro margins), the valve quiet there, the smallest
   worst-corner RMS error. arc keeps its tuning: no candidate holds the margins (its
   linearised loop is unstable at every corner). hydro sweep over the same range.
+  NEC keeps eq. 51 as the paper has it (controller: nec_integral_bandwidth 0; the design
+  tried its integral's pole at 1 and 6 rad/s too): with the integral the heaviest corner's
+  loop loses its stability (docs/laws.md).
 params: keel_vo70
 duration: 12.0
 control_period: 0.001
@@ -17,7 +20,7 @@ heel: {mean_deg: 0.0, amplitude_deg: 0.0, period: 8.0}
 impacts: []
 noise: {enabled: true, seed: 1}
 uncertainty: {payload_factor: [0.5, 1.6], inertia_factor: [0.6, 1.5], friction_factor: [0.5, 3.0]}
-controller: {pressure_bandwidth: 115.0, nominal_inertia_ratio: 1.5}
+controller: {pressure_bandwidth: 115.0, nominal_inertia_ratio: 1.5, nec_integral_bandwidth: 0.0}
 tuning:
   nec: {controller_bandwidth: 6.0, pressure_integral_bandwidth: 1.0, disturbance_intensity: 1.0e9}
   exact_linearization_integral: {controller_bandwidth: 6.0, pressure_integral_bandwidth: 0.0}

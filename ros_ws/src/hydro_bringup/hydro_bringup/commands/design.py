@@ -9,8 +9,10 @@ checks the pair at every corner and every operating point along the move against
 dB, phase >= 30 deg, delay >= 2 control periods (`hydro margins`: the linearised sampled
 loop). Then, per law given (`--controller`, several: the baselines tuned by the same rule,
 on the first law's M0 and inner loop), the outer loop's bandwidth omega_c (6, 7.5, 9
-rad/s), the load-pressure loop's integral (0, 1, 2, 5 rad/s) and the law's observer (NEC's
-LQE intensity 1e8, 1e9, 1e10 (N m)^2/s; ADRC's LESO at 50, 100, 150 rad/s): every candidate
+rad/s), the load-pressure loop's integral (0, 1, 2, 5 rad/s), the law's observer (NEC's
+LQE intensity 1e8, 1e9, 1e10 (N m)^2/s; ADRC's LESO at 50, 100, 150 rad/s) and NEC's form
+(eq. 51 as the paper has it, or with integral action on q_d - q, its pole at 1 or 6 rad/s):
+every candidate
 run at every corner on the compiled loop, kept if the valve holds there (saturated < 2 %,
 chatter <= 0.1 V, no limit cycle) and the margins hold, the smallest worst-corner RMS error
 chosen. Prints what it chose (and the `tuning:` entry that applies it), each corner's worst
@@ -52,7 +54,9 @@ def _margins(m: dict) -> str:
 
 
 def _tuning(entry: dict) -> str:
-    return ", ".join(f"{k}: {v:g}" for k, v in entry.items())
+    """Return a `tuning:` entry as the YAML that sets it."""
+    return ", ".join(f"{k}: {str(v).lower() if isinstance(v, bool) else format(v, 'g')}"
+                     for k, v in entry.items())
 
 
 def _print_law(result: dict) -> None:
@@ -62,9 +66,12 @@ def _print_law(result: dict) -> None:
                 f"(N m)^2/s)" if law == "nec" else
                 f"LESO at {result['adrc_observer_bandwidth_rad_s']:g} rad/s" if law == "adrc"
                 else "no observer")
+    w_i = result["nec_integral_bandwidth_rad_s"]
+    form = ("" if law != "nec" else f"; integral action on q_d - q, its pole at {w_i:g} rad/s"
+            if w_i > 0 else "; eq. 51 as the paper has it (no integral)")
     print(f"  {law}: outer loop controller_bandwidth {result['controller_bandwidth_rad_s']:g} "
           f"rad/s; load-pressure integral {result['pressure_integral_bandwidth_rad_s']:g} "
-          f"rad/s; {observer}")
+          f"rad/s; {observer}{form}")
     if result["tuning_tried"]:
         unit = "mm" if result["tuning_tried"][0]["rms_figure"] == "rms_position_error_m" \
             else "mrad"
