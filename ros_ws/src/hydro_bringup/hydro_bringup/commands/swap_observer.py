@@ -26,7 +26,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", default="/nec_controller", metavar="NODE",
                    help="controller node (default /nec_controller)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S",
-                   help="wait this long [s] for the controller to answer (default 10)")
+                   help="wait this long [s] for the controller to answer, and for it to know "
+                        "TARGET by name if discovery is still naming it (default 10)")
 
 
 def observer_node(target: str) -> str:
@@ -48,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.parameter import Parameter
 
     from hydro_bringup.errors import UserError
+    from hydro_ros.publisher_guard import UNKNOWN_NODE
 
     rclpy.init(args=["hydro_swap_observer"])
     node = rclpy.create_node("hydro_swap_observer")
@@ -57,16 +59,23 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(f"no controller {args.controller} answers within {args.timeout:g} s")
         params = [Parameter("swap_at", value=float(args.at) if args.at is not None else -1.0),
                   Parameter("active_observer", value=args.target)]
-        future = client.call_async(
-            SetParameters.Request(parameters=[p.to_parameter_msg() for p in params]))
+        request = SetParameters.Request(parameters=[p.to_parameter_msg() for p in params])
         deadline = time.monotonic() + args.timeout
-        while not future.done() and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
-        if not future.done():
-            raise UserError(f"{args.controller} did not answer")
-        for result in future.result().results:
-            if not result.successful:
-                raise UserError(f"swap refused: {result.reason}")
+        while True:
+            future = client.call_async(request)
+            while not future.done() and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            if not future.done():
+                raise UserError(f"{args.controller} did not answer")
+            refused = [r.reason for r in future.result().results if not r.successful]
+            # a publisher the controller's graph has not named yet (discovery under way): ask
+            # again until the timeout rather than refuse a node that is starting
+            if refused and UNKNOWN_NODE in refused[0] and time.monotonic() < deadline:
+                time.sleep(0.2)
+                continue
+            break
+        if refused:
+            raise UserError(f"swap refused: {refused[0]}")
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
