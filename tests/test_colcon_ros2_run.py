@@ -59,6 +59,7 @@ def resolve_like_ros2_run(env: dict, package: str, executable: str) -> Path:
     return found[0]
 
 
+@pytest.mark.slow                  # a colcon build of ros_ws, ~12 s
 def test_every_package_is_in_the_ament_index(workspace_env):
     install, env = workspace_env
     for package in ("hydro_common", "hydro_ros", "hydro_plant", "hydro_observer", "hydro_controller",

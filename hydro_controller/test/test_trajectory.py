@@ -89,6 +89,7 @@ def random_request(rng) -> dict:
     return spec
 
 
+@pytest.mark.slow                  # thousands of random profiles, ~11 s
 def test_whatever_is_asked_the_profile_is_refused_or_within_every_limit_without_clamping():
     """
     The clamp in `sample` is the last guard.

@@ -185,6 +185,7 @@ def test_sweep_of_several_axes_compares_the_end_point_error(tmp_path):
             and "the truth factors are payload_factor, friction_factor" in bad.stderr)
 
 
+@pytest.mark.slow                  # a sweep with its figure, ~8 s
 def test_sweep_writes_every_sample_and_the_figure(tmp_path):
     out_json, out_png = tmp_path / "sweep.json", tmp_path / "sweep.png"
     res = hydro("sweep", "--scenario", "mismatch", "--duration", "3", "--vary",
@@ -328,6 +329,7 @@ def test_a_yaml_bomb_scenario_is_one_line_at_once(tmp_path):
     one_line_refusal(res, f"scenario file {path}: its aliases expand it beyond")
 
 
+@pytest.mark.slow                  # linearisations of two laws at three points, ~6 s
 def test_margins_prints_and_writes_each_law_s_margins(tmp_path):
     out_json = tmp_path / "m.json"
     res = hydro("margins", "--scenario", "nominal", "--controller", "nec", "--no-boundaries",
