@@ -36,6 +36,7 @@ integrator there on `robust`, 0.17-0.29x at the corners).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from typing import Callable
 
@@ -120,15 +121,16 @@ def with_tuning(scenario: Scenario, law: str, entry: dict) -> Scenario:
 def own_tuning(scenario: Scenario, law: str) -> dict:
     """Return the `tuning:` entry `law` runs with as the scenario stands (its own values)."""
     tuned = scenario.for_law(law)
-    knob = OBSERVER_KNOBS.get(law)
     entry = {"controller_bandwidth": float(tuned.controller["controller_bandwidth"]),
              "pressure_integral_bandwidth": float(tuned.controller["pressure_integral_bandwidth"])}
-    if knob:
-        entry[knob[0]] = float({**tuned.controller, **tuned.observer}[knob[0]])
-    form = LAW_FORMS.get(law)
-    if form:
-        entry[form[0]] = float(tuned.controller[form[0]])
+    for key, _ in law_knobs(law):
+        entry[key] = float({**tuned.controller, **tuned.observer}[key])
     return entry
+
+
+def law_knobs(law: str) -> list[tuple[str, tuple]]:
+    """Return `law`'s own knobs beside omega_c and the load-pressure integral: observer, forms."""
+    return [k for k in (OBSERVER_KNOBS.get(law), LAW_FORMS.get(law)) if k]
 
 
 def candidates(scenario: Scenario, law: str) -> list[dict]:
@@ -138,11 +140,11 @@ def candidates(scenario: Scenario, law: str) -> list[dict]:
     omega_c x the load-pressure integral x its observer's knob x its forms; the scenario's own
     entry first (what is kept when no candidate holds).
     """
-    knob, form = OBSERVER_KNOBS.get(law), LAW_FORMS.get(law)
+    knobs = law_knobs(law)
     grid = [{"controller_bandwidth": w, "pressure_integral_bandwidth": i,
-             **({knob[0]: v} if knob else {}), **({form[0]: f} if form else {})}
+             **dict(zip((key for key, _ in knobs), values))}
             for w in CONTROLLER_BANDWIDTHS for i in PRESSURE_INTEGRAL_BANDWIDTHS
-            for v in (knob[1] if knob else (None,)) for f in (form[1] if form else (None,))]
+            for values in itertools.product(*(options for _, options in knobs))]
     own = own_tuning(scenario, law)
     return [own] + [g for g in grid if g != own]
 

@@ -233,14 +233,16 @@ class ControlLaw:
     def _state_keys(self) -> tuple:
         """Return the entries of this law's state and their ControlState fields."""
         if self.name == "nec" and self.design is not None and self.design.gains[0, 6] != 0.0:
-            return _STATE_KEYS["exact_linearization_integral"]     # NEC's integral
+            return _INTEGRAL_KEYS
         return _STATE_KEYS[self.name]
 
 
-# the entries of each law's state in `get_state`, and the ControlState field each is
+# the entries of each law's state in `get_state`, and the ControlState field each is; NEC with
+# its integral (K_i != 0) carries the integral laws' entries
+_INTEGRAL_KEYS = (("integral", "integral"), ("blocked", "blocked"))
 _STATE_KEYS = {
     "nec": (), "exact_linearization": (), "pd": (),
-    "exact_linearization_integral": (("integral", "integral"), ("blocked", "blocked")),
+    "exact_linearization_integral": _INTEGRAL_KEYS,
     "adrc": (("eso", "eso"), ("initialised", "started"), ("applied", "applied")),
     "arc": (("theta", "theta"), ("blocked", "blocked")),
 }
